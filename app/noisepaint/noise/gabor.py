@@ -1,0 +1,236 @@
+"""Gabor noise: sparse Gabor convolution (Lagae et al. 2009) in three domains, with exact
+analytic anisotropic filtering. The kernels are C++ (``noisepaint._core``); this module
+checks arguments and documents the contract.
+"""
+from __future__ import annotations
+
+import math
+import numbers
+
+import numpy as np
+
+from .. import _core
+from .. import _validate as V
+
+PROCESSES = {"stratified": 0, "poisson": 1}
+
+
+class GaborNoise:
+    r"""Gabor noise with exact analytic filtering, on uv, solid and surface samples.
+
+    Each impulse adds a kernel ``w · φ(q) · cos(2π f·δ + φ_i)`` where δ is the offset from
+    the impulse, ``q = π a² |δ|²`` and ``φ(q) = exp(-q) · (½ + ½ cos(π q / ln 20))`` for
+    ``q < ln 20``: the Gaussian of width ``a`` cut where it falls to 5 % by a window that is
+    C¹ at the support's edge (no crease in bump maps). Phases are uniformly random, which
+    makes the power spectrum two Gaussian lobes of width ``a`` at ±f (a ring for isotropic
+    noise) and the variance independent of the frequency.
+
+    Parameters
+    ----------
+    frequency : float, default 8.0
+        F0, cycles per unit length of the domain: world units for ``solid`` and ``surface``,
+        uv units for plain ``uv``, tangent-frame units when ``uv`` gets ``jacobians``. > 0.
+    bandwidth : float, default 1.0
+        Octaves between the half-maximum points of a lobe, relative to F0: the kernel width is
+        ``a = F0 · (2^b − 1)/(2^b + 1) · sqrt(π / ln 2)``. In (0, 8].
+    orientation : float or (3,) array, default 0.0
+        An angle in radians: the kernel direction in the uv plane (``uv``), or measured from
+        the direction field in the tangent plane (``surface``); ``solid`` uses
+        (cos, sin, 0). A 3-vector gives the direction for ``solid`` (it is normalised);
+        ``uv`` and ``surface`` then use the angle of its x, y part.
+    isotropy : float, default 0.0
+        0: every kernel along ``orientation``. 1: uniformly random orientations (uniform on
+        the sphere for ``solid``). In between: 2D angles uniform within ±isotropy·90° of the
+        orientation; 3D directions uniform on the cap whose height is ``isotropy``.
+    impulses : float, default 24
+        Expected number of impulses inside one kernel's support (a disk of radius R in 2D, a
+        ball in 3D, R = sqrt(ln 20 / π) / a). In [1, 1024].
+    seed : int, default 0
+        Any integer in [0, 2⁶⁴). Another seed gives an independent field.
+    process : {"stratified", "poisson"}, default "stratified"
+        ``"stratified"``: a fixed number of jittered impulses per cell (cells about 0.6 R)
+        with ±1 weights — converges to a Gaussian with far fewer impulses (Tavernier et al.
+        2019). ``"poisson"``: the paper's process, a Poisson count per cell of size R with
+        weights uniform in [−1, 1].
+    filter_width : float, default 0.5
+        Standard deviation of the Gaussian pixel filter, in units of the footprint (pixels or
+        texels). Used only where footprints are given.
+
+    Output
+    ------
+    ``float32`` arrays of shape (n,). Normalised by the analytic variance of the unfiltered
+    noise (window included) to zero mean and unit variance; the distribution is close to a
+    standard normal, so about 99.7 % of values fall in [−3, 3] and values beyond ±5 are very
+    rare. Filtered values have less variance; ``return_variance=True`` also returns, per
+    sample, the fraction of the unit variance that survives the filter (1 when unfiltered).
+    A sample with a non-finite coordinate gives NaN. Results are a pure function of (sample,
+    parameters, seed): bit-identical for any thread count, batch size or order.
+
+    Examples
+    --------
+    >>> import numpy as np, noisepaint as nzp
+    >>> noise = nzp.GaborNoise(frequency=4.0, bandwidth=1.0, orientation=0.3)
+    >>> uv = np.random.default_rng(0).random((1000, 2))
+    >>> v = noise.uv(uv)
+    >>> v.shape, v.dtype
+    ((1000,), dtype('float32'))
+    >>> round(float(noise.kernel_width), 4)
+    2.8386
+    """
+
+    def __init__(self, frequency=8.0, bandwidth=1.0, orientation=0.0, isotropy=0.0, impulses=24.0,
+                 seed=0, process="stratified", filter_width=0.5):
+        self.frequency = V.positive("frequency", frequency, upper=1e9)
+        self.bandwidth = V.in_range("bandwidth", bandwidth, 0.0, 8.0)
+        if self.bandwidth <= 0.0:
+            raise ValueError(f"bandwidth must be > 0 octaves, got {bandwidth!r}")
+        self.isotropy = V.in_range("isotropy", isotropy, 0.0, 1.0)
+        self.impulses = V.in_range("impulses", impulses, 1.0, 1024.0)
+        if isinstance(seed, bool) or not isinstance(seed, (numbers.Integral, np.integer)) or not 0 <= int(seed) < 2**64:
+            raise ValueError(f"seed must be an integer in [0, 2**64), got {seed!r}")
+        self.seed = int(seed)
+        if process not in PROCESSES:
+            raise ValueError(f"process must be one of {sorted(PROCESSES)}, got {process!r}")
+        self.process = process
+        self.filter_width = V.real("filter_width", filter_width)
+        if self.filter_width < 0.0:
+            raise ValueError(f"filter_width must be >= 0 (pixels), got {filter_width!r}")
+        self.orientation, self.axis = _orientation(orientation)
+
+        p = _core.GaborParams()
+        p.frequency = self.frequency
+        p.bandwidth = self.bandwidth
+        p.orientation = self.orientation
+        p.set_axis(*self.axis)
+        p.isotropy = self.isotropy
+        p.impulses = self.impulses
+        p.process = PROCESSES[process]
+        p.seed = self.seed
+        p.filter_sigma = self.filter_width
+        self._model = _core.GaborModel(p)
+
+    # -- derived constants ---------------------------------------------------------------
+    @property
+    def kernel_width(self) -> float:
+        """The Gaussian width a (1 / length): envelope exp(−π a² |x|²)."""
+        return self._model.kernel_width
+
+    @property
+    def radius(self) -> float:
+        """Support radius R = sqrt(ln 20 / π) / a, where the envelope falls to 5 %."""
+        return self._model.radius
+
+    def __repr__(self) -> str:
+        return (f"GaborNoise(frequency={self.frequency:g}, bandwidth={self.bandwidth:g}, "
+                f"orientation={self.orientation:g}, isotropy={self.isotropy:g}, impulses={self.impulses:g}, "
+                f"seed={self.seed}, process={self.process!r})")
+
+    # -- evaluation ----------------------------------------------------------------------
+    def uv(self, uv, jacobians=None, footprints=None, threads=None, return_variance=False):
+        """2D noise at texture coordinates.
+
+        Parameters
+        ----------
+        uv : (n, 2) float array
+        jacobians : (n, 2, 2) float array, optional
+            ``J[i] = d(tangent frame) / d(uv)`` at each sample (row r, column c: ∂t_r/∂u_c).
+            With it the kernel is pre-distorted — envelope metric JᵀJ, frequency Jᵀf, impulse
+            density following |det J| — so the pattern keeps its feature size and orientation
+            on the surface. Without it: plain 2D noise in uv.
+        footprints : (n, 2, 2) float array, optional
+            ``d(uv) / d(pixel)``: column c is the uv step of one pixel along screen axis c.
+            Each kernel is then filtered exactly by the footprint's Gaussian pixel filter.
+            A non-finite footprint falls back to the unfiltered kernel.
+        threads : int, optional
+            Worker threads (default: all cores). Results do not depend on it.
+        return_variance : bool, default False
+            Also return the surviving variance fraction per sample.
+
+        Returns
+        -------
+        values : (n,) float32, or (values, variance) with ``return_variance``.
+        """
+        uv = V.as_samples("uv", uv, (2,))
+        n = uv.shape[0]
+        jac = None if jacobians is None else V.as_samples("jacobians", jacobians, (2, 2), n)
+        fp = None if footprints is None else V.as_samples("footprints", footprints, (2, 2), n)
+        values, var = self._model.uv(uv, jac, fp, V.threads(threads), bool(return_variance))
+        return (values, var) if return_variance else values
+
+    def solid(self, points, footprints=None, threads=None, return_variance=False):
+        """3D (solid) noise at points: the texture is carved out of a block.
+
+        Parameters
+        ----------
+        points : (n, 3) float array
+        footprints : (n, 3, 2) float array, optional
+            ``d(point) / d(pixel)``: the two screen-axis steps on the surface. The filter is
+            the pixel's Gaussian spread over the plane they span (exact for rank-2 footprints).
+        threads, return_variance : as in :meth:`uv`.
+        """
+        pts = V.as_samples("points", points, (3,))
+        fp = None if footprints is None else V.as_samples("footprints", footprints, (3, 2), pts.shape[0])
+        values, var = self._model.solid(pts, fp, V.threads(threads), bool(return_variance))
+        return (values, var) if return_variance else values
+
+    def surface(self, points, normals, directions=None, footprints=None, threads=None, return_variance=False):
+        """Surface noise: 2D Gabor kernels in each tangent plane, from a 3D impulse process.
+
+        Needs no parameterisation, so it has no seams. The kernel at a point uses the 3D
+        offset for its envelope and a frequency vector in the tangent plane: along the
+        direction field rotated by ``orientation`` (with the isotropy spread), or uniformly
+        random when ``directions`` is None (then ``isotropy`` must be 1).
+
+        Parameters
+        ----------
+        points : (n, 3) float array
+        normals : (n, 3) float array, nonzero (normalised here)
+        directions : (n, 3) float array, optional
+            A direction field; only its tangential part is used, which must be nonzero.
+        footprints : (n, 3, 2) float array, optional — as in :meth:`solid`.
+        threads, return_variance : as in :meth:`uv`.
+        """
+        pts = V.as_samples("points", points, (3,))
+        n = pts.shape[0]
+        nrm = V.as_samples("normals", normals, (3,), n)
+        length = np.linalg.norm(nrm, axis=1)
+        bad = np.flatnonzero(length == 0.0)
+        if bad.size:
+            raise ValueError(f"normals must be nonzero: {bad.size} zero-length normal(s), first at index {bad[0]}")
+        dirs = None
+        if directions is not None:
+            dirs = V.as_samples("directions", directions, (3,), n)
+            unit = nrm / np.where(np.isfinite(length), length, 1.0)[:, None]
+            tangential = dirs - np.sum(dirs * unit, axis=1, keepdims=True) * unit
+            tl = np.linalg.norm(tangential, axis=1)
+            bad = np.flatnonzero(tl <= 1e-12 * np.maximum(np.linalg.norm(dirs, axis=1), 1e-300))
+            if bad.size:
+                raise ValueError(
+                    f"directions must have a tangential part: {bad.size} direction(s) are zero or parallel "
+                    f"to the normal, first at index {bad[0]}")
+        elif self.isotropy < 1.0:
+            raise ValueError(
+                f"surface noise with isotropy {self.isotropy:g} < 1 needs directions (n, 3): a direction "
+                "field to orient the kernels; pass isotropy=1 for isotropic noise without one")
+        fp = None if footprints is None else V.as_samples("footprints", footprints, (3, 2), n)
+        values, var = self._model.surface(pts, nrm, dirs, fp, V.threads(threads), bool(return_variance))
+        return (values, var) if return_variance else values
+
+
+def _orientation(value):
+    """Return (angle, unit 3-vector) from an angle or a 3-vector."""
+    if isinstance(value, (numbers.Real, np.floating, np.integer)) and not isinstance(value, bool):
+        angle = V.real("orientation", value)
+        return angle, (math.cos(angle), math.sin(angle), 0.0)
+    arr = np.asarray(value, dtype=object)
+    if arr.shape != (3,):
+        raise ValueError(f"orientation must be an angle in radians or a 3-vector, got {value!r}")
+    try:
+        vec = np.array([float(x) for x in arr])
+    except (TypeError, ValueError):
+        raise ValueError(f"orientation must be an angle in radians or a 3-vector, got {value!r}") from None
+    norm = float(np.linalg.norm(vec))
+    if not np.all(np.isfinite(vec)) or norm == 0.0:
+        raise ValueError(f"orientation 3-vector must be finite and nonzero, got {value!r}")
+    vec = vec / norm
+    return math.atan2(vec[1], vec[0]) if (vec[0] or vec[1]) else 0.0, tuple(vec)

@@ -1,0 +1,160 @@
+// Thin nanobind layer over noisepaint/gabor.h and gabor_reference.h: arrays in, arrays out,
+// the GIL released while the kernels run, Ctrl-C honoured between chunks. Shapes and values
+// are validated in Python (noisepaint.noise.gabor); the strict array types here are the backstop.
+#include <nanobind/nanobind.h>
+#include <nanobind/ndarray.h>
+#include <nanobind/stl/optional.h>
+
+#include <atomic>
+#include <optional>
+#include <thread>
+
+#include "noisepaint/gabor.h"
+#include "noisepaint/gabor_reference.h"
+#include "noisepaint/parallel.h"
+
+namespace nb = nanobind;
+using namespace nb::literals;
+using noisepaint::gabor::Model;
+using noisepaint::gabor::Params;
+using noisepaint::gabor::Scratch;
+
+namespace {
+
+template <int... S>
+using In = nb::ndarray<const double, nb::shape<S...>, nb::c_contig, nb::device::cpu>;
+using Out = nb::ndarray<nb::numpy, float, nb::ndim<1>>;
+
+std::atomic<uint64_t> g_call{1};
+
+Out make_out(size_t n, float** data) {
+    *data = new float[n > 0 ? n : 1];
+    nb::capsule owner(*data, [](void* p) noexcept { delete[] static_cast<float*>(p); });
+    return Out(*data, {n}, owner);
+}
+
+int resolve_threads(std::optional<int> threads) {
+    if (threads && *threads > 0) return *threads;
+    const unsigned hc = std::thread::hardware_concurrency();
+    return hc > 0 ? static_cast<int>(hc) : 1;
+}
+
+// Runs fn(i, scratch, var_ptr) -> float for every sample i; returns (values, variance|None).
+template <class Fn>
+nb::tuple run(size_t n, std::optional<int> threads, bool want_var, Fn&& fn) {
+    float* values = nullptr;
+    float* var = nullptr;
+    Out out_values = make_out(n, &values);
+    Out out_var;
+    if (want_var) out_var = make_out(n, &var);
+    const uint64_t call = g_call.fetch_add(1);
+    bool finished;
+    {
+        nb::gil_scoped_release release;
+        finished = noisepaint::parallel_for(
+            n, resolve_threads(threads), 1024,
+            [&](size_t begin, size_t end, int) {
+                thread_local Scratch scratch;
+                for (size_t i = begin; i < end; ++i)
+                    values[i] = fn(i, call, scratch, var ? var + i : nullptr);
+            },
+            [] {
+                nb::gil_scoped_acquire acquire;
+                return PyErr_CheckSignals() != 0;
+            });
+    }
+    if (!finished) throw nb::python_error();
+    if (want_var) return nb::make_tuple(out_values, out_var);
+    return nb::make_tuple(out_values, nb::none());
+}
+
+}  // namespace
+
+void bind_gabor(nb::module_& m) {
+    nb::class_<Params>(m, "GaborParams", "Raw parameters of the C++ Gabor model (validated in Python).")
+        .def(nb::init<>())
+        .def_rw("frequency", &Params::frequency)
+        .def_rw("bandwidth", &Params::bandwidth)
+        .def_rw("orientation", &Params::orientation)
+        .def_rw("isotropy", &Params::isotropy)
+        .def_rw("impulses", &Params::impulses)
+        .def_rw("process", &Params::process)
+        .def_rw("seed", &Params::seed)
+        .def_rw("filter_sigma", &Params::filter_sigma)
+        .def("set_axis", [](Params& p, double x, double y, double z) {
+            p.axis[0] = x; p.axis[1] = y; p.axis[2] = z;
+        });
+
+    nb::class_<Model>(m, "GaborModel", "Derived constants and evaluation of one Gabor noise.")
+        .def(nb::init<const Params&>(), "params"_a)
+        .def_prop_ro("kernel_width", [](const Model& md) { return md.a; })
+        .def_prop_ro("radius", [](const Model& md) { return md.R; })
+        .def_prop_ro("cell_2d", [](const Model& md) { return md.g2.cell; })
+        .def_prop_ro("cell_3d", [](const Model& md) { return md.g3.cell; })
+        .def_prop_ro("density_2d", [](const Model& md) { return md.g2.density; })
+        .def_prop_ro("density_3d", [](const Model& md) { return md.g3.density; })
+        .def_prop_ro("per_cell_2d", [](const Model& md) { return md.g2.per_cell; })
+        .def_prop_ro("per_cell_3d", [](const Model& md) { return md.g3.per_cell; })
+        .def("uv",
+             [](const Model& md, In<-1, 2> uv, std::optional<In<-1, 2, 2>> jac,
+                std::optional<In<-1, 2, 2>> fp, std::optional<int> threads, bool want_var) {
+                 const double* u = uv.data();
+                 const double* J = jac ? jac->data() : nullptr;
+                 const double* F = fp ? fp->data() : nullptr;
+                 return run(uv.shape(0), threads, want_var,
+                            [&](size_t i, uint64_t call, Scratch& sc, float* v) {
+                                return noisepaint::gabor::eval_uv(md, u + 2 * i, J ? J + 4 * i : nullptr,
+                                                                  F ? F + 4 * i : nullptr, call, sc, v);
+                            });
+             },
+             "uv"_a, "jacobians"_a.none(), "footprints"_a.none(), "threads"_a.none(), "want_variance"_a)
+        .def("solid",
+             [](const Model& md, In<-1, 3> pts, std::optional<In<-1, 3, 2>> fp, std::optional<int> threads,
+                bool want_var) {
+                 const double* x = pts.data();
+                 const double* F = fp ? fp->data() : nullptr;
+                 return run(pts.shape(0), threads, want_var,
+                            [&](size_t i, uint64_t call, Scratch& sc, float* v) {
+                                return noisepaint::gabor::eval_solid(md, x + 3 * i, F ? F + 6 * i : nullptr,
+                                                                     call, sc, v);
+                            });
+             },
+             "points"_a, "footprints"_a.none(), "threads"_a.none(), "want_variance"_a)
+        .def("surface",
+             [](const Model& md, In<-1, 3> pts, In<-1, 3> nrm, std::optional<In<-1, 3>> dirs,
+                std::optional<In<-1, 3, 2>> fp, std::optional<int> threads, bool want_var) {
+                 const double* x = pts.data();
+                 const double* n = nrm.data();
+                 const double* d = dirs ? dirs->data() : nullptr;
+                 const double* F = fp ? fp->data() : nullptr;
+                 return run(pts.shape(0), threads, want_var,
+                            [&](size_t i, uint64_t call, Scratch& sc, float* v) {
+                                return noisepaint::gabor::eval_surface(md, x + 3 * i, n + 3 * i,
+                                                                       d ? d + 3 * i : nullptr,
+                                                                       F ? F + 6 * i : nullptr, call, sc, v);
+                            });
+             },
+             "points"_a, "normals"_a, "directions"_a.none(), "footprints"_a.none(), "threads"_a.none(),
+             "want_variance"_a);
+
+    m.def(
+        "reference_gabor",
+        [](nb::ndarray<const double, nb::shape<-1, -1>, nb::c_contig, nb::device::cpu> pts, double frequency,
+           double bandwidth, double orientation, bool isotropic, double impulses, uint64_t seed,
+           std::optional<int> threads) {
+            const size_t dim = pts.shape(1);
+            if (dim != 2 && dim != 3) throw nb::value_error("points must be (n, 2) or (n, 3)");
+            const auto ref = noisepaint::reference::make_reference(int(dim), frequency, bandwidth, orientation,
+                                                                   isotropic, impulses, seed);
+            const double* x = pts.data();
+            nb::tuple res = run(pts.shape(0), threads, false, [&](size_t i, uint64_t, Scratch&, float*) {
+                const double* p = x + dim * i;
+                return static_cast<float>(dim == 2 ? noisepaint::reference::reference_gabor_2d(ref, p[0], p[1])
+                                                   : noisepaint::reference::reference_gabor_3d(ref, p[0], p[1], p[2]));
+            });
+            return nb::object(res[0]);
+        },
+        "points"_a, "frequency"_a, "bandwidth"_a, "orientation"_a, "isotropic"_a, "impulses"_a = 64.0,
+        "seed"_a = 0, "threads"_a.none() = nb::none(),
+        "The plain Lagae et al. 2009 algorithm (Poisson process, 3^d cells, libm): the benchmark baseline.");
+}

@@ -1,0 +1,64 @@
+// noisepaint/fastmath.h — branch-free polynomial kernels that vectorise.
+//
+//   window_envelope(q)  exp(-q) * taper(q): the Gaussian envelope, untouched while it is above 5 %
+//                       of its peak (q < ln 20), then tapered by a half cosine to exactly zero
+//                       at 1 % (q = ln 100). C1 everywhere, so bump maps show no crease; the
+//                       taper moves the half-maximum bandwidth by < 5 % (a Hann window over the
+//                       whole support would widen it by 29 %). Relative error < 1e-6. Callers
+//                       mask q >= kQMax to zero.
+//   cos2pi(t)           cos(2 pi t) for any finite t. Absolute error < 6e-7.
+//   exp2_neg(x)         2^x for x <= 0 (clamped at -126). Relative error < 1e-7.
+//
+// Polynomial coefficients were fitted in Chebyshev form on the reduced range, then converted.
+// ------------------------------------------------------------------------------------------
+#pragma once
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+
+namespace noisepaint {
+
+constexpr double kQTaper = 2.995732273553991;  // ln 20: the taper starts at 5 % of the peak
+constexpr double kQMax = 4.605170185988092;    // ln 100: the support ends at 1 %
+constexpr float kQTaperF = 2.995732273553991f;
+constexpr float kQMaxF = 4.605170185988092f;
+
+inline float cos2pi(float t) {
+    const float y = t - std::nearbyint(t);  // y in [-1/2, 1/2]
+    const float z = y * y;
+    float r = -1.460953593e+00f;
+    r = r * z + 7.806612968e+00f;
+    r = r * z - 2.640676308e+01f;
+    r = r * z + 6.024246597e+01f;
+    r = r * z - 8.545668793e+01f;
+    r = r * z + 6.493939209e+01f;
+    r = r * z - 1.973920822e+01f;
+    r = r * z + 1.0f;
+    return r;
+}
+
+inline float exp2_neg(float x) {
+    x = x < -126.0f ? -126.0f : x;
+    const float n = std::nearbyint(x);
+    const float f = x - n;  // [-1/2, 1/2]
+    float p = 1.546531857e-04f;
+    p = p * f + 1.339528593e-03f;
+    p = p * f + 9.618040174e-03f;
+    p = p * f + 5.550340563e-02f;
+    p = p * f + 2.402265072e-01f;
+    p = p * f + 6.931471825e-01f;
+    p = p * f + 1.0f;
+    const int32_t bits = (static_cast<int32_t>(n) + 127) << 23;
+    float scale;
+    std::memcpy(&scale, &bits, sizeof scale);
+    return p * scale;
+}
+
+inline float window_envelope(float q) {
+    const float e = exp2_neg(-1.4426950408889634f * q);
+    float t = (q - kQTaperF) * (1.0f / (kQMaxF - kQTaperF));
+    t = t < 0.0f ? 0.0f : (t > 1.0f ? 1.0f : t);
+    return e * (0.5f + 0.5f * cos2pi(0.5f * t));
+}
+
+}  // namespace noisepaint

@@ -1,0 +1,908 @@
+// noisepaint/gabor.h — sparse Gabor convolution noise with exact analytic filtering.
+//
+// Offers, for one sample at a time (callers parallelise over samples):
+//   Model(Params)                    derived constants: kernel width a, support radius R,
+//                                    cell sizes, impulse densities, analytic variances
+//   eval_uv(model, uv, J, F, var)    2D noise in texture space; J (2x2, uv -> tangent frame)
+//                                    pre-distorts the kernel, F (2x2, d uv / d pixel) filters
+//   eval_solid(model, x, F, var)     3D noise; F (3x2, d x / d pixel) filters
+//   eval_surface(model, x, n, d, F, var)
+//                                    2D kernels in the tangent plane at x from a 3D impulse
+//                                    process; d is the direction field (or null: isotropic)
+// Every result is normalised by the analytic variance of the unfiltered noise (window
+// included): zero mean, unit variance; values lie within about +-5 in practice. `var`, when
+// not null, receives the fraction of that variance the filter lets through (1 unfiltered).
+// A non-finite input gives NaN; a non-finite footprint falls back to the unfiltered kernel.
+//
+// The kernel is  w * phi(q) * cos(2 pi (m . delta) + phase),  delta = x - x_i,
+// q = delta^T M delta the envelope's quadratic form, phi(q) = exp(-q) * hann(q / q_max).
+// Unfiltered, M = pi a^2 G (G = I, or J^T J in uv) and m the frequency vector. Filtering
+// multiplies the lobe's spectrum N(f; mu, Sigma_G) by the pixel filter's spectrum
+// exp(-2 pi^2 f^T Sigma_f f): with A = Sigma_G^-1 and B = 4 pi^2 Sigma_f,
+//   P = A + B,  M = 2 pi^2 P^-1,  m = P^-1 A mu,
+//   amplitude *= sqrt(det A / det P) * exp(-1/2 mu^T (A - A P^-1 A) mu).
+// This precision form needs no inverse of Sigma_f, so rank-2 footprints of 3D noise are exact.
+// ------------------------------------------------------------------------------------------
+#pragma once
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include "fastmath.h"
+#include "hash.h"
+#include "linalg.h"
+
+namespace noisepaint::gabor {
+
+constexpr double kPi = 3.141592653589793;
+
+constexpr int kLanes = 16;  // partial sums in the inner loop: one AVX-512 register of floats
+
+enum class Process : int { Stratified = 0, Poisson = 1 };
+
+struct Params {
+    double frequency = 8.0;           // F0, cycles per unit length
+    double bandwidth = 1.0;           // octaves (half maximum)
+    double orientation = 0.0;         // radians: in the uv plane / from the direction field
+    double axis[3] = {1.0, 0.0, 0.0}; // unit 3-vector: solid noise orientation
+    double isotropy = 0.0;            // 0 aligned ... 1 uniformly random
+    double impulses = 24.0;           // expected impulses inside one kernel's support
+    int process = 0;                  // Process
+    uint64_t seed = 0;
+    double filter_sigma = 0.5;        // Gaussian pixel filter std dev, in footprint units
+};
+
+struct Grid {
+    double cell = 1.0;          // cell edge length
+    int per_cell = 1;           // stratified: impulses per cell
+    double mean_per_cell = 1.0; // Poisson: expected impulses per cell
+    double density = 1.0;       // impulses per unit area (2D) or volume (3D)
+    double energy = 1.0;        // integral of phi(pi a^2 |x|^2)^2 over R^D
+    double norm = 1.0;          // 1 / standard deviation of the unfiltered noise
+};
+
+// exact phi(q) in double, for the normalising integrals
+inline double phi_exact(double q) {
+    if (q >= kQMax) return 0.0;
+    const double t = q <= kQTaper ? 0.0 : (q - kQTaper) / (kQMax - kQTaper);
+    return std::exp(-q) * (0.5 + 0.5 * std::cos(kPi * t));
+}
+
+struct Model {
+    Params p;
+    double a = 1.0;  // kernel width (1 / length)
+    double s = 1.0;  // a^2 / (2 pi): the lobe's frequency variance
+    double R5 = 1.0; // the kernel radius of Lagae et al., where the Gaussian falls to 5 %:
+                     // impulse densities are counted per disk / ball of this radius
+    double R = 1.0;  // support radius, where the tapered kernel reaches zero (1 %)
+    double ew2 = 1.0;
+    uint64_t seed_k = 0;  // seed_key(seed)
+    double perp1[3] = {0, 1, 0}, perp2[3] = {0, 0, 1};  // complete the solid axis to a frame
+    Grid g2, g3;
+
+    explicit Model(const Params& params) : p(params), seed_k(seed_key(params.seed)) {
+        const double b2 = std::pow(2.0, p.bandwidth);
+        a = p.frequency * (b2 - 1.0) / (b2 + 1.0) * std::sqrt(kPi / std::log(2.0));
+        s = a * a / (2.0 * kPi);
+        R5 = std::sqrt(kQTaper / kPi) / a;
+        R = std::sqrt(kQMax / kPi) / a;
+        ew2 = p.process == int(Process::Poisson) ? 1.0 / 3.0 : 1.0;
+        // Simpson integrals of phi^2: 2D = (1/a^2) int phi(u)^2 du; 3D, with u = t^2,
+        // = (2 / (a^3 sqrt(pi))) int 2 t^2 phi(t^2)^2 dt
+        const int n = 4000;
+        double i2 = 0.0, i3 = 0.0;
+        for (int k = 0; k <= n; ++k) {
+            const double wgt = (k == 0 || k == n) ? 1.0 : (k % 2 ? 4.0 : 2.0);
+            const double u = kQMax * k / n;
+            const double t = std::sqrt(kQMax) * k / n;
+            const double pu = phi_exact(u), pt = phi_exact(t * t);
+            i2 += wgt * pu * pu;
+            i3 += wgt * 2.0 * t * t * pt * pt;
+        }
+        i2 *= kQMax / n / 3.0;
+        i3 *= std::sqrt(kQMax) / n / 3.0;
+        g2 = make_grid(2, i2 / (a * a));
+        g3 = make_grid(3, i3 * 2.0 / (a * a * a * std::sqrt(kPi)));
+        // a frame around the solid axis
+        const double* o = p.axis;
+        double h[3] = {1, 0, 0};
+        if (std::fabs(o[0]) > 0.9) { h[0] = 0; h[1] = 1; }
+        double d = h[0] * o[0] + h[1] * o[1] + h[2] * o[2];
+        for (int k = 0; k < 3; ++k) perp1[k] = h[k] - d * o[k];
+        d = std::sqrt(perp1[0] * perp1[0] + perp1[1] * perp1[1] + perp1[2] * perp1[2]);
+        for (int k = 0; k < 3; ++k) perp1[k] /= d;
+        perp2[0] = o[1] * perp1[2] - o[2] * perp1[1];
+        perp2[1] = o[2] * perp1[0] - o[0] * perp1[2];
+        perp2[2] = o[0] * perp1[1] - o[1] * perp1[0];
+    }
+
+    Grid make_grid(int D, double energy) const {
+        Grid g;
+        const double support = D == 2 ? kPi * R5 * R5 : 4.0 / 3.0 * kPi * R5 * R5 * R5;
+        g.density = p.impulses / support;
+        if (p.process == int(Process::Poisson)) {
+            g.cell = R5;  // Lagae et al. 2009: cell = kernel radius
+            g.mean_per_cell = g.density * std::pow(R5, D);
+        } else {
+            g.per_cell = std::max(1, int(std::lround(p.impulses / 8.0)));
+            g.cell = std::pow(g.per_cell / g.density, 1.0 / D);
+        }
+        g.energy = energy;
+        g.norm = 1.0 / std::sqrt(g.density * ew2 * 0.5 * energy);
+        return g;
+    }
+};
+
+// How impulse orientations are drawn: an angle spread around the first basis vector
+// (uv, surface with a direction field) or a direction on a spherical cap (solid, and
+// isotropic surface noise whose directions are projected to the tangent plane).
+enum class Kind : int { Angle = 0, Vector = 1 };
+
+struct GenSpec {
+    Kind kind = Kind::Angle;
+    float iso = 0.0f;
+    bool need_v = false;  // per-impulse orientations are used
+    float axis[3] = {1, 0, 0}, perp1[3] = {0, 1, 0}, perp2[3] = {0, 0, 1};
+};
+
+// Per-sample evaluation set-up in D dimensions.
+template <int D>
+struct Setup {
+    double x[D];        // sample position
+    double cell;        // cell size of this level
+    int level = 0;
+    double ext[D];      // half-extent of the kernel support's bounding box
+    float M[D * D];     // envelope quadratic form
+    bool var = false;   // per-impulse frequency
+    bool project = false;
+    bool hasQ = false;
+    float n[3] = {0, 0, 1};
+    float m[D];         // constant frequency (after filtering)
+    float LE[D * 3];    // var: m_i = LE v_i
+    float QE[9];        // var: amplitude exp(-1/2 v^T QE v)
+};
+
+// Impulse generation for a batch of slots (a slot = a cell key and an index in that cell).
+// One vectorisable loop: jitter in [0, 1)^D, phase in [0, 1), weight, orientation vector.
+struct Batch {
+    std::vector<uint64_t> key;
+    std::vector<uint32_t> j;
+    std::vector<float> jit[3], w, ph, v[3];
+    size_t n = 0;
+    void resize(size_t count) {
+        if (count > key.size()) {
+            const size_t cap = std::max<size_t>(256, count + count / 2);
+            key.resize(cap);
+            j.resize(cap);
+            for (auto* vec : {&jit[0], &jit[1], &jit[2], &w, &ph, &v[0], &v[1], &v[2]}) vec->resize(cap);
+        }
+        n = count;
+    }
+};
+
+template <int D>
+inline void generate(bool poisson, const GenSpec& spec, Batch& b) {
+    const int n = static_cast<int>(b.n);
+    const uint64_t* __restrict keys = b.key.data();
+    const uint32_t* __restrict js = b.j.data();
+    float* __restrict p0 = b.jit[0].data();
+    float* __restrict p1 = b.jit[1].data();
+    float* __restrict p2 = b.jit[2].data();
+    float* __restrict w = b.w.data();
+    float* __restrict ph = b.ph.data();
+    float* __restrict v0 = b.v[0].data();
+    float* __restrict v1 = b.v[1].data();
+    float* __restrict v2 = b.v[2].data();
+#pragma omp simd
+    for (int i = 0; i < n; ++i) {
+        const uint64_t r1 = mix64(keys[i] + 0x9e3779b97f4a7c15ULL * uint64_t(js[i] + 1));
+        const uint64_t r2 = mix64(r1 ^ 0xd1b54a32d192ed03ULL);
+        p0[i] = unit_bits(r1, 21);
+        p1[i] = unit_bits(r1 >> 21, 21);
+        p2[i] = D == 3 ? unit_bits(r1 >> 42, 21) : 0.0f;
+        ph[i] = unit_bits(r2, 24);
+        w[i] = ((r2 >> 24) & 1) ? 1.0f : -1.0f;
+        v0[i] = unit_bits(r2 >> 25, 20);  // orientation uniforms, turned into vectors below
+        v1[i] = unit_bits(r2 >> 45, 19);
+        v2[i] = 0.0f;
+    }
+    if (poisson) {  // the paper's weights: uniform in [-1, 1]
+        for (int i = 0; i < n; ++i) {
+            const uint64_t r1 = mix64(keys[i] + 0x9e3779b97f4a7c15ULL * uint64_t(js[i] + 1));
+            w[i] = 2.0f * unit_bits(mix64(mix64(r1 ^ 0xd1b54a32d192ed03ULL)), 24) - 1.0f;
+        }
+    }
+    if (!spec.need_v) return;
+    const float iso = spec.iso;
+    if (spec.kind == Kind::Angle) {
+#pragma omp simd
+        for (int i = 0; i < n; ++i) {
+            const float y = iso * (2.0f * v0[i] - 1.0f) * 0.25f;
+            v0[i] = cos2pi(y);
+            v1[i] = cos2pi(y - 0.25f);
+        }
+    } else {
+        const float ax = spec.axis[0], ay = spec.axis[1], az = spec.axis[2];
+        const float bx = spec.perp1[0], by = spec.perp1[1], bz = spec.perp1[2];
+        const float cx = spec.perp2[0], cy = spec.perp2[1], cz = spec.perp2[2];
+#pragma omp simd
+        for (int i = 0; i < n; ++i) {
+            const float ct = 1.0f - iso * v0[i];
+            const float stt = std::sqrt(std::max(0.0f, 1.0f - ct * ct));
+            const float u2 = v1[i];
+            const float cp = stt * cos2pi(u2), sp = stt * cos2pi(u2 - 0.25f);
+            v0[i] = ct * ax + cp * bx + sp * cx;
+            v1[i] = ct * ay + cp * by + sp * cy;
+            v2[i] = ct * az + cp * bz + sp * cz;
+        }
+    }
+}
+
+// A per-thread, direct-mapped cache of generated cells: coherent samples (neighbouring
+// texels or pixels) revisit the same cells, and a hit costs a copy instead of hashing.
+// The gathered impulses, and so every result, are the same with or without it.
+struct CellCache {
+    static constexpr int kSlots = 1024;
+    static constexpr int kMax = 16;  // cells with more impulses bypass the cache
+    struct Entry {
+        uint64_t key = 0, call = 0;
+        int count = -1;
+        float jit[3][kMax], w[kMax], ph[kMax], v[3][kMax];
+    };
+    std::vector<Entry> entries;
+    CellCache() : entries(kSlots) {}
+};
+
+// Impulses gathered for one sample: positions relative to the home cell in cell units.
+struct Scratch {
+    std::vector<float> pos[3], w, ph, v[3];
+    struct Cell {
+        uint64_t key;
+        int count;
+        float o[3];
+        int slot;      // its place in the cache
+        bool cached;
+        size_t batch;  // first impulse in the batch, when generated now
+    };
+    std::vector<Cell> cells;
+    Batch batch;
+    CellCache cache;
+    // The cache pays on coherent samples only: it is probed for a while, and left unused
+    // while it hits too rarely (random points), then probed again.
+    uint32_t probe_left = 32, skip_left = 0, lookups = 0, hits = 0;
+    bool cache_on() const { return skip_left == 0; }
+    void cache_stats(uint32_t looked, uint32_t hit) {
+        if (skip_left > 0) {
+            if (--skip_left == 0) probe_left = 32;
+            return;
+        }
+        lookups += looked;
+        hits += hit;
+        if (--probe_left == 0) {
+            if (hits * 4 < lookups) skip_left = 256;
+            probe_left = 32;
+            lookups = hits = 0;
+        }
+    }
+    size_t n = 0;
+    // the gathering the buffers hold, so that coherent samples reuse it
+    uint64_t call = 0;
+    int64_t home[3] = {0, 0, 0};
+    int lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
+    int level = 0;
+    bool valid = false;
+
+    // room for count impulses, padded with zero-weight ones to a multiple of kLanes
+    void resize(size_t count) {
+        const size_t padded = (count + kLanes - 1) / kLanes * kLanes;
+        if (padded > w.size()) {
+            const size_t cap = std::max<size_t>(256, padded + padded / 2);
+            for (auto* vec : {&pos[0], &pos[1], &pos[2], &w, &ph, &v[0], &v[1], &v[2]}) vec->resize(cap);
+        }
+        for (size_t i = count; i < padded; ++i) {
+            pos[0][i] = pos[1][i] = pos[2][i] = 0.0f;
+            w[i] = ph[i] = v[0][i] = v[1][i] = v[2][i] = 0.0f;
+        }
+        n = padded;
+    }
+};
+
+template <int D>
+inline void gather(const Model& model, const Grid& g, const GenSpec& spec, const Setup<D>& st,
+                   uint64_t call, Scratch& sc, float* frac) {
+    int64_t home[3] = {0, 0, 0};
+    int lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
+    const double inv_cell = 1.0 / st.cell;
+    for (int k = 0; k < D; ++k) {
+        const double u = st.x[k] * inv_cell;
+        const double fl = std::floor(u);
+        home[k] = static_cast<int64_t>(fl);
+        const double f = u - fl;
+        frac[k] = static_cast<float>(f);
+        const double e = st.ext[k] * inv_cell;
+        lo[k] = static_cast<int>(std::floor(f - e));
+        hi[k] = static_cast<int>(std::floor(f + e));
+    }
+    if (sc.valid && sc.call == call && sc.level == st.level) {
+        bool same = true;
+        for (int k = 0; k < D; ++k)
+            same = same && sc.home[k] == home[k] && sc.lo[k] == lo[k] && sc.hi[k] == hi[k];
+        if (same) return;
+    }
+    sc.valid = true;
+    sc.call = call;
+    sc.level = st.level;
+    for (int k = 0; k < 3; ++k) { sc.home[k] = home[k]; sc.lo[k] = lo[k]; sc.hi[k] = hi[k]; }
+    const bool poisson = model.p.process == int(Process::Poisson);
+    const double poisson_l = poisson ? std::exp(-g.mean_per_cell) : 0.0;
+    // 1. the cells of the box, their impulse counts, and which are cached
+    sc.cells.resize(size_t(hi[0] - lo[0] + 1) * size_t(hi[1] - lo[1] + 1) * size_t(hi[2] - lo[2] + 1));
+    size_t count = 0, missing = 0, ci = 0;
+    auto& cache = sc.cache.entries;
+    const bool use_cache = sc.cache_on();
+    for (int oz = lo[2]; oz <= hi[2]; ++oz)
+        for (int oy = lo[1]; oy <= hi[1]; ++oy)
+            for (int ox = lo[0]; ox <= hi[0]; ++ox) {
+                Scratch::Cell& c = sc.cells[ci++];
+                c.key = cell_key(home[0] + ox, home[1] + oy, D == 3 ? home[2] + oz : 0, st.level, model.seed_k);
+                c.o[0] = float(ox); c.o[1] = float(oy); c.o[2] = float(oz);
+                c.slot = static_cast<int>(c.key & (CellCache::kSlots - 1));
+                c.cached = false;
+                if (use_cache) {
+                    const auto& e = cache[c.slot];
+                    c.cached = e.key == c.key && e.call == call && e.count >= 0;
+                    if (c.cached) c.count = e.count;
+                }
+                if (c.cached) {
+                } else {
+                    c.count = g.per_cell;
+                    if (poisson) {  // Knuth's product of uniforms, capped far in the tail
+                        c.count = 0;
+                        double prod = unit_double(mix64(c.key ^ 0x5851f42d4c957f2dULL));
+                        while (prod > poisson_l && c.count < 4096) {
+                            ++c.count;
+                            prod *= unit_double(mix64(c.key + 0x14057b7ef767814fULL * (c.count + 1)));
+                        }
+                    }
+                    c.batch = missing;
+                    missing += c.count;
+                }
+                count += c.count;
+            }
+    // 2. generate the cells not in the cache, in one batch
+    Batch& b = sc.batch;
+    b.resize(missing);
+    for (const auto& c : sc.cells)
+        if (!c.cached)
+            for (int j = 0; j < c.count; ++j) {
+                b.key[c.batch + j] = c.key;
+                b.j[c.batch + j] = static_cast<uint32_t>(j);
+            }
+    generate<D>(poisson, spec, b);
+    // new cells go into the cache from the batch, before anything modifies it; with cache hits
+    // in this box that waits until the hits are copied (two cells may share a cache slot)
+    const auto store_new = [&] {
+        uint32_t hit = 0;
+        for (const auto& c : sc.cells) hit += c.cached ? 1u : 0u;
+        sc.cache_stats(static_cast<uint32_t>(sc.cells.size()), hit);
+        if (!use_cache) return;
+        for (const auto& c : sc.cells) {
+            if (c.cached || c.count > CellCache::kMax) continue;
+            auto& e = cache[c.slot];
+            e.key = c.key;
+            e.call = call;
+            e.count = c.count;
+            for (int j = 0; j < c.count; ++j) {
+                for (int k = 0; k < 3; ++k) e.jit[k][j] = b.jit[k][c.batch + j];
+                e.w[j] = b.w[c.batch + j];
+                e.ph[j] = b.ph[c.batch + j];
+                for (int k = 0; k < 3; ++k) e.v[k][j] = b.v[k][c.batch + j];
+            }
+        }
+    };
+    // 3. assemble positions relative to the home cell
+    if (missing == count) {  // nothing came from the cache: the batch is in order, adopt it
+        store_new();
+        size_t at = 0;
+        for (const auto& c : sc.cells) {
+            for (int j = 0; j < c.count; ++j) {
+                b.jit[0][at + j] += c.o[0];
+                b.jit[1][at + j] += c.o[1];
+                b.jit[2][at + j] += c.o[2];
+            }
+            at += c.count;
+        }
+        const size_t padded = (count + kLanes - 1) / kLanes * kLanes;
+        b.resize(padded);
+        for (size_t i = count; i < padded; ++i) {
+            b.jit[0][i] = b.jit[1][i] = b.jit[2][i] = 0.0f;
+            b.w[i] = b.ph[i] = b.v[0][i] = b.v[1][i] = b.v[2][i] = 0.0f;
+        }
+        for (int k = 0; k < 3; ++k) {
+            sc.pos[k].swap(b.jit[k]);
+            sc.v[k].swap(b.v[k]);
+        }
+        sc.w.swap(b.w);
+        sc.ph.swap(b.ph);
+        sc.n = padded;
+        // positions now live in the scratch; give the batch back the same capacity
+        b.n = count;
+        for (int k = 0; k < 3; ++k) {
+            if (b.jit[k].size() < b.key.size()) b.jit[k].resize(b.key.size());
+            if (b.v[k].size() < b.key.size()) b.v[k].resize(b.key.size());
+        }
+        if (b.w.size() < b.key.size()) b.w.resize(b.key.size());
+        if (b.ph.size() < b.key.size()) b.ph.resize(b.key.size());
+    } else {
+        sc.resize(count);
+        size_t at = 0;
+        for (const auto& c : sc.cells) {
+            const auto& e = cache[c.slot];
+            const float* src[8];
+            if (c.cached) {
+                src[0] = e.jit[0]; src[1] = e.jit[1]; src[2] = e.jit[2]; src[3] = e.w;
+                src[4] = e.ph; src[5] = e.v[0]; src[6] = e.v[1]; src[7] = e.v[2];
+            } else {
+                for (int k = 0; k < 3; ++k) src[k] = b.jit[k].data() + c.batch;
+                src[3] = b.w.data() + c.batch;
+                src[4] = b.ph.data() + c.batch;
+                for (int k = 0; k < 3; ++k) src[5 + k] = b.v[k].data() + c.batch;
+            }
+            for (int j = 0; j < c.count; ++j) {
+                sc.pos[0][at + j] = c.o[0] + src[0][j];
+                sc.pos[1][at + j] = c.o[1] + src[1][j];
+                sc.pos[2][at + j] = c.o[2] + src[2][j];
+                sc.w[at + j] = src[3][j];
+                sc.ph[at + j] = src[4][j];
+                sc.v[0][at + j] = src[5][j];
+                sc.v[1][at + j] = src[6][j];
+                sc.v[2][at + j] = src[7][j];
+            }
+            at += c.count;
+        }
+    }
+    if (missing != count) store_new();
+}
+
+// The inner loop: sum over gathered impulses. Branch-free so that it vectorises.
+template <int D, bool Var, bool Project, bool HasQ>
+inline float accumulate(const Setup<D>& st, const Scratch& sc, const float* frac) {
+    const float cell = static_cast<float>(st.cell);
+    const float* __restrict p0 = sc.pos[0].data();
+    const float* __restrict p1 = sc.pos[1].data();
+    const float* __restrict p2 = sc.pos[2].data();
+    const float* __restrict w = sc.w.data();
+    const float* __restrict ph = sc.ph.data();
+    const float* __restrict v0 = sc.v[0].data();
+    const float* __restrict v1 = sc.v[1].data();
+    const float* __restrict v2 = sc.v[2].data();
+    const float f0 = frac[0], f1 = frac[1], f2 = D == 3 ? frac[2] : 0.0f;
+    float M[9] = {0}, m[3] = {0}, LE[9] = {0}, QE[9] = {0};
+    for (int k = 0; k < D * D; ++k) M[k] = st.M[k];
+    for (int k = 0; k < D; ++k) m[k] = st.m[k];
+    for (int k = 0; k < D * 3; ++k) LE[k] = st.LE[k];
+    for (int k = 0; k < 9; ++k) QE[k] = st.QE[k];
+    const float nx = st.n[0], ny = st.n[1], nz = st.n[2];
+    const int n = static_cast<int>(sc.n);  // a multiple of kLanes, padded with zero weights
+    // kLanes independent partial sums (one vector register), added as a fixed tree at the
+    // end: vectorised without reassociating anything, so results are reproducible
+    float lane[kLanes] = {0};
+    for (int base = 0; base < n; base += kLanes)
+#pragma omp simd
+    for (int l = 0; l < kLanes; ++l) {
+        const int i = base + l;
+        const float dx = (f0 - p0[i]) * cell;
+        const float dy = (f1 - p1[i]) * cell;
+        const float dz = D == 3 ? (f2 - p2[i]) * cell : 0.0f;
+        float q;
+        if constexpr (D == 2) {
+            q = M[0] * dx * dx + 2.0f * M[1] * dx * dy + M[3] * dy * dy;
+        } else {
+            q = M[0] * dx * dx + M[4] * dy * dy + M[8] * dz * dz +
+                2.0f * (M[1] * dx * dy + M[2] * dx * dz + M[5] * dy * dz);
+        }
+        const float inside = q < kQMaxF ? 1.0f : 0.0f;
+        const float env = window_envelope(std::min(q, kQMaxF)) * inside;
+        float amp = w[i];
+        float t;
+        if constexpr (Var) {
+            float a0 = v0[i], a1 = v1[i], a2 = v2[i];
+            if constexpr (Project) {
+                const float dn = a0 * nx + a1 * ny + a2 * nz;
+                a0 -= dn * nx; a1 -= dn * ny; a2 -= dn * nz;
+                const float inv = 1.0f / std::sqrt(std::max(a0 * a0 + a1 * a1 + a2 * a2, 1e-20f));
+                a0 *= inv; a1 *= inv; a2 *= inv;
+            }
+            const float mx = LE[0] * a0 + LE[1] * a1 + LE[2] * a2;
+            const float my = LE[3] * a0 + LE[4] * a1 + LE[5] * a2;
+            t = mx * dx + my * dy + ph[i];
+            if constexpr (D == 3) t += (LE[6] * a0 + LE[7] * a1 + LE[8] * a2) * dz;
+            if constexpr (HasQ) {
+                const float e = QE[0] * a0 * a0 + QE[4] * a1 * a1 + QE[8] * a2 * a2 +
+                                2.0f * (QE[1] * a0 * a1 + QE[2] * a0 * a2 + QE[5] * a1 * a2);
+                amp *= exp2_neg(-0.72134752044448170f * e);  // exp(-e/2)
+            }
+        } else {
+            t = m[0] * dx + m[1] * dy + ph[i];
+            if constexpr (D == 3) t += m[2] * dz;
+        }
+        lane[l] += amp * env * cos2pi(t);
+    }
+    for (int width = kLanes / 2; width > 0; width /= 2)
+        for (int l = 0; l < width; ++l) lane[l] += lane[l + width];
+    return lane[0];
+}
+
+template <int D>
+inline float accumulate_dispatch(const Setup<D>& st, const Scratch& sc, const float* frac) {
+    if (!st.var) return accumulate<D, false, false, false>(st, sc, frac);
+    if (st.project) {
+        if (st.hasQ) return accumulate<D, true, true, true>(st, sc, frac);
+        return accumulate<D, true, true, false>(st, sc, frac);
+    }
+    if (st.hasQ) return accumulate<D, true, false, true>(st, sc, frac);
+    return accumulate<D, true, false, false>(st, sc, frac);
+}
+
+// Filter algebra for one sample, in D dimensions.
+template <int D>
+struct Filter {
+    double P[D * D], Pinv[D * D], L[D * D], Q[D * D];
+    double alpha = 1.0;
+    bool filtered = false;
+};
+
+// A: inverse frequency covariance of the unfiltered lobe, SG its inverse (the covariance).
+// F: D x 2 footprint or null.
+template <int D>
+inline void make_filter(const double* A, const double* SG, const double* F, double sigma, double shrink,
+                        Filter<D>& out) {
+    for (int k = 0; k < D * D; ++k) out.P[k] = A[k];
+    out.filtered = false;
+    if (F) {
+        bool finite = true;
+        for (int k = 0; k < D * 2; ++k) finite = finite && std::isfinite(F[k]);
+        const double c = 4.0 * kPi * kPi * sigma * sigma * shrink;
+        if (finite && c > 0.0) {
+            for (int i = 0; i < D; ++i)
+                for (int j = 0; j < D; ++j)
+                    out.P[i * D + j] += c * (F[i * 2] * F[j * 2] + F[i * 2 + 1] * F[j * 2 + 1]);
+            out.filtered = true;
+        }
+    }
+    if (!out.filtered) {  // the unfiltered kernel: nothing to invert
+        for (int k = 0; k < D * D; ++k) {
+            out.Pinv[k] = SG[k];
+            out.L[k] = (k % (D + 1) == 0) ? 1.0 : 0.0;
+            out.Q[k] = 0.0;
+        }
+        out.alpha = 1.0;
+        return;
+    }
+    const double detP = inverse_sym<D>(out.P, out.Pinv);
+    double detA = 1.0 / (D == 2 ? SG[0] * SG[3] - SG[1] * SG[2]
+                                : SG[0] * (SG[4] * SG[8] - SG[5] * SG[7]) -
+                                      SG[1] * (SG[3] * SG[8] - SG[5] * SG[6]) +
+                                      SG[2] * (SG[3] * SG[7] - SG[4] * SG[6]));
+    out.alpha = std::sqrt(detA / detP);
+    mat_mul<D, D>(out.Pinv, A, out.L);
+    double AL[D * D];
+    mat_mul<D, D>(A, out.L, AL);
+    for (int k = 0; k < D * D; ++k) out.Q[k] = A[k] - AL[k];
+}
+
+// Frequency description of one sample: mu_i = F0 * E v_i, v_i from the impulse.
+template <int D>
+struct Frequency {
+    double E[D * 3];
+    bool var = false;      // per-impulse frequencies
+    bool project = false;  // normalise the projection of v_i onto the tangent plane
+    double n[3] = {0, 0, 1};
+    double v0[3] = {1, 0, 0};  // the impulse vector when all are alike
+};
+
+template <int D>
+inline double quad_form3(const double* QE, const double* v) {
+    double e = 0.0;
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) e += v[i] * QE[i * 3 + j] * v[j];
+    return e;
+}
+
+// Fraction of variance surviving the filter: alpha * E_v[exp(-mu^T Q mu)], by quadrature
+// over the orientation distribution (exact average for aligned kernels).
+template <int D>
+inline double surviving_variance(const Filter<D>& flt, const double* QE, const Frequency<D>& fr,
+                                 const GenSpec& spec) {
+    if (!flt.filtered) return 1.0;
+    if (!fr.var) return flt.alpha * std::exp(-quad_form3<D>(QE, fr.v0));
+    double acc = 0.0;
+    int count = 0;
+    if (fr.project) {  // uniform in the tangent plane: any frame will do
+        const double* nn = fr.n;
+        double t[3] = {1, 0, 0};
+        if (std::fabs(nn[0]) > 0.9) { t[0] = 0; t[1] = 1; }
+        double d = t[0] * nn[0] + t[1] * nn[1] + t[2] * nn[2];
+        for (int k = 0; k < 3; ++k) t[k] -= d * nn[k];
+        d = std::sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]);
+        for (int k = 0; k < 3; ++k) t[k] /= d;
+        const double b[3] = {nn[1] * t[2] - nn[2] * t[1], nn[2] * t[0] - nn[0] * t[2],
+                             nn[0] * t[1] - nn[1] * t[0]};
+        const int K = 32;
+        for (int k = 0; k < K; ++k) {
+            const double ang = kPi * (k + 0.5) / K;
+            const double v[3] = {std::cos(ang) * t[0] + std::sin(ang) * b[0],
+                                 std::cos(ang) * t[1] + std::sin(ang) * b[1],
+                                 std::cos(ang) * t[2] + std::sin(ang) * b[2]};
+            acc += std::exp(-quad_form3<D>(QE, v));
+            ++count;
+        }
+    } else if (spec.kind == Kind::Angle) {
+        const int K = 32;
+        for (int k = 0; k < K; ++k) {
+            const double y = spec.iso * (2.0 * (k + 0.5) / K - 1.0) * 0.25;
+            const double v[3] = {std::cos(2 * kPi * y), std::sin(2 * kPi * y), 0.0};
+            acc += std::exp(-quad_form3<D>(QE, v));
+            ++count;
+        }
+    } else {  // Fibonacci points on the cap
+        const int K = 64;
+        for (int k = 0; k < K; ++k) {
+            const double ct = 1.0 - spec.iso * (k + 0.5) / K;
+            const double stt = std::sqrt(std::max(0.0, 1.0 - ct * ct));
+            const double ph = 2.399963229728653 * k;
+            double v[3];
+            for (int c = 0; c < 3; ++c)
+                v[c] = ct * spec.axis[c] + stt * (std::cos(ph) * spec.perp1[c] + std::sin(ph) * spec.perp2[c]);
+            acc += std::exp(-quad_form3<D>(QE, v));
+            ++count;
+        }
+    }
+    return flt.alpha * acc / count;
+}
+
+// Evaluate one level: build the filtered kernel, gather impulses, sum. Returns the
+// normalised value (before the level's density normalisation `norm`).
+template <int D>
+inline float eval_level(const Model& model, const Grid& g, const GenSpec& spec, const double* x,
+                        double cell, int level, const double* A, const double* SG, const double* F,
+                        const Frequency<D>& fr, uint64_t call, Scratch& sc, float* var_out) {
+    const double sigma = model.p.filter_sigma;
+    const double F0 = model.p.frequency;
+    Setup<D> st;
+    for (int k = 0; k < D; ++k) st.x[k] = x[k];
+    st.cell = cell;
+    st.level = level;
+    Filter<D> flt;
+    double LE[D * 3], QE[9] = {0};
+    double cells = 1.0;
+    const auto prepare = [&](double shrink) {
+        make_filter<D>(A, SG, F, sigma, shrink, flt);
+        cells = 1.0;
+        for (int k = 0; k < D; ++k) {
+            st.ext[k] = std::sqrt(kQMax / (2.0 * kPi * kPi) * flt.P[k * D + k]);
+            cells *= 2.0 * st.ext[k] / cell + 1.0;
+        }
+        if (!flt.filtered) {
+            for (int k = 0; k < D * 3; ++k) LE[k] = fr.E[k];
+            return;
+        }
+        // frequency maps: m_i = F0 L E v_i, amplitude exp(-1/2 v^T (F0^2 E^T Q E) v)
+        mat_mul<D, 3>(flt.L, fr.E, LE);
+        double QEt[D * 3];
+        mat_mul<D, 3>(flt.Q, fr.E, QEt);
+        for (int i = 0; i < 3; ++i)
+            for (int j = 0; j < 3; ++j) {
+                double sacc = 0.0;
+                for (int k = 0; k < D; ++k) sacc += fr.E[k * 3 + i] * QEt[k * 3 + j];
+                QE[i * 3 + j] = F0 * F0 * sacc;
+            }
+    };
+    prepare(1.0);
+    double surviving = 1.0;
+    if (flt.filtered) {
+        surviving = surviving_variance<D>(flt, QE, fr, spec);
+        // filtered to its mean: nothing left worth summing (std < 1e-5), or a footprint so
+        // large that its support box would span too many cells while less than 1 % of the
+        // standard deviation survives
+        const double max_cells = D == 2 ? 1024.0 : 4096.0;
+        if (surviving < 1e-10 || (cells > max_cells && surviving < 1e-4)) {
+            if (var_out) *var_out = static_cast<float>(surviving);
+            return 0.0f;
+        }
+        // otherwise bound the work by shrinking the filter (under-filtering) until it fits
+        double shrink = 1.0;
+        for (int attempt = 0; attempt < 40 && cells > max_cells; ++attempt) {
+            shrink *= 0.5;
+            prepare(shrink);
+        }
+        if (shrink < 1.0) surviving = surviving_variance<D>(flt, QE, fr, spec);
+    }
+    if (var_out) *var_out = static_cast<float>(surviving);
+    for (int k = 0; k < D * D; ++k) st.M[k] = static_cast<float>(2.0 * kPi * kPi * flt.Pinv[k]);
+    double amp = flt.alpha;
+    st.var = fr.var;
+    st.project = fr.project;
+    st.hasQ = flt.filtered;
+    for (int k = 0; k < 3; ++k) st.n[k] = static_cast<float>(fr.n[k]);
+    for (int k = 0; k < D * 3; ++k) st.LE[k] = static_cast<float>(F0 * LE[k]);
+    for (int k = 0; k < 9; ++k) st.QE[k] = static_cast<float>(QE[k]);
+    if (!fr.var) {
+        for (int k = 0; k < D; ++k) {
+            double acc = 0.0;
+            for (int j = 0; j < 3; ++j) acc += LE[k * 3 + j] * fr.v0[j];
+            st.m[k] = static_cast<float>(F0 * acc);
+        }
+        if (flt.filtered) amp *= std::exp(-0.5 * quad_form3<D>(QE, fr.v0));
+    }
+    float frac[3] = {0, 0, 0};
+    gather<D>(model, g, spec, st, call, sc, frac);
+    return static_cast<float>(amp) * accumulate_dispatch<D>(st, sc, frac);
+}
+
+inline GenSpec angle_spec(const Model& m) {
+    GenSpec s;
+    s.kind = Kind::Angle;
+    s.iso = static_cast<float>(m.p.isotropy);
+    s.need_v = m.p.isotropy > 0.0;
+    return s;
+}
+
+inline GenSpec vector_spec(const Model& m, bool surface_isotropic) {
+    GenSpec s;
+    s.kind = Kind::Vector;
+    s.need_v = surface_isotropic || m.p.isotropy > 0.0;
+    if (surface_isotropic) {
+        s.iso = 1.0f;
+        s.axis[0] = 0; s.axis[1] = 0; s.axis[2] = 1;
+        s.perp1[0] = 1; s.perp1[1] = 0; s.perp1[2] = 0;
+        s.perp2[0] = 0; s.perp2[1] = 1; s.perp2[2] = 0;
+    } else {
+        s.iso = static_cast<float>(m.p.isotropy);
+        for (int k = 0; k < 3; ++k) {
+            s.axis[k] = static_cast<float>(m.p.axis[k]);
+            s.perp1[k] = static_cast<float>(m.perp1[k]);
+            s.perp2[k] = static_cast<float>(m.perp2[k]);
+        }
+    }
+    return s;
+}
+
+// --- domains -------------------------------------------------------------------------------
+
+// uv: J row-major 2x2 (d tangent_i / d uv_j) or null; F row-major 2x2 (d uv_i / d pixel_j) or null.
+inline float eval_uv(const Model& model, const double* uv, const double* J, const double* F,
+                     uint64_t call, Scratch& sc, float* var_out) {
+    if (!std::isfinite(uv[0]) || !std::isfinite(uv[1])) {
+        if (var_out) *var_out = NAN;
+        return NAN;
+    }
+    double Jm[4] = {1, 0, 0, 1};
+    if (J) {
+        for (int k = 0; k < 4; ++k) Jm[k] = J[k];
+        bool finite = true;
+        for (int k = 0; k < 4; ++k) finite = finite && std::isfinite(Jm[k]);
+        if (!finite) {
+            if (var_out) *var_out = NAN;
+            return NAN;
+        }
+    }
+    const double detJ = std::fabs(Jm[0] * Jm[3] - Jm[1] * Jm[2]);
+    const double scale2 = Jm[0] * Jm[0] + Jm[1] * Jm[1] + Jm[2] * Jm[2] + Jm[3] * Jm[3];
+    if (!(detJ > 1e-12 * scale2) || !(detJ > 1e-300)) {  // degenerate map: no surface to texture
+        if (var_out) *var_out = 0.0f;
+        return 0.0f;
+    }
+    // G = J^T J; A = (s G)^-1
+    const double G[4] = {Jm[0] * Jm[0] + Jm[2] * Jm[2], Jm[0] * Jm[1] + Jm[2] * Jm[3],
+                         Jm[0] * Jm[1] + Jm[2] * Jm[3], Jm[1] * Jm[1] + Jm[3] * Jm[3]};
+    double Ginv[4];
+    inverse_sym<2>(G, Ginv);
+    double A[4], SG[4];
+    for (int k = 0; k < 4; ++k) {
+        A[k] = Ginv[k] / model.s;
+        SG[k] = G[k] * model.s;
+    }
+    Frequency<2> fr;
+    const double c = std::cos(model.p.orientation), s = std::sin(model.p.orientation);
+    // e1 = J^T (c, s), e2 = J^T (-s, c)
+    const double e1[2] = {Jm[0] * c + Jm[2] * s, Jm[1] * c + Jm[3] * s};
+    const double e2[2] = {-Jm[0] * s + Jm[2] * c, -Jm[1] * s + Jm[3] * c};
+    fr.E[0] = e1[0]; fr.E[1] = e2[0]; fr.E[2] = 0.0;
+    fr.E[3] = e1[1]; fr.E[4] = e2[1]; fr.E[5] = 0.0;
+    fr.var = model.p.isotropy > 0.0;
+    const GenSpec spec = angle_spec(model);
+    const Grid& g = model.g2;
+    if (!J) {
+        return static_cast<float>(g.norm) *
+               eval_level<2>(model, g, spec, uv, g.cell, 0, A, SG, F, fr, call, sc, var_out);
+    }
+    // impulse density follows the area factor |det J|: blend the two levels of density 4^k
+    // around it with variance-preserving weights, continuous in J
+    const double ell = 0.5 * std::log2(detJ);
+    const double kf = std::floor(ell);
+    const int k = static_cast<int>(kf);
+    const double t = ell - kf;
+    const double wa = std::cos(0.5 * kPi * t), wb = std::sin(0.5 * kPi * t);
+    double out = 0.0;
+    const double levels[2] = {kf, kf + 1.0};
+    const double weights[2] = {wa, wb};
+    for (int l = 0; l < 2; ++l) {
+        if (weights[l] == 0.0) continue;
+        const double cell = g.cell * std::exp2(-levels[l]);
+        const double norm = g.norm * std::sqrt(detJ * std::exp2(-2.0 * levels[l]));
+        out += weights[l] * norm *
+               eval_level<2>(model, g, spec, uv, cell, k + l, A, SG, F, fr, call, sc, l == 0 ? var_out : nullptr);
+    }
+    return static_cast<float>(out);
+}
+
+inline bool finite3(const double* v) {
+    return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]);
+}
+
+// solid: F row-major 3x2 (d x_i / d pixel_j) or null.
+inline float eval_solid(const Model& model, const double* x, const double* F, uint64_t call,
+                        Scratch& sc, float* var_out) {
+    if (!finite3(x)) {
+        if (var_out) *var_out = NAN;
+        return NAN;
+    }
+    double A[9] = {0}, SG[9] = {0};
+    A[0] = A[4] = A[8] = 1.0 / model.s;
+    SG[0] = SG[4] = SG[8] = model.s;
+    Frequency<3> fr;
+    for (int k = 0; k < 9; ++k) fr.E[k] = (k % 4 == 0) ? 1.0 : 0.0;
+    fr.var = model.p.isotropy > 0.0;
+    for (int k = 0; k < 3; ++k) fr.v0[k] = model.p.axis[k];
+    const GenSpec spec = vector_spec(model, false);
+    const Grid& g = model.g3;
+    return static_cast<float>(g.norm) * eval_level<3>(model, g, spec, x, g.cell, 0, A, SG, F, fr, call, sc, var_out);
+}
+
+// surface: n a nonzero normal; d a direction (not parallel to n) or null (isotropic).
+inline float eval_surface(const Model& model, const double* x, const double* n, const double* d,
+                          const double* F, uint64_t call, Scratch& sc, float* var_out) {
+    if (!finite3(x) || !finite3(n) || (d && !finite3(d))) {
+        if (var_out) *var_out = NAN;
+        return NAN;
+    }
+    const double nl = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    const double nn[3] = {n[0] / nl, n[1] / nl, n[2] / nl};
+    double A[9] = {0}, SG[9] = {0};
+    A[0] = A[4] = A[8] = 1.0 / model.s;
+    SG[0] = SG[4] = SG[8] = model.s;
+    Frequency<3> fr;
+    for (int k = 0; k < 3; ++k) fr.n[k] = nn[k];
+    GenSpec spec;
+    if (d) {
+        const double dn = d[0] * nn[0] + d[1] * nn[1] + d[2] * nn[2];
+        double t[3] = {d[0] - dn * nn[0], d[1] - dn * nn[1], d[2] - dn * nn[2]};
+        const double tl = std::sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]);
+        if (!(tl > 0.0)) {
+            if (var_out) *var_out = NAN;
+            return NAN;
+        }
+        for (int k = 0; k < 3; ++k) t[k] /= tl;
+        const double b[3] = {nn[1] * t[2] - nn[2] * t[1], nn[2] * t[0] - nn[0] * t[2],
+                             nn[0] * t[1] - nn[1] * t[0]};
+        const double c = std::cos(model.p.orientation), s = std::sin(model.p.orientation);
+        for (int k = 0; k < 3; ++k) {
+            fr.E[k * 3 + 0] = c * t[k] + s * b[k];
+            fr.E[k * 3 + 1] = -s * t[k] + c * b[k];
+            fr.E[k * 3 + 2] = 0.0;
+        }
+        fr.var = model.p.isotropy > 0.0;
+        spec = angle_spec(model);
+    } else {
+        for (int k = 0; k < 9; ++k) fr.E[k] = (k % 4 == 0) ? 1.0 : 0.0;
+        fr.var = true;
+        fr.project = true;
+        spec = vector_spec(model, true);
+    }
+    const Grid& g = model.g3;
+    return static_cast<float>(g.norm) * eval_level<3>(model, g, spec, x, g.cell, 0, A, SG, F, fr, call, sc, var_out);
+}
+
+}  // namespace noisepaint::gabor

@@ -1,0 +1,48 @@
+// noisepaint/hash.h — counter-based random numbers for impulse processes.
+//
+//   mix64(z)                 64-bit finaliser (splitmix64 constants); a bijection on uint64
+//   seed_key(s)              the per-seed constant that cell_key takes
+//   cell_key(i, j, k, l, sk) well-mixed key of an integer cell (i, j, k), a level l and a seed key
+//   unit24(bits) / unit21()  top-quality uniforms in [0, 1) taken from bit fields of one draw
+//
+// Cells are keyed by hashing their integer coordinates, never by a Morton index: Morton seeds
+// repeat every 65 536 cells and correlate neighbours (see docs/gabor-math).
+// ------------------------------------------------------------------------------------------
+#pragma once
+#include <cstdint>
+
+namespace noisepaint {
+
+inline uint64_t mix64(uint64_t z) {
+    z ^= z >> 30;
+    z *= 0xbf58476d1ce4e5b9ULL;
+    z ^= z >> 27;
+    z *= 0x94d049bb133111ebULL;
+    z ^= z >> 31;
+    return z;
+}
+
+// One multiply-xor per coordinate and one finaliser: injective along each axis (odd
+// multipliers are bijections), other coincidences as rare as for any 64-bit hash; the
+// finaliser decorrelates neighbouring cells.
+inline uint64_t seed_key(uint64_t seed) { return mix64(seed + 0x9e3779b97f4a7c15ULL); }
+
+inline uint64_t cell_key(int64_t i, int64_t j, int64_t k, int32_t level, uint64_t seed_k) {
+    uint64_t h = static_cast<uint64_t>(i) * 0x9e3779b97f4a7c15ULL;
+    h ^= static_cast<uint64_t>(j) * 0xd1b54a32d192ed03ULL;
+    h ^= static_cast<uint64_t>(k) * 0xaef17502108ef2d9ULL;
+    h ^= static_cast<uint64_t>(static_cast<uint32_t>(level)) * 0xbf58476d1ce4e5b9ULL;
+    return mix64(h ^ seed_k);
+}
+
+// Uniform in [0, 1) from the low `bits` bits of x.
+inline float unit_bits(uint64_t x, int bits) {
+    return static_cast<float>(x & ((uint64_t(1) << bits) - 1)) *
+           (1.0f / static_cast<float>(uint64_t(1) << bits));
+}
+
+inline double unit_double(uint64_t x) {  // 53 bits, [0, 1)
+    return static_cast<double>(x >> 11) * (1.0 / 9007199254740992.0);
+}
+
+}  // namespace noisepaint
