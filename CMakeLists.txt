@@ -36,3 +36,7 @@ nanobind_add_stub(_core_stub
 
 install(TARGETS _core LIBRARY DESTINATION noisepaint)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/_core.pyi DESTINATION noisepaint)
+
+# the bundled demo meshes travel with the package (noisepaint/meshes)
+install(DIRECTORY meshes/ DESTINATION noisepaint/meshes
+  FILES_MATCHING PATTERN "*.obj" PATTERN "README.md")

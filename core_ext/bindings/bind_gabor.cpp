@@ -6,6 +6,8 @@
 #include <nanobind/stl/optional.h>
 
 #include <atomic>
+#include <memory>
+#include <vector>
 #include <optional>
 #include <thread>
 
@@ -48,15 +50,18 @@ nb::tuple run(size_t n, std::optional<int> threads, bool want_var, Fn&& fn) {
     Out out_var;
     if (want_var) out_var = make_out(n, &var);
     const uint64_t call = g_call.fetch_add(1);
+    const int workers = resolve_threads(threads);
     bool finished;
     {
         nb::gil_scoped_release release;
+        // one scratch (gathered impulses, cell cache) per worker, for this call only
+        std::vector<std::unique_ptr<Scratch>> scratch(static_cast<size_t>(workers));
         finished = noisepaint::parallel_for(
-            n, resolve_threads(threads), 1024,
-            [&](size_t begin, size_t end, int) {
-                thread_local Scratch scratch;
-                for (size_t i = begin; i < end; ++i)
-                    values[i] = fn(i, call, scratch, var ? var + i : nullptr);
+            n, workers, 1024,
+            [&](size_t begin, size_t end, int worker) {
+                auto& sc = scratch[static_cast<size_t>(worker)];
+                if (!sc) sc = std::make_unique<Scratch>();
+                for (size_t i = begin; i < end; ++i) values[i] = fn(i, call, *sc, var ? var + i : nullptr);
             },
             [] {
                 nb::gil_scoped_acquire acquire;

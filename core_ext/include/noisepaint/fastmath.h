@@ -1,11 +1,11 @@
 // noisepaint/fastmath.h — branch-free polynomial kernels that vectorise.
 //
 //   window_envelope(q)  exp(-q) * taper(q): the Gaussian envelope, untouched while it is above 5 %
-//                       of its peak (q < ln 20), then tapered by a half cosine to exactly zero
-//                       at 1 % (q = ln 100). C1 everywhere, so bump maps show no crease; the
+//                       of its peak (q < ln 20), then tapered by a cubic smoothstep to exactly
+//                       zero at 1 % (q = ln 100). C1 everywhere, so bump maps show no crease; the
 //                       taper moves the half-maximum bandwidth by < 5 % (a Hann window over the
-//                       whole support would widen it by 29 %). Relative error < 1e-6. Callers
-//                       mask q >= kQMax to zero.
+//                       whole support would widen it by 29 %, a hard cut at 5 % by 7.5 %).
+//                       Relative error < 1e-6. Callers mask q >= kQMax to zero.
 //   cos2pi(t)           cos(2 pi t) for any finite t. Absolute error < 6e-7.
 //   exp2_neg(x)         2^x for x <= 0 (clamped at -126). Relative error < 1e-7.
 //
@@ -58,7 +58,7 @@ inline float window_envelope(float q) {
     const float e = exp2_neg(-1.4426950408889634f * q);
     float t = (q - kQTaperF) * (1.0f / (kQMaxF - kQTaperF));
     t = t < 0.0f ? 0.0f : (t > 1.0f ? 1.0f : t);
-    return e * (0.5f + 0.5f * cos2pi(0.5f * t));
+    return e * (1.0f - t * t * (3.0f - 2.0f * t));  // smoothstep taper: C1 at both ends
 }
 
 }  // namespace noisepaint

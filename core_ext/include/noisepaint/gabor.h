@@ -66,7 +66,7 @@ struct Grid {
 inline double phi_exact(double q) {
     if (q >= kQMax) return 0.0;
     const double t = q <= kQTaper ? 0.0 : (q - kQTaper) / (kQMax - kQTaper);
-    return std::exp(-q) * (0.5 + 0.5 * std::cos(kPi * t));
+    return std::exp(-q) * (1.0 - t * t * (3.0 - 2.0 * t));
 }
 
 struct Model {
@@ -78,10 +78,12 @@ struct Model {
     double R = 1.0;  // support radius, where the tapered kernel reaches zero (1 %)
     double ew2 = 1.0;
     uint64_t seed_k = 0;  // seed_key(seed)
+    double cos_o = 1.0, sin_o = 0.0;  // of the orientation angle
     double perp1[3] = {0, 1, 0}, perp2[3] = {0, 0, 1};  // complete the solid axis to a frame
     Grid g2, g3;
 
-    explicit Model(const Params& params) : p(params), seed_k(seed_key(params.seed)) {
+    explicit Model(const Params& params)
+        : p(params), seed_k(seed_key(params.seed)), cos_o(std::cos(params.orientation)), sin_o(std::sin(params.orientation)) {
         const double b2 = std::pow(2.0, p.bandwidth);
         a = p.frequency * (b2 - 1.0) / (b2 + 1.0) * std::sqrt(kPi / std::log(2.0));
         s = a * a / (2.0 * kPi);
@@ -701,12 +703,15 @@ inline float eval_level(const Model& model, const Grid& g, const GenSpec& spec, 
     };
     prepare(1.0);
     double surviving = 1.0;
-    if (flt.filtered) {
+    const double max_cells = D == 2 ? 1024.0 : 4096.0;
+    // The quadrature over orientations costs dozens of exp: it decides what to do only when the
+    // footprint is very large (alpha bounds it from above), and is otherwise computed only when
+    // asked for, so that asking never changes a value.
+    if (flt.filtered && (cells > max_cells || flt.alpha < 1e-10)) {
         surviving = surviving_variance<D>(flt, QE, fr, spec);
         // filtered to its mean: nothing left worth summing (std < 1e-5), or a footprint so
         // large that its support box would span too many cells while less than 1 % of the
         // standard deviation survives
-        const double max_cells = D == 2 ? 1024.0 : 4096.0;
         if (surviving < 1e-10 || (cells > max_cells && surviving < 1e-4)) {
             if (var_out) *var_out = static_cast<float>(surviving);
             return 0.0f;
@@ -718,6 +723,8 @@ inline float eval_level(const Model& model, const Grid& g, const GenSpec& spec, 
             prepare(shrink);
         }
         if (shrink < 1.0) surviving = surviving_variance<D>(flt, QE, fr, spec);
+    } else if (flt.filtered && var_out) {
+        surviving = surviving_variance<D>(flt, QE, fr, spec);
     }
     if (var_out) *var_out = static_cast<float>(surviving);
     for (int k = 0; k < D * D; ++k) st.M[k] = static_cast<float>(2.0 * kPi * kPi * flt.Pinv[k]);
@@ -805,7 +812,7 @@ inline float eval_uv(const Model& model, const double* uv, const double* J, cons
         SG[k] = G[k] * model.s;
     }
     Frequency<2> fr;
-    const double c = std::cos(model.p.orientation), s = std::sin(model.p.orientation);
+    const double c = model.cos_o, s = model.sin_o;
     // e1 = J^T (c, s), e2 = J^T (-s, c)
     const double e1[2] = {Jm[0] * c + Jm[2] * s, Jm[1] * c + Jm[3] * s};
     const double e2[2] = {-Jm[0] * s + Jm[2] * c, -Jm[1] * s + Jm[3] * c};
@@ -887,7 +894,7 @@ inline float eval_surface(const Model& model, const double* x, const double* n, 
         for (int k = 0; k < 3; ++k) t[k] /= tl;
         const double b[3] = {nn[1] * t[2] - nn[2] * t[1], nn[2] * t[0] - nn[0] * t[2],
                              nn[0] * t[1] - nn[1] * t[0]};
-        const double c = std::cos(model.p.orientation), s = std::sin(model.p.orientation);
+        const double c = model.cos_o, s = model.sin_o;
         for (int k = 0; k < 3; ++k) {
             fr.E[k * 3 + 0] = c * t[k] + s * b[k];
             fr.E[k * 3 + 1] = -s * t[k] + c * b[k];

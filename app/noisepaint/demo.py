@@ -1,0 +1,160 @@
+"""The demo: solid versus surface Gabor noise on a bundled mesh, and 2D swatches with their
+spectra, in one picture. `noisepaint demo` runs it."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from . import analysis
+from .data import bundled_mesh
+from .io_util import atomic_path
+from .noise.gabor import GaborNoise
+
+
+def _load(path: Path, min_faces: int):
+    import trimesh
+
+    mesh = trimesh.load(path, process=False, force="mesh")
+    if len(mesh.faces) == 0:
+        raise ValueError(f"{path}: the mesh has no faces")
+    v, f = np.asarray(mesh.vertices, float), np.asarray(mesh.faces)
+    while len(f) < min_faces:  # finer vertices: per-vertex noise interpolates smoothly
+        v, f = trimesh.remesh.subdivide(v, f)
+    return trimesh.Trimesh(v, f, process=False)
+
+
+def _azimuthal(points, normals):
+    """Directions around the mesh's vertical axis (a straw-like flow); a fixed axis near it."""
+    d = np.c_[-points[:, 2], np.zeros(len(points)), points[:, 0]]
+    tangential = d - np.sum(d * normals, axis=1, keepdims=True) * normals
+    weak = np.linalg.norm(tangential, axis=1) < 1e-3
+    d[weak] = [1.0, 0.0, 0.3]
+    tangential = d - np.sum(d * normals, axis=1, keepdims=True) * normals
+    return np.where(np.linalg.norm(tangential, axis=1, keepdims=True) < 1e-6, [0.3, 0.0, 1.0], d)
+
+
+def _vertex_footprints(mesh, normals):
+    """A footprint per vertex: its tangent plane scaled by half the mean incident edge length,
+    so vertex colours are filtered to what the vertex spacing can show."""
+    edges = mesh.edges_unique
+    length = mesh.edges_unique_length
+    total = np.zeros(len(mesh.vertices))
+    count = np.zeros(len(mesh.vertices))
+    for k in (0, 1):
+        np.add.at(total, edges[:, k], length)
+        np.add.at(count, edges[:, k], 1)
+    h = 0.5 * total / np.maximum(count, 1)
+    helper = np.where(np.abs(normals[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+    t = np.cross(normals, helper)
+    t /= np.linalg.norm(t, axis=1, keepdims=True)
+    b = np.cross(normals, t)
+    return np.stack([t * h[:, None], b * h[:, None]], axis=2)
+
+
+def _render(mesh, scalars, cmap, size):
+    import pyvista as pv
+    from vtkmodules.vtkCommonCore import vtkLogger
+
+    vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_ERROR)  # no "bad X server" chatter off screen
+    faces = np.c_[np.full(len(mesh.faces), 3), mesh.faces].ravel()
+    poly = pv.PolyData(np.asarray(mesh.vertices), faces)
+    poly.point_data["noise"] = scalars
+    plotter = pv.Plotter(off_screen=True, window_size=(size, size))
+    plotter.set_background("white")
+    plotter.add_mesh(poly, scalars="noise", cmap=cmap, clim=(-2.5, 2.5), smooth_shading=True,
+                     show_scalar_bar=False, ambient=0.25, diffuse=0.8, specular=0.1)
+    lo, hi = poly.bounds[::2], poly.bounds[1::2]
+    centre = 0.5 * (np.array(lo) + np.array(hi))
+    radius = 0.5 * np.linalg.norm(np.array(hi) - np.array(lo))
+    plotter.camera.focal_point = centre
+    plotter.camera.position = centre + radius * np.array([0.0, 1.5, 2.2])
+    plotter.camera.up = (0.0, 1.0, 0.0)
+    plotter.camera.view_angle = 30.0
+    image = plotter.screenshot(return_img=True)
+    plotter.close()
+    return image
+
+
+def run_demo(out="noisepaint-demo.png", mesh="straw_hat", frequency=9.0, bandwidth=1.0, seed=0, size=480,
+             progress=True):
+    """Render the demo picture to `out` (PNG). Returns the output path.
+
+    Top row: the mesh with isotropic solid noise, isotropic surface noise, and surface noise
+    along a direction field around the vertical axis. Bottom row: anisotropic and isotropic 2D
+    noise swatches and the measured power spectrum of the first against the analytic lobes.
+    Vertex colours are filtered analytically to the vertex spacing.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from tqdm import tqdm
+
+    out = Path(out)
+    if out.suffix.lower() != ".png":
+        raise ValueError(f"the demo writes a PNG picture; got {out}")
+    path = bundled_mesh(mesh) if not Path(mesh).suffix else Path(mesh)
+    if not path.is_file():
+        raise FileNotFoundError(f"mesh file not found: {path}")
+    steps = tqdm(total=7, desc="noisepaint demo", unit="step", disable=not progress)
+    m = _load(path, 100_000)
+    normals = np.asarray(m.vertex_normals, float)
+    pts = np.asarray(m.vertices, float)
+    fp = _vertex_footprints(m, normals)
+    steps.update()
+    iso = GaborNoise(frequency=frequency, bandwidth=bandwidth, isotropy=1.0, seed=seed)
+    # orientation 90 degrees from the field: stripes run along it, like straw around the hat
+    straw = GaborNoise(frequency=frequency, bandwidth=bandwidth, orientation=math.pi / 2, isotropy=0.08, seed=seed)
+    solid = iso.solid(pts, footprints=fp)
+    surface = iso.surface(pts, normals, footprints=fp)
+    flow = straw.surface(pts, normals, _azimuthal(pts, normals), footprints=fp)
+    steps.update()
+    renders = []
+    for values in (solid, surface, flow):
+        renders.append(_render(m, values, "YlOrBr_r", size))
+        steps.update()
+    # 2D swatches and a spectrum
+    n = 256
+    ys, xs = np.mgrid[0:n, 0:n] / n
+    grid = np.c_[xs.ravel(), ys.ravel()]
+    f2 = 16.0
+    aniso2 = GaborNoise(frequency=f2, bandwidth=bandwidth, orientation=math.radians(30), seed=seed)
+    iso2 = GaborNoise(frequency=f2, bandwidth=bandwidth, isotropy=1.0, seed=seed)
+    sw_a = aniso2.uv(grid).reshape(n, n)
+    sw_i = iso2.uv(grid).reshape(n, n)
+    tiles = np.array([aniso2.uv(grid * 2.0 + [5.0 * k, 3.0 * k]).reshape(n, n) for k in range(8)])
+    fx, fy, S = analysis.power_spectrum(tiles, 2.0 / n)
+    Sa = analysis.gabor_spectrum(fx, fy, f2, bandwidth, math.radians(30))
+    steps.update()
+
+    fig, axes = plt.subplots(2, 3, figsize=(12, 8.4), dpi=100)
+    titles = ["solid noise (isotropic)", "surface noise (isotropic)", "surface noise along a direction field"]
+    for ax, img, title in zip(axes[0], renders, titles):
+        ax.imshow(img)
+        ax.set_title(title, fontsize=11)
+    axes[1, 0].imshow(sw_a, cmap="gray", vmin=-2.5, vmax=2.5, origin="lower", extent=(0, 1, 0, 1))
+    axes[1, 0].set_title(f"2D anisotropic, F0 = {f2:g}, 30°", fontsize=11)
+    axes[1, 1].imshow(sw_i, cmap="gray", vmin=-2.5, vmax=2.5, origin="lower", extent=(0, 1, 0, 1))
+    axes[1, 1].set_title("2D isotropic", fontsize=11)
+    lim = 2.2 * f2
+    keep_x, keep_y = np.abs(fx) <= lim, np.abs(fy) <= lim
+    axes[1, 2].imshow(np.log10(S[np.ix_(keep_y, keep_x)] + 1e-6), cmap="magma", origin="lower",
+                      extent=(fx[keep_x][0], fx[keep_x][-1], fy[keep_y][0], fy[keep_y][-1]), vmin=-4)
+    axes[1, 2].contour(fx[keep_x], fy[keep_y], Sa[np.ix_(keep_y, keep_x)],
+                       levels=[0.5 * Sa.max()], colors="cyan", linewidths=1.0)
+    axes[1, 2].set_title("measured spectrum, analytic half-max (cyan)", fontsize=11)
+    axes[1, 2].set_xlabel("cycles / unit")
+    for ax in axes.ravel()[:5]:
+        ax.set_xticks([])
+        ax.set_yticks([])
+    fig.suptitle(f"noisepaint — Gabor noise on {path.stem}: F0 = {frequency:g} cycles/unit, "
+                 f"{bandwidth:g} octave, filtered per vertex", fontsize=13)
+    fig.tight_layout()
+    with atomic_path(out) as tmp:
+        fig.savefig(tmp, format="png")
+    plt.close(fig)
+    steps.update()
+    steps.close()
+    return out

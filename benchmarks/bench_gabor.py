@@ -1,0 +1,127 @@
+"""Throughput of Gabor noise evaluation, against the paper's algorithm measured in the same run.
+
+    python benchmarks/bench_gabor.py [--size 1024] [--random 200000] [--isotropy 0 1] [--repeat 3]
+
+For uv, solid and surface noise, unfiltered and filtered, on 1 and 2 threads, for a coherent
+size x size grid (a texture-like sweep; 32 samples per period) and for random points, it prints
+samples/s and three ratios measured here and now (these machines are shared and noisy; an
+absolute rate alone means little):
+
+  vs base   ours on 1 thread / the straightforward scalar implementation of Lagae et al. 2009
+            (Poisson process, 64 impulses per kernel, per-cell LCG, libm, 3^d cells; 2D for uv,
+            3D for solid and surface), compiled into the same module
+  filter    filtered time / unfiltered time (same samples, 1 thread)
+  2 thr     2-thread rate / 1-thread rate
+
+It also prints the amplitude statistics of both on the random points (equal or better quality
+is the condition for a fair speed comparison). The best of --repeat runs is kept.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+
+import numpy as np
+
+import noisepaint as nzp
+from noisepaint import _core, analysis
+
+F0 = 32.0
+
+
+def best_time(fn, repeat):
+    best = float("inf")
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t)
+    return best
+
+
+def sample_sets(size, n_random, rng):
+    ys, xs = np.mgrid[0:size, 0:size]
+    grid2 = np.c_[(xs.ravel() + 0.5) / size, (ys.ravel() + 0.5) / size]
+    spacing = 1.0 / size
+    rand2 = rng.random((n_random, 2)) * 64.0
+    sets = {}
+    for name, p2 in (("grid", grid2), ("random", rand2)):
+        n = len(p2)
+        p3 = np.c_[p2, np.full(n, 0.37)]
+        if name == "random":
+            p3[:, 2] = rng.random(n) * 64.0
+        # footprints: one texel/pixel of the grid's spacing (random: 0.5-2x, random shape)
+        if name == "grid":
+            f2 = np.tile(np.eye(2) * spacing, (n, 1, 1))
+        else:
+            f2 = rng.normal(0.0, spacing, (n, 2, 2))
+        f3 = np.concatenate([f2, np.zeros((n, 1, 2))], axis=1)
+        sets[name] = dict(p2=p2, p3=p3, f2=f2, f3=f3, normals=np.tile([0.0, 0.0, 1.0], (n, 1)),
+                          dirs=np.tile([1.0, 0.3, 0.0], (n, 1)))
+    return sets
+
+
+def run(args):
+    rng = np.random.default_rng(0)
+    sets = sample_sets(args.size, args.random, rng)
+    print(f"# noisepaint bench_gabor  F0={F0:g} bandwidth=1  grid {args.size}^2 over [0,1]^2, "
+          f"{args.random} random points  ({platform.processor() or platform.machine()}, {os.cpu_count()} cores)")
+    # the baseline, one thread, on a subset (it is slow)
+    base = {}
+    for name, s in sets.items():
+        k = min(len(s["p2"]), args.baseline_samples)
+        for dim, key in ((2, "p2"), (3, "p3")):
+            pts = np.ascontiguousarray(s[key][:k])
+            for iso in args.isotropy:
+                t = best_time(lambda: _core.reference_gabor(pts, F0, 1.0, 0.0, bool(iso), 64.0, 0, 1), args.repeat)
+                base[(name, dim, iso)] = k / t
+    print(f"{'domain':8s} {'iso':>3s} {'set':6s} {'mode':10s} {'1 thr':>10s} {'2 thr':>10s} "
+          f"{'base':>10s} {'vs base':>8s} {'filter':>7s} {'2 thr':>6s}")
+    for iso in args.isotropy:
+        noise = nzp.GaborNoise(frequency=F0, isotropy=float(iso))
+        for domain in ("uv", "solid", "surface"):
+            for name, s in sets.items():
+                n = len(s["p2"])
+                dirs = None if iso == 1 else s["dirs"]
+                calls = {
+                    "uv": lambda fp, t: noise.uv(s["p2"], footprints=s["f2"] if fp else None, threads=t),
+                    "solid": lambda fp, t: noise.solid(s["p3"], footprints=s["f3"] if fp else None, threads=t),
+                    "surface": lambda fp, t: noise.surface(s["p3"], s["normals"], dirs,
+                                                           footprints=s["f3"] if fp else None, threads=t),
+                }
+                fn = calls[domain]
+                times = {}
+                for fp in (False, True):
+                    for t in (1, 2):
+                        times[(fp, t)] = best_time(lambda: fn(fp, t), args.repeat)
+                b = base[(name, 2 if domain == "uv" else 3, iso)]
+                for fp in (False, True):
+                    r1, r2 = n / times[(fp, 1)], n / times[(fp, 2)]
+                    print(f"{domain:8s} {iso:3g} {name:6s} {'filtered' if fp else 'unfiltered':10s} "
+                          f"{r1 / 1e6:8.2f} M {r2 / 1e6:8.2f} M {b / 1e6:8.3f} M {r1 / b:8.1f} "
+                          f"{times[(True, 1)] / times[(False, 1)]:7.2f} {r2 / r1:6.2f}")
+    # quality on random points: ours (default impulses) against the baseline
+    p2 = sets["random"]["p2"]
+    print("\n# amplitude statistics on the random points (uv)")
+    for iso in args.isotropy:
+        ours = analysis.amplitude_stats(nzp.GaborNoise(frequency=F0, isotropy=float(iso)).uv(p2))
+        ref = analysis.amplitude_stats(_core.reference_gabor(p2, F0, 1.0, 0.0, bool(iso), 64.0, 0, None))
+        for label, st in (("ours (24, stratified)", ours), ("baseline (64, Poisson)", ref)):
+            print(f"iso {iso:g}  {label:24s} skew {st['skewness']:+.4f}  excess kurtosis "
+                  f"{st['excess_kurtosis']:+.4f}  KS {st['ks']:.4f}")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--size", type=int, default=1024, help="coherent grid is size x size (default 1024)")
+    ap.add_argument("--random", type=int, default=200_000, help="random points (default 200000)")
+    ap.add_argument("--baseline-samples", type=int, default=100_000,
+                    help="samples timed for the slow baseline (default 100000)")
+    ap.add_argument("--isotropy", type=float, nargs="+", default=[0.0, 1.0], help="isotropy values (default 0 1)")
+    ap.add_argument("--repeat", type=int, default=3, help="runs per measurement, best kept (default 3)")
+    run(ap.parse_args())
+
+
+if __name__ == "__main__":
+    main()
