@@ -29,6 +29,10 @@
 #include <cstdint>
 #include <vector>
 
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
+
 #include "fastmath.h"
 #include "hash.h"
 #include "linalg.h"
@@ -163,13 +167,14 @@ struct Setup {
     float m[D];         // constant frequency (after filtering)
     float LE[D * 3];    // var: m_i = LE v_i
     float QE[9];        // var: amplitude exp(-1/2 v^T QE v)
+    GenSpec spec;       // how impulse orientations are drawn
 };
 
 // Impulse generation for a batch of slots (a slot = a cell key and an index in that cell).
 // One vectorisable loop: jitter in [0, 1)^D, phase in [0, 1), weight, orientation vector.
 struct Batch {
-    std::vector<uint64_t> key;
-    std::vector<uint32_t> j;
+    std::vector<uint32_t> key;  // the cell's 32-bit key
+    std::vector<uint32_t> j;    // the impulse's index in its cell
     std::vector<float> jit[3], w, ph, v[3];
     size_t n = 0;
     void resize(size_t count) {
@@ -184,9 +189,9 @@ struct Batch {
 };
 
 template <int D>
-inline void generate(bool poisson, const GenSpec& spec, Batch& b) {
+inline void generate(bool poisson, Batch& b) {
     const int n = static_cast<int>(b.n);
-    const uint64_t* __restrict keys = b.key.data();
+    const uint32_t* __restrict keys = b.key.data();
     const uint32_t* __restrict js = b.j.data();
     float* __restrict p0 = b.jit[0].data();
     float* __restrict p1 = b.jit[1].data();
@@ -196,47 +201,27 @@ inline void generate(bool poisson, const GenSpec& spec, Batch& b) {
     float* __restrict v0 = b.v[0].data();
     float* __restrict v1 = b.v[1].data();
     float* __restrict v2 = b.v[2].data();
+    // three 32-bit draws per impulse: jitter 16 bits per axis, phase 16 bits, sign 1 bit,
+    // two orientation uniforms of 15 and 16 bits
 #pragma omp simd
     for (int i = 0; i < n; ++i) {
-        const uint64_t r1 = mix64(keys[i] + 0x9e3779b97f4a7c15ULL * uint64_t(js[i] + 1));
-        const uint64_t r2 = mix64(r1 ^ 0xd1b54a32d192ed03ULL);
-        p0[i] = unit_bits(r1, 21);
-        p1[i] = unit_bits(r1 >> 21, 21);
-        p2[i] = D == 3 ? unit_bits(r1 >> 42, 21) : 0.0f;
-        ph[i] = unit_bits(r2, 24);
-        w[i] = ((r2 >> 24) & 1) ? 1.0f : -1.0f;
-        v0[i] = unit_bits(r2 >> 25, 20);  // orientation uniforms, turned into vectors below
-        v1[i] = unit_bits(r2 >> 45, 19);
+        const uint32_t r1 = hash32(keys[i] + 0x9e3779b9U * (js[i] + 1U));
+        const uint32_t r2 = hash32(r1 ^ 0x85ebca6bU);
+        const uint32_t r3 = hash32(r2 + 0xc2b2ae35U);
+        p0[i] = unit_bits(r1, 16);
+        p1[i] = unit_bits(r1 >> 16, 16);
+        p2[i] = D == 3 ? unit_bits(r2, 16) : 0.0f;
+        ph[i] = unit_bits(r2 >> 16, 16);
+        w[i] = (r3 & 1U) ? 1.0f : -1.0f;
+        v0[i] = unit_bits(r3 >> 1, 15);  // orientation uniforms: turned into a direction only
+        v1[i] = unit_bits(r3 >> 16, 16); // for impulses inside the support (see accumulate)
         v2[i] = 0.0f;
     }
     if (poisson) {  // the paper's weights: uniform in [-1, 1]
-        for (int i = 0; i < n; ++i) {
-            const uint64_t r1 = mix64(keys[i] + 0x9e3779b97f4a7c15ULL * uint64_t(js[i] + 1));
-            w[i] = 2.0f * unit_bits(mix64(mix64(r1 ^ 0xd1b54a32d192ed03ULL)), 24) - 1.0f;
-        }
-    }
-    if (!spec.need_v) return;
-    const float iso = spec.iso;
-    if (spec.kind == Kind::Angle) {
 #pragma omp simd
         for (int i = 0; i < n; ++i) {
-            const float y = iso * (2.0f * v0[i] - 1.0f) * 0.25f;
-            v0[i] = cos2pi(y);
-            v1[i] = cos2pi(y - 0.25f);
-        }
-    } else {
-        const float ax = spec.axis[0], ay = spec.axis[1], az = spec.axis[2];
-        const float bx = spec.perp1[0], by = spec.perp1[1], bz = spec.perp1[2];
-        const float cx = spec.perp2[0], cy = spec.perp2[1], cz = spec.perp2[2];
-#pragma omp simd
-        for (int i = 0; i < n; ++i) {
-            const float ct = 1.0f - iso * v0[i];
-            const float stt = std::sqrt(std::max(0.0f, 1.0f - ct * ct));
-            const float u2 = v1[i];
-            const float cp = stt * cos2pi(u2), sp = stt * cos2pi(u2 - 0.25f);
-            v0[i] = ct * ax + cp * bx + sp * cx;
-            v1[i] = ct * ay + cp * by + sp * cy;
-            v2[i] = ct * az + cp * bz + sp * cz;
+            const uint32_t r4 = hash32(keys[i] ^ (0x27d4eb2fU * (js[i] + 1U)));
+            w[i] = 2.0f * unit_bits(r4, 24) - 1.0f;
         }
     }
 }
@@ -248,8 +233,7 @@ struct CellCache {
     static constexpr int kSlots = 1024;
     static constexpr int kMax = 16;  // cells with more impulses bypass the cache
     struct Entry {
-        uint64_t key = 0, call = 0;
-        int count = -1;
+        uint64_t tag = 0, call = 0;  // call 0 is never used: an empty entry never hits
         float jit[3][kMax], w[kMax], ph[kMax], v[3][kMax];
     };
     std::vector<Entry> entries;
@@ -259,31 +243,38 @@ struct CellCache {
 // Impulses gathered for one sample: positions relative to the home cell in cell units.
 struct Scratch {
     std::vector<float> pos[3], w, ph, v[3];
-    struct Cell {
-        uint64_t key;
-        int count;
-        float o[3];
-        int slot;      // its place in the cache
-        bool cached;
-        size_t batch;  // first impulse in the batch, when generated now
-    };
-    std::vector<Cell> cells;
+    // the cells of the current box, structure of arrays
+    struct Cells {
+        std::vector<uint64_t> tag;   // identity (cell_key)
+        std::vector<uint32_t> key;   // its hash: the seed of the cell's impulses
+        std::vector<float> o[3];     // offset from the home cell, in cells
+        std::vector<int> count, slot, batch;
+        std::vector<uint8_t> cached;
+        std::vector<uint64_t> axis[3];  // per-axis terms of the tag
+        void resize(size_t n) {
+            if (tag.size() >= n) return;
+            const size_t cap = n + n / 2;
+            tag.resize(cap); key.resize(cap); count.resize(cap); slot.resize(cap); batch.resize(cap);
+            cached.resize(cap);
+            for (auto& v : o) v.resize(cap);
+        }
+    } cells;
     Batch batch;
     CellCache cache;
     // The cache pays on coherent samples only: it is probed for a while, and left unused
     // while it hits too rarely (random points), then probed again.
-    uint32_t probe_left = 32, skip_left = 0, lookups = 0, hits = 0;
+    uint32_t probe_left = 8, skip_left = 0, lookups = 0, hits = 0;
     bool cache_on() const { return skip_left == 0; }
     void cache_stats(uint32_t looked, uint32_t hit) {
         if (skip_left > 0) {
-            if (--skip_left == 0) probe_left = 32;
+            if (--skip_left == 0) probe_left = 8;
             return;
         }
         lookups += looked;
         hits += hit;
         if (--probe_left == 0) {
-            if (hits * 4 < lookups) skip_left = 256;
-            probe_left = 32;
+            if (hits * 4 < lookups) skip_left = 512;
+            probe_left = 8;
             lookups = hits = 0;
         }
     }
@@ -295,6 +286,14 @@ struct Scratch {
     int level = 0;
     bool valid = false;
 
+    // the impulses inside the support, packed for the second pass of the inner loop
+    std::vector<float> in_d[3], in_q, in_w, in_ph, in_v[2];
+    void reserve_inside(size_t count) {
+        if (in_q.size() >= count) return;
+        const size_t cap = count + count / 2;
+        for (auto* vec : {&in_d[0], &in_d[1], &in_d[2], &in_q, &in_w, &in_ph, &in_v[0], &in_v[1]})
+            vec->resize(cap);
+    }
     // room for count impulses, padded with zero-weight ones to a multiple of kLanes
     void resize(size_t count) {
         const size_t padded = (count + kLanes - 1) / kLanes * kLanes;
@@ -310,9 +309,12 @@ struct Scratch {
     }
 };
 
+// Gather the impulses of every cell that the sample's support box touches, positions relative
+// to the home cell. Impulse j of cell c goes to slot j * cells + c (stratified), whatever the
+// path: generated now, or copied from the cell cache, so the sum never depends on the path.
 template <int D>
-inline void gather(const Model& model, const Grid& g, const GenSpec& spec, const Setup<D>& st,
-                   uint64_t call, Scratch& sc, float* frac) {
+inline void gather(const Model& model, const Grid& g, const Setup<D>& st, uint64_t call, Scratch& sc,
+                   float* frac) {
     int64_t home[3] = {0, 0, 0};
     int lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
     const double inv_cell = 1.0 / st.cell;
@@ -336,200 +338,362 @@ inline void gather(const Model& model, const Grid& g, const GenSpec& spec, const
     sc.call = call;
     sc.level = st.level;
     for (int k = 0; k < 3; ++k) { sc.home[k] = home[k]; sc.lo[k] = lo[k]; sc.hi[k] = hi[k]; }
-    const bool poisson = model.p.process == int(Process::Poisson);
-    const double poisson_l = poisson ? std::exp(-g.mean_per_cell) : 0.0;
-    // 1. the cells of the box, their impulse counts, and which are cached
-    sc.cells.resize(size_t(hi[0] - lo[0] + 1) * size_t(hi[1] - lo[1] + 1) * size_t(hi[2] - lo[2] + 1));
-    size_t count = 0, missing = 0, ci = 0;
-    auto& cache = sc.cache.entries;
-    const bool use_cache = sc.cache_on();
-    for (int oz = lo[2]; oz <= hi[2]; ++oz)
-        for (int oy = lo[1]; oy <= hi[1]; ++oy)
-            for (int ox = lo[0]; ox <= hi[0]; ++ox) {
-                Scratch::Cell& c = sc.cells[ci++];
-                c.key = cell_key(home[0] + ox, home[1] + oy, D == 3 ? home[2] + oz : 0, st.level, model.seed_k);
-                c.o[0] = float(ox); c.o[1] = float(oy); c.o[2] = float(oz);
-                c.slot = static_cast<int>(c.key & (CellCache::kSlots - 1));
-                c.cached = false;
-                if (use_cache) {
-                    const auto& e = cache[c.slot];
-                    c.cached = e.key == c.key && e.call == call && e.count >= 0;
-                    if (c.cached) c.count = e.count;
-                }
-                if (c.cached) {
-                } else {
-                    c.count = g.per_cell;
-                    if (poisson) {  // Knuth's product of uniforms, capped far in the tail
-                        c.count = 0;
-                        double prod = unit_double(mix64(c.key ^ 0x5851f42d4c957f2dULL));
-                        while (prod > poisson_l && c.count < 4096) {
-                            ++c.count;
-                            prod *= unit_double(mix64(c.key + 0x14057b7ef767814fULL * (c.count + 1)));
-                        }
-                    }
-                    c.batch = missing;
-                    missing += c.count;
-                }
-                count += c.count;
+
+    // 1. the cells: tags from per-axis terms (one multiply per row, not per cell), then keys
+    auto& C = sc.cells;
+    const int n0 = hi[0] - lo[0] + 1, n1 = hi[1] - lo[1] + 1, n2 = hi[2] - lo[2] + 1;
+    const int nc = n0 * n1 * n2;
+    C.resize(static_cast<size_t>(nc));
+    const uint64_t mult[3] = {0x9e3779b97f4a7c15ULL, 0xd1b54a32d192ed03ULL, 0xaef17502108ef2d9ULL};
+    const int n_axis[3] = {n0, n1, n2};
+    for (int k = 0; k < 3; ++k) {
+        C.axis[k].resize(static_cast<size_t>(n_axis[k]));
+        for (int i = 0; i < n_axis[k]; ++i)
+            C.axis[k][i] = static_cast<uint64_t>(D == 3 || k < 2 ? home[k] + lo[k] + i : 0) * mult[k];
+    }
+    const uint64_t base = static_cast<uint64_t>(static_cast<uint32_t>(st.level)) * 0xbf58476d1ce4e5b9ULL ^ model.seed_k;
+    for (int i2 = 0, c = 0; i2 < n2; ++i2)
+        for (int i1 = 0; i1 < n1; ++i1) {
+            const uint64_t row = C.axis[2][i2] ^ C.axis[1][i1] ^ base;
+            for (int i0 = 0; i0 < n0; ++i0, ++c) {
+                C.tag[c] = C.axis[0][i0] ^ row;
+                C.o[0][c] = float(lo[0] + i0);
+                C.o[1][c] = float(lo[1] + i1);
+                C.o[2][c] = float(lo[2] + i2);
             }
-    // 2. generate the cells not in the cache, in one batch
+        }
+    {
+        const uint64_t* __restrict tag = C.tag.data();
+        uint32_t* __restrict key = C.key.data();
+#pragma omp simd
+        for (int c = 0; c < nc; ++c) key[c] = fold32(tag[c]);
+    }
     Batch& b = sc.batch;
-    b.resize(missing);
-    for (const auto& c : sc.cells)
-        if (!c.cached)
-            for (int j = 0; j < c.count; ++j) {
-                b.key[c.batch + j] = c.key;
-                b.j[c.batch + j] = static_cast<uint32_t>(j);
+    const bool poisson = model.p.process == int(Process::Poisson);
+    if (poisson) {
+        // the paper's process: a Poisson count per cell (Knuth's product of uniforms, capped
+        // far in the tail), impulses cell by cell; no cache
+        const double limit = std::exp(-g.mean_per_cell);
+        size_t count = 0;
+        for (int c = 0; c < nc; ++c) {
+            int cnt = 0;
+            double prod = unit_double(mix64(C.tag[c] ^ 0x5851f42d4c957f2dULL));
+            while (prod > limit && cnt < 4096) {
+                ++cnt;
+                prod *= unit_double(mix64(C.tag[c] + 0x14057b7ef767814fULL * (cnt + 1)));
             }
-    generate<D>(poisson, spec, b);
-    // new cells go into the cache from the batch, before anything modifies it; with cache hits
-    // in this box that waits until the hits are copied (two cells may share a cache slot)
-    const auto store_new = [&] {
-        uint32_t hit = 0;
-        for (const auto& c : sc.cells) hit += c.cached ? 1u : 0u;
-        sc.cache_stats(static_cast<uint32_t>(sc.cells.size()), hit);
-        if (!use_cache) return;
-        for (const auto& c : sc.cells) {
-            if (c.cached || c.count > CellCache::kMax) continue;
-            auto& e = cache[c.slot];
-            e.key = c.key;
-            e.call = call;
-            e.count = c.count;
-            for (int j = 0; j < c.count; ++j) {
-                for (int k = 0; k < 3; ++k) e.jit[k][j] = b.jit[k][c.batch + j];
-                e.w[j] = b.w[c.batch + j];
-                e.ph[j] = b.ph[c.batch + j];
-                for (int k = 0; k < 3; ++k) e.v[k][j] = b.v[k][c.batch + j];
+            C.count[c] = cnt;
+            count += cnt;
+        }
+        b.resize(count);
+        for (int c = 0, at = 0; c < nc; ++c)
+            for (int j = 0; j < C.count[c]; ++j, ++at) {
+                b.key[at] = C.key[c];
+                b.j[at] = static_cast<uint32_t>(j);
             }
-        }
-    };
-    // 3. assemble positions relative to the home cell
-    if (missing == count) {  // nothing came from the cache: the batch is in order, adopt it
-        store_new();
-        size_t at = 0;
-        for (const auto& c : sc.cells) {
-            for (int j = 0; j < c.count; ++j) {
-                b.jit[0][at + j] += c.o[0];
-                b.jit[1][at + j] += c.o[1];
-                b.jit[2][at + j] += c.o[2];
-            }
-            at += c.count;
-        }
-        const size_t padded = (count + kLanes - 1) / kLanes * kLanes;
-        b.resize(padded);
-        for (size_t i = count; i < padded; ++i) {
-            b.jit[0][i] = b.jit[1][i] = b.jit[2][i] = 0.0f;
-            b.w[i] = b.ph[i] = b.v[0][i] = b.v[1][i] = b.v[2][i] = 0.0f;
-        }
-        for (int k = 0; k < 3; ++k) {
-            sc.pos[k].swap(b.jit[k]);
-            sc.v[k].swap(b.v[k]);
-        }
-        sc.w.swap(b.w);
-        sc.ph.swap(b.ph);
-        sc.n = padded;
-        // positions now live in the scratch; give the batch back the same capacity
-        b.n = count;
-        for (int k = 0; k < 3; ++k) {
-            if (b.jit[k].size() < b.key.size()) b.jit[k].resize(b.key.size());
-            if (b.v[k].size() < b.key.size()) b.v[k].resize(b.key.size());
-        }
-        if (b.w.size() < b.key.size()) b.w.resize(b.key.size());
-        if (b.ph.size() < b.key.size()) b.ph.resize(b.key.size());
-    } else {
+        generate<D>(true, b);
         sc.resize(count);
-        size_t at = 0;
-        for (const auto& c : sc.cells) {
-            const auto& e = cache[c.slot];
-            const float* src[8];
-            if (c.cached) {
-                src[0] = e.jit[0]; src[1] = e.jit[1]; src[2] = e.jit[2]; src[3] = e.w;
-                src[4] = e.ph; src[5] = e.v[0]; src[6] = e.v[1]; src[7] = e.v[2];
-            } else {
-                for (int k = 0; k < 3; ++k) src[k] = b.jit[k].data() + c.batch;
-                src[3] = b.w.data() + c.batch;
-                src[4] = b.ph.data() + c.batch;
-                for (int k = 0; k < 3; ++k) src[5 + k] = b.v[k].data() + c.batch;
+        for (int c = 0, at = 0; c < nc; ++c)
+            for (int j = 0; j < C.count[c]; ++j, ++at) {
+                for (int k = 0; k < 3; ++k) {
+                    sc.pos[k][at] = C.o[k][c] + b.jit[k][at];
+                    sc.v[k][at] = b.v[k][at];
+                }
+                sc.w[at] = b.w[at];
+                sc.ph[at] = b.ph[at];
             }
-            for (int j = 0; j < c.count; ++j) {
-                sc.pos[0][at + j] = c.o[0] + src[0][j];
-                sc.pos[1][at + j] = c.o[1] + src[1][j];
-                sc.pos[2][at + j] = c.o[2] + src[2][j];
-                sc.w[at + j] = src[3][j];
-                sc.ph[at + j] = src[4][j];
-                sc.v[0][at + j] = src[5][j];
-                sc.v[1][at + j] = src[6][j];
-                sc.v[2][at + j] = src[7][j];
+        return;
+    }
+    const int pc = g.per_cell;
+    const size_t count = static_cast<size_t>(nc) * pc;
+    sc.resize(count);
+    const bool use_cache = sc.cache_on() && pc <= CellCache::kMax;
+    if (!use_cache) {
+        // 2a. generate every cell now, straight into slot order
+        b.resize(count);
+        for (int j = 0; j < pc; ++j) {
+            uint32_t* __restrict bk = b.key.data() + static_cast<size_t>(j) * nc;
+            uint32_t* __restrict bj = b.j.data() + static_cast<size_t>(j) * nc;
+            const uint32_t* __restrict key = C.key.data();
+#pragma omp simd
+            for (int c = 0; c < nc; ++c) {
+                bk[c] = key[c];
+                bj[c] = static_cast<uint32_t>(j);
             }
-            at += c.count;
+        }
+        generate<D>(false, b);
+        for (int j = 0; j < pc; ++j) {
+            const size_t off = static_cast<size_t>(j) * nc;
+            for (int k = 0; k < 3; ++k) {
+                float* __restrict dst = sc.pos[k].data() + off;
+                const float* __restrict jit = b.jit[k].data() + off;
+                const float* __restrict o = C.o[k].data();
+#pragma omp simd
+                for (int c = 0; c < nc; ++c) dst[c] = o[c] + jit[c];
+            }
+        }
+        std::copy_n(b.w.begin(), count, sc.w.begin());
+        std::copy_n(b.ph.begin(), count, sc.ph.begin());
+        for (int k = 0; k < 3; ++k) std::copy_n(b.v[k].begin(), count, sc.v[k].begin());
+        sc.cache_stats(static_cast<uint32_t>(nc), 0);
+        return;
+    }
+    // 2b. look the cells up; generate the missing ones, cell by cell, in one batch
+    auto& cache = sc.cache.entries;
+    int missing = 0, hits = 0;
+    for (int c = 0; c < nc; ++c) {
+        C.slot[c] = static_cast<int>(C.key[c] & (CellCache::kSlots - 1));
+        const auto& e = cache[C.slot[c]];
+        C.cached[c] = e.tag == C.tag[c] && e.call == call;
+        if (C.cached[c]) {
+            ++hits;
+        } else {
+            C.batch[c] = missing;
+            missing += pc;
         }
     }
-    if (missing != count) store_new();
+    b.resize(static_cast<size_t>(missing));
+    for (int c = 0; c < nc; ++c)
+        if (!C.cached[c])
+            for (int j = 0; j < pc; ++j) {
+                b.key[C.batch[c] + j] = C.key[c];
+                b.j[C.batch[c] + j] = static_cast<uint32_t>(j);
+            }
+    generate<D>(false, b);
+    // 3. assemble in slot order (hits first read the cache, which is written only after)
+    for (int c = 0; c < nc; ++c) {
+        const auto& e = cache[C.slot[c]];
+        const bool hit = C.cached[c];
+        const int at = C.batch[c];
+        for (int j = 0; j < pc; ++j) {
+            const size_t dst = static_cast<size_t>(j) * nc + c;
+            for (int k = 0; k < 3; ++k) {
+                sc.pos[k][dst] = C.o[k][c] + (hit ? e.jit[k][j] : b.jit[k][at + j]);
+                sc.v[k][dst] = hit ? e.v[k][j] : b.v[k][at + j];
+            }
+            sc.w[dst] = hit ? e.w[j] : b.w[at + j];
+            sc.ph[dst] = hit ? e.ph[j] : b.ph[at + j];
+        }
+    }
+    // 4. remember the new cells (two cells of one box may share a slot: the last one stays)
+    for (int c = 0; c < nc; ++c) {
+        if (C.cached[c]) continue;
+        auto& e = cache[C.slot[c]];
+        e.tag = C.tag[c];
+        e.call = call;
+        const int at = C.batch[c];
+        for (int j = 0; j < pc; ++j) {
+            for (int k = 0; k < 3; ++k) {
+                e.jit[k][j] = b.jit[k][at + j];
+                e.v[k][j] = b.v[k][at + j];
+            }
+            e.w[j] = b.w[at + j];
+            e.ph[j] = b.ph[at + j];
+        }
+    }
+    sc.cache_stats(static_cast<uint32_t>(nc), static_cast<uint32_t>(hits));
 }
 
-// The inner loop: sum over gathered impulses. Branch-free so that it vectorises.
-template <int D, bool Var, bool Project, bool HasQ>
-inline float accumulate(const Setup<D>& st, const Scratch& sc, const float* frac) {
+// Pass 1 of the inner loop: offsets from the sample and the envelope's quadratic form for
+// every gathered impulse, keeping only those inside the kernel's support (typically 45 % of
+// the gathered ones in 2D, 25 % in 3D), packed and padded with zero weights to a multiple
+// of kLanes. Returns the padded count. Which impulses are kept, and in which order, depends
+// only on the sample, so results stay reproducible.
+template <int D, bool Var>
+inline int select_inside(const Setup<D>& st, Scratch& sc, const float* frac) {
     const float cell = static_cast<float>(st.cell);
+    const int n = static_cast<int>(sc.n);  // a multiple of kLanes
+    sc.reserve_inside(static_cast<size_t>(n) + kLanes);
     const float* __restrict p0 = sc.pos[0].data();
     const float* __restrict p1 = sc.pos[1].data();
     const float* __restrict p2 = sc.pos[2].data();
-    const float* __restrict w = sc.w.data();
-    const float* __restrict ph = sc.ph.data();
-    const float* __restrict v0 = sc.v[0].data();
-    const float* __restrict v1 = sc.v[1].data();
-    const float* __restrict v2 = sc.v[2].data();
+    float* __restrict cd0 = sc.in_d[0].data();
+    float* __restrict cd1 = sc.in_d[1].data();
+    float* __restrict cd2 = sc.in_d[2].data();
+    float* __restrict cq = sc.in_q.data();
+    float* __restrict cw = sc.in_w.data();
+    float* __restrict cph = sc.in_ph.data();
+    float* __restrict cv0 = sc.in_v[0].data();
+    float* __restrict cv1 = sc.in_v[1].data();
     const float f0 = frac[0], f1 = frac[1], f2 = D == 3 ? frac[2] : 0.0f;
-    float M[9] = {0}, m[3] = {0}, LE[9] = {0}, QE[9] = {0};
+    float M[9] = {0};
     for (int k = 0; k < D * D; ++k) M[k] = st.M[k];
-    for (int k = 0; k < D; ++k) m[k] = st.m[k];
-    for (int k = 0; k < D * 3; ++k) LE[k] = st.LE[k];
-    for (int k = 0; k < 9; ++k) QE[k] = st.QE[k];
-    const float nx = st.n[0], ny = st.n[1], nz = st.n[2];
-    const int n = static_cast<int>(sc.n);  // a multiple of kLanes, padded with zero weights
-    // kLanes independent partial sums (one vector register), added as a fixed tree at the
-    // end: vectorised without reassociating anything, so results are reproducible
-    float lane[kLanes] = {0};
-    for (int base = 0; base < n; base += kLanes)
-#pragma omp simd
-    for (int l = 0; l < kLanes; ++l) {
-        const int i = base + l;
+    int m = 0;
+#if defined(__AVX512F__)
+    const __m512 vf0 = _mm512_set1_ps(f0), vf1 = _mm512_set1_ps(f1), vf2 = _mm512_set1_ps(f2);
+    const __m512 vcell = _mm512_set1_ps(cell), vmax = _mm512_set1_ps(kQMaxF);
+    const __m512 m0 = _mm512_set1_ps(M[0]), m1 = _mm512_set1_ps(2.0f * M[1]);
+    const __m512 m3 = _mm512_set1_ps(D == 2 ? M[3] : M[4]);
+    const __m512 m2 = _mm512_set1_ps(2.0f * M[2]), m5 = _mm512_set1_ps(2.0f * M[5]), m8 = _mm512_set1_ps(M[8]);
+    for (int base = 0; base < n; base += 16) {
+        const __m512 dx = _mm512_mul_ps(_mm512_sub_ps(vf0, _mm512_loadu_ps(p0 + base)), vcell);
+        const __m512 dy = _mm512_mul_ps(_mm512_sub_ps(vf1, _mm512_loadu_ps(p1 + base)), vcell);
+        __m512 q = _mm512_mul_ps(_mm512_mul_ps(m0, dx), dx);
+        q = _mm512_fmadd_ps(_mm512_mul_ps(m1, dx), dy, q);
+        q = _mm512_fmadd_ps(_mm512_mul_ps(m3, dy), dy, q);
+        __m512 dz = _mm512_setzero_ps();
+        if constexpr (D == 3) {
+            dz = _mm512_mul_ps(_mm512_sub_ps(vf2, _mm512_loadu_ps(p2 + base)), vcell);
+            q = _mm512_fmadd_ps(_mm512_mul_ps(m2, dx), dz, q);
+            q = _mm512_fmadd_ps(_mm512_mul_ps(m5, dy), dz, q);
+            q = _mm512_fmadd_ps(_mm512_mul_ps(m8, dz), dz, q);
+        }
+        const __mmask16 keep = _mm512_cmp_ps_mask(q, vmax, _CMP_LT_OQ);
+        _mm512_mask_compressstoreu_ps(cd0 + m, keep, dx);
+        _mm512_mask_compressstoreu_ps(cd1 + m, keep, dy);
+        if constexpr (D == 3) _mm512_mask_compressstoreu_ps(cd2 + m, keep, dz);
+        _mm512_mask_compressstoreu_ps(cq + m, keep, q);
+        _mm512_mask_compressstoreu_ps(cw + m, keep, _mm512_loadu_ps(sc.w.data() + base));
+        _mm512_mask_compressstoreu_ps(cph + m, keep, _mm512_loadu_ps(sc.ph.data() + base));
+        if constexpr (Var) {
+            _mm512_mask_compressstoreu_ps(cv0 + m, keep, _mm512_loadu_ps(sc.v[0].data() + base));
+            _mm512_mask_compressstoreu_ps(cv1 + m, keep, _mm512_loadu_ps(sc.v[1].data() + base));
+        }
+        m += __builtin_popcount(static_cast<unsigned>(keep));
+    }
+#else
+    for (int i = 0; i < n; ++i) {  // branch-free: always store, advance when inside
         const float dx = (f0 - p0[i]) * cell;
         const float dy = (f1 - p1[i]) * cell;
-        const float dz = D == 3 ? (f2 - p2[i]) * cell : 0.0f;
-        float q;
-        if constexpr (D == 2) {
-            q = M[0] * dx * dx + 2.0f * M[1] * dx * dy + M[3] * dy * dy;
-        } else {
-            q = M[0] * dx * dx + M[4] * dy * dy + M[8] * dz * dz +
-                2.0f * (M[1] * dx * dy + M[2] * dx * dz + M[5] * dy * dz);
+        float q = M[0] * dx * dx + 2.0f * M[1] * dx * dy + (D == 2 ? M[3] : M[4]) * dy * dy;
+        float dz = 0.0f;
+        if constexpr (D == 3) {
+            dz = (f2 - p2[i]) * cell;
+            q += 2.0f * M[2] * dx * dz + 2.0f * M[5] * dy * dz + M[8] * dz * dz;
         }
-        const float inside = q < kQMaxF ? 1.0f : 0.0f;
-        const float env = window_envelope(std::min(q, kQMaxF)) * inside;
-        float amp = w[i];
-        float t;
-        if constexpr (Var) {
-            float a0 = v0[i], a1 = v1[i], a2 = v2[i];
-            if constexpr (Project) {
-                const float dn = a0 * nx + a1 * ny + a2 * nz;
-                a0 -= dn * nx; a1 -= dn * ny; a2 -= dn * nz;
-                const float inv = 1.0f / std::sqrt(std::max(a0 * a0 + a1 * a1 + a2 * a2, 1e-20f));
-                a0 *= inv; a1 *= inv; a2 *= inv;
-            }
-            const float mx = LE[0] * a0 + LE[1] * a1 + LE[2] * a2;
-            const float my = LE[3] * a0 + LE[4] * a1 + LE[5] * a2;
-            t = mx * dx + my * dy + ph[i];
-            if constexpr (D == 3) t += (LE[6] * a0 + LE[7] * a1 + LE[8] * a2) * dz;
-            if constexpr (HasQ) {
-                const float e = QE[0] * a0 * a0 + QE[4] * a1 * a1 + QE[8] * a2 * a2 +
-                                2.0f * (QE[1] * a0 * a1 + QE[2] * a0 * a2 + QE[5] * a1 * a2);
-                amp *= exp2_neg(-0.72134752044448170f * e);  // exp(-e/2)
-            }
-        } else {
-            t = m[0] * dx + m[1] * dy + ph[i];
-            if constexpr (D == 3) t += m[2] * dz;
+        cd0[m] = dx; cd1[m] = dy; cd2[m] = dz; cq[m] = q;
+        cw[m] = sc.w[i]; cph[m] = sc.ph[i];
+        if constexpr (Var) { cv0[m] = sc.v[0][i]; cv1[m] = sc.v[1][i]; }
+        m += q < kQMaxF ? 1 : 0;
+    }
+#endif
+    const int padded = (m + kLanes - 1) / kLanes * kLanes;
+    for (int i = m; i < padded; ++i) {
+        cd0[i] = cd1[i] = cd2[i] = cq[i] = cw[i] = cph[i] = 0.0f;
+        cv0[i] = cv1[i] = 0.0f;
+    }
+    return padded;
+}
+
+// Per-sample constants of the inner loop, as floats.
+struct Terms {
+    float m[3] = {0, 0, 0}, LE[9] = {0}, QE[9] = {0}, n[3] = {0, 0, 1};
+    bool angle = true;
+    float iso = 0.0f, axis[3] = {1, 0, 0}, perp1[3] = {0, 1, 0}, perp2[3] = {0, 0, 1};
+
+    template <int D>
+    explicit Terms(const Setup<D>& st) {
+        for (int k = 0; k < D; ++k) m[k] = st.m[k];
+        for (int k = 0; k < D * 3; ++k) LE[k] = st.LE[k];
+        for (int k = 0; k < 9; ++k) QE[k] = st.QE[k];
+        for (int k = 0; k < 3; ++k) {
+            n[k] = st.n[k];
+            axis[k] = st.spec.axis[k];
+            perp1[k] = st.spec.perp1[k];
+            perp2[k] = st.spec.perp2[k];
         }
-        lane[l] += amp * env * cos2pi(t);
+        angle = st.spec.kind == Kind::Angle;
+        iso = st.spec.iso;
+    }
+};
+
+// One impulse's contribution: weight * envelope * carrier, the filtered frequency and
+// amplitude from its orientation uniforms (u0, u1) when orientations vary.
+template <int D, bool Var, bool Project, bool HasQ>
+inline float kernel_term(const Terms& T, float dx, float dy, float dz, float q, float w, float ph, float u0,
+                         float u1) {
+    const float env = window_envelope(q);  // zero from q_max on
+    float amp = w;
+    float t;
+    if constexpr (Var) {
+        float a0, a1, a2;
+        if (T.angle) {
+            const float y = T.iso * (2.0f * u0 - 1.0f) * 0.25f;
+            a0 = cos2pi(y);
+            a1 = cos2pi(y - 0.25f);
+            a2 = 0.0f;
+        } else {
+            const float ct = 1.0f - T.iso * u0;
+            const float stt = std::sqrt(std::max(0.0f, 1.0f - ct * ct));
+            const float cp = stt * cos2pi(u1), sp = stt * cos2pi(u1 - 0.25f);
+            a0 = ct * T.axis[0] + cp * T.perp1[0] + sp * T.perp2[0];
+            a1 = ct * T.axis[1] + cp * T.perp1[1] + sp * T.perp2[1];
+            a2 = ct * T.axis[2] + cp * T.perp1[2] + sp * T.perp2[2];
+        }
+        if constexpr (Project) {  // onto the tangent plane, normalised
+            const float dn = a0 * T.n[0] + a1 * T.n[1] + a2 * T.n[2];
+            a0 -= dn * T.n[0]; a1 -= dn * T.n[1]; a2 -= dn * T.n[2];
+            const float inv = 1.0f / std::sqrt(std::max(a0 * a0 + a1 * a1 + a2 * a2, 1e-20f));
+            a0 *= inv; a1 *= inv; a2 *= inv;
+        }
+        const float* LE = T.LE;
+        t = (LE[0] * a0 + LE[1] * a1 + LE[2] * a2) * dx + (LE[3] * a0 + LE[4] * a1 + LE[5] * a2) * dy + ph;
+        if constexpr (D == 3) t += (LE[6] * a0 + LE[7] * a1 + LE[8] * a2) * dz;
+        if constexpr (HasQ) {
+            const float* QE = T.QE;
+            const float e = QE[0] * a0 * a0 + QE[4] * a1 * a1 + QE[8] * a2 * a2 +
+                            2.0f * (QE[1] * a0 * a1 + QE[2] * a0 * a2 + QE[5] * a1 * a2);
+            amp *= exp2_neg(-0.72134752044448170f * e);  // exp(-e/2)
+        }
+    } else {
+        t = T.m[0] * dx + T.m[1] * dy + ph;
+        if constexpr (D == 3) t += T.m[2] * dz;
+    }
+    return amp * env * cos2pi(t);
+}
+
+// The sum over gathered impulses, in kLanes independent partial sums (one vector register)
+// added as a fixed tree at the end: vectorised without reassociating anything, so results
+// are reproducible. With per-impulse orientations the term is expensive, and the impulses
+// inside the support are packed first (pass 1 above); otherwise one masked pass is cheaper.
+template <int D, bool Var, bool Project, bool HasQ>
+inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac) {
+    const Terms T(st);
+    float lane[kLanes] = {0};
+    if constexpr (Var) {
+        const int n = select_inside<D, Var>(st, sc, frac);
+        const float* __restrict d0 = sc.in_d[0].data();
+        const float* __restrict d1 = sc.in_d[1].data();
+        const float* __restrict d2 = sc.in_d[2].data();
+        const float* __restrict qq = sc.in_q.data();
+        const float* __restrict w = sc.in_w.data();
+        const float* __restrict ph = sc.in_ph.data();
+        const float* __restrict u0 = sc.in_v[0].data();
+        const float* __restrict u1 = sc.in_v[1].data();
+        for (int base = 0; base < n; base += kLanes)
+#pragma omp simd
+            for (int l = 0; l < kLanes; ++l) {
+                const int i = base + l;
+                lane[l] += kernel_term<D, Var, Project, HasQ>(T, d0[i], d1[i], D == 3 ? d2[i] : 0.0f, qq[i], w[i],
+                                                              ph[i], u0[i], u1[i]);
+            }
+    } else {
+        const float cell = static_cast<float>(st.cell);
+        const float f0 = frac[0], f1 = frac[1], f2 = D == 3 ? frac[2] : 0.0f;
+        float M[9] = {0};
+        for (int k = 0; k < D * D; ++k) M[k] = st.M[k];
+        const int n = static_cast<int>(sc.n);  // a multiple of kLanes, padded with zero weights
+        const float* __restrict p0 = sc.pos[0].data();
+        const float* __restrict p1 = sc.pos[1].data();
+        const float* __restrict p2 = sc.pos[2].data();
+        const float* __restrict w = sc.w.data();
+        const float* __restrict ph = sc.ph.data();
+        for (int base = 0; base < n; base += kLanes)
+#pragma omp simd
+            for (int l = 0; l < kLanes; ++l) {
+                const int i = base + l;
+                const float dx = (f0 - p0[i]) * cell;
+                const float dy = (f1 - p1[i]) * cell;
+                const float dz = D == 3 ? (f2 - p2[i]) * cell : 0.0f;
+                float q;
+                if constexpr (D == 2) {
+                    q = M[0] * dx * dx + 2.0f * M[1] * dx * dy + M[3] * dy * dy;
+                } else {
+                    q = M[0] * dx * dx + M[4] * dy * dy + M[8] * dz * dz +
+                        2.0f * (M[1] * dx * dy + M[2] * dx * dz + M[5] * dy * dz);
+                }
+                lane[l] += kernel_term<D, false, false, false>(T, dx, dy, dz, q, w[i], ph[i], 0.0f, 0.0f);
+            }
     }
     for (int width = kLanes / 2; width > 0; width /= 2)
         for (int l = 0; l < width; ++l) lane[l] += lane[l + width];
@@ -537,7 +701,7 @@ inline float accumulate(const Setup<D>& st, const Scratch& sc, const float* frac
 }
 
 template <int D>
-inline float accumulate_dispatch(const Setup<D>& st, const Scratch& sc, const float* frac) {
+inline float accumulate_dispatch(const Setup<D>& st, Scratch& sc, const float* frac) {
     if (!st.var) return accumulate<D, false, false, false>(st, sc, frac);
     if (st.project) {
         if (st.hasQ) return accumulate<D, true, true, true>(st, sc, frac);
@@ -674,6 +838,7 @@ inline float eval_level(const Model& model, const Grid& g, const GenSpec& spec, 
     const double F0 = model.p.frequency;
     Setup<D> st;
     for (int k = 0; k < D; ++k) st.x[k] = x[k];
+    st.spec = spec;
     st.cell = cell;
     st.level = level;
     Filter<D> flt;
@@ -744,7 +909,7 @@ inline float eval_level(const Model& model, const Grid& g, const GenSpec& spec, 
         if (flt.filtered) amp *= std::exp(-0.5 * quad_form3<D>(QE, fr.v0));
     }
     float frac[3] = {0, 0, 0};
-    gather<D>(model, g, spec, st, call, sc, frac);
+    gather<D>(model, g, st, call, sc, frac);
     return static_cast<float>(amp) * accumulate_dispatch<D>(st, sc, frac);
 }
 

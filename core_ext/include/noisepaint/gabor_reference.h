@@ -80,7 +80,7 @@ inline double reference_gabor_2d(const Reference& r, double x, double y) {
     double sum = 0.0;
     for (int di = -1; di <= 1; ++di)
         for (int dj = -1; dj <= 1; ++dj) {
-            Lcg rng(cell_key(int64_t(ix) + di, int64_t(iy) + dj, 0, 0, seed_key(r.seed)));
+            Lcg rng(mix64(cell_key(int64_t(ix) + di, int64_t(iy) + dj, 0, 0, seed_key(r.seed))));
             const unsigned n = rng.poisson(r.lambda * r.radius * r.radius);
             for (unsigned k = 0; k < n; ++k) {
                 const double xi = rng.uniform(), yi = rng.uniform();
@@ -106,7 +106,7 @@ inline double reference_gabor_3d(const Reference& r, double x, double y, double 
     for (int di = -1; di <= 1; ++di)
         for (int dj = -1; dj <= 1; ++dj)
             for (int dk = -1; dk <= 1; ++dk) {
-                Lcg rng(cell_key(int64_t(i[0]) + di, int64_t(i[1]) + dj, int64_t(i[2]) + dk, 0, seed_key(r.seed)));
+                Lcg rng(mix64(cell_key(int64_t(i[0]) + di, int64_t(i[1]) + dj, int64_t(i[2]) + dk, 0, seed_key(r.seed))));
                 const unsigned n = rng.poisson(r.lambda * cr * cr * cr);
                 for (unsigned k = 0; k < n; ++k) {
                     const double xi = rng.uniform(), yi = rng.uniform(), zi = rng.uniform();
