@@ -6,6 +6,7 @@
 #include <nanobind/stl/optional.h>
 
 #include <atomic>
+#include <cmath>
 #include <memory>
 #include <vector>
 #include <optional>
@@ -141,6 +142,38 @@ void bind_gabor(nb::module_& m) {
              },
              "points"_a, "normals"_a, "directions"_a.none(), "footprints"_a.none(), "threads"_a.none(),
              "want_variance"_a);
+
+    m.def(
+        "degenerate_frames",
+        [](In<-1, 3> nrm, std::optional<In<-1, 3>> dirs) {
+            // counts and first indices of zero normals and of directions with no tangential part
+            const size_t n = nrm.shape(0);
+            const double* N = nrm.data();
+            const double* Dd = dirs ? dirs->data() : nullptr;
+            int64_t zero_n = 0, first_n = -1, bad_d = 0, first_d = -1;
+            {
+                nb::gil_scoped_release release;
+                for (size_t i = 0; i < n; ++i) {
+                    const double* a = N + 3 * i;
+                    const double nn = a[0] * a[0] + a[1] * a[1] + a[2] * a[2];
+                    if (nn == 0.0) {
+                        if (zero_n++ == 0) first_n = static_cast<int64_t>(i);
+                        continue;
+                    }
+                    if (!Dd || !std::isfinite(nn)) continue;
+                    const double* d = Dd + 3 * i;
+                    const double dn = (d[0] * a[0] + d[1] * a[1] + d[2] * a[2]) / nn;
+                    const double t0 = d[0] - dn * a[0], t1 = d[1] - dn * a[1], t2 = d[2] - dn * a[2];
+                    const double tt = t0 * t0 + t1 * t1 + t2 * t2, dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+                    if (!(tt > 1e-24 * dd) && std::isfinite(dd)) {
+                        if (bad_d++ == 0) first_d = static_cast<int64_t>(i);
+                    }
+                }
+            }
+            return nb::make_tuple(zero_n, first_n, bad_d, first_d);
+        },
+        "normals"_a, "directions"_a.none(),
+        "(zero normals, first index, directions without a tangential part, first index)");
 
     m.def(
         "reference_gabor",

@@ -193,22 +193,15 @@ class GaborNoise:
         pts = V.as_samples("points", points, (3,))
         n = pts.shape[0]
         nrm = V.as_samples("normals", normals, (3,), n)
-        length = np.linalg.norm(nrm, axis=1)
-        bad = np.flatnonzero(length == 0.0)
-        if bad.size:
-            raise ValueError(f"normals must be nonzero: {bad.size} zero-length normal(s), first at index {bad[0]}")
-        dirs = None
-        if directions is not None:
-            dirs = V.as_samples("directions", directions, (3,), n)
-            unit = nrm / np.where(np.isfinite(length), length, 1.0)[:, None]
-            tangential = dirs - np.sum(dirs * unit, axis=1, keepdims=True) * unit
-            tl = np.linalg.norm(tangential, axis=1)
-            bad = np.flatnonzero(tl <= 1e-12 * np.maximum(np.linalg.norm(dirs, axis=1), 1e-300))
-            if bad.size:
-                raise ValueError(
-                    f"directions must have a tangential part: {bad.size} direction(s) are zero or parallel "
-                    f"to the normal, first at index {bad[0]}")
-        elif self.isotropy < 1.0:
+        dirs = None if directions is None else V.as_samples("directions", directions, (3,), n)
+        zero_n, first_n, bad_d, first_d = _core.degenerate_frames(nrm, dirs)
+        if zero_n:
+            raise ValueError(f"normals must be nonzero: {zero_n} zero-length normal(s), first at index {first_n}")
+        if bad_d:
+            raise ValueError(
+                f"directions must have a tangential part: {bad_d} direction(s) are zero or parallel "
+                f"to the normal, first at index {first_d}")
+        if dirs is None and self.isotropy < 1.0:
             raise ValueError(
                 f"surface noise with isotropy {self.isotropy:g} < 1 needs directions (n, 3): a direction "
                 "field to orient the kernels; pass isotropy=1 for isotropic noise without one")

@@ -27,6 +27,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <vector>
 
 #if defined(__AVX512F__)
@@ -240,6 +241,48 @@ struct CellCache {
     CellCache() : entries(kSlots) {}
 };
 
+template <int D>
+struct Frequency;
+
+// Everything about one sample's kernel but its position: the filtered kernel's quadratic
+// form and frequency maps, the support box, the amplitude.
+template <int D>
+struct Prepared {
+    Setup<D> st;
+    float amp = 1.0f;
+    float surviving = 1.0f;
+    bool zero = false;  // filtered to its mean
+};
+
+// The inputs prepare_kernel depends on, as bits: neighbouring samples (texels of one
+// triangle, pixels of one plane, any unfiltered sweep) often repeat them exactly.
+template <int D>
+struct PrepareKey {
+    double v[2 * D * D + 2 * D + 3 * D + 8];
+    void set(double cell, int level, const double* A, const double* SG, const double* F, const Frequency<D>& fr,
+             bool want_var) {
+        int i = 0;
+        for (int k = 0; k < D * D; ++k) v[i++] = A[k];
+        for (int k = 0; k < D * D; ++k) v[i++] = SG[k];
+        for (int k = 0; k < 2 * D; ++k) v[i++] = F ? F[k] : 0.0;
+        for (int k = 0; k < 3 * D; ++k) v[i++] = fr.E[k];
+        for (int k = 0; k < 3; ++k) v[i++] = fr.n[k];
+        v[i++] = cell;
+        v[i++] = static_cast<double>(level);
+        v[i++] = static_cast<double>((F ? 1 : 0) | (fr.var ? 2 : 0) | (fr.project ? 4 : 0) | (want_var ? 8 : 0));
+        for (int k = 0; k < 2; ++k) v[i++] = fr.v0[k];
+    }
+    bool operator==(const PrepareKey& o) const { return std::memcmp(v, o.v, sizeof v) == 0; }
+};
+
+template <int D>
+struct PrepareMemo {
+    bool valid = false;
+    uint64_t call = 0;
+    PrepareKey<D> key;
+    Prepared<D> prepared;
+};
+
 // Impulses gathered for one sample: positions relative to the home cell in cell units.
 struct Scratch {
     std::vector<float> pos[3], w, ph, v[3];
@@ -261,6 +304,12 @@ struct Scratch {
     } cells;
     Batch batch;
     CellCache cache;
+    PrepareMemo<2> memo2;
+    PrepareMemo<3> memo3;
+    template <int D>
+    PrepareMemo<D>& memo() {
+        if constexpr (D == 2) return memo2; else return memo3;
+    }
     // The cache pays on coherent samples only: it is probed for a while, and left unused
     // while it hits too rarely (random points), then probed again.
     uint32_t probe_left = 8, skip_left = 0, lookups = 0, hits = 0;
@@ -831,13 +880,13 @@ inline double surviving_variance(const Filter<D>& flt, const double* QE, const F
 // Evaluate one level: build the filtered kernel, gather impulses, sum. Returns the
 // normalised value (before the level's density normalisation `norm`).
 template <int D>
-inline float eval_level(const Model& model, const Grid& g, const GenSpec& spec, const double* x,
-                        double cell, int level, const double* A, const double* SG, const double* F,
-                        const Frequency<D>& fr, uint64_t call, Scratch& sc, float* var_out) {
+inline void prepare_kernel(const Model& model, const GenSpec& spec, double cell, int level, const double* A,
+                           const double* SG, const double* F, const Frequency<D>& fr, bool want_var,
+                           Prepared<D>& out) {
+    out.zero = false;
     const double sigma = model.p.filter_sigma;
     const double F0 = model.p.frequency;
-    Setup<D> st;
-    for (int k = 0; k < D; ++k) st.x[k] = x[k];
+    Setup<D>& st = out.st;
     st.spec = spec;
     st.cell = cell;
     st.level = level;
@@ -878,8 +927,9 @@ inline float eval_level(const Model& model, const Grid& g, const GenSpec& spec, 
         // large that its support box would span too many cells while less than 1 % of the
         // standard deviation survives
         if (surviving < 1e-10 || (cells > max_cells && surviving < 1e-4)) {
-            if (var_out) *var_out = static_cast<float>(surviving);
-            return 0.0f;
+            out.zero = true;
+            out.surviving = static_cast<float>(surviving);
+            return;
         }
         // otherwise bound the work by shrinking the filter (under-filtering) until it fits
         double shrink = 1.0;
@@ -888,10 +938,10 @@ inline float eval_level(const Model& model, const Grid& g, const GenSpec& spec, 
             prepare(shrink);
         }
         if (shrink < 1.0) surviving = surviving_variance<D>(flt, QE, fr, spec);
-    } else if (flt.filtered && var_out) {
+    } else if (flt.filtered && want_var) {
         surviving = surviving_variance<D>(flt, QE, fr, spec);
     }
-    if (var_out) *var_out = static_cast<float>(surviving);
+    out.surviving = static_cast<float>(surviving);
     for (int k = 0; k < D * D; ++k) st.M[k] = static_cast<float>(2.0 * kPi * kPi * flt.Pinv[k]);
     double amp = flt.alpha;
     st.var = fr.var;
@@ -908,9 +958,31 @@ inline float eval_level(const Model& model, const Grid& g, const GenSpec& spec, 
         }
         if (flt.filtered) amp *= std::exp(-0.5 * quad_form3<D>(QE, fr.v0));
     }
+    out.amp = static_cast<float>(amp);
+}
+
+// Evaluate one level: the kernel (memoised from the previous sample when its inputs repeat),
+// the impulses, the sum. Returns the value before the level's density normalisation.
+template <int D>
+inline float eval_level(const Model& model, const Grid& g, const GenSpec& spec, const double* x,
+                        double cell, int level, const double* A, const double* SG, const double* F,
+                        const Frequency<D>& fr, uint64_t call, Scratch& sc, float* var_out) {
+    auto& memo = sc.memo<D>();
+    PrepareKey<D> key;
+    key.set(cell, level, A, SG, F, fr, var_out != nullptr);
+    if (!(memo.valid && memo.call == call && memo.key == key)) {
+        prepare_kernel<D>(model, spec, cell, level, A, SG, F, fr, var_out != nullptr, memo.prepared);
+        memo.valid = true;
+        memo.call = call;
+        memo.key = key;
+    }
+    Prepared<D>& P = memo.prepared;
+    if (var_out) *var_out = P.surviving;
+    if (P.zero) return 0.0f;
+    for (int k = 0; k < D; ++k) P.st.x[k] = x[k];
     float frac[3] = {0, 0, 0};
-    gather<D>(model, g, st, call, sc, frac);
-    return static_cast<float>(amp) * accumulate_dispatch<D>(st, sc, frac);
+    gather<D>(model, g, P.st, call, sc, frac);
+    return P.amp * accumulate_dispatch<D>(P.st, sc, frac);
 }
 
 inline GenSpec angle_spec(const Model& m) {
