@@ -8,6 +8,7 @@
 //                       Relative error < 1e-6. Callers mask q >= kQMax to zero.
 //   cos2pi(t)           cos(2 pi t) for any finite t. Absolute error < 6e-7.
 //   exp2_neg(x)         2^x for x <= 0 (clamped at -126). Relative error < 1e-7.
+// All are forced inline: called out of line inside a loop, they stop it vectorising.
 //
 // Polynomial coefficients were fitted in Chebyshev form on the reduced range, then converted.
 // ------------------------------------------------------------------------------------------
@@ -16,6 +17,12 @@
 #include <cstdint>
 #include <cstring>
 
+#if defined(__GNUC__) || defined(__clang__)
+#define NOISEPAINT_INLINE inline __attribute__((always_inline))
+#else
+#define NOISEPAINT_INLINE inline
+#endif
+
 namespace noisepaint {
 
 constexpr double kQTaper = 2.995732273553991;  // ln 20: the taper starts at 5 % of the peak
@@ -23,7 +30,7 @@ constexpr double kQMax = 4.605170185988092;    // ln 100: the support ends at 1 
 constexpr float kQTaperF = 2.995732273553991f;
 constexpr float kQMaxF = 4.605170185988092f;
 
-inline float cos2pi(float t) {
+NOISEPAINT_INLINE float cos2pi(float t) {
     const float y = t - std::nearbyint(t);  // y in [-1/2, 1/2]
     const float z = y * y;
     float r = -1.460953593e+00f;
@@ -37,7 +44,7 @@ inline float cos2pi(float t) {
     return r;
 }
 
-inline float exp2_neg(float x) {
+NOISEPAINT_INLINE float exp2_neg(float x) {
     x = x < -126.0f ? -126.0f : x;
     const float n = std::nearbyint(x);
     const float f = x - n;  // [-1/2, 1/2]
@@ -54,7 +61,7 @@ inline float exp2_neg(float x) {
     return p * scale;
 }
 
-inline float window_envelope(float q) {
+NOISEPAINT_INLINE float window_envelope(float q) {
     const float e = exp2_neg(-1.4426950408889634f * q);
     float t = (q - kQTaperF) * (1.0f / (kQMaxF - kQTaperF));
     t = t < 0.0f ? 0.0f : (t > 1.0f ? 1.0f : t);

@@ -233,9 +233,12 @@ inline void generate(bool poisson, Batch& b) {
 struct CellCache {
     static constexpr int kSlots = 1024;
     static constexpr int kMax = 16;  // cells with more impulses bypass the cache
+    struct Impulse {  // 32 bytes: one cell's impulses share one or two cache lines
+        float jit[3], w, ph, u[2], pad;
+    };
     struct Entry {
         uint64_t tag = 0, call = 0;  // call 0 is never used: an empty entry never hits
-        float jit[3][kMax], w[kMax], ph[kMax], v[3][kMax];
+        Impulse imp[kMax];
     };
     std::vector<Entry> entries;
     CellCache() : entries(kSlots) {}
@@ -511,17 +514,27 @@ inline void gather(const Model& model, const Grid& g, const Setup<D>& st, uint64
     generate<D>(false, b);
     // 3. assemble in slot order (hits first read the cache, which is written only after)
     for (int c = 0; c < nc; ++c) {
-        const auto& e = cache[C.slot[c]];
-        const bool hit = C.cached[c];
-        const int at = C.batch[c];
-        for (int j = 0; j < pc; ++j) {
-            const size_t dst = static_cast<size_t>(j) * nc + c;
-            for (int k = 0; k < 3; ++k) {
-                sc.pos[k][dst] = C.o[k][c] + (hit ? e.jit[k][j] : b.jit[k][at + j]);
-                sc.v[k][dst] = hit ? e.v[k][j] : b.v[k][at + j];
+        if (C.cached[c]) {
+            const auto& e = cache[C.slot[c]];
+            for (int j = 0; j < pc; ++j) {
+                const size_t dst = static_cast<size_t>(j) * nc + c;
+                const auto& im = e.imp[j];
+                for (int k = 0; k < 3; ++k) sc.pos[k][dst] = C.o[k][c] + im.jit[k];
+                sc.w[dst] = im.w;
+                sc.ph[dst] = im.ph;
+                sc.v[0][dst] = im.u[0];
+                sc.v[1][dst] = im.u[1];
             }
-            sc.w[dst] = hit ? e.w[j] : b.w[at + j];
-            sc.ph[dst] = hit ? e.ph[j] : b.ph[at + j];
+        } else {
+            const int at = C.batch[c];
+            for (int j = 0; j < pc; ++j) {
+                const size_t dst = static_cast<size_t>(j) * nc + c;
+                for (int k = 0; k < 3; ++k) sc.pos[k][dst] = C.o[k][c] + b.jit[k][at + j];
+                sc.w[dst] = b.w[at + j];
+                sc.ph[dst] = b.ph[at + j];
+                sc.v[0][dst] = b.v[0][at + j];
+                sc.v[1][dst] = b.v[1][at + j];
+            }
         }
     }
     // 4. remember the new cells (two cells of one box may share a slot: the last one stays)
@@ -532,12 +545,12 @@ inline void gather(const Model& model, const Grid& g, const Setup<D>& st, uint64
         e.call = call;
         const int at = C.batch[c];
         for (int j = 0; j < pc; ++j) {
-            for (int k = 0; k < 3; ++k) {
-                e.jit[k][j] = b.jit[k][at + j];
-                e.v[k][j] = b.v[k][at + j];
-            }
-            e.w[j] = b.w[at + j];
-            e.ph[j] = b.ph[at + j];
+            auto& im = e.imp[j];
+            for (int k = 0; k < 3; ++k) im.jit[k] = b.jit[k][at + j];
+            im.w = b.w[at + j];
+            im.ph = b.ph[at + j];
+            im.u[0] = b.v[0][at + j];
+            im.u[1] = b.v[1][at + j];
         }
     }
     sc.cache_stats(static_cast<uint32_t>(nc), static_cast<uint32_t>(hits));
@@ -649,7 +662,7 @@ struct Terms {
 // One impulse's contribution: weight * envelope * carrier, the filtered frequency and
 // amplitude from its orientation uniforms (u0, u1) when orientations vary.
 template <int D, bool Var, bool Project, bool HasQ>
-inline float kernel_term(const Terms& T, float dx, float dy, float dz, float q, float w, float ph, float u0,
+NOISEPAINT_INLINE float kernel_term(const Terms& T, float dx, float dy, float dz, float q, float w, float ph, float u0,
                          float u1) {
     const float env = window_envelope(q);  // zero from q_max on
     float amp = w;
