@@ -137,3 +137,39 @@ def test_orientation_vector_sets_the_solid_axis_and_the_angle():
     a = nzp.GaborNoise(orientation=0.7).solid(PTS)
     b = nzp.GaborNoise(orientation=[math.cos(0.7), math.sin(0.7), 0.0]).solid(PTS)
     np.testing.assert_allclose(a, b, atol=1e-5)
+
+
+def test_long_calls_release_the_gil_and_stop_on_ctrl_c():
+    """A long evaluation runs with the GIL released (another Python thread keeps running) and
+    a SIGINT stops it within a fraction of a second with KeyboardInterrupt."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    script = (
+        "import sys, threading, time, numpy as np, noisepaint as nzp\n"
+        "ticks = []\n"
+        "def tick():\n"
+        "    while True:\n"
+        "        ticks.append(time.time()); time.sleep(0.01)\n"
+        "threading.Thread(target=tick, daemon=True).start()\n"
+        "pts = np.random.default_rng(0).random((10_000_000, 3)) * 100\n"
+        "n0 = len(ticks)\n"
+        "print('start', flush=True)\n"
+        "try:\n"
+        "    nzp.GaborNoise(isotropy=1.0).solid(pts, threads=1)\n"
+        "except KeyboardInterrupt:\n"
+        "    print('interrupted', len(ticks) - n0, flush=True)\n"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().strip() == "start"
+    time.sleep(1.0)
+    sent = time.time()
+    proc.send_signal(signal.SIGINT)
+    out, _ = proc.communicate(timeout=30)
+    elapsed = time.time() - sent
+    words = out.split()
+    assert words[0] == "interrupted", out
+    assert int(words[1]) > 30  # the other thread ticked while the kernel ran: the GIL was free
+    assert elapsed < 2.0
