@@ -282,6 +282,7 @@ template <int D>
 struct PrepareMemo {
     bool valid = false;
     uint64_t call = 0;
+    uint64_t generation = 0;  // counts set-ups: what was derived from the last one is stale
     PrepareKey<D> key;
     Prepared<D> prepared;
 };
@@ -332,12 +333,18 @@ struct Scratch {
     }
     size_t n = 0;
     // the gathering the buffers hold, so that coherent samples reuse it
+    uint64_t gathered = 0;  // counts gatherings
     uint64_t call = 0;
     int64_t home[3] = {0, 0, 0};
     int lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
     int level = 0;
     bool valid = false;
 
+    // aligned kernels: the per-impulse parts of q and of the phase, for the gathered set and
+    // the kernel set-up they were computed from (see accumulate)
+    std::vector<float> ex_g[3], ex_c, ex_tau;
+    uint64_t ex_gathered = 0, ex_setup = 0;
+    int ex_dim = 0;
     // the impulses inside the support, packed for the second pass of the inner loop
     std::vector<float> in_d[3], in_q, in_w, in_ph, in_v[2];
     void reserve_inside(size_t count) {
@@ -387,6 +394,7 @@ inline void gather(const Model& model, const Grid& g, const Setup<D>& st, uint64
         if (same) return;
     }
     sc.valid = true;
+    ++sc.gathered;
     sc.call = call;
     sc.level = st.level;
     for (int k = 0; k < 3; ++k) { sc.home[k] = home[k]; sc.lo[k] = lo[k]; sc.hi[k] = hi[k]; }
@@ -709,7 +717,7 @@ NOISEPAINT_INLINE float kernel_term(const Terms& T, float dx, float dy, float dz
 // are reproducible. With per-impulse orientations the term is expensive, and the impulses
 // inside the support are packed first (pass 1 above); otherwise one masked pass is cheaper.
 template <int D, bool Var, bool Project, bool HasQ>
-inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac) {
+inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint64_t setup_generation) {
     const Terms T(st);
     float lane[kLanes] = {0};
     if constexpr (Var) {
@@ -730,31 +738,77 @@ inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac) {
                                                               ph[i], u0[i], u1[i]);
             }
     } else {
-        const float cell = static_cast<float>(st.cell);
-        const float f0 = frac[0], f1 = frac[1], f2 = D == 3 ? frac[2] : 0.0f;
-        float M[9] = {0};
-        for (int k = 0; k < D * D; ++k) M[k] = st.M[k];
+        // Aligned kernels: with p_i the impulse and f the sample in cell units, M' = cell^2 M,
+        // m' = cell m, expand q = f'M'f - 2 f.(M'p_i) + p_i'M'p_i and the phase
+        // m'.(f - p_i) + ph_i = m'.f + tau_i. The per-impulse parts depend only on the gathered
+        // set and the kernel set-up, which coherent samples share: computed once for them,
+        // the loop keeps D + 2 operations of the 12 + 6 it had. Always this form, so values do
+        // not depend on whether they were reused.
         const int n = static_cast<int>(sc.n);  // a multiple of kLanes, padded with zero weights
-        const float* __restrict p0 = sc.pos[0].data();
-        const float* __restrict p1 = sc.pos[1].data();
-        const float* __restrict p2 = sc.pos[2].data();
+        const float cell = static_cast<float>(st.cell);
+        float Mc[9] = {0}, mc[3] = {0};
+        for (int k = 0; k < D * D; ++k) Mc[k] = st.M[k] * cell * cell;
+        for (int k = 0; k < D; ++k) mc[k] = st.m[k] * cell;
+        if (sc.ex_gathered != sc.gathered || sc.ex_setup != setup_generation || sc.ex_dim != D ||
+            sc.ex_c.size() < static_cast<size_t>(n)) {
+            for (auto* vec : {&sc.ex_g[0], &sc.ex_g[1], &sc.ex_g[2], &sc.ex_c, &sc.ex_tau})
+                if (vec->size() < static_cast<size_t>(n)) vec->resize(static_cast<size_t>(n) + n / 2);
+            const float* __restrict p0 = sc.pos[0].data();
+            const float* __restrict p1 = sc.pos[1].data();
+            const float* __restrict p2 = sc.pos[2].data();
+            const float* __restrict ph = sc.ph.data();
+            float* __restrict g0 = sc.ex_g[0].data();
+            float* __restrict g1 = sc.ex_g[1].data();
+            float* __restrict g2 = sc.ex_g[2].data();
+            float* __restrict cc = sc.ex_c.data();
+            float* __restrict tau = sc.ex_tau.data();
+#pragma omp simd
+            for (int i = 0; i < n; ++i) {
+                const float a = p0[i], b = p1[i], c = D == 3 ? p2[i] : 0.0f;
+                float x0, x1, x2 = 0.0f;
+                if constexpr (D == 2) {
+                    x0 = Mc[0] * a + Mc[1] * b;
+                    x1 = Mc[2] * a + Mc[3] * b;
+                } else {
+                    x0 = Mc[0] * a + Mc[1] * b + Mc[2] * c;
+                    x1 = Mc[3] * a + Mc[4] * b + Mc[5] * c;
+                    x2 = Mc[6] * a + Mc[7] * b + Mc[8] * c;
+                }
+                g0[i] = -2.0f * x0;
+                g1[i] = -2.0f * x1;
+                g2[i] = -2.0f * x2;
+                cc[i] = a * x0 + b * x1 + c * x2;
+                float t = ph[i] - (mc[0] * a + mc[1] * b + (D == 3 ? mc[2] * c : 0.0f));
+                tau[i] = t - std::nearbyint(t);  // keep the phase small: full float precision
+            }
+            sc.ex_gathered = sc.gathered;
+            sc.ex_setup = setup_generation;
+            sc.ex_dim = D;
+        }
+        const float f0 = frac[0], f1 = frac[1], f2 = D == 3 ? frac[2] : 0.0f;
+        float fMf, mf;
+        if constexpr (D == 2) {
+            fMf = Mc[0] * f0 * f0 + 2.0f * Mc[1] * f0 * f1 + Mc[3] * f1 * f1;
+            mf = mc[0] * f0 + mc[1] * f1;
+        } else {
+            fMf = Mc[0] * f0 * f0 + Mc[4] * f1 * f1 + Mc[8] * f2 * f2 +
+                  2.0f * (Mc[1] * f0 * f1 + Mc[2] * f0 * f2 + Mc[5] * f1 * f2);
+            mf = mc[0] * f0 + mc[1] * f1 + mc[2] * f2;
+        }
+        const float* __restrict g0 = sc.ex_g[0].data();
+        const float* __restrict g1 = sc.ex_g[1].data();
+        const float* __restrict g2 = sc.ex_g[2].data();
+        const float* __restrict cc = sc.ex_c.data();
+        const float* __restrict tau = sc.ex_tau.data();
         const float* __restrict w = sc.w.data();
-        const float* __restrict ph = sc.ph.data();
         for (int base = 0; base < n; base += kLanes)
 #pragma omp simd
             for (int l = 0; l < kLanes; ++l) {
                 const int i = base + l;
-                const float dx = (f0 - p0[i]) * cell;
-                const float dy = (f1 - p1[i]) * cell;
-                const float dz = D == 3 ? (f2 - p2[i]) * cell : 0.0f;
-                float q;
-                if constexpr (D == 2) {
-                    q = M[0] * dx * dx + 2.0f * M[1] * dx * dy + M[3] * dy * dy;
-                } else {
-                    q = M[0] * dx * dx + M[4] * dy * dy + M[8] * dz * dz +
-                        2.0f * (M[1] * dx * dy + M[2] * dx * dz + M[5] * dy * dz);
-                }
-                lane[l] += kernel_term<D, false, false, false>(T, dx, dy, dz, q, w[i], ph[i], 0.0f, 0.0f);
+                float q = fMf + cc[i] + f0 * g0[i] + f1 * g1[i];
+                if constexpr (D == 3) q += f2 * g2[i];
+                q = std::max(q, 0.0f);  // rounding can dip just below zero at the centre
+                lane[l] += w[i] * window_envelope(q) * cos2pi(mf + tau[i]);
             }
     }
     for (int width = kLanes / 2; width > 0; width /= 2)
@@ -763,14 +817,14 @@ inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac) {
 }
 
 template <int D>
-inline float accumulate_dispatch(const Setup<D>& st, Scratch& sc, const float* frac) {
-    if (!st.var) return accumulate<D, false, false, false>(st, sc, frac);
+inline float accumulate_dispatch(const Setup<D>& st, Scratch& sc, const float* frac, uint64_t setup_generation) {
+    if (!st.var) return accumulate<D, false, false, false>(st, sc, frac, setup_generation);
     if (st.project) {
-        if (st.hasQ) return accumulate<D, true, true, true>(st, sc, frac);
-        return accumulate<D, true, true, false>(st, sc, frac);
+        if (st.hasQ) return accumulate<D, true, true, true>(st, sc, frac, setup_generation);
+        return accumulate<D, true, true, false>(st, sc, frac, setup_generation);
     }
-    if (st.hasQ) return accumulate<D, true, false, true>(st, sc, frac);
-    return accumulate<D, true, false, false>(st, sc, frac);
+    if (st.hasQ) return accumulate<D, true, false, true>(st, sc, frac, setup_generation);
+    return accumulate<D, true, false, false>(st, sc, frac, setup_generation);
 }
 
 // Filter algebra for one sample, in D dimensions.
@@ -985,6 +1039,7 @@ inline float eval_level(const Model& model, const Grid& g, const GenSpec& spec, 
     key.set(cell, level, A, SG, F, fr, var_out != nullptr);
     if (!(memo.valid && memo.call == call && memo.key == key)) {
         prepare_kernel<D>(model, spec, cell, level, A, SG, F, fr, var_out != nullptr, memo.prepared);
+        ++memo.generation;
         memo.valid = true;
         memo.call = call;
         memo.key = key;
@@ -995,7 +1050,7 @@ inline float eval_level(const Model& model, const Grid& g, const GenSpec& spec, 
     for (int k = 0; k < D; ++k) P.st.x[k] = x[k];
     float frac[3] = {0, 0, 0};
     gather<D>(model, g, P.st, call, sc, frac);
-    return P.amp * accumulate_dispatch<D>(P.st, sc, frac);
+    return P.amp * accumulate_dispatch<D>(P.st, sc, frac, memo.generation);
 }
 
 inline GenSpec angle_spec(const Model& m) {
