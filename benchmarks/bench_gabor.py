@@ -14,7 +14,8 @@ absolute rate alone means little):
   2 thr     2-thread rate / 1-thread rate
 
 It also prints the amplitude statistics of both on the random points (equal or better quality
-is the condition for a fair speed comparison). The best of --repeat runs is kept.
+is the condition for a fair speed comparison). The best of --repeat runs is kept; the 2-thread
+ratio is the most sensitive to other load on the machine.
 """
 from __future__ import annotations
 
@@ -102,13 +103,19 @@ def run(args):
                           f"{r1 / 1e6:8.2f} M {r2 / 1e6:8.2f} M {b / 1e6:8.3f} M {r1 / b:8.1f} "
                           f"{times[(True, 1)] / times[(False, 1)]:7.2f} {r2 / r1:6.2f}")
     # quality on random points: ours (default impulses) against the baseline
-    p2 = sets["random"]["p2"]
-    print("\n# amplitude statistics on the random points (uv)")
+    p2, p3 = sets["random"]["p2"], sets["random"]["p3"]
+    print("\n# amplitude statistics on the random points")
     for iso in args.isotropy:
-        ours = analysis.amplitude_stats(nzp.GaborNoise(frequency=F0, isotropy=float(iso)).uv(p2))
-        ref = analysis.amplitude_stats(_core.reference_gabor(p2, F0, 1.0, 0.0, bool(iso), 64.0, 0, None))
-        for label, st in (("ours (24, stratified)", ours), ("baseline (64, Poisson)", ref)):
-            print(f"iso {iso:g}  {label:24s} skew {st['skewness']:+.4f}  excess kurtosis "
+        noise = nzp.GaborNoise(frequency=F0, isotropy=float(iso))
+        rows = [
+            ("uv    ours (24, stratified)", noise.uv(p2)),
+            ("uv    baseline (64, Poisson)", _core.reference_gabor(p2, F0, 1.0, 0.0, bool(iso), 64.0, 0, None)),
+            ("solid ours (16, stratified)", noise.solid(p3)),
+            ("solid baseline (64, Poisson)", _core.reference_gabor(p3, F0, 1.0, 0.0, bool(iso), 64.0, 0, None)),
+        ]
+        for label, values in rows:
+            st = analysis.amplitude_stats(values)
+            print(f"iso {iso:g}  {label:29s} skew {st['skewness']:+.4f}  excess kurtosis "
                   f"{st['excess_kurtosis']:+.4f}  KS {st['ks']:.4f}")
 
 
@@ -119,7 +126,7 @@ def main():
     ap.add_argument("--baseline-samples", type=int, default=100_000,
                     help="samples timed for the slow baseline (default 100000)")
     ap.add_argument("--isotropy", type=float, nargs="+", default=[0.0, 1.0], help="isotropy values (default 0 1)")
-    ap.add_argument("--repeat", type=int, default=3, help="runs per measurement, best kept (default 3)")
+    ap.add_argument("--repeat", type=int, default=5, help="runs per measurement, best kept (default 5)")
     run(ap.parse_args())
 
 

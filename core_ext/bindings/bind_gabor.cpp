@@ -84,6 +84,7 @@ void bind_gabor(nb::module_& m) {
         .def_rw("orientation", &Params::orientation)
         .def_rw("isotropy", &Params::isotropy)
         .def_rw("impulses", &Params::impulses)
+        .def_rw("impulses_3d", &Params::impulses_3d)
         .def_rw("process", &Params::process)
         .def_rw("seed", &Params::seed)
         .def_rw("filter_sigma", &Params::filter_sigma)

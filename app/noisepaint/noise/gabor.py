@@ -42,13 +42,17 @@ class GaborNoise:
         0: every kernel along ``orientation``. 1: uniformly random orientations (uniform on
         the sphere for ``solid``). In between: 2D angles uniform within ±isotropy·90° of the
         orientation; 3D directions uniform on the cap whose height is ``isotropy``.
-    impulses : float, default 24
-        Expected number of impulses inside one kernel's support (a disk of radius R in 2D, a
-        ball in 3D, R = sqrt(ln 20 / π) / a). In [1, 1024].
+    impulses : float, optional
+        Expected number of impulses inside one kernel's support: the disk (2D) or ball (3D) of
+        the radius where the Gaussian falls to 5 %, R5 = sqrt(ln 20 / π) / a. In [1, 1024].
+        Default: 24 for uv noise, 16 for solid and surface noise (3D impulse processes, whose
+        kernels overlap more) — each measured at least as close to a normal distribution as the
+        paper's process at 64 (see docs/gabor.md).
     seed : int, default 0
         Any integer in [0, 2⁶⁴). Another seed gives an independent field.
     process : {"stratified", "poisson"}, default "stratified"
-        ``"stratified"``: a fixed number of jittered impulses per cell (cells about 0.6 R)
+        ``"stratified"``: a fixed number of jittered impulses per cell (one per 8 expected;
+        cells of 0.63 R5 in 2D, 0.81 R5 in 3D)
         with ±1 weights — converges to a Gaussian with far fewer impulses (Tavernier et al.
         2019). ``"poisson"``: the paper's process, a Poisson count per cell of size R with
         weights uniform in [−1, 1].
@@ -78,14 +82,16 @@ class GaborNoise:
     2.8386
     """
 
-    def __init__(self, frequency=8.0, bandwidth=1.0, orientation=0.0, isotropy=0.0, impulses=24.0,
+    DEFAULT_IMPULSES = (24.0, 16.0)  # 2D, 3D
+
+    def __init__(self, frequency=8.0, bandwidth=1.0, orientation=0.0, isotropy=0.0, impulses=None,
                  seed=0, process="stratified", filter_width=0.5):
         self.frequency = V.positive("frequency", frequency, upper=1e9)
         self.bandwidth = V.in_range("bandwidth", bandwidth, 0.0, 8.0)
         if self.bandwidth <= 0.0:
             raise ValueError(f"bandwidth must be > 0 octaves, got {bandwidth!r}")
         self.isotropy = V.in_range("isotropy", isotropy, 0.0, 1.0)
-        self.impulses = V.in_range("impulses", impulses, 1.0, 1024.0)
+        self.impulses = None if impulses is None else V.in_range("impulses", impulses, 1.0, 1024.0)
         if isinstance(seed, bool) or not isinstance(seed, (numbers.Integral, np.integer)) or not 0 <= int(seed) < 2**64:
             raise ValueError(f"seed must be an integer in [0, 2**64), got {seed!r}")
         self.seed = int(seed)
@@ -103,7 +109,7 @@ class GaborNoise:
         p.orientation = self.orientation
         p.set_axis(*self.axis)
         p.isotropy = self.isotropy
-        p.impulses = self.impulses
+        p.impulses, p.impulses_3d = self.DEFAULT_IMPULSES if self.impulses is None else (self.impulses,) * 2
         p.process = PROCESSES[process]
         p.seed = self.seed
         p.filter_sigma = self.filter_width
@@ -122,7 +128,7 @@ class GaborNoise:
 
     def __repr__(self) -> str:
         return (f"GaborNoise(frequency={self.frequency:g}, bandwidth={self.bandwidth:g}, "
-                f"orientation={self.orientation:g}, isotropy={self.isotropy:g}, impulses={self.impulses:g}, "
+                f"orientation={self.orientation:g}, isotropy={self.isotropy:g}, impulses={self.impulses}, "
                 f"seed={self.seed}, process={self.process!r})")
 
     # -- evaluation ----------------------------------------------------------------------
@@ -194,19 +200,21 @@ class GaborNoise:
         n = pts.shape[0]
         nrm = V.as_samples("normals", normals, (3,), n)
         dirs = None if directions is None else V.as_samples("directions", directions, (3,), n)
-        zero_n, first_n, bad_d, first_d = _core.degenerate_frames(nrm, dirs)
-        if zero_n:
-            raise ValueError(f"normals must be nonzero: {zero_n} zero-length normal(s), first at index {first_n}")
-        if bad_d:
-            raise ValueError(
-                f"directions must have a tangential part: {bad_d} direction(s) are zero or parallel "
-                f"to the normal, first at index {first_d}")
         if dirs is None and self.isotropy < 1.0:
             raise ValueError(
                 f"surface noise with isotropy {self.isotropy:g} < 1 needs directions (n, 3): a direction "
                 "field to orient the kernels; pass isotropy=1 for isotropic noise without one")
         fp = None if footprints is None else V.as_samples("footprints", footprints, (3, 2), n)
         values, var = self._model.surface(pts, nrm, dirs, fp, V.threads(threads), bool(return_variance))
+        if np.isnan(values).any():
+            # degenerate frames give NaN; find them only then (NaN samples give NaN too)
+            zero_n, first_n, bad_d, first_d = _core.degenerate_frames(nrm, dirs)
+            if zero_n:
+                raise ValueError(f"normals must be nonzero: {zero_n} zero-length normal(s), first at index {first_n}")
+            if bad_d:
+                raise ValueError(
+                    f"directions must have a tangential part: {bad_d} direction(s) are zero or parallel "
+                    f"to the normal, first at index {first_d}")
         return (values, var) if return_variance else values
 
 

@@ -52,7 +52,8 @@ struct Params {
     double orientation = 0.0;         // radians: in the uv plane / from the direction field
     double axis[3] = {1.0, 0.0, 0.0}; // unit 3-vector: solid noise orientation
     double isotropy = 0.0;            // 0 aligned ... 1 uniformly random
-    double impulses = 24.0;           // expected impulses inside one kernel's support
+    double impulses = 24.0;           // expected impulses inside one kernel's disk (2D noise)
+    double impulses_3d = 16.0;        // ... and ball (3D impulse processes: solid, surface)
     int process = 0;                  // Process
     uint64_t seed = 0;
     double filter_sigma = 0.5;        // Gaussian pixel filter std dev, in footprint units
@@ -127,12 +128,13 @@ struct Model {
     Grid make_grid(int D, double energy) const {
         Grid g;
         const double support = D == 2 ? kPi * R5 * R5 : 4.0 / 3.0 * kPi * R5 * R5 * R5;
-        g.density = p.impulses / support;
+        const double impulses = D == 2 ? p.impulses : p.impulses_3d;
+        g.density = impulses / support;
         if (p.process == int(Process::Poisson)) {
             g.cell = R5;  // Lagae et al. 2009: cell = kernel radius
             g.mean_per_cell = g.density * std::pow(R5, D);
         } else {
-            g.per_cell = std::max(1, int(std::lround(p.impulses / 8.0)));
+            g.per_cell = std::max(1, int(std::lround(impulses / 8.0)));
             g.cell = std::pow(g.per_cell / g.density, 1.0 / D);
         }
         g.energy = energy;
@@ -384,8 +386,19 @@ inline void gather(const Model& model, const Grid& g, const Setup<D>& st, uint64
         const double f = u - fl;
         frac[k] = static_cast<float>(f);
         const double e = st.ext[k] * inv_cell;
-        lo[k] = static_cast<int>(std::floor(f - e));
-        hi[k] = static_cast<int>(std::floor(f + e));
+        // The box covering the support from this sample spans floor(f - e) .. floor(f + e):
+        // 2e + 1 cells on average. The box covering it from anywhere in the home cell,
+        // floor(-e) .. floor(1 + e), is often hardly larger (e = 1.98 in 2D by default: 5
+        // cells against 4.96) and changes only with the home cell, so coherent samples
+        // re-gather a third as often; take it when it costs under 5 % more cells.
+        const int wide_lo = static_cast<int>(std::floor(-e)), wide_hi = static_cast<int>(std::floor(1.0 + e));
+        if (wide_hi - wide_lo + 1 <= 1.05 * (2.0 * e + 1.0)) {
+            lo[k] = wide_lo;
+            hi[k] = wide_hi;
+        } else {
+            lo[k] = static_cast<int>(std::floor(f - e));
+            hi[k] = static_cast<int>(std::floor(f + e));
+        }
     }
     if (sc.valid && sc.call == call && sc.level == st.level) {
         bool same = true;
@@ -1192,7 +1205,8 @@ inline float eval_surface(const Model& model, const double* x, const double* n, 
         const double dn = d[0] * nn[0] + d[1] * nn[1] + d[2] * nn[2];
         double t[3] = {d[0] - dn * nn[0], d[1] - dn * nn[1], d[2] - dn * nn[2]};
         const double tl = std::sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]);
-        if (!(tl > 0.0)) {
+        const double dl = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+        if (!(tl > 1e-12 * dl)) {  // no tangential part: no direction (Python names the sample)
             if (var_out) *var_out = NAN;
             return NAN;
         }
