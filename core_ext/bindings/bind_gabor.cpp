@@ -8,6 +8,7 @@
 #include <atomic>
 #include <cmath>
 #include <memory>
+#include <mutex>
 #include <vector>
 #include <optional>
 #include <thread>
@@ -29,6 +30,38 @@ using In = nb::ndarray<const double, nb::shape<S...>, nb::c_contig, nb::device::
 using Out = nb::ndarray<nb::numpy, float, nb::ndim<1>>;
 
 std::atomic<uint64_t> g_call{1};
+
+// Scratch buffers outlive calls, so that a call does not pay for fresh pages (and the other
+// cores for the unmapping). Nothing in a scratch changes a value: every reuse is keyed by the
+// call's number.
+class ScratchPool {
+  public:
+    std::vector<std::unique_ptr<Scratch>> take(size_t count) {
+        std::vector<std::unique_ptr<Scratch>> out;
+        std::lock_guard<std::mutex> lock(mutex_);
+        while (out.size() < count && !free_.empty()) {
+            out.push_back(std::move(free_.back()));
+            free_.pop_back();
+        }
+        out.resize(count);  // the rest are made by the workers that use them
+        return out;
+    }
+    void give(std::vector<std::unique_ptr<Scratch>>& used) {
+        std::lock_guard<std::mutex> lock(mutex_);
+        for (auto& sc : used)
+            if (sc && free_.size() < kKeep) free_.push_back(std::move(sc));
+    }
+
+  private:
+    static constexpr size_t kKeep = 16;
+    std::mutex mutex_;
+    std::vector<std::unique_ptr<Scratch>> free_;
+};
+
+ScratchPool& scratch_pool() {
+    static ScratchPool* pool = new ScratchPool();  // never destroyed: safe at interpreter exit
+    return *pool;
+}
 
 Out make_out(size_t n, float** data) {
     *data = new float[n > 0 ? n : 1];
@@ -55,8 +88,8 @@ nb::tuple run(size_t n, std::optional<int> threads, bool want_var, Fn&& fn) {
     bool finished;
     {
         nb::gil_scoped_release release;
-        // one scratch (gathered impulses, cell cache) per worker, for this call only
-        std::vector<std::unique_ptr<Scratch>> scratch(static_cast<size_t>(workers));
+        // one scratch (gathered impulses, cell cache) per worker
+        auto scratch = scratch_pool().take(static_cast<size_t>(workers));
         finished = noisepaint::parallel_for(
             n, workers, 1024,
             [&](size_t begin, size_t end, int worker) {
@@ -68,6 +101,7 @@ nb::tuple run(size_t n, std::optional<int> threads, bool want_var, Fn&& fn) {
                 nb::gil_scoped_acquire acquire;
                 return PyErr_CheckSignals() != 0;
             });
+        scratch_pool().give(scratch);
     }
     if (!finished) throw nb::python_error();
     if (want_var) return nb::make_tuple(out_values, out_var);
