@@ -52,9 +52,18 @@ def sample_sets(size, n_random, rng):
         p3 = np.c_[p2, np.full(n, 0.37)]
         if name == "random":
             p3[:, 2] = rng.random(n) * 64.0
-        # footprints: one texel/pixel of the grid's spacing (random: 0.5-2x, random shape)
+        # footprints: on the grid, about one grid step, varying smoothly from sample to sample as
+        # a perspective view's do (size 0.5-2x, stretch up to 3:1, turning); random points:
+        # random shapes of that size. Either way every sample has its own footprint.
         if name == "grid":
-            f2 = np.tile(np.eye(2) * spacing, (n, 1, 1))
+            u, v = p2[:, 0], p2[:, 1]
+            size = spacing * (0.5 + 1.5 * v)
+            stretch = 1.0 + 2.0 * u
+            ang = 3.0 * u + 2.0 * v
+            c, s_ = np.cos(ang), np.sin(ang)
+            f2 = np.empty((n, 2, 2))
+            f2[:, 0, 0], f2[:, 0, 1] = c * size * stretch, -s_ * size
+            f2[:, 1, 0], f2[:, 1, 1] = s_ * size * stretch, c * size
         else:
             f2 = rng.normal(0.0, spacing, (n, 2, 2))
         f3 = np.concatenate([f2, np.zeros((n, 1, 2))], axis=1)

@@ -267,9 +267,9 @@ struct PrepareKey {
     void set(double cell, int level, const double* A, const double* SG, const double* F, const Frequency<D>& fr,
              bool want_var) {
         int i = 0;
+        for (int k = 0; k < 2 * D; ++k) v[i++] = F ? F[k] : 0.0;  // first: what changes most
         for (int k = 0; k < D * D; ++k) v[i++] = A[k];
         for (int k = 0; k < D * D; ++k) v[i++] = SG[k];
-        for (int k = 0; k < 2 * D; ++k) v[i++] = F ? F[k] : 0.0;
         for (int k = 0; k < 3 * D; ++k) v[i++] = fr.E[k];
         for (int k = 0; k < 3; ++k) v[i++] = fr.n[k];
         v[i++] = cell;
@@ -658,6 +658,18 @@ inline int select_inside(const Setup<D>& st, Scratch& sc, const float* frac) {
     return padded;
 }
 
+// The kLanes partial sums added as a fixed tree (unrolled: a loop here costs 8 % of a sample).
+NOISEPAINT_INLINE float lane_sum(float* lane) {
+    static_assert(kLanes == 16, "lane_sum adds 16 partial sums");
+#pragma omp simd
+    for (int l = 0; l < 8; ++l) lane[l] += lane[l + 8];
+#pragma omp simd
+    for (int l = 0; l < 4; ++l) lane[l] += lane[l + 4];
+    lane[0] += lane[2];
+    lane[1] += lane[3];
+    return lane[0] + lane[1];
+}
+
 // Per-sample constants of the inner loop, as floats.
 struct Terms {
     float m[3] = {0, 0, 0}, LE[9] = {0}, QE[9] = {0}, n[3] = {0, 0, 1};
@@ -750,8 +762,37 @@ inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint
                 lane[l] += kernel_term<D, Var, Project, HasQ>(T, d0[i], d1[i], D == 3 ? d2[i] : 0.0f, qq[i], w[i],
                                                               ph[i], u0[i], u1[i]);
             }
+    } else if constexpr (HasQ) {
+        // Aligned, filtered kernels: the footprint, and so M and m, usually changes from sample
+        // to sample; one direct pass is cheaper than the expansion below.
+        const float cell = static_cast<float>(st.cell);
+        const float f0 = frac[0], f1 = frac[1], f2 = D == 3 ? frac[2] : 0.0f;
+        float M[9] = {0};
+        for (int k = 0; k < D * D; ++k) M[k] = st.M[k];
+        const int n = static_cast<int>(sc.n);
+        const float* __restrict p0 = sc.pos[0].data();
+        const float* __restrict p1 = sc.pos[1].data();
+        const float* __restrict p2 = sc.pos[2].data();
+        const float* __restrict w = sc.w.data();
+        const float* __restrict ph = sc.ph.data();
+        for (int base = 0; base < n; base += kLanes)
+#pragma omp simd
+            for (int l = 0; l < kLanes; ++l) {
+                const int i = base + l;
+                const float dx = (f0 - p0[i]) * cell;
+                const float dy = (f1 - p1[i]) * cell;
+                const float dz = D == 3 ? (f2 - p2[i]) * cell : 0.0f;
+                float q;
+                if constexpr (D == 2) {
+                    q = M[0] * dx * dx + 2.0f * M[1] * dx * dy + M[3] * dy * dy;
+                } else {
+                    q = M[0] * dx * dx + M[4] * dy * dy + M[8] * dz * dz +
+                        2.0f * (M[1] * dx * dy + M[2] * dx * dz + M[5] * dy * dz);
+                }
+                lane[l] += kernel_term<D, false, false, false>(T, dx, dy, dz, q, w[i], ph[i], 0.0f, 0.0f);
+            }
     } else {
-        // Aligned kernels: with p_i the impulse and f the sample in cell units, M' = cell^2 M,
+        // Aligned, unfiltered kernels: with p_i the impulse and f the sample in cell units, M' = cell^2 M,
         // m' = cell m, expand q = f'M'f - 2 f.(M'p_i) + p_i'M'p_i and the phase
         // m'.(f - p_i) + ph_i = m'.f + tau_i. The per-impulse parts depend only on the gathered
         // set and the kernel set-up, which coherent samples share: computed once for them,
@@ -824,14 +865,15 @@ inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint
                 lane[l] += w[i] * window_envelope(q) * cos2pi(mf + tau[i]);
             }
     }
-    for (int width = kLanes / 2; width > 0; width /= 2)
-        for (int l = 0; l < width; ++l) lane[l] += lane[l + width];
-    return lane[0];
+    return lane_sum(lane);
 }
 
 template <int D>
 inline float accumulate_dispatch(const Setup<D>& st, Scratch& sc, const float* frac, uint64_t setup_generation) {
-    if (!st.var) return accumulate<D, false, false, false>(st, sc, frac, setup_generation);
+    if (!st.var) {
+        if (st.hasQ) return accumulate<D, false, false, true>(st, sc, frac, setup_generation);
+        return accumulate<D, false, false, false>(st, sc, frac, setup_generation);
+    }
     if (st.project) {
         if (st.hasQ) return accumulate<D, true, true, true>(st, sc, frac, setup_generation);
         return accumulate<D, true, true, false>(st, sc, frac, setup_generation);
