@@ -246,8 +246,15 @@ struct CellCache {
     CellCache() : entries(kSlots) {}
 };
 
+// Frequency description of one sample: mu_i = F0 * E v_i, v_i from the impulse.
 template <int D>
-struct Frequency;
+struct Frequency {
+    double E[D * 3];
+    bool var = false;      // per-impulse frequencies
+    bool project = false;  // normalise the projection of v_i onto the tangent plane
+    double n[3] = {0, 0, 1};
+    double v0[3] = {1, 0, 0};  // the impulse vector when all are alike
+};
 
 // Everything about one sample's kernel but its position: the filtered kernel's quadratic
 // form and frequency maps, the support box, the amplitude.
@@ -312,6 +319,12 @@ struct Scratch {
     CellCache cache;
     PrepareMemo<2> memo2;
     PrepareMemo<3> memo3;
+    struct Frame {  // eval_surface's last tangent frame
+        bool valid = false, degenerate = false;
+        double key[7];
+        Frequency<3> fr;
+        GenSpec spec;
+    } frame;
     template <int D>
     PrepareMemo<D>& memo() {
         if constexpr (D == 2) return memo2; else return memo3;
@@ -344,7 +357,7 @@ struct Scratch {
 
     // aligned kernels: the per-impulse parts of q and of the phase, for the gathered set and
     // the kernel set-up they were computed from (see accumulate)
-    std::vector<float> ex_g[3], ex_c, ex_tau;
+    std::vector<float> ex_g[3], ex_c, ex_tau, ex_m[3];
     uint64_t ex_gathered = 0, ex_setup = 0;
     int ex_dim = 0;
     // the impulses inside the support, packed for the second pass of the inner loop
@@ -692,6 +705,31 @@ struct Terms {
     }
 };
 
+// An impulse's orientation from its two uniforms: an angle spread around the first basis
+// vector, or a direction on a spherical cap (projected onto the tangent plane, normalised).
+template <bool Project>
+NOISEPAINT_INLINE void impulse_direction(const Terms& T, float u0, float u1, float& a0, float& a1, float& a2) {
+    if (T.angle) {
+        const float y = T.iso * (2.0f * u0 - 1.0f) * 0.25f;
+        a0 = cos2pi(y);
+        a1 = cos2pi(y - 0.25f);
+        a2 = 0.0f;
+    } else {
+        const float ct = 1.0f - T.iso * u0;
+        const float stt = std::sqrt(std::max(0.0f, 1.0f - ct * ct));
+        const float cp = stt * cos2pi(u1), sp = stt * cos2pi(u1 - 0.25f);
+        a0 = ct * T.axis[0] + cp * T.perp1[0] + sp * T.perp2[0];
+        a1 = ct * T.axis[1] + cp * T.perp1[1] + sp * T.perp2[1];
+        a2 = ct * T.axis[2] + cp * T.perp1[2] + sp * T.perp2[2];
+    }
+    if constexpr (Project) {
+        const float dn = a0 * T.n[0] + a1 * T.n[1] + a2 * T.n[2];
+        a0 -= dn * T.n[0]; a1 -= dn * T.n[1]; a2 -= dn * T.n[2];
+        const float inv = 1.0f / std::sqrt(std::max(a0 * a0 + a1 * a1 + a2 * a2, 1e-20f));
+        a0 *= inv; a1 *= inv; a2 *= inv;
+    }
+}
+
 // One impulse's contribution: weight * envelope * carrier, the filtered frequency and
 // amplitude from its orientation uniforms (u0, u1) when orientations vary.
 template <int D, bool Var, bool Project, bool HasQ>
@@ -702,25 +740,7 @@ NOISEPAINT_INLINE float kernel_term(const Terms& T, float dx, float dy, float dz
     float t;
     if constexpr (Var) {
         float a0, a1, a2;
-        if (T.angle) {
-            const float y = T.iso * (2.0f * u0 - 1.0f) * 0.25f;
-            a0 = cos2pi(y);
-            a1 = cos2pi(y - 0.25f);
-            a2 = 0.0f;
-        } else {
-            const float ct = 1.0f - T.iso * u0;
-            const float stt = std::sqrt(std::max(0.0f, 1.0f - ct * ct));
-            const float cp = stt * cos2pi(u1), sp = stt * cos2pi(u1 - 0.25f);
-            a0 = ct * T.axis[0] + cp * T.perp1[0] + sp * T.perp2[0];
-            a1 = ct * T.axis[1] + cp * T.perp1[1] + sp * T.perp2[1];
-            a2 = ct * T.axis[2] + cp * T.perp1[2] + sp * T.perp2[2];
-        }
-        if constexpr (Project) {  // onto the tangent plane, normalised
-            const float dn = a0 * T.n[0] + a1 * T.n[1] + a2 * T.n[2];
-            a0 -= dn * T.n[0]; a1 -= dn * T.n[1]; a2 -= dn * T.n[2];
-            const float inv = 1.0f / std::sqrt(std::max(a0 * a0 + a1 * a1 + a2 * a2, 1e-20f));
-            a0 *= inv; a1 *= inv; a2 *= inv;
-        }
+        impulse_direction<Project>(T, u0, u1, a0, a1, a2);
         const float* LE = T.LE;
         t = (LE[0] * a0 + LE[1] * a1 + LE[2] * a2) * dx + (LE[3] * a0 + LE[4] * a1 + LE[5] * a2) * dy + ph;
         if constexpr (D == 3) t += (LE[6] * a0 + LE[7] * a1 + LE[8] * a2) * dz;
@@ -745,7 +765,9 @@ template <int D, bool Var, bool Project, bool HasQ>
 inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint64_t setup_generation) {
     const Terms T(st);
     float lane[kLanes] = {0};
-    if constexpr (Var) {
+    if constexpr (Var && HasQ) {
+        // Filtered kernels with per-impulse orientations: everything changes per sample and the
+        // term is expensive, so pack the impulses inside the support first.
         const int n = select_inside<D, Var>(st, sc, frac);
         const float* __restrict d0 = sc.in_d[0].data();
         const float* __restrict d1 = sc.in_d[1].data();
@@ -792,12 +814,12 @@ inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint
                 lane[l] += kernel_term<D, false, false, false>(T, dx, dy, dz, q, w[i], ph[i], 0.0f, 0.0f);
             }
     } else {
-        // Aligned, unfiltered kernels: with p_i the impulse and f the sample in cell units, M' = cell^2 M,
-        // m' = cell m, expand q = f'M'f - 2 f.(M'p_i) + p_i'M'p_i and the phase
-        // m'.(f - p_i) + ph_i = m'.f + tau_i. The per-impulse parts depend only on the gathered
-        // set and the kernel set-up, which coherent samples share: computed once for them,
-        // the loop keeps D + 2 operations of the 12 + 6 it had. Always this form, so values do
-        // not depend on whether they were reused.
+        // Unfiltered kernels: with p_i the impulse and f the sample in cell units, M' = cell^2 M,
+        // m'_i = cell m_i, expand q = f'M'f - 2 f.(M'p_i) + p_i'M'p_i and the phase
+        // m'_i.(f - p_i) + ph_i = m'_i.f + tau_i. The per-impulse parts (and, when orientations
+        // vary, the impulse's frequency) depend only on the gathered set and the kernel set-up,
+        // which coherent samples share: computed once for them, the loop keeps a few operations
+        // per impulse. Always this form, so values do not depend on whether they were reused.
         const int n = static_cast<int>(sc.n);  // a multiple of kLanes, padded with zero weights
         const float cell = static_cast<float>(st.cell);
         float Mc[9] = {0}, mc[3] = {0};
@@ -805,17 +827,23 @@ inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint
         for (int k = 0; k < D; ++k) mc[k] = st.m[k] * cell;
         if (sc.ex_gathered != sc.gathered || sc.ex_setup != setup_generation || sc.ex_dim != D ||
             sc.ex_c.size() < static_cast<size_t>(n)) {
-            for (auto* vec : {&sc.ex_g[0], &sc.ex_g[1], &sc.ex_g[2], &sc.ex_c, &sc.ex_tau})
+            for (auto* vec : {&sc.ex_g[0], &sc.ex_g[1], &sc.ex_g[2], &sc.ex_c, &sc.ex_tau, &sc.ex_m[0], &sc.ex_m[1],
+                              &sc.ex_m[2]})
                 if (vec->size() < static_cast<size_t>(n)) vec->resize(static_cast<size_t>(n) + n / 2);
             const float* __restrict p0 = sc.pos[0].data();
             const float* __restrict p1 = sc.pos[1].data();
             const float* __restrict p2 = sc.pos[2].data();
             const float* __restrict ph = sc.ph.data();
+            const float* __restrict u0 = sc.v[0].data();
+            const float* __restrict u1 = sc.v[1].data();
             float* __restrict g0 = sc.ex_g[0].data();
             float* __restrict g1 = sc.ex_g[1].data();
             float* __restrict g2 = sc.ex_g[2].data();
             float* __restrict cc = sc.ex_c.data();
             float* __restrict tau = sc.ex_tau.data();
+            float* __restrict e0 = sc.ex_m[0].data();
+            float* __restrict e1 = sc.ex_m[1].data();
+            float* __restrict e2 = sc.ex_m[2].data();
 #pragma omp simd
             for (int i = 0; i < n; ++i) {
                 const float a = p0[i], b = p1[i], c = D == 3 ? p2[i] : 0.0f;
@@ -832,7 +860,19 @@ inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint
                 g1[i] = -2.0f * x1;
                 g2[i] = -2.0f * x2;
                 cc[i] = a * x0 + b * x1 + c * x2;
-                float t = ph[i] - (mc[0] * a + mc[1] * b + (D == 3 ? mc[2] * c : 0.0f));
+                float m0 = mc[0], m1 = mc[1], m2 = D == 3 ? mc[2] : 0.0f;
+                if constexpr (Var) {
+                    float d0, d1, d2;
+                    impulse_direction<Project>(T, u0[i], u1[i], d0, d1, d2);
+                    const float* LE = T.LE;
+                    m0 = cell * (LE[0] * d0 + LE[1] * d1 + LE[2] * d2);
+                    m1 = cell * (LE[3] * d0 + LE[4] * d1 + LE[5] * d2);
+                    m2 = D == 3 ? cell * (LE[6] * d0 + LE[7] * d1 + LE[8] * d2) : 0.0f;
+                }
+                e0[i] = m0;
+                e1[i] = m1;
+                e2[i] = m2;
+                float t = ph[i] - (m0 * a + m1 * b + m2 * c);
                 tau[i] = t - std::nearbyint(t);  // keep the phase small: full float precision
             }
             sc.ex_gathered = sc.gathered;
@@ -840,29 +880,34 @@ inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint
             sc.ex_dim = D;
         }
         const float f0 = frac[0], f1 = frac[1], f2 = D == 3 ? frac[2] : 0.0f;
-        float fMf, mf;
+        float fMf;
         if constexpr (D == 2) {
             fMf = Mc[0] * f0 * f0 + 2.0f * Mc[1] * f0 * f1 + Mc[3] * f1 * f1;
-            mf = mc[0] * f0 + mc[1] * f1;
         } else {
             fMf = Mc[0] * f0 * f0 + Mc[4] * f1 * f1 + Mc[8] * f2 * f2 +
                   2.0f * (Mc[1] * f0 * f1 + Mc[2] * f0 * f2 + Mc[5] * f1 * f2);
-            mf = mc[0] * f0 + mc[1] * f1 + mc[2] * f2;
         }
         const float* __restrict g0 = sc.ex_g[0].data();
         const float* __restrict g1 = sc.ex_g[1].data();
         const float* __restrict g2 = sc.ex_g[2].data();
         const float* __restrict cc = sc.ex_c.data();
         const float* __restrict tau = sc.ex_tau.data();
+        const float* __restrict e0 = sc.ex_m[0].data();
+        const float* __restrict e1 = sc.ex_m[1].data();
+        const float* __restrict e2 = sc.ex_m[2].data();
         const float* __restrict w = sc.w.data();
         for (int base = 0; base < n; base += kLanes)
 #pragma omp simd
             for (int l = 0; l < kLanes; ++l) {
                 const int i = base + l;
                 float q = fMf + cc[i] + f0 * g0[i] + f1 * g1[i];
-                if constexpr (D == 3) q += f2 * g2[i];
+                float t = tau[i] + f0 * e0[i] + f1 * e1[i];
+                if constexpr (D == 3) {
+                    q += f2 * g2[i];
+                    t += f2 * e2[i];
+                }
                 q = std::max(q, 0.0f);  // rounding can dip just below zero at the centre
-                lane[l] += w[i] * window_envelope(q) * cos2pi(mf + tau[i]);
+                lane[l] += w[i] * window_envelope(q) * cos2pi(t);
             }
     }
     return lane_sum(lane);
@@ -898,10 +943,13 @@ inline void make_filter(const double* A, const double* SG, const double* F, doub
     for (int k = 0; k < D * D; ++k) out.P[k] = A[k];
     out.filtered = false;
     if (F) {
-        bool finite = true;
-        for (int k = 0; k < D * 2; ++k) finite = finite && std::isfinite(F[k]);
+        bool finite = true, zero = true;
+        for (int k = 0; k < D * 2; ++k) {
+            finite = finite && std::isfinite(F[k]);
+            zero = zero && F[k] == 0.0;
+        }
         const double c = 4.0 * kPi * kPi * sigma * sigma * shrink;
-        if (finite && c > 0.0) {
+        if (finite && !zero && c > 0.0) {  // a zero or non-finite footprint filters nothing
             for (int i = 0; i < D; ++i)
                 for (int j = 0; j < D; ++j)
                     out.P[i * D + j] += c * (F[i * 2] * F[j * 2] + F[i * 2 + 1] * F[j * 2 + 1]);
@@ -928,16 +976,6 @@ inline void make_filter(const double* A, const double* SG, const double* F, doub
     mat_mul<D, D>(A, out.L, AL);
     for (int k = 0; k < D * D; ++k) out.Q[k] = A[k] - AL[k];
 }
-
-// Frequency description of one sample: mu_i = F0 * E v_i, v_i from the impulse.
-template <int D>
-struct Frequency {
-    double E[D * 3];
-    bool var = false;      // per-impulse frequencies
-    bool project = false;  // normalise the projection of v_i onto the tangent plane
-    double n[3] = {0, 0, 1};
-    double v0[3] = {1, 0, 0};  // the impulse vector when all are alike
-};
 
 template <int D>
 inline double quad_form3(const double* QE, const double* v) {
@@ -1235,20 +1273,37 @@ inline float eval_surface(const Model& model, const double* x, const double* n, 
         if (var_out) *var_out = NAN;
         return NAN;
     }
-    const double nl = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-    const double nn[3] = {n[0] / nl, n[1] / nl, n[2] / nl};
     double A[9] = {0}, SG[9] = {0};
     A[0] = A[4] = A[8] = 1.0 / model.s;
     SG[0] = SG[4] = SG[8] = model.s;
-    Frequency<3> fr;
+    // the tangent frame, reused while normal and direction repeat (a plane, a flat region)
+    auto& fm = sc.frame;
+    const double key[7] = {n[0], n[1], n[2], d ? d[0] : 0.0, d ? d[1] : 0.0, d ? d[2] : 0.0, d ? 1.0 : 0.0};
+    if (fm.valid && std::memcmp(key, fm.key, sizeof key) == 0) {
+        if (fm.degenerate) {
+            if (var_out) *var_out = NAN;
+            return NAN;
+        }
+        const Grid& g = model.g3;
+        return static_cast<float>(g.norm) *
+               eval_level<3>(model, g, fm.spec, x, g.cell, 0, A, SG, F, fm.fr, call, sc, var_out);
+    }
+    std::memcpy(fm.key, key, sizeof key);
+    fm.valid = true;
+    fm.degenerate = false;
+    const double nl = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    const double nn[3] = {n[0] / nl, n[1] / nl, n[2] / nl};
+    Frequency<3>& fr = fm.fr;
+    fr = Frequency<3>();
     for (int k = 0; k < 3; ++k) fr.n[k] = nn[k];
-    GenSpec spec;
+    GenSpec& spec = fm.spec;
     if (d) {
         const double dn = d[0] * nn[0] + d[1] * nn[1] + d[2] * nn[2];
         double t[3] = {d[0] - dn * nn[0], d[1] - dn * nn[1], d[2] - dn * nn[2]};
         const double tl = std::sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]);
         const double dl = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
         if (!(tl > 1e-12 * dl)) {  // no tangential part: no direction (Python names the sample)
+            fm.degenerate = true;
             if (var_out) *var_out = NAN;
             return NAN;
         }
