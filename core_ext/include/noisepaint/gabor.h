@@ -151,7 +151,6 @@ enum class Kind : int { Angle = 0, Vector = 1 };
 struct GenSpec {
     Kind kind = Kind::Angle;
     float iso = 0.0f;
-    bool need_v = false;  // per-impulse orientations are used
     float axis[3] = {1, 0, 0}, perp1[3] = {0, 1, 0}, perp2[3] = {0, 0, 1};
 };
 
@@ -178,14 +177,14 @@ struct Setup {
 struct Batch {
     std::vector<uint32_t> key;  // the cell's 32-bit key
     std::vector<uint32_t> j;    // the impulse's index in its cell
-    std::vector<float> jit[3], w, ph, v[3];
+    std::vector<float> jit[3], w, ph, v[2];  // v: the two orientation uniforms
     size_t n = 0;
     void resize(size_t count) {
         if (count > key.size()) {
             const size_t cap = std::max<size_t>(256, count + count / 2);
             key.resize(cap);
             j.resize(cap);
-            for (auto* vec : {&jit[0], &jit[1], &jit[2], &w, &ph, &v[0], &v[1], &v[2]}) vec->resize(cap);
+            for (auto* vec : {&jit[0], &jit[1], &jit[2], &w, &ph, &v[0], &v[1]}) vec->resize(cap);
         }
         n = count;
     }
@@ -203,7 +202,6 @@ inline void generate(bool poisson, Batch& b) {
     float* __restrict ph = b.ph.data();
     float* __restrict v0 = b.v[0].data();
     float* __restrict v1 = b.v[1].data();
-    float* __restrict v2 = b.v[2].data();
     // three 32-bit draws per impulse: jitter 16 bits per axis, phase 16 bits, sign 1 bit,
     // two orientation uniforms of 15 and 16 bits
 #pragma omp simd
@@ -216,9 +214,8 @@ inline void generate(bool poisson, Batch& b) {
         p2[i] = D == 3 ? unit_bits(r2, 16) : 0.0f;
         ph[i] = unit_bits(r2 >> 16, 16);
         w[i] = (r3 & 1U) ? 1.0f : -1.0f;
-        v0[i] = unit_bits(r3 >> 1, 15);  // orientation uniforms: turned into a direction only
-        v1[i] = unit_bits(r3 >> 16, 16); // for impulses inside the support (see accumulate)
-        v2[i] = 0.0f;
+        v0[i] = unit_bits(r3 >> 1, 15);  // orientation uniforms, turned into a direction in the
+        v1[i] = unit_bits(r3 >> 16, 16); // inner loop (impulse_direction)
     }
     if (poisson) {  // the paper's weights: uniform in [-1, 1]
 #pragma omp simd
@@ -298,7 +295,7 @@ struct PrepareMemo {
 
 // Impulses gathered for one sample: positions relative to the home cell in cell units.
 struct Scratch {
-    std::vector<float> pos[3], w, ph, v[3];
+    std::vector<float> pos[3], w, ph, v[2];  // v: the two orientation uniforms
     // the cells of the current box, structure of arrays
     struct Cells {
         std::vector<uint64_t> tag;   // identity (cell_key)
@@ -373,11 +370,11 @@ struct Scratch {
         const size_t padded = (count + kLanes - 1) / kLanes * kLanes;
         if (padded > w.size()) {
             const size_t cap = std::max<size_t>(256, padded + padded / 2);
-            for (auto* vec : {&pos[0], &pos[1], &pos[2], &w, &ph, &v[0], &v[1], &v[2]}) vec->resize(cap);
+            for (auto* vec : {&pos[0], &pos[1], &pos[2], &w, &ph, &v[0], &v[1]}) vec->resize(cap);
         }
         for (size_t i = count; i < padded; ++i) {
             pos[0][i] = pos[1][i] = pos[2][i] = 0.0f;
-            w[i] = ph[i] = v[0][i] = v[1][i] = v[2][i] = 0.0f;
+            w[i] = ph[i] = v[0][i] = v[1][i] = 0.0f;
         }
         n = padded;
     }
@@ -481,10 +478,8 @@ inline void gather(const Model& model, const Grid& g, const Setup<D>& st, uint64
         sc.resize(count);
         for (int c = 0, at = 0; c < nc; ++c)
             for (int j = 0; j < C.count[c]; ++j, ++at) {
-                for (int k = 0; k < 3; ++k) {
-                    sc.pos[k][at] = C.o[k][c] + b.jit[k][at];
-                    sc.v[k][at] = b.v[k][at];
-                }
+                for (int k = 0; k < 3; ++k) sc.pos[k][at] = C.o[k][c] + b.jit[k][at];
+                for (int k = 0; k < 2; ++k) sc.v[k][at] = b.v[k][at];
                 sc.w[at] = b.w[at];
                 sc.ph[at] = b.ph[at];
             }
@@ -520,7 +515,7 @@ inline void gather(const Model& model, const Grid& g, const Setup<D>& st, uint64
         }
         std::copy_n(b.w.begin(), count, sc.w.begin());
         std::copy_n(b.ph.begin(), count, sc.ph.begin());
-        for (int k = 0; k < 3; ++k) std::copy_n(b.v[k].begin(), count, sc.v[k].begin());
+        for (int k = 0; k < 2; ++k) std::copy_n(b.v[k].begin(), count, sc.v[k].begin());
         sc.cache_stats(static_cast<uint32_t>(nc), 0);
         return;
     }
@@ -590,12 +585,12 @@ inline void gather(const Model& model, const Grid& g, const Setup<D>& st, uint64
     sc.cache_stats(static_cast<uint32_t>(nc), static_cast<uint32_t>(hits));
 }
 
-// Pass 1 of the inner loop: offsets from the sample and the envelope's quadratic form for
-// every gathered impulse, keeping only those inside the kernel's support (typically 45 % of
-// the gathered ones in 2D, 25 % in 3D), packed and padded with zero weights to a multiple
-// of kLanes. Returns the padded count. Which impulses are kept, and in which order, depends
-// only on the sample, so results stay reproducible.
-template <int D, bool Var>
+// For filtered kernels with per-impulse orientations (see accumulate), pass 1: offsets from
+// the sample and the envelope's quadratic form for every gathered impulse, keeping only those
+// inside the kernel's support (typically 45 % of the gathered ones in 2D, 25 % in 3D), packed
+// and padded with zero weights to a multiple of kLanes. Returns the padded count. Which
+// impulses are kept, and in which order, depends only on the sample.
+template <int D>
 inline int select_inside(const Setup<D>& st, Scratch& sc, const float* frac) {
     const float cell = static_cast<float>(st.cell);
     const int n = static_cast<int>(sc.n);  // a multiple of kLanes
@@ -641,10 +636,8 @@ inline int select_inside(const Setup<D>& st, Scratch& sc, const float* frac) {
         _mm512_mask_compressstoreu_ps(cq + m, keep, q);
         _mm512_mask_compressstoreu_ps(cw + m, keep, _mm512_loadu_ps(sc.w.data() + base));
         _mm512_mask_compressstoreu_ps(cph + m, keep, _mm512_loadu_ps(sc.ph.data() + base));
-        if constexpr (Var) {
-            _mm512_mask_compressstoreu_ps(cv0 + m, keep, _mm512_loadu_ps(sc.v[0].data() + base));
-            _mm512_mask_compressstoreu_ps(cv1 + m, keep, _mm512_loadu_ps(sc.v[1].data() + base));
-        }
+        _mm512_mask_compressstoreu_ps(cv0 + m, keep, _mm512_loadu_ps(sc.v[0].data() + base));
+        _mm512_mask_compressstoreu_ps(cv1 + m, keep, _mm512_loadu_ps(sc.v[1].data() + base));
         m += __builtin_popcount(static_cast<unsigned>(keep));
     }
 #else
@@ -659,7 +652,8 @@ inline int select_inside(const Setup<D>& st, Scratch& sc, const float* frac) {
         }
         cd0[m] = dx; cd1[m] = dy; cd2[m] = dz; cq[m] = q;
         cw[m] = sc.w[i]; cph[m] = sc.ph[i];
-        if constexpr (Var) { cv0[m] = sc.v[0][i]; cv1[m] = sc.v[1][i]; }
+        cv0[m] = sc.v[0][i];
+        cv1[m] = sc.v[1][i];
         m += q < kQMaxF ? 1 : 0;
     }
 #endif
@@ -768,7 +762,7 @@ inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint
     if constexpr (Var && HasQ) {
         // Filtered kernels with per-impulse orientations: everything changes per sample and the
         // term is expensive, so pack the impulses inside the support first.
-        const int n = select_inside<D, Var>(st, sc, frac);
+        const int n = select_inside<D>(st, sc, frac);
         const float* __restrict d0 = sc.in_d[0].data();
         const float* __restrict d1 = sc.in_d[1].data();
         const float* __restrict d2 = sc.in_d[2].data();
@@ -1150,14 +1144,12 @@ inline GenSpec angle_spec(const Model& m) {
     GenSpec s;
     s.kind = Kind::Angle;
     s.iso = static_cast<float>(m.p.isotropy);
-    s.need_v = m.p.isotropy > 0.0;
     return s;
 }
 
 inline GenSpec vector_spec(const Model& m, bool surface_isotropic) {
     GenSpec s;
     s.kind = Kind::Vector;
-    s.need_v = surface_isotropic || m.p.isotropy > 0.0;
     if (surface_isotropic) {
         s.iso = 1.0f;
         s.axis[0] = 0; s.axis[1] = 0; s.axis[2] = 1;
