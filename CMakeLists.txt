@@ -13,7 +13,7 @@ execute_process(
   OUTPUT_STRIP_TRAILING_WHITESPACE OUTPUT_VARIABLE nanobind_ROOT)
 find_package(nanobind CONFIG REQUIRED)
 
-nanobind_add_module(_core NB_STATIC NOMINSIZE NOSTRIP
+nanobind_add_module(_core NB_STATIC NOMINSIZE
   core_ext/bindings/module.cpp
   core_ext/bindings/bind_gabor.cpp)
 target_include_directories(_core PRIVATE core_ext/include)
