@@ -19,11 +19,12 @@ class GaborNoise:
     r"""Gabor noise with exact analytic filtering, on uv, solid and surface samples.
 
     Each impulse adds a kernel ``w · φ(q) · cos(2π f·δ + φ_i)`` where δ is the offset from
-    the impulse, ``q = π a² |δ|²`` and ``φ(q) = exp(-q) · (½ + ½ cos(π q / ln 20))`` for
-    ``q < ln 20``: the Gaussian of width ``a`` cut where it falls to 5 % by a window that is
-    C¹ at the support's edge (no crease in bump maps). Phases are uniformly random, which
-    makes the power spectrum two Gaussian lobes of width ``a`` at ±f (a ring for isotropic
-    noise) and the variance independent of the frequency.
+    the impulse and ``q = π a² |δ|²``: ``φ(q) = exp(-q)``, the Gaussian of width ``a``,
+    untouched above 5 % of its peak and tapered by a smoothstep to exactly zero at 1 %
+    (``ln 20 ≤ q ≤ ln 100``), C¹ everywhere (no crease in bump maps). Phases are uniformly
+    random, which makes the power spectrum two Gaussian lobes of width ``a`` at ±f (a ring for
+    isotropic noise; the taper moves the half-maximum bandwidth by under 5 %) and the variance
+    independent of the frequency.
 
     Parameters
     ----------

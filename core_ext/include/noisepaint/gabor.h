@@ -12,10 +12,11 @@
 // Every result is normalised by the analytic variance of the unfiltered noise (window
 // included): zero mean, unit variance; values lie within about +-5 in practice. `var`, when
 // not null, receives the fraction of that variance the filter lets through (1 unfiltered).
-// A non-finite input gives NaN; a non-finite footprint falls back to the unfiltered kernel.
+// A non-finite input gives NaN; a zero or non-finite footprint gives the unfiltered kernel.
 //
 // The kernel is  w * phi(q) * cos(2 pi (m . delta) + phase),  delta = x - x_i,
-// q = delta^T M delta the envelope's quadratic form, phi(q) = exp(-q) * hann(q / q_max).
+// q = delta^T M delta the envelope's quadratic form, phi(q) = exp(-q), tapered to zero
+// between q = ln 20 and ln 100 (fastmath.h).
 // Unfiltered, M = pi a^2 G (G = I, or J^T J in uv) and m the frequency vector. Filtering
 // multiplies the lobe's spectrum N(f; mu, Sigma_G) by the pixel filter's spectrum
 // exp(-2 pi^2 f^T Sigma_f f): with A = Sigma_G^-1 and B = 4 pi^2 Sigma_f,

@@ -1,0 +1,25 @@
+"""The examples in docstrings and in the README run and say what they show."""
+import doctest
+import re
+from pathlib import Path
+
+import noisepaint
+import noisepaint.noise.gabor
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_docstring_examples():
+    for module in (noisepaint, noisepaint.noise.gabor):
+        result = doctest.testmod(module)
+        assert result.attempted > 0 and result.failed == 0, module.__name__
+
+
+def test_readme_python_example_runs():
+    text = (ROOT / "README.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, re.S)
+    assert blocks, "README has a Python example"
+    scope = {}
+    exec(compile(blocks[0], "README.md", "exec"), scope)
+    assert scope["v"].shape == (1000,) and scope["surviving"].shape == (1000,)
+    assert 0.0 < float(scope["surviving"].max()) < 1.0
