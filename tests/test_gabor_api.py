@@ -173,3 +173,12 @@ def test_long_calls_release_the_gil_and_stop_on_ctrl_c():
     assert words[0] == "interrupted", out
     assert int(words[1]) > 30  # the other thread ticked while the kernel ran: the GIL was free
     assert elapsed < 2.0
+
+
+def test_coordinates_beyond_double_precision_are_rejected():
+    noise = nzp.GaborNoise(frequency=8.0)
+    with pytest.raises(ValueError, match="beyond what double precision resolves"):
+        noise.solid(np.array([[1e12, 0.0, 0.0]]))
+    with pytest.raises(ValueError, match="uv reach"):
+        noise.uv(np.array([[0.0, -5e11]]))
+    assert np.isfinite(noise.solid(np.array([[1e9, 0.0, 0.0]]))).all()  # 8e9 periods: fine
