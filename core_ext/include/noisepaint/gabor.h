@@ -961,11 +961,10 @@ inline void make_filter(const double* A, const double* SG, const double* F, doub
         return;
     }
     const double detP = inverse_sym<D>(out.P, out.Pinv);
-    double detA = 1.0 / (D == 2 ? SG[0] * SG[3] - SG[1] * SG[2]
-                                : SG[0] * (SG[4] * SG[8] - SG[5] * SG[7]) -
-                                      SG[1] * (SG[3] * SG[8] - SG[5] * SG[6]) +
-                                      SG[2] * (SG[3] * SG[7] - SG[4] * SG[6]));
-    out.alpha = std::sqrt(detA / detP);
+    const double detSG = D == 2 ? SG[0] * SG[3] - SG[1] * SG[2]
+                                : SG[0] * (SG[4] * SG[8] - SG[5] * SG[7]) - SG[1] * (SG[3] * SG[8] - SG[5] * SG[6]) +
+                                      SG[2] * (SG[3] * SG[7] - SG[4] * SG[6]);
+    out.alpha = 1.0 / std::sqrt(detSG * detP);  // sqrt(det A / det P), det A = 1 / det SG
     mat_mul<D, D>(out.Pinv, A, out.L);
     double AL[D * D];
     mat_mul<D, D>(A, out.L, AL);
@@ -1048,12 +1047,13 @@ inline void prepare_kernel(const Model& model, const GenSpec& spec, double cell,
     Filter<D> flt;
     double LE[D * 3], QE[9] = {0};
     double cells = 1.0;
+    const double inv_cell = 1.0 / cell;
     const auto prepare = [&](double shrink) {
         make_filter<D>(A, SG, F, sigma, shrink, flt);
         cells = 1.0;
         for (int k = 0; k < D; ++k) {
             st.ext[k] = std::sqrt(kQMax / (2.0 * kPi * kPi) * flt.P[k * D + k]);
-            cells *= 2.0 * st.ext[k] / cell + 1.0;
+            cells *= 2.0 * st.ext[k] * inv_cell + 1.0;
         }
         if (!flt.filtered) {
             for (int k = 0; k < D * 3; ++k) LE[k] = fr.E[k];
@@ -1111,7 +1111,8 @@ inline void prepare_kernel(const Model& model, const GenSpec& spec, double cell,
             for (int j = 0; j < 3; ++j) acc += LE[k * 3 + j] * fr.v0[j];
             st.m[k] = static_cast<float>(F0 * acc);
         }
-        if (flt.filtered) amp *= std::exp(-0.5 * quad_form3<D>(QE, fr.v0));
+        if (flt.filtered)  // exp(-e/2) as float: the amplitude is a float anyway
+            amp *= exp2_neg(static_cast<float>(-0.72134752044448170 * quad_form3<D>(QE, fr.v0)));
     }
     out.amp = static_cast<float>(amp);
 }
