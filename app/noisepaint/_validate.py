@@ -12,9 +12,7 @@ def as_samples(name: str, value, trailing: tuple[int, ...], n: int | None = None
 
     Raises ValueError naming `name`, the expected shape and what was received.
     """
-    expected = "(n, " + ", ".join(str(t) for t in trailing) + ")"
-    if n is not None:
-        expected = f"({n}, " + ", ".join(str(t) for t in trailing) + ")"
+    expected = "(" + ", ".join(["n" if n is None else str(n)] + [str(t) for t in trailing]) + ")"
     try:
         arr = np.asarray(value)
     except Exception as exc:  # ragged lists and the like

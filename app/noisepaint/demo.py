@@ -26,13 +26,13 @@ def _load(path: Path, min_faces: int):
 
 
 def _azimuthal(points, normals):
-    """Directions around the mesh's vertical axis (a straw-like flow); a fixed axis near it."""
+    """Directions around the mesh's vertical axis (a straw-like flow); a fixed direction where
+    that one has no tangential part (on the axis, or along the normal)."""
     d = np.c_[-points[:, 2], np.zeros(len(points)), points[:, 0]]
-    tangential = d - np.sum(d * normals, axis=1, keepdims=True) * normals
-    weak = np.linalg.norm(tangential, axis=1) < 1e-3
-    d[weak] = [1.0, 0.0, 0.3]
-    tangential = d - np.sum(d * normals, axis=1, keepdims=True) * normals
-    return np.where(np.linalg.norm(tangential, axis=1, keepdims=True) < 1e-6, [0.3, 0.0, 1.0], d)
+    for fallback in ([1.0, 0.0, 0.3], [0.3, 1.0, 0.0]):
+        tangential = d - np.sum(d * normals, axis=1, keepdims=True) * normals
+        d[np.linalg.norm(tangential, axis=1) < 1e-3] = fallback
+    return d
 
 
 def _vertex_footprints(mesh, normals):
