@@ -19,8 +19,10 @@
 
 #if defined(__GNUC__) || defined(__clang__)
 #define NOISEPAINT_INLINE inline __attribute__((always_inline))
+#define NOISEPAINT_INLINE_LAMBDA __attribute__((always_inline))
 #else
 #define NOISEPAINT_INLINE inline
+#define NOISEPAINT_INLINE_LAMBDA
 #endif
 
 namespace noisepaint {

@@ -933,7 +933,7 @@ struct Filter {
 // A: inverse frequency covariance of the unfiltered lobe, SG its inverse (the covariance).
 // F: D x 2 footprint or null.
 template <int D>
-inline void make_filter(const double* A, const double* SG, const double* F, double sigma, double shrink,
+NOISEPAINT_INLINE void make_filter(const double* A, const double* SG, const double* F, double sigma, double shrink,
                         Filter<D>& out) {
     for (int k = 0; k < D * D; ++k) out.P[k] = A[k];
     out.filtered = false;
@@ -1048,7 +1048,7 @@ inline void prepare_kernel(const Model& model, const GenSpec& spec, double cell,
     double LE[D * 3], QE[9] = {0};
     double cells = 1.0;
     const double inv_cell = 1.0 / cell;
-    const auto prepare = [&](double shrink) {
+    const auto prepare = [&](double shrink) NOISEPAINT_INLINE_LAMBDA {
         make_filter<D>(A, SG, F, sigma, shrink, flt);
         cells = 1.0;
         for (int k = 0; k < D; ++k) {

@@ -5,13 +5,15 @@
 // ------------------------------------------------------------------------------------------
 #pragma once
 
+#include "fastmath.h"  // NOISEPAINT_INLINE
+
 namespace noisepaint {
 
 template <int D>
 inline double inverse_sym(const double* P, double* out);
 
 template <>
-inline double inverse_sym<2>(const double* P, double* out) {
+NOISEPAINT_INLINE double inverse_sym<2>(const double* P, double* out) {
     const double det = P[0] * P[3] - P[1] * P[2];
     const double inv = 1.0 / det;
     out[0] = P[3] * inv;
@@ -22,7 +24,7 @@ inline double inverse_sym<2>(const double* P, double* out) {
 }
 
 template <>
-inline double inverse_sym<3>(const double* m, double* out) {
+NOISEPAINT_INLINE double inverse_sym<3>(const double* m, double* out) {
     const double c00 = m[4] * m[8] - m[5] * m[7];
     const double c01 = m[5] * m[6] - m[3] * m[8];
     const double c02 = m[3] * m[7] - m[4] * m[6];
@@ -41,7 +43,7 @@ inline double inverse_sym<3>(const double* m, double* out) {
 }
 
 template <int D, int N>
-inline void mat_mul(const double* A, const double* B, double* out) {
+NOISEPAINT_INLINE void mat_mul(const double* A, const double* B, double* out) {
     for (int i = 0; i < D; ++i)
         for (int j = 0; j < N; ++j) {
             double s = 0.0;
