@@ -295,7 +295,9 @@ struct PrepareMemo {
 };
 
 // Impulses gathered for one sample: positions relative to the home cell in cell units.
-struct Scratch {
+// One per worker; cache-line aligned so that two workers' scratches never share a line (the
+// memo at its end is written for every sample).
+struct alignas(64) Scratch {
     std::vector<float> pos[3], w, ph, v[2];  // v: the two orientation uniforms
     // the cells of the current box, structure of arrays
     struct Cells {
