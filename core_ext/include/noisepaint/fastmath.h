@@ -5,9 +5,9 @@
 //                       zero at 1 % (q = ln 100). C1 everywhere, so bump maps show no crease; the
 //                       taper moves the half-maximum bandwidth by < 5 % (a Hann window over the
 //                       whole support would widen it by 29 %, a hard cut at 5 % by 7.5 %).
-//                       Relative error < 1e-6. Callers mask q >= kQMax to zero.
+//                       Relative error < 1e-6; exactly zero from q = ln 100 on.
 //   cos2pi(t)           cos(2 pi t) for any finite t. Absolute error < 6e-7.
-//   exp2_neg(x)         2^x for x <= 0 (clamped at -126). Relative error < 1e-7.
+//   exp2_neg(x)         2^x for x <= 0 (clamped at -126). Relative error < 4e-7.
 // All are forced inline: called out of line inside a loop, they stop it vectorising.
 //
 // Polynomial coefficients were fitted in Chebyshev form on the reduced range, then converted.
@@ -35,13 +35,12 @@ constexpr float kQMaxF = 4.605170185988092f;
 NOISEPAINT_INLINE float cos2pi(float t) {
     const float y = t - std::nearbyint(t);  // y in [-1/2, 1/2]
     const float z = y * y;
-    float r = -1.460953593e+00f;
-    r = r * z + 7.806612968e+00f;
-    r = r * z - 2.640676308e+01f;
-    r = r * z + 6.024246597e+01f;
-    r = r * z - 8.545668793e+01f;
-    r = r * z + 6.493939209e+01f;
-    r = r * z - 1.973920822e+01f;
+    float r = 6.575594902e+00f;  // degree 6 in z: float rounding already dominates the error
+    r = r * z - 2.600051689e+01f;
+    r = r * z + 6.017622757e+01f;
+    r = r * z - 8.545116425e+01f;
+    r = r * z + 6.493917084e+01f;
+    r = r * z - 1.973920631e+01f;
     r = r * z + 1.0f;
     return r;
 }
@@ -50,11 +49,10 @@ NOISEPAINT_INLINE float exp2_neg(float x) {
     x = x < -126.0f ? -126.0f : x;
     const float n = std::nearbyint(x);
     const float f = x - n;  // [-1/2, 1/2]
-    float p = 1.546531857e-04f;
-    p = p * f + 1.339528593e-03f;
-    p = p * f + 9.618040174e-03f;
+    float p = 1.339528593e-03f;  // degree 5 on [-1/2, 1/2]
+    p = p * f + 9.670767933e-03f;
     p = p * f + 5.550340563e-02f;
-    p = p * f + 2.402265072e-01f;
+    p = p * f + 2.402221113e-01f;
     p = p * f + 6.931471825e-01f;
     p = p * f + 1.0f;
     const int32_t bits = (static_cast<int32_t>(n) + 127) << 23;
