@@ -48,8 +48,8 @@ def test_unit_variance_zero_mean(domain, isotropy, process):
 def test_amplitude_distribution_is_gaussian_at_the_default_impulses(domain):
     """At the default impulses (24 in 2D, 16 in 3D) the distribution is at least as close to a
     normal as the paper's process at 64 (measured on 1M samples: |skew| < 0.01, |excess
-    kurtosis| 0.08 in 2D and 0.03 in 3D, KS 0.001-0.0025, against 0.12-0.18 and 0.003-0.0046
-    for the reference). With 2 impulses it is not: the thresholds bite."""
+    kurtosis| 0.05-0.08, KS 0.002-0.003, against 0.12-0.18 and 0.003-0.005 for the reference).
+    With 2 impulses it is not: the thresholds bite."""
     for isotropy in (0.0, 1.0):
         st = analysis.amplitude_stats(_evaluate(domain, nzp.GaborNoise(isotropy=isotropy)))
         assert abs(st["skewness"]) < 0.03

@@ -52,8 +52,8 @@ class GaborNoise:
     seed : int, default 0
         Any integer in [0, 2⁶⁴). Another seed gives an independent field.
     process : {"stratified", "poisson"}, default "stratified"
-        ``"stratified"``: a fixed number of jittered impulses per cell (one per 8 expected;
-        cells of 0.63 R5 in 2D, 0.81 R5 in 3D)
+        ``"stratified"``: a fixed number of jittered impulses per cell (one per 8 expected
+        in 2D, one per 16 in 3D: cells of about 0.64 R5)
         with ±1 weights — converges to a Gaussian with far fewer impulses (Tavernier et al.
         2019). ``"poisson"``: the paper's process, a Poisson count per cell of size R with
         weights uniform in [−1, 1].

@@ -135,7 +135,9 @@ struct Model {
             g.cell = R5;  // Lagae et al. 2009: cell = kernel radius
             g.mean_per_cell = g.density * std::pow(R5, D);
         } else {
-            g.per_cell = std::max(1, int(std::lround(impulses / 8.0)));
+            // one impulse per 8 expected in 2D, per 16 in 3D: cells of about 0.64 R5 either way,
+            // so the support spans ~4 cells per axis and the home-cell box (gather) is cheap
+            g.per_cell = std::max(1, int(std::lround(impulses / (D == 3 ? 16.0 : 8.0))));
             g.cell = std::pow(g.per_cell / g.density, 1.0 / D);
         }
         g.energy = energy;
