@@ -785,11 +785,13 @@ inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint
             }
     } else if constexpr (HasQ) {
         // Aligned, filtered kernels: the footprint, and so M and m, usually changes from sample
-        // to sample; one direct pass is cheaper than the expansion below.
+        // to sample; one direct pass (in cell units) is cheaper than the expansion below.
         const float cell = static_cast<float>(st.cell);
         const float f0 = frac[0], f1 = frac[1], f2 = D == 3 ? frac[2] : 0.0f;
-        float M[9] = {0};
-        for (int k = 0; k < D * D; ++k) M[k] = st.M[k];
+        float Mc[9] = {0}, mc[3] = {0};
+        for (int k = 0; k < D * D; ++k) Mc[k] = st.M[k] * cell * cell;
+        for (int k = 0; k < D; ++k) mc[k] = st.m[k] * cell;
+        const float m01 = 2.0f * Mc[1], m02 = 2.0f * Mc[2], m12 = 2.0f * Mc[5];
         const int n = static_cast<int>(sc.n);
         const float* __restrict p0 = sc.pos[0].data();
         const float* __restrict p1 = sc.pos[1].data();
@@ -800,17 +802,17 @@ inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint
 #pragma omp simd
             for (int l = 0; l < kLanes; ++l) {
                 const int i = base + l;
-                const float dx = (f0 - p0[i]) * cell;
-                const float dy = (f1 - p1[i]) * cell;
-                const float dz = D == 3 ? (f2 - p2[i]) * cell : 0.0f;
-                float q;
+                const float dx = f0 - p0[i], dy = f1 - p1[i];
+                float q, t;
                 if constexpr (D == 2) {
-                    q = M[0] * dx * dx + 2.0f * M[1] * dx * dy + M[3] * dy * dy;
+                    q = (Mc[0] * dx + m01 * dy) * dx + Mc[3] * dy * dy;
+                    t = mc[0] * dx + mc[1] * dy + ph[i];
                 } else {
-                    q = M[0] * dx * dx + M[4] * dy * dy + M[8] * dz * dz +
-                        2.0f * (M[1] * dx * dy + M[2] * dx * dz + M[5] * dy * dz);
+                    const float dz = f2 - p2[i];
+                    q = (Mc[0] * dx + m01 * dy + m02 * dz) * dx + (Mc[4] * dy + m12 * dz) * dy + Mc[8] * dz * dz;
+                    t = mc[0] * dx + mc[1] * dy + mc[2] * dz + ph[i];
                 }
-                lane[l] += kernel_term<D, false, false, false>(T, dx, dy, dz, q, w[i], ph[i], 0.0f, 0.0f);
+                lane[l] += w[i] * window_envelope(q) * cos2pi(t);
             }
     } else {
         // Unfiltered kernels: with p_i the impulse and f the sample in cell units, M' = cell^2 M,
@@ -1128,9 +1130,16 @@ inline float eval_level(const Model& model, const Grid& g, const GenSpec& spec, 
                         double cell, int level, const double* A, const double* SG, const double* F,
                         const Frequency<D>& fr, uint64_t call, Scratch& sc, float* var_out) {
     auto& memo = sc.memo<D>();
+    // the footprint changes most often: compare it before building the whole key
+    bool hit = memo.valid && memo.call == call;
+    if (hit) {
+        const double* prev = memo.key.v;
+        for (int k = 0; k < 2 * D && hit; ++k) hit = prev[k] == (F ? F[k] : 0.0);
+    }
     PrepareKey<D> key;
     key.set(cell, level, A, SG, F, fr, var_out != nullptr);
-    if (!(memo.valid && memo.call == call && memo.key == key)) {
+    if (hit) hit = memo.key == key;
+    if (!hit) {
         prepare_kernel<D>(model, spec, cell, level, A, SG, F, fr, var_out != nullptr, memo.prepared);
         ++memo.generation;
         memo.valid = true;
