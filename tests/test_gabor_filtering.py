@@ -161,3 +161,23 @@ def test_grazing_plane_filtered_is_close_to_supersampled(camera, domain, isotrop
     assert err(filt) < 0.15
     assert err(unf) > 5 * err(filt)
     assert err(filt) < err(s16) < err(unf)
+
+
+def test_filtering_through_a_distorted_uv_map_matches_supersampling():
+    """uv noise with a Jacobian (pre-distorted kernel, two density levels) filtered by affine
+    uv footprints equals Gaussian supersampling through the same footprints."""
+    rng = np.random.default_rng(21)
+    n = 300
+    noise = nzp.GaborNoise(frequency=8.0, isotropy=0.4)
+    J = np.tile([[1.8, 0.5], [-0.2, 0.7]], (n, 1, 1))  # |det J| = 1.36: between levels
+    centres = rng.random((n, 2)) * 10
+    F = np.concatenate([_footprints(rng, n // 3, 2, s / 8.0, 4.0) for s in (0.1, 0.3, 1.0)])
+
+    def fn(uv):
+        return noise.uv(uv, jacobians=J)
+
+    filt = noise.uv(centres, jacobians=J, footprints=F)
+    ref, stderr = _affine_reference(fn, centres, F, 2048, rng)
+    err = filt - ref
+    assert np.sqrt(np.mean(err**2)) < 2.0 * np.sqrt(np.mean(stderr**2)) + 0.015
+    assert np.abs(err).max() < 6.0 * stderr.max() + 0.05
