@@ -132,9 +132,10 @@ def camera():
 def test_grazing_plane_filtered_is_close_to_supersampled(camera, domain, isotropy):
     """A pinhole camera over a plane, grazing towards the horizon: filtered 1-sample against a
     512-sample Gaussian-jittered reference of the unfiltered noise, RMS / reference std.
-    Measured: filtered 0.07-0.08 (half of it the reference's own noise, the rest the
-    linearisation of the perspective map across the filter), 16 samples 0.4-0.5, unfiltered
-    1.3-1.6. Bounds: filtered < 0.15 and 5x better than unfiltered; 16 samples in between."""
+    Measured: filtered 0.09-0.11 (most of it the reference's own Monte Carlo noise, which falls
+    to ~0.07 against 1024 samples; the rest the linearisation of the perspective map across the
+    filter), 16 samples 0.43-0.61, unfiltered 1.4-2.2. Bounds: filtered < 0.15 and 5x better
+    than unfiltered; 16 samples in between."""
     cam, points, F, hit = camera
     noise = nzp.GaborNoise(frequency=6.0, isotropy=isotropy)
     nz = np.array([0.0, 0.0, 1.0])
