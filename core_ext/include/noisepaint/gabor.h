@@ -684,13 +684,12 @@ NOISEPAINT_INLINE float lane_sum(float* lane) {
 
 // Per-sample constants of the inner loop, as floats.
 struct Terms {
-    float m[3] = {0, 0, 0}, LE[9] = {0}, QE[9] = {0}, n[3] = {0, 0, 1};
+    float LE[9] = {0}, QE[9] = {0}, n[3] = {0, 0, 1};
     bool angle = true;
     float iso = 0.0f, axis[3] = {1, 0, 0}, perp1[3] = {0, 1, 0}, perp2[3] = {0, 0, 1};
 
     template <int D>
     explicit Terms(const Setup<D>& st) {
-        for (int k = 0; k < D; ++k) m[k] = st.m[k];
         for (int k = 0; k < D * 3; ++k) LE[k] = st.LE[k];
         for (int k = 0; k < 9; ++k) QE[k] = st.QE[k];
         for (int k = 0; k < 3; ++k) {
@@ -729,31 +728,20 @@ NOISEPAINT_INLINE void impulse_direction(const Terms& T, float u0, float u1, flo
     }
 }
 
-// One impulse's contribution: weight * envelope * carrier, the filtered frequency and
-// amplitude from its orientation uniforms (u0, u1) when orientations vary.
-template <int D, bool Var, bool Project, bool HasQ>
-NOISEPAINT_INLINE float kernel_term(const Terms& T, float dx, float dy, float dz, float q, float w, float ph, float u0,
-                         float u1) {
-    const float env = window_envelope(q);  // zero from q_max on
-    float amp = w;
-    float t;
-    if constexpr (Var) {
-        float a0, a1, a2;
-        impulse_direction<Project>(T, u0, u1, a0, a1, a2);
-        const float* LE = T.LE;
-        t = (LE[0] * a0 + LE[1] * a1 + LE[2] * a2) * dx + (LE[3] * a0 + LE[4] * a1 + LE[5] * a2) * dy + ph;
-        if constexpr (D == 3) t += (LE[6] * a0 + LE[7] * a1 + LE[8] * a2) * dz;
-        if constexpr (HasQ) {
-            const float* QE = T.QE;
-            const float e = QE[0] * a0 * a0 + QE[4] * a1 * a1 + QE[8] * a2 * a2 +
-                            2.0f * (QE[1] * a0 * a1 + QE[2] * a0 * a2 + QE[5] * a1 * a2);
-            amp *= exp2_neg(-0.72134752044448170f * e);  // exp(-e/2)
-        }
-    } else {
-        t = T.m[0] * dx + T.m[1] * dy + ph;
-        if constexpr (D == 3) t += T.m[2] * dz;
-    }
-    return amp * env * cos2pi(t);
+// One filtered impulse with its own orientation: weight * envelope * carrier, the filtered
+// frequency and amplitude from its orientation uniforms (u0, u1).
+template <int D, bool Project>
+NOISEPAINT_INLINE float oriented_filtered_term(const Terms& T, float dx, float dy, float dz, float q, float w,
+                                               float ph, float u0, float u1) {
+    float a0, a1, a2;
+    impulse_direction<Project>(T, u0, u1, a0, a1, a2);
+    const float* LE = T.LE;
+    float t = (LE[0] * a0 + LE[1] * a1 + LE[2] * a2) * dx + (LE[3] * a0 + LE[4] * a1 + LE[5] * a2) * dy + ph;
+    if constexpr (D == 3) t += (LE[6] * a0 + LE[7] * a1 + LE[8] * a2) * dz;
+    const float* QE = T.QE;
+    const float e = QE[0] * a0 * a0 + QE[4] * a1 * a1 + QE[8] * a2 * a2 +
+                    2.0f * (QE[1] * a0 * a1 + QE[2] * a0 * a2 + QE[5] * a1 * a2);
+    return w * exp2_neg(-0.72134752044448170f * e) * window_envelope(q) * cos2pi(t);  // exp(-e/2)
 }
 
 // The sum over gathered impulses, in kLanes independent partial sums (one vector register)
@@ -762,9 +750,9 @@ NOISEPAINT_INLINE float kernel_term(const Terms& T, float dx, float dy, float dz
 // inside the support are packed first (pass 1 above); otherwise one masked pass is cheaper.
 template <int D, bool Var, bool Project, bool HasQ>
 inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint64_t setup_generation) {
-    const Terms T(st);
     float lane[kLanes] = {0};
     if constexpr (Var && HasQ) {
+        const Terms T(st);
         // Filtered kernels with per-impulse orientations: everything changes per sample and the
         // term is expensive, so pack the impulses inside the support first.
         const int n = select_inside<D>(st, sc, frac);
@@ -780,8 +768,8 @@ inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint
 #pragma omp simd
             for (int l = 0; l < kLanes; ++l) {
                 const int i = base + l;
-                lane[l] += kernel_term<D, Var, Project, HasQ>(T, d0[i], d1[i], D == 3 ? d2[i] : 0.0f, qq[i], w[i],
-                                                              ph[i], u0[i], u1[i]);
+                lane[l] += oriented_filtered_term<D, Project>(T, d0[i], d1[i], D == 3 ? d2[i] : 0.0f, qq[i],
+                                                              w[i], ph[i], u0[i], u1[i]);
             }
     } else if constexpr (HasQ) {
         // Aligned, filtered kernels: the footprint, and so M and m, usually changes from sample
@@ -828,6 +816,7 @@ inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint
         for (int k = 0; k < D; ++k) mc[k] = st.m[k] * cell;
         if (sc.ex_gathered != sc.gathered || sc.ex_setup != setup_generation || sc.ex_dim != D ||
             sc.ex_c.size() < static_cast<size_t>(n)) {
+            const Terms T(st);
             for (auto* vec : {&sc.ex_g[0], &sc.ex_g[1], &sc.ex_g[2], &sc.ex_c, &sc.ex_tau, &sc.ex_m[0], &sc.ex_m[1],
                               &sc.ex_m[2]})
                 if (vec->size() < static_cast<size_t>(n)) vec->resize(static_cast<size_t>(n) + n / 2);
@@ -1130,16 +1119,9 @@ inline float eval_level(const Model& model, const Grid& g, const GenSpec& spec, 
                         double cell, int level, const double* A, const double* SG, const double* F,
                         const Frequency<D>& fr, uint64_t call, Scratch& sc, float* var_out) {
     auto& memo = sc.memo<D>();
-    // the footprint changes most often: compare it before building the whole key
-    bool hit = memo.valid && memo.call == call;
-    if (hit) {
-        const double* prev = memo.key.v;
-        for (int k = 0; k < 2 * D && hit; ++k) hit = prev[k] == (F ? F[k] : 0.0);
-    }
-    PrepareKey<D> key;
+    PrepareKey<D> key;  // the footprint first: a changed one ends the compare at once
     key.set(cell, level, A, SG, F, fr, var_out != nullptr);
-    if (hit) hit = memo.key == key;
-    if (!hit) {
+    if (!(memo.valid && memo.call == call && memo.key == key)) {
         prepare_kernel<D>(model, spec, cell, level, A, SG, F, fr, var_out != nullptr, memo.prepared);
         ++memo.generation;
         memo.valid = true;
