@@ -55,3 +55,23 @@ def test_demo_errors_leave_nothing_behind(tmp_path, capsys):
     assert "frequency must be > 0" in capsys.readouterr().err
     assert existing.read_bytes() == b"precious"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.png"]
+
+
+def test_written_files_get_ordinary_permissions(tmp_path):
+    import os
+
+    from noisepaint.io_util import atomic_path
+
+    umask = os.umask(0o022)
+    try:
+        with atomic_path(tmp_path / "new.txt") as tmp:
+            tmp.write_text("x")
+        assert (tmp_path / "new.txt").stat().st_mode & 0o777 == 0o644
+        existing = tmp_path / "old.txt"
+        existing.write_text("old")
+        existing.chmod(0o640)
+        with atomic_path(existing) as tmp:
+            tmp.write_text("new")
+        assert existing.read_text() == "new" and existing.stat().st_mode & 0o777 == 0o640
+    finally:
+        os.umask(umask)
