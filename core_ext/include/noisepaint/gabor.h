@@ -169,9 +169,9 @@ struct Setup {
     bool project = false;
     bool hasQ = false;
     float n[3] = {0, 0, 1};
-    float m[D];         // constant frequency (after filtering)
-    float LE[D * 3];    // var: m_i = LE v_i
-    float QE[9];        // var: amplitude exp(-1/2 v^T QE v)
+    float m[D] = {};         // constant frequency (after filtering)
+    float LE[D * 3] = {};    // var: m_i = LE v_i
+    float QE[9] = {};        // var: amplitude exp(-1/2 v^T QE v)
     GenSpec spec;       // how impulse orientations are drawn
 };
 
@@ -927,7 +927,8 @@ struct Filter {
 
 // A: inverse frequency covariance of the unfiltered lobe, SG its inverse (the covariance).
 // F: D x 2 footprint or null.
-template <int D>
+// NeedLQ: also L and Q, which only kernels with per-impulse orientations use.
+template <int D, bool NeedLQ>
 NOISEPAINT_INLINE void make_filter(const double* A, const double* SG, const double* F, double sigma, double shrink,
                         Filter<D>& out) {
     for (int k = 0; k < D * D; ++k) out.P[k] = A[k];
@@ -960,6 +961,7 @@ NOISEPAINT_INLINE void make_filter(const double* A, const double* SG, const doub
                                 : SG[0] * (SG[4] * SG[8] - SG[5] * SG[7]) - SG[1] * (SG[3] * SG[8] - SG[5] * SG[6]) +
                                       SG[2] * (SG[3] * SG[7] - SG[4] * SG[6]);
     out.alpha = 1.0 / std::sqrt(detSG * detP);  // sqrt(det A / det P), det A = 1 / det SG
+    if constexpr (!NeedLQ) return;
     mat_mul<D, D>(out.Pinv, A, out.L);
     double AL[D * D];
     mat_mul<D, D>(A, out.L, AL);
@@ -976,11 +978,12 @@ inline double quad_form3(const double* QE, const double* v) {
 
 // Fraction of variance surviving the filter: alpha * E_v[exp(-mu^T Q mu)], by quadrature
 // over the orientation distribution (exact average for aligned kernels).
+// e_aligned: v0^T QE v0, the exponent of aligned kernels (which need no QE).
 template <int D>
-inline double surviving_variance(const Filter<D>& flt, const double* QE, const Frequency<D>& fr,
+inline double surviving_variance(const Filter<D>& flt, const double* QE, double e_aligned, const Frequency<D>& fr,
                                  const GenSpec& spec) {
     if (!flt.filtered) return 1.0;
-    if (!fr.var) return flt.alpha * std::exp(-quad_form3<D>(QE, fr.v0));
+    if (!fr.var) return flt.alpha * std::exp(-e_aligned);
     double acc = 0.0;
     int count = 0;
     if (fr.project) {  // uniform in the tangent plane: any frame will do
@@ -1043,12 +1046,46 @@ inline void prepare_kernel(const Model& model, const GenSpec& spec, double cell,
     double LE[D * 3], QE[9] = {0};
     double cells = 1.0;
     const double inv_cell = 1.0 / cell;
+    // aligned kernels need only their one frequency mu = E v0 through the filter:
+    // m = F0 L mu = F0 Pinv (A mu) and e = F0^2 mu^T Q mu = F0^2 (mu.(A mu) - (A mu).m / F0)
+    double mu[D], Amu[D], mf[D], e_aligned = 0.0;
+    if (!fr.var) {
+        for (int k = 0; k < D; ++k) {
+            double acc = 0.0;
+            for (int j = 0; j < 3; ++j) acc += fr.E[k * 3 + j] * fr.v0[j];
+            mu[k] = acc;
+        }
+        for (int i = 0; i < D; ++i) {
+            double acc = 0.0;
+            for (int k = 0; k < D; ++k) acc += A[i * D + k] * mu[k];
+            Amu[i] = acc;
+        }
+    }
     const auto prepare = [&](double shrink) NOISEPAINT_INLINE_LAMBDA {
-        make_filter<D>(A, SG, F, sigma, shrink, flt);
+        if (fr.var)
+            make_filter<D, true>(A, SG, F, sigma, shrink, flt);
+        else
+            make_filter<D, false>(A, SG, F, sigma, shrink, flt);
         cells = 1.0;
         for (int k = 0; k < D; ++k) {
             st.ext[k] = std::sqrt(kQMax / (2.0 * kPi * kPi) * flt.P[k * D + k]);
             cells *= 2.0 * st.ext[k] * inv_cell + 1.0;
+        }
+        if (!fr.var) {
+            if (!flt.filtered) {
+                for (int k = 0; k < D; ++k) mf[k] = F0 * mu[k];
+                e_aligned = 0.0;
+                return;
+            }
+            double e = 0.0;
+            for (int i = 0; i < D; ++i) {
+                double acc = 0.0;
+                for (int k = 0; k < D; ++k) acc += flt.Pinv[i * D + k] * Amu[k];
+                mf[i] = F0 * acc;
+                e += Amu[i] * (mu[i] - acc);
+            }
+            e_aligned = F0 * F0 * std::max(e, 0.0);
+            return;
         }
         if (!flt.filtered) {
             for (int k = 0; k < D * 3; ++k) LE[k] = fr.E[k];
@@ -1072,7 +1109,7 @@ inline void prepare_kernel(const Model& model, const GenSpec& spec, double cell,
     // footprint is very large (alpha bounds it from above), and is otherwise computed only when
     // asked for, so that asking never changes a value.
     if (flt.filtered && (cells > max_cells || flt.alpha < 1e-10)) {
-        surviving = surviving_variance<D>(flt, QE, fr, spec);
+        surviving = surviving_variance<D>(flt, QE, e_aligned, fr, spec);
         // filtered to its mean: nothing left worth summing (std < 1e-5), or a footprint so
         // large that its support box would span too many cells while less than 1 % of the
         // standard deviation survives
@@ -1087,9 +1124,9 @@ inline void prepare_kernel(const Model& model, const GenSpec& spec, double cell,
             shrink *= 0.5;
             prepare(shrink);
         }
-        if (shrink < 1.0) surviving = surviving_variance<D>(flt, QE, fr, spec);
+        if (shrink < 1.0) surviving = surviving_variance<D>(flt, QE, e_aligned, fr, spec);
     } else if (flt.filtered && want_var) {
-        surviving = surviving_variance<D>(flt, QE, fr, spec);
+        surviving = surviving_variance<D>(flt, QE, e_aligned, fr, spec);
     }
     out.surviving = static_cast<float>(surviving);
     for (int k = 0; k < D * D; ++k) st.M[k] = static_cast<float>(2.0 * kPi * kPi * flt.Pinv[k]);
@@ -1098,16 +1135,13 @@ inline void prepare_kernel(const Model& model, const GenSpec& spec, double cell,
     st.project = fr.project;
     st.hasQ = flt.filtered;
     for (int k = 0; k < 3; ++k) st.n[k] = static_cast<float>(fr.n[k]);
-    for (int k = 0; k < D * 3; ++k) st.LE[k] = static_cast<float>(F0 * LE[k]);
-    for (int k = 0; k < 9; ++k) st.QE[k] = static_cast<float>(QE[k]);
-    if (!fr.var) {
-        for (int k = 0; k < D; ++k) {
-            double acc = 0.0;
-            for (int j = 0; j < 3; ++j) acc += LE[k * 3 + j] * fr.v0[j];
-            st.m[k] = static_cast<float>(F0 * acc);
-        }
+    if (fr.var) {
+        for (int k = 0; k < D * 3; ++k) st.LE[k] = static_cast<float>(F0 * LE[k]);
+        for (int k = 0; k < 9; ++k) st.QE[k] = static_cast<float>(QE[k]);
+    } else {
+        for (int k = 0; k < D; ++k) st.m[k] = static_cast<float>(mf[k]);
         if (flt.filtered)  // exp(-e/2) as float: the amplitude is a float anyway
-            amp *= exp2_neg(static_cast<float>(-0.72134752044448170 * quad_form3<D>(QE, fr.v0)));
+            amp *= exp2_neg(static_cast<float>(-0.72134752044448170 * e_aligned));
     }
     out.amp = static_cast<float>(amp);
 }
