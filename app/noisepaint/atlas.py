@@ -1,0 +1,167 @@
+"""UV atlases from xatlas, computed in a worker process and cached by mesh hash.
+
+xatlas segfaults on some meshes (an exactly symmetric ``trimesh.creation.icosphere(6)`` does), so
+it never runs inside the application's process: a worker (``python -m noisepaint._atlas_worker``)
+computes the atlas and writes it to a file. A worker that crashes or fails is retried on copies of
+the positions perturbed by 10⁻⁵, 10⁻⁴ and 10⁻³ of the bounding-box diagonal (a perturbation breaks
+the exact symmetries that trip xatlas; the uvs are then used with the unperturbed positions).
+Only when every attempt fails is the error raised, naming each attempt's outcome.
+
+The cache lives in ``$NOISEPAINT_CACHE`` (default ``$XDG_CACHE_HOME/noisepaint`` or
+``~/.cache/noisepaint``); an unwritable cache is skipped with a warning.
+"""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from .io_util import atomic_path
+
+ATLAS_VERSION = 1                       # bump when the stored atlas changes meaning
+PERTURBATIONS = (0.0, 1e-5, 1e-4, 1e-3)  # relative to the bounding-box diagonal
+
+
+class AtlasError(RuntimeError):
+    """xatlas could not produce an atlas for this mesh."""
+
+
+def cache_dir() -> Path:
+    env = os.environ.get("NOISEPAINT_CACHE")
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "noisepaint"
+
+
+def _options(resolution, texels_per_unit, padding) -> dict:
+    import numbers
+
+    if isinstance(resolution, bool) or not isinstance(resolution, (numbers.Integral, np.integer)) \
+            or not 16 <= int(resolution) <= 65536:
+        raise ValueError(f"resolution must be an integer in [16, 65536] texels, got {resolution!r}")
+    resolution = int(resolution)
+    if padding is None:
+        padding = max(2, resolution // 512)
+    if isinstance(padding, bool) or not isinstance(padding, (numbers.Integral, np.integer)) \
+            or not 0 <= int(padding) <= resolution // 4:
+        raise ValueError(f"padding must be an integer in [0, resolution / 4] texels, got {padding!r}")
+    tpu = 0.0
+    if texels_per_unit is not None:
+        tpu = float(texels_per_unit)
+        if not (np.isfinite(tpu) and tpu > 0):
+            raise ValueError(f"texels_per_unit must be a positive number, got {texels_per_unit!r}")
+    return {"resolution": resolution, "padding": int(padding), "texels_per_unit": tpu}
+
+
+def _key(surface, options: dict) -> str:
+    import hashlib
+
+    h = hashlib.sha256()
+    h.update(surface.hash.encode())
+    h.update(json.dumps({**options, "version": ATLAS_VERSION}, sort_keys=True).encode())
+    return h.hexdigest()[:32]
+
+
+def _run_worker(vertices: np.ndarray, faces: np.ndarray, options: dict, workdir: Path, timeout: float):
+    """One attempt in a fresh process. Returns (result dict | None, outcome text)."""
+    src, dst = workdir / "in.npz", workdir / "out.npz"
+    np.savez(src, vertices=vertices.astype(np.float32), faces=faces.astype(np.uint32),
+             options=json.dumps(options))
+    if dst.exists():
+        dst.unlink()
+    env = dict(os.environ)
+    # the worker must import this same package, wherever it was imported from
+    env["PYTHONPATH"] = os.pathsep.join([str(Path(__file__).resolve().parent.parent)]
+                                        + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
+    try:
+        proc = subprocess.run([sys.executable, "-m", "noisepaint._atlas_worker", str(src), str(dst)],
+                              capture_output=True, text=True, timeout=timeout, env=env)
+    except subprocess.TimeoutExpired:
+        return None, f"no atlas after {timeout:.0f} s (stopped)"
+    if proc.returncode < 0:
+        import signal
+
+        try:
+            name = signal.Signals(-proc.returncode).name
+        except ValueError:
+            name = f"signal {-proc.returncode}"
+        return None, f"xatlas crashed ({name})"
+    if proc.returncode != 0 or not dst.exists():
+        tail = (proc.stderr or "").strip().splitlines()[-1:] or ["no message"]
+        return None, f"worker failed (exit {proc.returncode}): {tail[0]}"
+    with np.load(dst) as z:
+        return {k: z[k] for k in z.files}, "ok"
+
+
+def compute_atlas(surface, *, resolution=2048, texels_per_unit=None, padding=None, cache=True,
+                  progress=False, timeout: float = 1800.0):
+    """(uvs (k, 2), uv_faces (m, 3), info dict) for `surface` (see Surface.ensure_uvs)."""
+    options = _options(resolution, texels_per_unit, padding)
+    key = _key(surface, options)
+    cached = cache_dir() / f"atlas-{key}.npz"
+    if cache and cached.is_file():
+        try:
+            with np.load(cached) as z:
+                uvs, uv_faces = z["uvs"].astype(np.float64), z["uv_faces"].astype(np.int64)
+                info = json.loads(str(z["info"]))
+            if uv_faces.shape == surface.faces.shape and uv_faces.max() < len(uvs):
+                info["cached"] = True
+                return uvs, uv_faces, info
+        except Exception:  # a damaged cache entry is recomputed (and replaced)
+            pass
+
+    V, F = surface.vertices, surface.faces
+    diag = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0))) or 1.0
+    outcomes = []
+    result = None
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="noisepaint-atlas-") as tmp:
+        for attempt, eps in enumerate(PERTURBATIONS):
+            if progress:
+                print(f"atlas: attempt {attempt + 1} of {len(PERTURBATIONS)} "
+                      f"({'exact positions' if eps == 0 else f'positions perturbed by {eps:g} of the diagonal'})",
+                      file=sys.stderr, flush=True)
+            Vi = V
+            if eps:
+                rng = np.random.default_rng(attempt)
+                Vi = V + rng.uniform(-1.0, 1.0, V.shape) * (eps * diag)
+            result, outcome = _run_worker(Vi, F, options, Path(tmp), timeout)
+            outcomes.append(f"attempt {attempt + 1} (perturbation {eps:g}): {outcome}")
+            if result is not None:
+                break
+    if result is None:
+        raise AtlasError(f"{surface.name}: xatlas produced no atlas; " + "; ".join(outcomes))
+
+    vmap = result["vmapping"].astype(np.int64)
+    indices = result["indices"].astype(np.int64)
+    uvs = result["uvs"].astype(np.float64)
+    atlas_of_vertex = result["atlas"].astype(np.int64)
+    if indices.shape != F.shape or not np.array_equal(vmap[indices], F):
+        raise AtlasError(f"{surface.name}: xatlas returned faces that do not match the mesh's "
+                         f"({indices.shape} for {F.shape})")
+    # several atlases -> UDIM tiles: atlas k at (k % 10, k // 10)
+    if len(atlas_of_vertex) == len(uvs) and atlas_of_vertex.max(initial=0) > 0:
+        k = np.maximum(atlas_of_vertex, 0)
+        uvs = uvs + np.stack([k % 10, k // 10], axis=1)
+    info = {"atlases": int(result["atlas_count"]), "charts": int(result["chart_count"]),
+            "width": int(result["width"]), "height": int(result["height"]),
+            "utilization": float(result["utilization"]), "seconds": time.perf_counter() - t0,
+            "attempts": outcomes, "cached": False, **options}
+    if cache:
+        try:
+            cached.parent.mkdir(parents=True, exist_ok=True)
+            with atomic_path(cached) as tmp_path:
+                np.savez(tmp_path, uvs=uvs.astype(np.float32), uv_faces=indices.astype(np.int32),
+                         info=json.dumps(info))
+        except OSError as exc:
+            warnings.warn(f"atlas cache {cached.parent} is not writable ({exc}); atlas not cached",
+                          RuntimeWarning, stacklevel=3)
+    return uvs, indices, info

@@ -1,0 +1,132 @@
+"""UV atlases from xatlas: coverage, determinism, the crash-proof worker, the cache, UDIM tiles."""
+import numpy as np
+import pytest
+
+import noisepaint as nzp
+from noisepaint.atlas import AtlasError
+from noisepaint.data import bundled_mesh, bundled_meshes
+
+
+@pytest.fixture(autouse=True)
+def private_cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("NOISEPAINT_CACHE", str(tmp_path / "cache"))
+    monkeypatch.delenv("NOISEPAINT_ATLAS_TEST_CRASH", raising=False)
+
+
+def grid_plane(n=8):
+    """A plane whose vertices sit on a grid of 1/64 (the crash hook's 'exact' test)."""
+    ys, xs = np.mgrid[0:n + 1, 0:n + 1] / n
+    V = np.c_[xs.ravel(), ys.ravel(), np.zeros(xs.size)]
+    idx = np.arange((n + 1) ** 2).reshape(n + 1, n + 1)
+    a, b, c, d = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel(), idx[1:, 1:].ravel(), idx[1:, :-1].ravel()
+    F = np.r_[np.c_[a, b, c], np.c_[a, c, d]]
+    return nzp.Surface(V, F, name="grid")
+
+
+def check_atlas_covers(surface):
+    uv = surface.uvs[surface.uv_faces]  # (m, 3, 2)
+    tiles = surface.uv_tiles
+    assert np.isfinite(uv).all()
+    # every face is in a chart: a uv triangle of positive area inside its UDIM tile
+    a, b = uv[:, 1] - uv[:, 0], uv[:, 2] - uv[:, 0]
+    area = 0.5 * np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
+    assert area.min() > 0
+    offset = np.stack([(tiles - 1001) % 10, (tiles - 1001) // 10], axis=1)[:, None, :]
+    local = uv - offset
+    assert local.min() >= -1e-6 and local.max() <= 1 + 1e-6
+    J, sign = surface.uv_jacobians()
+    assert np.isfinite(J).all() and np.all(sign != 0)
+    # charts do not overlap: total uv area (per tile) at most the tile's
+    for t in np.unique(tiles):
+        assert area[tiles == t].sum() <= 1.0
+
+
+@pytest.mark.parametrize("name", [n for n in sorted(bundled_meshes()) if n in ("sphere", "torus", "tilted_plane")])
+def test_atlas_covers_every_face(name):
+    s = nzp.load_surface(bundled_mesh(name)).ensure_uvs(resolution=1024, force=True)
+    assert s.atlas_info["attempts"] == ["attempt 1 (perturbation 0): ok"]
+    check_atlas_covers(s)
+    d = s.uv_distortion()
+    # xatlas charts are nearly isometric up to a global scale on these smooth meshes
+    assert 0.7 < np.nanmedian(d["area"]) < 1.3
+    assert np.all(d["angle"] >= 1.0) and np.nanmedian(d["angle"]) < 1.5
+    # mixed winding in uv space is normal for xatlas; handedness follows it
+    J, sign = s.uv_jacobians()
+    assert np.array_equal(sign < 0, d["mirrored"])
+
+
+def test_atlas_is_deterministic_and_cached(tmp_path):
+    s1 = nzp.load_surface(bundled_mesh("sphere")).ensure_uvs(resolution=512)
+    assert s1.atlas_info["cached"] is False
+    s2 = nzp.load_surface(bundled_mesh("sphere")).ensure_uvs(resolution=512)
+    assert s2.atlas_info["cached"] is True
+    assert np.array_equal(s1.uv_faces, s2.uv_faces) and np.allclose(s1.uvs, s2.uvs, atol=1e-7)
+    s3 = nzp.load_surface(bundled_mesh("sphere")).ensure_uvs(resolution=512, cache=False)
+    assert s3.atlas_info["cached"] is False
+    assert np.array_equal(s1.uv_faces, s3.uv_faces) and np.allclose(s1.uvs, s3.uvs, atol=1e-7)
+
+
+def test_damaged_cache_is_recomputed(tmp_path):
+    s = nzp.load_surface(bundled_mesh("sphere")).ensure_uvs(resolution=256)
+    entries = list((tmp_path / "cache").glob("atlas-*.npz"))
+    assert len(entries) == 1
+    entries[0].write_bytes(b"not an npz")
+    again = nzp.load_surface(bundled_mesh("sphere")).ensure_uvs(resolution=256)
+    assert again.atlas_info["cached"] is False
+    assert np.allclose(again.uvs, s.uvs, atol=1e-7)
+
+
+def test_unwritable_cache_warns_and_still_gives_an_atlas(tmp_path, monkeypatch):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    monkeypatch.setenv("NOISEPAINT_CACHE", str(blocker / "sub"))  # a folder under a file
+    with pytest.warns(RuntimeWarning, match="not writable"):
+        s = grid_plane().ensure_uvs(resolution=256)
+    check_atlas_covers(s)
+
+
+def test_a_crashing_xatlas_is_retried_on_a_perturbed_copy(monkeypatch):
+    monkeypatch.setenv("NOISEPAINT_ATLAS_TEST_CRASH", "exact")  # the worker segfaults on exact positions
+    s = grid_plane().ensure_uvs(resolution=256)
+    attempts = s.atlas_info["attempts"]
+    assert attempts[0] == "attempt 1 (perturbation 0): xatlas crashed (SIGSEGV)"
+    assert attempts[1].endswith(": ok")
+    check_atlas_covers(s)
+    # the uvs belong to the unperturbed mesh: positions are untouched
+    assert np.all(s.vertices * 64 == np.round(s.vertices * 64))
+
+
+def test_an_xatlas_that_always_crashes_gives_a_clear_error(monkeypatch):
+    monkeypatch.setenv("NOISEPAINT_ATLAS_TEST_CRASH", "always")
+    s = grid_plane()
+    with pytest.raises(AtlasError, match=r"grid: xatlas produced no atlas; attempt 1 \(perturbation 0\): "
+                                         r"xatlas crashed \(SIGSEGV\); attempt 2"):
+        s.ensure_uvs(resolution=256)
+    assert not s.has_uvs  # nothing half-set
+
+
+def test_several_atlases_map_to_udim_tiles():
+    s = nzp.load_surface(bundled_mesh("sphere"))
+    # a fixed texel density too high for one 256² atlas: charts spill into more atlases
+    s.ensure_uvs(resolution=256, texels_per_unit=400.0)
+    assert s.atlas_info["atlases"] > 1
+    tiles = np.unique(s.uv_tiles)
+    assert len(tiles) == s.atlas_info["atlases"] and tiles[0] == 1001
+    check_atlas_covers(s)
+
+
+def test_existing_uvs_are_kept_unless_forced():
+    s = nzp.load_surface(bundled_mesh("capsule_uv"))
+    before = s.uvs.copy()
+    s.ensure_uvs()
+    assert np.array_equal(s.uvs, before) and not hasattr(s, "atlas_info")
+
+
+def test_bad_atlas_options():
+    s = grid_plane()
+    with pytest.raises(ValueError, match=r"resolution must be an integer in \[16, 65536\]"):
+        s.ensure_uvs(resolution=0)
+    with pytest.raises(ValueError, match="texels_per_unit must be a positive number"):
+        s.ensure_uvs(texels_per_unit=-1)
+    with pytest.raises(ValueError, match="padding must be an integer"):
+        s.ensure_uvs(padding=-3)

@@ -1,0 +1,245 @@
+"""Surfaces: loading, validation, normals and frames, locate and sample, UV Jacobians.
+
+Every property is checked on every bundled mesh (the project's own meshes/ only)."""
+import warnings
+
+import numpy as np
+import pytest
+import trimesh
+
+import noisepaint as nzp
+from noisepaint.data import bundled_mesh, bundled_meshes
+
+MESHES = sorted(bundled_meshes())
+
+
+@pytest.fixture(scope="module", params=MESHES)
+def surface(request):
+    return nzp.load_surface(bundled_mesh(request.param))
+
+
+def test_every_bundled_mesh_is_small_and_clean(surface):
+    r = surface.report
+    assert 0 < r.faces < 50_000
+    assert r.dropped_faces == 0 and r.non_manifold_edges == 0 and r.components == 1
+    assert r.unreferenced_vertices == 0
+    assert len(surface.source_faces) == len(surface.faces)
+
+
+def test_normals_are_unit_and_consistent(surface):
+    vn, fn = surface.vertex_normals, surface.face_normals
+    assert np.allclose(np.linalg.norm(vn, axis=1), 1.0, atol=1e-12)
+    assert np.allclose(np.linalg.norm(fn, axis=1), 1.0, atol=1e-12)
+    # every face agrees with its corners' normals (consistent winding, no flipped face)
+    corner_dots = np.einsum("kcd,kd->kc", vn[surface.faces], fn)
+    assert corner_dots.min() > 0.2, corner_dots.min()
+    # adjacent faces wind consistently: each interior edge is used once in each direction
+    F = surface.faces
+    directed = F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    _, counts = np.unique(directed, axis=0, return_counts=True)
+    assert counts.max() == 1
+    # closed meshes: normals point outwards (positive signed volume)
+    if surface.report.boundary_edges == 0:
+        V = surface.vertices
+        vol = np.einsum("ij,ij->i", V[F[:, 0]], np.cross(V[F[:, 1]], V[F[:, 2]])).sum() / 6
+        assert vol > 0
+
+
+def test_frames_are_orthonormal_right_handed(surface):
+    for frames, normals in ((surface.vertex_frames(), surface.vertex_normals),
+                            (surface.face_frames(), surface.face_normals)):
+        gram = np.einsum("kij,klj->kil", frames, frames)
+        assert np.allclose(gram, np.eye(3), atol=1e-10)
+        assert np.allclose(np.linalg.det(frames), 1.0, atol=1e-10)
+        assert np.allclose(frames[:, 2], normals)
+
+
+def test_locate_returns_points_on_the_surface(surface):
+    s = surface.sample(500, seed=3)
+    # points on the surface locate to themselves
+    loc = surface.locate(s.positions)
+    assert np.abs(loc.distance).max() < 1e-9 * surface.report.faces ** 0
+    assert np.allclose(loc.points, s.positions, atol=1e-9)
+    # points pushed off along the normal come back (within the pushed distance)
+    h = 1e-3 * np.sqrt(surface.area)
+    off = s.positions + h * s.normals
+    loc = surface.locate(off)
+    assert np.all(loc.distance <= h * (1 + 1e-9))
+    back = np.einsum("kc,kcd->kd", loc.barycentrics, surface.vertices[surface.faces[loc.face]])
+    assert np.allclose(back, loc.points, atol=1e-9)
+    assert np.all(loc.barycentrics >= 0) and np.allclose(loc.barycentrics.sum(axis=1), 1.0)
+
+
+def test_sample_is_area_uniform(surface):
+    n = 40_000
+    s = surface.sample(n, seed=0)
+    assert np.array_equal(s.face, surface.sample(n, seed=0).face)  # deterministic
+    # the fraction of samples on the larger half of the area matches its area share
+    # (binomial std ~ 0.0025 for 40k samples: a 4-sigma bound)
+    split = np.median(surface.face_areas)
+    big = surface.face_areas > split
+    share = surface.face_areas[big].sum() / surface.area
+    assert abs(np.mean(big[s.face]) - share) < 0.01
+    assert np.allclose(np.linalg.norm(s.normals, axis=1), 1.0)
+    if surface.has_uvs:
+        assert s.uvs.shape == (n, 2) and np.isfinite(s.uvs).all()
+
+
+def test_uv_jacobians_map_uv_to_the_surface(surface):
+    if not surface.has_uvs:
+        pytest.skip("no uvs of its own (atlases: test_atlas.py)")
+    J, sign = surface.uv_jacobians()
+    assert np.isfinite(J).all() and np.all(sign != 0)
+    # J maps uv edges to the triangle's edges expressed in the (t, b) frame
+    fr = surface.uv_frames()
+    F, UF = surface.faces, surface.uv_faces
+    e3 = surface.vertices[F[:, 1]] - surface.vertices[F[:, 0]]
+    euv = surface.uvs[UF[:, 1]] - surface.uvs[UF[:, 0]]
+    e_tangent = np.einsum("kai,ki->ka", fr[:, :2], e3)
+    assert np.allclose(np.einsum("kab,kb->ka", J, euv), e_tangent, atol=1e-9)
+    # |det J| is the area ratio
+    euv2 = surface.uvs[UF[:, 2]] - surface.uvs[UF[:, 0]]
+    uv_area = 0.5 * np.abs(euv[:, 0] * euv2[:, 1] - euv[:, 1] * euv2[:, 0])
+    assert np.allclose(np.abs(np.linalg.det(J)) * uv_area, surface.face_areas, rtol=1e-8)
+
+
+def test_uv_seams_are_kept_and_positions_welded():
+    s = nzp.load_surface(bundled_mesh("capsule_uv"))
+    # the seam: faces on both sides share positions (welded) but not uvs
+    assert s.report.welded_vertices > 0
+    assert len(s.uvs) > len(s.vertices)
+    seam_vertices = np.flatnonzero(np.bincount(s.faces.ravel()) > 0)
+    uv_of_vertex = {}
+    split = 0
+    for f, uf in zip(s.faces.ravel(), s.uv_faces.ravel()):
+        if uv_of_vertex.setdefault(f, uf) != uf:
+            split += 1
+    assert split > 0 and len(seam_vertices) == len(s.vertices)
+
+
+def test_mirrored_charts_give_negative_handedness():
+    V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]], float)
+    F = np.array([[0, 1, 2], [1, 3, 2]])
+    uv = V[:, :2].copy()
+    uv_mirror = uv * [-1, 1] + [1, 0]  # the second face's uvs mirrored
+    s = nzp.Surface(V, F, uvs=np.vstack([uv, uv_mirror]), uv_faces=np.array([[0, 1, 2], [5, 7, 6]]))
+    J, sign = s.uv_jacobians()
+    assert sign.tolist() == [1, -1]
+    assert np.allclose(np.abs(np.linalg.det(J)), 1.0)
+    assert s.uv_distortion()["mirrored"].tolist() == [False, True]
+
+
+# --- formats ------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("suffix", [".ply", ".stl", ".off", ".glb", ".obj"])
+def test_formats_round_trip(tmp_path, suffix):
+    src = nzp.load_surface(bundled_mesh("sphere"))
+    mesh = trimesh.Trimesh(src.vertices, src.faces, process=False)
+    path = tmp_path / f"sphere{suffix}"
+    mesh.export(path)
+    s = nzp.load_surface(path)
+    assert len(s.faces) == len(src.faces)
+    assert s.area == pytest.approx(src.area, rel=1e-5)
+    assert s.report.components == 1 and s.report.boundary_edges == 0  # STL's soup is welded back
+
+
+def test_glb_keeps_uvs(tmp_path):
+    src = nzp.load_surface(bundled_mesh("tilted_plane"))
+    mesh = trimesh.Trimesh(src.vertices, src.faces, process=False,
+                           visual=trimesh.visual.TextureVisuals(uv=src.uvs))
+    path = tmp_path / "plane.glb"
+    mesh.export(path)
+    s = nzp.load_surface(path)
+    assert s.has_uvs
+    assert np.allclose(s.uvs[s.uv_faces], src.uvs[src.uv_faces], atol=1e-6)
+
+
+def test_quads_are_triangulated_in_order(tmp_path):
+    path = tmp_path / "quads.obj"
+    path.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 2 0 0\nv 2 1 0\nf 1 2 3 4\nf 2 5 6 3\n")
+    s = nzp.load_surface(path)
+    assert len(s.faces) == 4
+    assert s.area == pytest.approx(2.0)
+    # file order: the first quad's two triangles come first
+    assert s.vertices[s.faces[:2]].max(axis=(0, 1))[0] == pytest.approx(1.0)
+
+
+# --- bad input ----------------------------------------------------------------------------
+
+def test_missing_and_unsupported_files(tmp_path):
+    with pytest.raises(FileNotFoundError, match="mesh file not found: .*nothing.obj"):
+        nzp.load_surface(tmp_path / "nothing.obj")
+    (tmp_path / "mesh.xyz").write_text("1 2 3\n")
+    with pytest.raises(nzp.SurfaceError, match=r"mesh.xyz: unsupported mesh format '.xyz'; supported: .obj"):
+        nzp.load_surface(tmp_path / "mesh.xyz")
+    with pytest.raises(nzp.SurfaceError, match="is a folder"):
+        nzp.load_surface(tmp_path)
+
+
+@pytest.mark.parametrize("name, content, message", [
+    ("empty.obj", "", "holds no (triangle mesh|faces)"),
+    ("points.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n", "holds no (triangle mesh|faces)"),
+    ("nan.obj", "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n", "NaN or infinite"),
+    ("index.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n", "face index out of range"),
+    ("words.obj", "v 0 0 zero\nf 1 2 3\n", "line 1 is not valid OBJ"),
+    ("garbage.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 1000\nend_header\n\x00\x01",
+     "cannot read the file as PLY|holds no"),
+    ("garbage.glb", "this is not a glb file at all", "cannot read the file as GLB"),
+])
+def test_corrupt_files_name_the_file_and_reason(tmp_path, name, content, message):
+    path = tmp_path / name
+    path.write_text(content)
+    with pytest.raises(nzp.SurfaceError, match=message) as exc:
+        nzp.load_surface(path)
+    assert name in str(exc.value)
+
+
+def test_array_validation_messages():
+    V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], float)
+    with pytest.raises(nzp.SurfaceError, match=r"vertices must be a real array of shape \(n, 3\); vertices has shape \(3, 2\)"):
+        nzp.Surface(V[:, :2], [[0, 1, 2]])
+    with pytest.raises(nzp.SurfaceError, match="faces is empty"):
+        nzp.Surface(V, np.zeros((0, 3), int))
+    with pytest.raises(nzp.SurfaceError, match=r"faces index 3 is out of range: vertices has 3 rows \(valid 0..2\)"):
+        nzp.Surface(V, [[0, 1, 3]])
+    with pytest.raises(nzp.SurfaceError, match="faces index -1 is out of range"):
+        nzp.Surface(V, [[0, 1, -1]])
+    bad = V.copy()
+    bad[1, 2] = np.inf
+    with pytest.raises(nzp.SurfaceError, match=r"NaN or infinite values in 1 rows \(first: row 1"):
+        nzp.Surface(bad, [[0, 1, 2]])
+    with pytest.raises(nzp.SurfaceError, match="all 1 faces have zero area"):
+        nzp.Surface(V, [[0, 1, 1]])
+    with pytest.raises(nzp.SurfaceError, match="integer indices"):
+        nzp.Surface(V, [[0, 1, 2.5]])
+    with pytest.raises(nzp.SurfaceError, match="one row per vertex"):
+        nzp.Surface(V, [[0, 1, 2]], uvs=np.zeros((4, 2)))
+    with pytest.raises(nzp.SurfaceError, match="has no uvs: uv_to_surface needs them"):
+        nzp.Surface(V, [[0, 1, 2]]).uv_jacobians()
+    with pytest.raises(ValueError, match="points must have shape"):
+        nzp.Surface(V, [[0, 1, 2]]).locate(np.zeros((2, 2)))
+
+
+def test_zero_area_faces_dropped_with_a_count_and_alignment_kept():
+    V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0], [2, 0, 0]], float)
+    F = np.array([[0, 1, 2], [1, 1, 3], [1, 3, 2], [0, 1, 4]])  # face 1 repeats a vertex, face 3 is collinear
+    with pytest.warns(nzp.SurfaceWarning, match="dropped 2 zero-area faces of 4"):
+        s = nzp.Surface(V, F)
+    assert s.source_faces.tolist() == [0, 2]
+    assert s.report.dropped_faces == 2 and s.report.unreferenced_vertices == 1
+
+
+def test_non_manifold_and_components_are_reported_not_fatal():
+    V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [5, 5, 5], [6, 5, 5], [5, 6, 5]], float)
+    F = np.array([[0, 1, 2], [1, 0, 3], [0, 1, 4], [5, 6, 7]])  # edge (0, 1) in three faces
+    with pytest.warns(nzp.SurfaceWarning, match="1 non-manifold edges, 2 connected components"):
+        s = nzp.Surface(V, F)
+    assert s.report.non_manifold_edges == 1 and s.report.components == 2
+    assert np.isfinite(s.vertex_normals).all()
+    assert len(s.sample(100)) == 100
+
+
+def test_clean_meshes_load_without_warnings():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        nzp.load_surface(bundled_mesh("torus"))
