@@ -243,3 +243,14 @@ def test_clean_meshes_load_without_warnings():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         nzp.load_surface(bundled_mesh("torus"))
+
+
+def test_fast_and_general_obj_readers_agree(tmp_path):
+    src = nzp.load_surface(bundled_mesh("torus"))
+    v = "".join(f"v {x!r} {y!r} {z!r}\n" for x, y, z in src.vertices)
+    plain, slashed = tmp_path / "plain.obj", tmp_path / "slashed.obj"
+    plain.write_text(v + "".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in src.faces))
+    slashed.write_text(v + "".join(f"f {a + 1}//1 {b + 1}//1 {c + 1}//1\n" for a, b, c in src.faces))
+    s1, s2 = nzp.load_surface(plain), nzp.load_surface(slashed)
+    assert np.array_equal(s1.vertices, src.vertices) and np.array_equal(s2.vertices, src.vertices)
+    assert np.array_equal(s1.faces, src.faces) and np.array_equal(s2.faces, src.faces)

@@ -110,8 +110,10 @@ def _tangent_unit(vec: np.ndarray, normals: np.ndarray, frames: np.ndarray) -> n
 
 def _edges(surface) -> np.ndarray:
     F = surface.faces
+    nv = np.int64(len(surface.vertices))
     e = np.sort(F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-    return np.unique(e, axis=0)
+    key = np.unique(e[:, 0] * nv + e[:, 1])
+    return np.stack([key // nv, key % nv], axis=1)
 
 
 def _comb(surface, vectors: np.ndarray) -> np.ndarray:

@@ -223,7 +223,7 @@ class Surface:
 
         F = self.faces
         edges = np.sort(F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-        _, counts = np.unique(edges, axis=0, return_counts=True)
+        counts = _edge_counts(F, len(self.vertices))
         used = np.zeros(len(self.vertices), bool)
         used[F.ravel()] = True
         nv = len(self.vertices)
@@ -561,6 +561,9 @@ def _read_obj(path: Path):
         text = path.read_text(encoding="utf-8", errors="replace")
     except OSError as exc:
         raise SurfaceError(f"{path}: cannot read the file: {exc}") from None
+    fast = _read_obj_fast(text)
+    if fast is not None:
+        return fast
     verts, texs, faces, tfaces = [], [], [], []
     missing_uv = False
     for lineno, line in enumerate(text.splitlines(), 1):
@@ -610,6 +613,33 @@ def _read_obj(path: Path):
     elif texs and missing_uv:
         warnings.warn(f"{path.name}: some faces have uvs and some do not; uvs ignored", SurfaceWarning, stacklevel=3)
     return V, F, UV, UVF
+
+
+def _read_obj_fast(text: str):
+    """The common case, vectorised: only 'v x y z' and 'f a b c' lines with positive indices
+    (no uvs, no polygons). None when the file is anything else (the general reader takes it)."""
+    lines = text.splitlines()
+    vlines = [ln[2:] for ln in lines if ln.startswith("v ")]
+    flines = [ln[2:] for ln in lines if ln.startswith("f ")]
+    if not flines or any(ln.startswith("vt") for ln in lines) or any("/" in ln for ln in flines):
+        return None
+    try:
+        V = np.array(" ".join(vlines).split(), dtype=np.float64)
+        F = np.array(" ".join(flines).split(), dtype=np.int64)
+    except ValueError:
+        return None
+    if V.size != 3 * len(vlines) or F.size != 3 * len(flines) or F.min() <= 0:
+        return None
+    if any(len(ln.split()) != 3 for ln in flines):  # a quad beside a line of two: same token count
+        return None
+    return V.reshape(-1, 3), F.reshape(-1, 3) - 1, None, None
+
+
+def _edge_counts(faces: np.ndarray, n_vertices: int) -> np.ndarray:
+    """Use count of every undirected edge (one 1-D sort on an integer key)."""
+    e = np.sort(faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    _, counts = np.unique(e[:, 0] * np.int64(n_vertices) + e[:, 1], return_counts=True)
+    return counts
 
 
 def _meshes_of(loaded) -> list:
