@@ -3,14 +3,18 @@ import doctest
 import re
 from pathlib import Path
 
+import numpy as np
+
 import noisepaint
+import noisepaint.fields
 import noisepaint.noise.gabor
+import noisepaint.surface
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_docstring_examples():
-    for module in (noisepaint, noisepaint.noise.gabor):
+    for module in (noisepaint, noisepaint.noise.gabor, noisepaint.surface, noisepaint.fields):
         result = doctest.testmod(module)
         assert result.attempted > 0 and result.failed == 0, module.__name__
 
@@ -21,5 +25,10 @@ def test_readme_python_example_runs():
     assert blocks, "README has a Python example"
     scope = {}
     exec(compile(blocks[0], "README.md", "exec"), scope)
-    assert scope["v"].shape == (1000,) and scope["surviving"].shape == (1000,)
+    assert scope["surviving"].shape == (1000,)
     assert 0.0 < float(scope["surviving"].max()) < 1.0
+    # the mesh part: surface and uv noise at the samples, finite and normalised
+    for name in ("surf", "v"):
+        values = scope[name]
+        assert values.shape == (10_000,) and np.isfinite(values).all()
+        assert abs(float(values.std()) - 1.0) < 0.15, name

@@ -247,7 +247,7 @@ def test_clean_meshes_load_without_warnings():
 
 def test_fast_and_general_obj_readers_agree(tmp_path):
     src = nzp.load_surface(bundled_mesh("torus"))
-    v = "".join(f"v {x!r} {y!r} {z!r}\n" for x, y, z in src.vertices)
+    v = "".join(f"v {float(x)!r} {float(y)!r} {float(z)!r}\n" for x, y, z in src.vertices)
     plain, slashed = tmp_path / "plain.obj", tmp_path / "slashed.obj"
     plain.write_text(v + "".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in src.faces))
     slashed.write_text(v + "".join(f"f {a + 1}//1 {b + 1}//1 {c + 1}//1\n" for a, b, c in src.faces))
