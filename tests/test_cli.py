@@ -75,3 +75,19 @@ def test_written_files_get_ordinary_permissions(tmp_path):
         assert existing.read_text() == "new" and existing.stat().st_mode & 0o777 == 0o640
     finally:
         os.umask(umask)
+
+
+def test_inspect_reports_a_mesh_and_its_uvs(capsys, tmp_path, monkeypatch):
+    monkeypatch.setenv("NOISEPAINT_CACHE", str(tmp_path / "cache"))
+    assert cli.main(["inspect", "capsule_uv"]) == 0
+    out = capsys.readouterr().out
+    assert "12864 faces, 1 component(s), 192 boundary edges, 0 non-manifold edges" in out
+    assert "UDIM tiles [1001]" in out and "uv distortion: area ratio" in out
+    assert cli.main(["inspect", "sphere", "--atlas", "--resolution", "256", "-q"]) == 0
+    out = capsys.readouterr().out
+    assert "charts in 1 atlas(es)" in out and "attempt 1 (perturbation 0): ok" in out
+    bad = tmp_path / "bad.obj"
+    bad.write_text("v 0 0 0\nf 1 2 3\n")
+    assert cli.main(["inspect", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "bad.obj: face index out of range" in err

@@ -70,8 +70,12 @@ def _key(surface, options: dict) -> str:
     return h.hexdigest()[:32]
 
 
-def _run_worker(vertices: np.ndarray, faces: np.ndarray, options: dict, workdir: Path, timeout: float):
-    """One attempt in a fresh process. Returns (result dict | None, outcome text)."""
+def _run_worker(vertices: np.ndarray, faces: np.ndarray, options: dict, workdir: Path, timeout: float,
+                progress_label: str | None = None):
+    """One attempt in a fresh process. Returns (result dict | None, outcome text).
+
+    With `progress_label`, a progress line shows the time spent (xatlas reports no fraction).
+    Ctrl-C or any error stops the worker before it propagates."""
     src, dst = workdir / "in.npz", workdir / "out.npz"
     np.savez(src, vertices=vertices.astype(np.float32), faces=faces.astype(np.uint32),
              options=json.dumps(options))
@@ -81,11 +85,32 @@ def _run_worker(vertices: np.ndarray, faces: np.ndarray, options: dict, workdir:
     # the worker must import this same package, wherever it was imported from
     env["PYTHONPATH"] = os.pathsep.join([str(Path(__file__).resolve().parent.parent)]
                                         + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
-    try:
-        proc = subprocess.run([sys.executable, "-m", "noisepaint._atlas_worker", str(src), str(dst)],
-                              capture_output=True, text=True, timeout=timeout, env=env)
-    except subprocess.TimeoutExpired:
-        return None, f"no atlas after {timeout:.0f} s (stopped)"
+    from tqdm import tqdm
+
+    bar = tqdm(desc=progress_label, unit="s", disable=progress_label is None, leave=False,
+               bar_format="{desc}: {elapsed} elapsed")
+    with open(workdir / "stderr.txt", "w+") as err:
+        proc = subprocess.Popen([sys.executable, "-m", "noisepaint._atlas_worker", str(src), str(dst)],
+                                stdout=subprocess.DEVNULL, stderr=err, env=env)
+        try:
+            start = time.monotonic()
+            while True:
+                try:
+                    proc.wait(timeout=0.25)
+                    break
+                except subprocess.TimeoutExpired:
+                    bar.refresh()
+                    if time.monotonic() - start > timeout:
+                        proc.kill()
+                        proc.wait()
+                        return None, f"no atlas after {timeout:.0f} s (stopped)"
+        finally:
+            if proc.poll() is None:  # Ctrl-C or an error here: never leave the worker running
+                proc.kill()
+                proc.wait()
+            bar.close()
+        err.seek(0)
+        stderr = err.read()
     if proc.returncode < 0:
         import signal
 
@@ -95,7 +120,7 @@ def _run_worker(vertices: np.ndarray, faces: np.ndarray, options: dict, workdir:
             name = f"signal {-proc.returncode}"
         return None, f"xatlas crashed ({name})"
     if proc.returncode != 0 or not dst.exists():
-        tail = (proc.stderr or "").strip().splitlines()[-1:] or ["no message"]
+        tail = stderr.strip().splitlines()[-1:] or ["no message"]
         return None, f"worker failed (exit {proc.returncode}): {tail[0]}"
     with np.load(dst) as z:
         return {k: z[k] for k in z.files}, "ok"
@@ -125,15 +150,18 @@ def compute_atlas(surface, *, resolution=2048, texels_per_unit=None, padding=Non
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="noisepaint-atlas-") as tmp:
         for attempt, eps in enumerate(PERTURBATIONS):
+            label = None
             if progress:
-                print(f"atlas: attempt {attempt + 1} of {len(PERTURBATIONS)} "
-                      f"({'exact positions' if eps == 0 else f'positions perturbed by {eps:g} of the diagonal'})",
-                      file=sys.stderr, flush=True)
+                label = (f"xatlas, {len(F)} faces, attempt {attempt + 1}"
+                         + ("" if eps == 0 else f" (positions perturbed by {eps:g} of the diagonal)"))
             Vi = V
             if eps:
                 rng = np.random.default_rng(attempt)
                 Vi = V + rng.uniform(-1.0, 1.0, V.shape) * (eps * diag)
-            result, outcome = _run_worker(Vi, F, options, Path(tmp), timeout)
+            result, outcome = _run_worker(Vi, F, options, Path(tmp), timeout, label)
+            if progress and result is None:
+                print(f"xatlas attempt {attempt + 1}: {outcome}; retrying" if attempt + 1 < len(PERTURBATIONS)
+                      else f"xatlas attempt {attempt + 1}: {outcome}", file=sys.stderr, flush=True)
             outcomes.append(f"attempt {attempt + 1} (perturbation {eps:g}): {outcome}")
             if result is not None:
                 break

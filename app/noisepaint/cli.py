@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from . import __version__
 
@@ -20,6 +21,44 @@ def _meshes(args):
 
     for name, path in bundled_meshes().items():
         print(f"{name:14s} {path}")
+
+
+def _inspect(args):
+    import warnings
+
+    import numpy as np
+
+    from .data import bundled_mesh
+    from .surface import SurfaceWarning, load_surface
+
+    path = bundled_mesh(args.mesh) if not Path(args.mesh).suffix else Path(args.mesh)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", SurfaceWarning)
+        surface = load_surface(path)
+    print(f"{path}")
+    print(f"  {surface.report}")
+    for w in caught:
+        print(f"  warning: {w.message}")
+    lo, hi = surface.vertices.min(axis=0), surface.vertices.max(axis=0)
+    print(f"  bounds {np.round(lo, 4).tolist()} .. {np.round(hi, 4).tolist()}, area {surface.area:.6g}")
+    if args.atlas:
+        surface.ensure_uvs(resolution=args.resolution, force=surface.has_uvs, progress=not args.quiet)
+        info = surface.atlas_info
+        took = "from the cache" if info["cached"] else f"{info['seconds']:.1f} s"
+        print(f"  atlas: {info['charts']} charts in {info['atlases']} atlas(es), utilisation "
+              f"{100 * info['utilization']:.0f} %, {took}")
+        for line in info["attempts"]:
+            print(f"    {line}")
+    if surface.has_uvs:
+        d = surface.uv_distortion()
+        area, angle = d["area"], d["angle"]
+        tiles = np.unique(surface.uv_tiles)
+        print(f"  uvs: {len(surface.uvs)} coordinates, UDIM tiles {tiles.tolist()}, "
+              f"{int(d['mirrored'].sum())} mirrored faces, {int(np.isnan(area).sum())} faces without uv area")
+        print(f"  uv distortion: area ratio 5/50/95 % {np.nanpercentile(area, [5, 50, 95]).round(3).tolist()}, "
+              f"angle (sigma max/min) 50/95 % {np.nanpercentile(angle, [50, 95]).round(3).tolist()}")
+    else:
+        print("  uvs: none (add --atlas to make an xatlas atlas)")
 
 
 def build_parser():
@@ -47,6 +86,20 @@ def build_parser():
     demo.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     demo.set_defaults(func=_demo)
 
+    inspect = sub.add_parser(
+        "inspect", help="load a mesh and report what validation finds, its uvs and their distortion",
+        description="Load a mesh (OBJ, PLY, STL, OFF, GLB/glTF) as noisepaint does and print its report: "
+                    "components, boundary and non-manifold edges, dropped zero-area faces, welded "
+                    "positions; its uvs (UDIM tiles, mirrored faces) and their area and angle distortion. "
+                    "With --atlas, make an xatlas atlas (in a worker process, cached).")
+    inspect.add_argument("mesh", help="a mesh file, or a bundled mesh name (see `noisepaint meshes`)")
+    inspect.add_argument("--atlas", action="store_true",
+                         help="compute an xatlas atlas (replacing the file's uvs for this report)")
+    inspect.add_argument("--resolution", type=int, default=2048,
+                         help="atlas resolution in texels the charts are packed for (default: %(default)s)")
+    inspect.add_argument("-q", "--quiet", action="store_true", help="no progress display")
+    inspect.set_defaults(func=_inspect)
+
     meshes = sub.add_parser("meshes", help="list the bundled meshes")
     meshes.set_defaults(func=_meshes)
     return parser
@@ -60,7 +113,7 @@ def main(argv=None):
         return 0
     try:
         args.func(args)
-    except (ValueError, FileNotFoundError) as exc:
+    except (ValueError, FileNotFoundError, RuntimeError) as exc:
         print(f"noisepaint {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

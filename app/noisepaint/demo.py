@@ -14,15 +14,19 @@ from .noise.gabor import GaborNoise
 
 
 def _load(path: Path, min_faces: int):
+    """The mesh as a Surface, subdivided until it has `min_faces` (per-vertex noise then
+    interpolates smoothly)."""
     import trimesh
 
-    mesh = trimesh.load(path, process=False, force="mesh")
-    if len(mesh.faces) == 0:
-        raise ValueError(f"{path}: the mesh has no faces")
-    v, f = np.asarray(mesh.vertices, float), np.asarray(mesh.faces)
-    while len(f) < min_faces:  # finer vertices: per-vertex noise interpolates smoothly
+    from .surface import Surface, load_surface
+
+    surface = load_surface(path)
+    if len(surface.faces) >= min_faces:
+        return surface
+    v, f = surface.vertices, surface.faces
+    while len(f) < min_faces:
         v, f = trimesh.remesh.subdivide(v, f)
-    return trimesh.Trimesh(v, f, process=False)
+    return Surface(v, f, name=surface.name)
 
 
 def _azimuthal(points, normals):
@@ -35,22 +39,20 @@ def _azimuthal(points, normals):
     return d
 
 
-def _vertex_footprints(mesh, normals):
+def _vertex_footprints(surface):
     """A footprint per vertex: its tangent plane scaled by half the mean incident edge length,
     so vertex colours are filtered to what the vertex spacing can show."""
-    edges = mesh.edges_unique
-    length = mesh.edges_unique_length
-    total = np.zeros(len(mesh.vertices))
-    count = np.zeros(len(mesh.vertices))
+    V, F = surface.vertices, surface.faces
+    edges = np.unique(np.sort(F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1), axis=0)
+    length = np.linalg.norm(V[edges[:, 0]] - V[edges[:, 1]], axis=1)
+    total = np.zeros(len(V))
+    count = np.zeros(len(V))
     for k in (0, 1):
         np.add.at(total, edges[:, k], length)
         np.add.at(count, edges[:, k], 1)
     h = 0.5 * total / np.maximum(count, 1)
-    helper = np.where(np.abs(normals[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
-    t = np.cross(normals, helper)
-    t /= np.linalg.norm(t, axis=1, keepdims=True)
-    b = np.cross(normals, t)
-    return np.stack([t * h[:, None], b * h[:, None]], axis=2)
+    frames = surface.vertex_frames()
+    return np.stack([frames[:, 0] * h[:, None], frames[:, 1] * h[:, None]], axis=2)
 
 
 def _render(mesh, scalars, cmap, size):
@@ -96,13 +98,11 @@ def run_demo(out="noisepaint-demo.png", mesh="straw_hat", frequency=9.0, bandwid
     if out.suffix.lower() != ".png":
         raise ValueError(f"the demo writes a PNG picture; got {out}")
     path = bundled_mesh(mesh) if not Path(mesh).suffix else Path(mesh)
-    if not path.is_file():
-        raise FileNotFoundError(f"mesh file not found: {path}")
     steps = tqdm(total=7, desc="noisepaint demo", unit="step", disable=not progress)
     m = _load(path, 100_000)
-    normals = np.asarray(m.vertex_normals, float)
-    pts = np.asarray(m.vertices, float)
-    fp = _vertex_footprints(m, normals)
+    normals = m.vertex_normals
+    pts = m.vertices
+    fp = _vertex_footprints(m)
     steps.update()
     iso = GaborNoise(frequency=frequency, bandwidth=bandwidth, isotropy=1.0, seed=seed)
     # orientation 90 degrees from the field: stripes run along it, like straw around the hat
