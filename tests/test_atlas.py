@@ -41,13 +41,14 @@ def check_atlas_covers(surface):
         assert area[tiles == t].sum() <= 1.0
 
 
-@pytest.mark.parametrize("name", [n for n in sorted(bundled_meshes()) if n in ("sphere", "torus", "tilted_plane")])
+@pytest.mark.parametrize("name", sorted(bundled_meshes()))
 def test_atlas_covers_every_face(name):
     s = nzp.load_surface(bundled_mesh(name)).ensure_uvs(resolution=1024, force=True)
     assert s.atlas_info["attempts"] == ["attempt 1 (perturbation 0): ok"]
     check_atlas_covers(s)
     d = s.uv_distortion()
-    # xatlas charts are nearly isometric up to a global scale on these smooth meshes
+    # xatlas charts are nearly isometric up to a global scale on these smooth meshes: half the
+    # faces within 30 % of the mean texel density and within 1.5:1 of conformal
     assert 0.7 < np.nanmedian(d["area"]) < 1.3
     assert np.all(d["angle"] >= 1.0) and np.nanmedian(d["angle"]) < 1.5
     # mixed winding in uv space is normal for xatlas; handedness follows it

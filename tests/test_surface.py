@@ -131,7 +131,7 @@ def test_mirrored_charts_give_negative_handedness():
 
 # --- formats ------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("suffix", [".ply", ".stl", ".off", ".glb", ".obj"])
+@pytest.mark.parametrize("suffix", [".ply", ".stl", ".off", ".glb", ".gltf", ".obj"])
 def test_formats_round_trip(tmp_path, suffix):
     src = nzp.load_surface(bundled_mesh("sphere"))
     mesh = trimesh.Trimesh(src.vertices, src.faces, process=False)
