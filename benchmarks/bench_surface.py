@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import resource
 import subprocess
 import sys
 import tempfile
@@ -44,8 +43,14 @@ def torus_obj(path: Path, faces: int) -> None:
         f.write("".join(f"f {p} {q} {r}\n" for p, q, r in F))
 
 
-def peak_mb(who=resource.RUSAGE_SELF) -> float:
-    return resource.getrusage(who).ru_maxrss / 1024.0
+def peak_mb() -> float:
+    """Peak resident memory of this process (VmHWM, which exec resets, unlike getrusage's
+    maxrss: the benchmark process would otherwise inherit its parent's peak)."""
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024.0
+    return float("nan")
 
 
 def one(path: str, resolution: int, atlas: bool) -> dict:
@@ -93,7 +98,9 @@ def one(path: str, resolution: int, atlas: bool) -> dict:
         t = time.perf_counter()
         s.ensure_uvs(resolution=resolution, force=True, cache=False)
         out["atlas"] = time.perf_counter() - t
-        out["peak_atlas_worker_mb"] = peak_mb(resource.RUSAGE_CHILDREN)
+        # the worker's own peak (a child's ru_maxrss would include the parent's pages it
+        # shared before exec)
+        out["peak_atlas_worker_mb"] = s.atlas_info["worker_peak_mb"]
         out["charts"] = s.atlas_info["charts"]
     return out
 

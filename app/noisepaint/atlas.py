@@ -182,6 +182,7 @@ def compute_atlas(surface, *, resolution=2048, texels_per_unit=None, padding=Non
     info = {"atlases": int(result["atlas_count"]), "charts": int(result["chart_count"]),
             "width": int(result["width"]), "height": int(result["height"]),
             "utilization": float(result["utilization"]), "seconds": time.perf_counter() - t0,
+            "worker_peak_mb": float(result["peak_mb"]) if "peak_mb" in result else None,
             "attempts": outcomes, "cached": False, **options}
     if cache:
         try:

@@ -14,7 +14,8 @@ Conventions
 - ``faces`` index ``vertices`` (positions, welded where the file repeats a position exactly, so
   that normals and impulse processes see one connected surface); ``uv_faces`` index ``uvs``
   separately, so UV seams stay seams.
-- Faces keep the file's order (OBJ polygons are fanned in place; other formats keep trimesh's order, which is the file's for triangles). Faces of zero area are
+- Faces keep the file's order (OBJ polygons are fanned in place; other formats keep trimesh's
+  order, which is the file's for triangles). Faces of zero area are
   dropped with a warning; ``source_faces`` gives each kept face's index in the file's
   triangle list, so per-face data of the file can still be aligned.
 - Tangent frames are rows (t, b, n): orthonormal and right-handed, n the normal.
@@ -519,7 +520,11 @@ def load_surface(path, *, normal_weighting: str = "angle") -> Surface:
         if not meshes:
             raise SurfaceError(f"{path}: the file holds no triangle mesh (no faces)")
         verts, faces, uvs, offset = [], [], [], 0
-        all_uv = all(_uv_of(m) is not None for m in meshes)
+        has_uv = [_uv_of(m) is not None for m in meshes]
+        all_uv = all(has_uv)
+        if any(has_uv) and not all_uv:
+            warnings.warn(f"{path.name}: {sum(has_uv)} of {len(meshes)} meshes have uvs; uvs ignored "
+                          "(call ensure_uvs for an atlas of the whole surface)", SurfaceWarning, stacklevel=2)
         for m in meshes:
             verts.append(np.asarray(m.vertices, np.float64))
             faces.append(np.asarray(m.faces, np.int64) + offset)

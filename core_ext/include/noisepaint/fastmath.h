@@ -68,4 +68,12 @@ NOISEPAINT_INLINE float window_envelope(float q) {
     return e * (1.0f - t * t * (3.0f - 2.0f * t));  // smoothstep taper: C1 at both ends
 }
 
+// window_envelope(q) * exp(-extra), with one exp: the taper depends on q alone.
+NOISEPAINT_INLINE float window_envelope_exp(float q, float extra) {
+    const float e = exp2_neg(-1.4426950408889634f * (q + extra));
+    float t = (q - kQTaperF) * (1.0f / (kQMaxF - kQTaperF));
+    t = t < 0.0f ? 0.0f : (t > 1.0f ? 1.0f : t);
+    return e * (1.0f - t * t * (3.0f - 2.0f * t));
+}
+
 }  // namespace noisepaint

@@ -362,12 +362,19 @@ struct alignas(64) Scratch {
     std::vector<float> ex_g[3], ex_c, ex_tau, ex_m[3];
     uint64_t ex_gathered = 0, ex_setup = 0;
     int ex_dim = 0;
+    // filtered kernels with per-impulse orientations: every gathered impulse's unit direction,
+    // for the gathered set (and, projected ones, the normal) they were computed from
+    std::vector<float> dir[3];
+    uint64_t dir_gathered = 0;
+    int dir_dim = 0;
+    bool dir_project = false;
+    float dir_n[3] = {0, 0, 0};
     // the impulses inside the support, packed for the second pass of the inner loop
-    std::vector<float> in_d[3], in_q, in_w, in_ph, in_v[2];
+    std::vector<float> in_d[3], in_q, in_w, in_ph, in_a[3];
     void reserve_inside(size_t count) {
         if (in_q.size() >= count) return;
         const size_t cap = count + count / 2;
-        for (auto* vec : {&in_d[0], &in_d[1], &in_d[2], &in_q, &in_w, &in_ph, &in_v[0], &in_v[1]})
+        for (auto* vec : {&in_d[0], &in_d[1], &in_d[2], &in_q, &in_w, &in_ph, &in_a[0], &in_a[1], &in_a[2]})
             vec->resize(cap);
     }
     // room for count impulses, padded with zero-weight ones to a multiple of kLanes
@@ -609,8 +616,12 @@ inline int select_inside(const Setup<D>& st, Scratch& sc, const float* frac) {
     float* __restrict cq = sc.in_q.data();
     float* __restrict cw = sc.in_w.data();
     float* __restrict cph = sc.in_ph.data();
-    float* __restrict cv0 = sc.in_v[0].data();
-    float* __restrict cv1 = sc.in_v[1].data();
+    float* __restrict ca0 = sc.in_a[0].data();
+    float* __restrict ca1 = sc.in_a[1].data();
+    float* __restrict ca2 = sc.in_a[2].data();
+    const float* __restrict a0 = sc.dir[0].data();
+    const float* __restrict a1 = sc.dir[1].data();
+    const float* __restrict a2 = sc.dir[2].data();
     const float f0 = frac[0], f1 = frac[1], f2 = D == 3 ? frac[2] : 0.0f;
     float M[9] = {0};
     for (int k = 0; k < D * D; ++k) M[k] = st.M[k];
@@ -635,14 +646,17 @@ inline int select_inside(const Setup<D>& st, Scratch& sc, const float* frac) {
             q = _mm512_fmadd_ps(_mm512_mul_ps(m8, dz), dz, q);
         }
         const __mmask16 keep = _mm512_cmp_ps_mask(q, vmax, _CMP_LT_OQ);
-        _mm512_mask_compressstoreu_ps(cd0 + m, keep, dx);
-        _mm512_mask_compressstoreu_ps(cd1 + m, keep, dy);
-        if constexpr (D == 3) _mm512_mask_compressstoreu_ps(cd2 + m, keep, dz);
-        _mm512_mask_compressstoreu_ps(cq + m, keep, q);
-        _mm512_mask_compressstoreu_ps(cw + m, keep, _mm512_loadu_ps(sc.w.data() + base));
-        _mm512_mask_compressstoreu_ps(cph + m, keep, _mm512_loadu_ps(sc.ph.data() + base));
-        _mm512_mask_compressstoreu_ps(cv0 + m, keep, _mm512_loadu_ps(sc.v[0].data() + base));
-        _mm512_mask_compressstoreu_ps(cv1 + m, keep, _mm512_loadu_ps(sc.v[1].data() + base));
+        // compress in registers, then store whole vectors (a compressing store to memory is
+        // microcoded and slow on Intel cores); the buffers have kLanes of slack
+        _mm512_storeu_ps(cd0 + m, _mm512_maskz_compress_ps(keep, dx));
+        _mm512_storeu_ps(cd1 + m, _mm512_maskz_compress_ps(keep, dy));
+        if constexpr (D == 3) _mm512_storeu_ps(cd2 + m, _mm512_maskz_compress_ps(keep, dz));
+        _mm512_storeu_ps(cq + m, _mm512_maskz_compress_ps(keep, q));
+        _mm512_storeu_ps(cw + m, _mm512_maskz_compress_ps(keep, _mm512_loadu_ps(sc.w.data() + base)));
+        _mm512_storeu_ps(cph + m, _mm512_maskz_compress_ps(keep, _mm512_loadu_ps(sc.ph.data() + base)));
+        _mm512_storeu_ps(ca0 + m, _mm512_maskz_compress_ps(keep, _mm512_loadu_ps(a0 + base)));
+        _mm512_storeu_ps(ca1 + m, _mm512_maskz_compress_ps(keep, _mm512_loadu_ps(a1 + base)));
+        if constexpr (D == 3) _mm512_storeu_ps(ca2 + m, _mm512_maskz_compress_ps(keep, _mm512_loadu_ps(a2 + base)));
         m += __builtin_popcount(static_cast<unsigned>(keep));
     }
 #else
@@ -657,15 +671,17 @@ inline int select_inside(const Setup<D>& st, Scratch& sc, const float* frac) {
         }
         cd0[m] = dx; cd1[m] = dy; cd2[m] = dz; cq[m] = q;
         cw[m] = sc.w[i]; cph[m] = sc.ph[i];
-        cv0[m] = sc.v[0][i];
-        cv1[m] = sc.v[1][i];
+        ca0[m] = a0[i];
+        ca1[m] = a1[i];
+        ca2[m] = a2[i];
         m += q < kQMaxF ? 1 : 0;
     }
 #endif
     const int padded = (m + kLanes - 1) / kLanes * kLanes;
     for (int i = m; i < padded; ++i) {
         cd0[i] = cd1[i] = cd2[i] = cq[i] = cw[i] = cph[i] = 0.0f;
-        cv0[i] = cv1[i] = 0.0f;
+        ca0[i] = 1.0f;
+        ca1[i] = ca2[i] = 0.0f;
     }
     return padded;
 }
@@ -728,20 +744,54 @@ NOISEPAINT_INLINE void impulse_direction(const Terms& T, float u0, float u1, flo
     }
 }
 
-// One filtered impulse with its own orientation: weight * envelope * carrier, the filtered
-// frequency and amplitude from its orientation uniforms (u0, u1).
+// Every gathered impulse's direction (impulse_direction), once per gathered set and, for
+// projected directions, per normal: the same code for every sample, so reuse changes nothing.
 template <int D, bool Project>
+inline void impulse_directions(const Terms& T, Scratch& sc) {
+    const int n = static_cast<int>(sc.n);
+    bool same = sc.dir_gathered == sc.gathered && sc.dir_dim == D && sc.dir_project == Project &&
+                sc.dir[0].size() >= static_cast<size_t>(n);
+    if constexpr (Project) same = same && std::memcmp(sc.dir_n, T.n, sizeof sc.dir_n) == 0;
+    if (same) return;
+    for (auto& vec : sc.dir)
+        if (vec.size() < static_cast<size_t>(n)) vec.resize(static_cast<size_t>(n) + n / 2);
+    const float* __restrict u0 = sc.v[0].data();
+    const float* __restrict u1 = sc.v[1].data();
+    float* __restrict a0 = sc.dir[0].data();
+    float* __restrict a1 = sc.dir[1].data();
+    float* __restrict a2 = sc.dir[2].data();
+#pragma omp simd
+    for (int i = 0; i < n; ++i) {
+        float d0, d1, d2;
+        impulse_direction<Project>(T, u0[i], u1[i], d0, d1, d2);
+        a0[i] = d0;
+        a1[i] = d1;
+        a2[i] = d2;
+    }
+    sc.dir_gathered = sc.gathered;
+    sc.dir_dim = D;
+    sc.dir_project = Project;
+    std::memcpy(sc.dir_n, T.n, sizeof sc.dir_n);
+}
+
+// One filtered impulse with its own orientation (unit direction a): weight * envelope *
+// carrier, with the filtered frequency and amplitude of that direction.
+template <int D>
 NOISEPAINT_INLINE float oriented_filtered_term(const Terms& T, float dx, float dy, float dz, float q, float w,
-                                               float ph, float u0, float u1) {
-    float a0, a1, a2;
-    impulse_direction<Project>(T, u0, u1, a0, a1, a2);
+                                               float ph, float a0, float a1, float a2) {
     const float* LE = T.LE;
-    float t = (LE[0] * a0 + LE[1] * a1 + LE[2] * a2) * dx + (LE[3] * a0 + LE[4] * a1 + LE[5] * a2) * dy + ph;
-    if constexpr (D == 3) t += (LE[6] * a0 + LE[7] * a1 + LE[8] * a2) * dz;
     const float* QE = T.QE;
-    const float e = QE[0] * a0 * a0 + QE[4] * a1 * a1 + QE[8] * a2 * a2 +
-                    2.0f * (QE[1] * a0 * a1 + QE[2] * a0 * a2 + QE[5] * a1 * a2);
-    return w * exp2_neg(-0.72134752044448170f * e) * window_envelope(q) * cos2pi(t);  // exp(-e/2)
+    float t, e;
+    if constexpr (D == 2) {  // uv: directions are angles in the plane, a2 = 0
+        t = (LE[0] * a0 + LE[1] * a1) * dx + (LE[3] * a0 + LE[4] * a1) * dy + ph;
+        e = QE[0] * a0 * a0 + QE[4] * a1 * a1 + 2.0f * QE[1] * a0 * a1;
+    } else {
+        t = (LE[0] * a0 + LE[1] * a1 + LE[2] * a2) * dx + (LE[3] * a0 + LE[4] * a1 + LE[5] * a2) * dy +
+            (LE[6] * a0 + LE[7] * a1 + LE[8] * a2) * dz + ph;
+        e = QE[0] * a0 * a0 + QE[4] * a1 * a1 + QE[8] * a2 * a2 +
+            2.0f * (QE[1] * a0 * a1 + QE[2] * a0 * a2 + QE[5] * a1 * a2);
+    }
+    return w * window_envelope_exp(q, 0.5f * e) * cos2pi(t);  // the envelope times exp(-e/2)
 }
 
 // The sum over gathered impulses, in kLanes independent partial sums (one vector register)
@@ -753,8 +803,10 @@ inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint
     float lane[kLanes] = {0};
     if constexpr (Var && HasQ) {
         const Terms T(st);
-        // Filtered kernels with per-impulse orientations: everything changes per sample and the
-        // term is expensive, so pack the impulses inside the support first.
+        // Filtered kernels with per-impulse orientations: the term is expensive, so the
+        // impulses' directions are kept with the gathered set and the impulses inside the
+        // support are packed first.
+        impulse_directions<D, Project>(T, sc);
         const int n = select_inside<D>(st, sc, frac);
         const float* __restrict d0 = sc.in_d[0].data();
         const float* __restrict d1 = sc.in_d[1].data();
@@ -762,14 +814,15 @@ inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint
         const float* __restrict qq = sc.in_q.data();
         const float* __restrict w = sc.in_w.data();
         const float* __restrict ph = sc.in_ph.data();
-        const float* __restrict u0 = sc.in_v[0].data();
-        const float* __restrict u1 = sc.in_v[1].data();
+        const float* __restrict a0 = sc.in_a[0].data();
+        const float* __restrict a1 = sc.in_a[1].data();
+        const float* __restrict a2 = sc.in_a[2].data();
         for (int base = 0; base < n; base += kLanes)
 #pragma omp simd
             for (int l = 0; l < kLanes; ++l) {
                 const int i = base + l;
-                lane[l] += oriented_filtered_term<D, Project>(T, d0[i], d1[i], D == 3 ? d2[i] : 0.0f, qq[i],
-                                                              w[i], ph[i], u0[i], u1[i]);
+                lane[l] += oriented_filtered_term<D>(T, d0[i], d1[i], D == 3 ? d2[i] : 0.0f, qq[i],
+                                                     w[i], ph[i], a0[i], a1[i], a2[i]);
             }
     } else if constexpr (HasQ) {
         // Aligned, filtered kernels: the footprint, and so M and m, usually changes from sample
