@@ -162,15 +162,18 @@ def test_long_calls_release_the_gil_and_stop_on_ctrl_c():
         "except KeyboardInterrupt:\n"
         "    print('interrupted', len(ticks) - n0, flush=True)\n"
     )
-    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
     assert proc.stdout.readline().strip() == "start"
     time.sleep(1.0)
     sent = time.time()
     proc.send_signal(signal.SIGINT)
-    out, _ = proc.communicate(timeout=30)
+    out, err = proc.communicate(timeout=30)
     elapsed = time.time() - sent
     words = out.split()
-    assert words[0] == "interrupted", out
+    # (once seen failing with no output at all in a loaded full run, not reproduced since: the
+    # message now says how the process ended)
+    assert words and words[0] == "interrupted", f"exit {proc.returncode}, stdout {out!r}, stderr {err[-2000:]!r}"
     assert int(words[1]) > 30  # the other thread ticked while the kernel ran: the GIL was free
     assert elapsed < 2.0
 

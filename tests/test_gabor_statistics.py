@@ -22,10 +22,13 @@ def _evaluate(domain, noise, pts=PTS):
         return noise.uv(pts[:, :2], jacobians=jac)
     if domain == "solid":
         return noise.solid(pts)
-    normals = RNG.normal(size=(n, 3))  # every orientation of tangent plane
+    # every orientation of tangent plane; a fixed seed, so that the samples do not depend on
+    # which tests ran before in this process (they did, and a bound was met or not by chance)
+    rng = np.random.default_rng(7)
+    normals = rng.normal(size=(n, 3))
     if noise.isotropy == 1.0:
         return noise.surface(pts, normals)
-    return noise.surface(pts, normals, RNG.normal(size=(n, 3)))
+    return noise.surface(pts, normals, rng.normal(size=(n, 3)))
 
 
 DOMAINS = ["uv", "uv+J", "solid", "surface"]
