@@ -29,6 +29,8 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 #if defined(__AVX512F__)
@@ -365,17 +367,22 @@ struct alignas(64) Scratch {
     // filtered kernels with per-impulse orientations: every gathered impulse's unit direction,
     // for the gathered set (and, projected ones, the normal) they were computed from
     std::vector<float> dir[3];
-    uint64_t dir_gathered = 0;
+    uint64_t dir_gathered = 0, seen_gathered = 0;
     int dir_dim = 0;
     bool dir_project = false;
-    float dir_n[3] = {0, 0, 0};
+    float dir_n[3] = {0, 0, 0}, seen_n[3] = {0, 0, 0};
+    std::vector<float> pk[3];  // directions of the packed impulses (swapped into in_a)
+    void reserve_packed_dirs(size_t count) {
+        for (auto& vec : pk)
+            if (vec.size() < count) vec.resize(count + count / 2);
+        for (auto& vec : in_a)
+            if (vec.size() < count) vec.resize(count + count / 2);
+    }
     // the impulses inside the support, packed for the second pass of the inner loop
     std::vector<float> in_d[3], in_q, in_w, in_ph, in_a[3];
-    void reserve_inside(size_t count) {
-        if (in_q.size() >= count) return;
-        const size_t cap = count + count / 2;
+    void reserve_inside(size_t count) {  // each checked: in_a trades places with pk
         for (auto* vec : {&in_d[0], &in_d[1], &in_d[2], &in_q, &in_w, &in_ph, &in_a[0], &in_a[1], &in_a[2]})
-            vec->resize(cap);
+            if (vec->size() < count) vec->resize(count + count / 2);
     }
     // room for count impulses, padded with zero-weight ones to a multiple of kLanes
     void resize(size_t count) {
@@ -602,8 +609,11 @@ inline void gather(const Model& model, const Grid& g, const Setup<D>& st, uint64
 // inside the kernel's support (typically 45 % of the gathered ones in 2D, 25 % in 3D), packed
 // and padded with zero weights to a multiple of kLanes. Returns the padded count. Which
 // impulses are kept, and in which order, depends only on the sample.
-template <int D>
-inline int select_inside(const Setup<D>& st, Scratch& sc, const float* frac) {
+// Src: the per-impulse values packed along: 2 (the orientation uniforms) or 3 (directions),
+// read from s0..s2 and packed into in_a[0..Src-1].
+template <int D, int Src>
+inline int select_inside(const Setup<D>& st, Scratch& sc, const float* frac, const float* s0, const float* s1,
+                         const float* s2) {
     const float cell = static_cast<float>(st.cell);
     const int n = static_cast<int>(sc.n);  // a multiple of kLanes
     sc.reserve_inside(static_cast<size_t>(n) + kLanes);
@@ -619,9 +629,9 @@ inline int select_inside(const Setup<D>& st, Scratch& sc, const float* frac) {
     float* __restrict ca0 = sc.in_a[0].data();
     float* __restrict ca1 = sc.in_a[1].data();
     float* __restrict ca2 = sc.in_a[2].data();
-    const float* __restrict a0 = sc.dir[0].data();
-    const float* __restrict a1 = sc.dir[1].data();
-    const float* __restrict a2 = sc.dir[2].data();
+    const float* __restrict a0 = s0;
+    const float* __restrict a1 = s1;
+    const float* __restrict a2 = s2;
     const float f0 = frac[0], f1 = frac[1], f2 = D == 3 ? frac[2] : 0.0f;
     float M[9] = {0};
     for (int k = 0; k < D * D; ++k) M[k] = st.M[k];
@@ -656,7 +666,8 @@ inline int select_inside(const Setup<D>& st, Scratch& sc, const float* frac) {
         _mm512_storeu_ps(cph + m, _mm512_maskz_compress_ps(keep, _mm512_loadu_ps(sc.ph.data() + base)));
         _mm512_storeu_ps(ca0 + m, _mm512_maskz_compress_ps(keep, _mm512_loadu_ps(a0 + base)));
         _mm512_storeu_ps(ca1 + m, _mm512_maskz_compress_ps(keep, _mm512_loadu_ps(a1 + base)));
-        if constexpr (D == 3) _mm512_storeu_ps(ca2 + m, _mm512_maskz_compress_ps(keep, _mm512_loadu_ps(a2 + base)));
+        if constexpr (D == 3 && Src == 3)
+            _mm512_storeu_ps(ca2 + m, _mm512_maskz_compress_ps(keep, _mm512_loadu_ps(a2 + base)));
         m += __builtin_popcount(static_cast<unsigned>(keep));
     }
 #else
@@ -673,14 +684,14 @@ inline int select_inside(const Setup<D>& st, Scratch& sc, const float* frac) {
         cw[m] = sc.w[i]; cph[m] = sc.ph[i];
         ca0[m] = a0[i];
         ca1[m] = a1[i];
-        ca2[m] = a2[i];
+        if constexpr (Src == 3) ca2[m] = a2[i];
         m += q < kQMaxF ? 1 : 0;
     }
 #endif
     const int padded = (m + kLanes - 1) / kLanes * kLanes;
     for (int i = m; i < padded; ++i) {
         cd0[i] = cd1[i] = cd2[i] = cq[i] = cw[i] = cph[i] = 0.0f;
-        ca0[i] = 1.0f;
+        ca0[i] = Src == 3 ? 1.0f : 0.0f;
         ca1[i] = ca2[i] = 0.0f;
     }
     return padded;
@@ -722,6 +733,34 @@ struct Terms {
 // An impulse's orientation from its two uniforms: an angle spread around the first basis
 // vector, or a direction on a spherical cap (projected onto the tangent plane, normalised).
 template <bool Project>
+NOISEPAINT_INLINE void impulse_direction(const Terms& T, float u0, float u1, float& a0, float& a1, float& a2);
+
+// The same for a kind known at compile time (no branch in a vectorised loop).
+template <bool Angle, bool Project>
+NOISEPAINT_INLINE void impulse_direction_of_kind(const Terms& T, float u0, float u1, float& a0, float& a1,
+                                                 float& a2) {
+    if constexpr (Angle) {
+        const float y = T.iso * (2.0f * u0 - 1.0f) * 0.25f;
+        a0 = cos2pi(y);
+        a1 = cos2pi(y - 0.25f);
+        a2 = 0.0f;
+    } else {
+        const float ct = 1.0f - T.iso * u0;
+        const float stt = std::sqrt(std::max(0.0f, 1.0f - ct * ct));
+        const float cp = stt * cos2pi(u1), sp = stt * cos2pi(u1 - 0.25f);
+        a0 = ct * T.axis[0] + cp * T.perp1[0] + sp * T.perp2[0];
+        a1 = ct * T.axis[1] + cp * T.perp1[1] + sp * T.perp2[1];
+        a2 = ct * T.axis[2] + cp * T.perp1[2] + sp * T.perp2[2];
+    }
+    if constexpr (Project) {
+        const float dn = a0 * T.n[0] + a1 * T.n[1] + a2 * T.n[2];
+        a0 -= dn * T.n[0]; a1 -= dn * T.n[1]; a2 -= dn * T.n[2];
+        const float inv = 1.0f / std::sqrt(std::max(a0 * a0 + a1 * a1 + a2 * a2, 1e-20f));
+        a0 *= inv; a1 *= inv; a2 *= inv;
+    }
+}
+
+template <bool Project>
 NOISEPAINT_INLINE void impulse_direction(const Terms& T, float u0, float u1, float& a0, float& a1, float& a2) {
     if (T.angle) {
         const float y = T.iso * (2.0f * u0 - 1.0f) * 0.25f;
@@ -744,34 +783,66 @@ NOISEPAINT_INLINE void impulse_direction(const Terms& T, float u0, float u1, flo
     }
 }
 
-// Every gathered impulse's direction (impulse_direction), once per gathered set and, for
-// projected directions, per normal: the same code for every sample, so reuse changes nothing.
-template <int D, bool Project>
-inline void impulse_directions(const Terms& T, Scratch& sc) {
-    const int n = static_cast<int>(sc.n);
-    bool same = sc.dir_gathered == sc.gathered && sc.dir_dim == D && sc.dir_project == Project &&
-                sc.dir[0].size() >= static_cast<size_t>(n);
-    if constexpr (Project) same = same && std::memcmp(sc.dir_n, T.n, sizeof sc.dir_n) == 0;
-    if (same) return;
-    for (auto& vec : sc.dir)
-        if (vec.size() < static_cast<size_t>(n)) vec.resize(static_cast<size_t>(n) + n / 2);
-    const float* __restrict u0 = sc.v[0].data();
-    const float* __restrict u1 = sc.v[1].data();
-    float* __restrict a0 = sc.dir[0].data();
-    float* __restrict a1 = sc.dir[1].data();
-    float* __restrict a2 = sc.dir[2].data();
+// Directions of n impulses (n a multiple of kLanes) from their uniforms: one compiled body for
+// every use (never inlined), in fixed blocks of kLanes, so a direction has the same bits
+// whether it was computed for the whole gathered set or for the packed impulses of a sample.
+template <bool Project>
+__attribute__((noinline)) void directions_of(const Terms& terms, const float* __restrict u0,
+                                             const float* __restrict u1, float* __restrict a0,
+                                             float* __restrict a1, float* __restrict a2, int n) {
+    const Terms T = terms;  // a local copy: the stores below cannot alias it, so the loop vectorises
+    const auto run = [&](auto angle) NOISEPAINT_INLINE_LAMBDA {
+        for (int base = 0; base < n; base += kLanes)
 #pragma omp simd
-    for (int i = 0; i < n; ++i) {
-        float d0, d1, d2;
-        impulse_direction<Project>(T, u0[i], u1[i], d0, d1, d2);
-        a0[i] = d0;
-        a1[i] = d1;
-        a2[i] = d2;
+            for (int l = 0; l < kLanes; ++l) {
+                const int i = base + l;
+                float d0, d1, d2;
+                impulse_direction_of_kind<decltype(angle)::value, Project>(T, u0[i], u1[i], d0, d1, d2);
+                a0[i] = d0;
+                a1[i] = d1;
+                a2[i] = d2;
+            }
+    };
+    if (T.angle)
+        run(std::true_type{});
+    else
+        run(std::false_type{});
+}
+
+// The impulses inside the support of a filtered kernel with per-impulse orientations, packed
+// with their directions (pass 1 of accumulate). A sample that finds the gathered set (and,
+// for projected directions, the normal) of the sample before it computes the directions of
+// the whole set once and keeps them; a sample on a new set (random points) computes only its
+// packed impulses' directions. Either way by directions_of: the same bits.
+template <int D, bool Project>
+inline int pack_oriented(const Setup<D>& st, const Terms& T, Scratch& sc, const float* frac) {
+    const int n = static_cast<int>(sc.n);
+    const auto same_key = [&](uint64_t gathered, const float* nn) {
+        return gathered == sc.gathered && sc.dir_dim == D && sc.dir_project == Project &&
+               (!Project || std::memcmp(nn, T.n, 3 * sizeof(float)) == 0);
+    };
+    bool cached = same_key(sc.dir_gathered, sc.dir_n) && sc.dir[0].size() >= static_cast<size_t>(n);
+    if (!cached && same_key(sc.seen_gathered, sc.seen_n)) {  // the second sample on this set
+        for (auto& vec : sc.dir)
+            if (vec.size() < static_cast<size_t>(n)) vec.resize(static_cast<size_t>(n) + n / 2);
+        directions_of<Project>(T, sc.v[0].data(), sc.v[1].data(), sc.dir[0].data(), sc.dir[1].data(),
+                               sc.dir[2].data(), n);
+        sc.dir_gathered = sc.gathered;
+        std::memcpy(sc.dir_n, T.n, sizeof sc.dir_n);
+        cached = true;
     }
-    sc.dir_gathered = sc.gathered;
+    sc.seen_gathered = sc.gathered;
+    std::memcpy(sc.seen_n, T.n, sizeof sc.seen_n);
     sc.dir_dim = D;
     sc.dir_project = Project;
-    std::memcpy(sc.dir_n, T.n, sizeof sc.dir_n);
+    if (cached) return select_inside<D, 3>(st, sc, frac, sc.dir[0].data(), sc.dir[1].data(), sc.dir[2].data());
+    const int m = select_inside<D, 2>(st, sc, frac, sc.v[0].data(), sc.v[1].data(), nullptr);
+    // the packed uniforms sit in in_a[0], in_a[1]: directions into in_v, then swapped in
+    sc.reserve_packed_dirs(static_cast<size_t>(m) + kLanes);
+    directions_of<Project>(T, sc.in_a[0].data(), sc.in_a[1].data(), sc.pk[0].data(), sc.pk[1].data(),
+                           sc.pk[2].data(), m);
+    for (int k = 0; k < 3; ++k) std::swap(sc.in_a[k], sc.pk[k]);
+    return m;
 }
 
 // One filtered impulse with its own orientation (unit direction a): weight * envelope *
@@ -806,8 +877,7 @@ inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint
         // Filtered kernels with per-impulse orientations: the term is expensive, so the
         // impulses' directions are kept with the gathered set and the impulses inside the
         // support are packed first.
-        impulse_directions<D, Project>(T, sc);
-        const int n = select_inside<D>(st, sc, frac);
+        const int n = pack_oriented<D, Project>(st, T, sc, frac);
         const float* __restrict d0 = sc.in_d[0].data();
         const float* __restrict d1 = sc.in_d[1].data();
         const float* __restrict d2 = sc.in_d[2].data();
