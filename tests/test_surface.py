@@ -154,14 +154,25 @@ def test_glb_keeps_uvs(tmp_path):
     assert np.allclose(s.uvs[s.uv_faces], src.uvs[src.uv_faces], atol=1e-6)
 
 
-def test_quads_are_triangulated_in_order(tmp_path):
-    path = tmp_path / "quads.obj"
-    path.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 2 0 0\nv 2 1 0\nf 1 2 3 4\nf 2 5 6 3\n")
+QUADS = {
+    ".obj": "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 2 0 0\nv 2 1 0\nv 3 0 0\nf 1 2 3 4\nf 2 5 6 3\nf 5 7 6\n",
+    ".off": "OFF\n7 3 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n2 0 0\n2 1 0\n3 0 0\n4 0 1 2 3\n4 1 4 5 2\n3 4 6 5\n",
+    ".ply": ("ply\nformat ascii 1.0\nelement vertex 7\nproperty float x\nproperty float y\nproperty float z\n"
+             "element face 3\nproperty list uchar int vertex_indices\nend_header\n"
+             "0 0 0\n1 0 0\n1 1 0\n0 1 0\n2 0 0\n2 1 0\n3 0 0\n4 0 1 2 3\n4 1 4 5 2\n3 4 6 5\n"),
+}
+
+
+@pytest.mark.parametrize("suffix", sorted(QUADS))
+def test_polygons_are_triangulated_in_file_order(tmp_path, suffix):
+    path = tmp_path / f"quads{suffix}"
+    path.write_text(QUADS[suffix])
     s = nzp.load_surface(path)
-    assert len(s.faces) == 4
-    assert s.area == pytest.approx(2.0)
-    # file order: the first quad's two triangles come first
-    assert s.vertices[s.faces[:2]].max(axis=(0, 1))[0] == pytest.approx(1.0)
+    assert len(s.faces) == 5
+    assert s.area == pytest.approx(2.5)
+    # file order: the first quad's two triangles, the second's, then the triangle
+    x_max = s.vertices[s.faces][:, :, 0].max(axis=1)
+    assert x_max.tolist() == [1.0, 1.0, 2.0, 2.0, 3.0]
 
 
 # --- bad input ----------------------------------------------------------------------------

@@ -14,8 +14,7 @@ Conventions
 - ``faces`` index ``vertices`` (positions, welded where the file repeats a position exactly, so
   that normals and impulse processes see one connected surface); ``uv_faces`` index ``uvs``
   separately, so UV seams stay seams.
-- Faces keep the file's order (OBJ polygons are fanned in place; other formats keep trimesh's
-  order, which is the file's for triangles). Faces of zero area are
+- Faces keep the file's order: polygons (OBJ, PLY, OFF) are fanned in place. Faces of zero area are
   dropped with a warning; ``source_faces`` gives each kept face's index in the file's
   triangle list, so per-face data of the file can still be aligned.
 - Tangent frames are rows (t, b, n): orthonormal and right-handed, n the normal.
@@ -508,8 +507,11 @@ def load_surface(path, *, normal_weighting: str = "angle") -> Surface:
     if suffix not in SUPPORTED_SUFFIXES:
         raise SurfaceError(f"{path}: unsupported mesh format {suffix or '(no extension)'!r}; "
                            f"supported: {', '.join(SUPPORTED_SUFFIXES)}")
+    raw = _read_polygons(path, suffix) if suffix in (".ply", ".off") else None
     if suffix == ".obj":
         V, F, UV, UVF = _read_obj(path)
+    elif raw is not None:  # PLY / OFF with polygons: fanned here, in file order
+        V, F, UV, UVF = raw
     else:
         try:
             loaded = trimesh.load(str(path), process=False, maintain_order=True)
@@ -618,6 +620,74 @@ def _read_obj(path: Path):
     elif texs and missing_uv:
         warnings.warn(f"{path.name}: some faces have uvs and some do not; uvs ignored", SurfaceWarning, stacklevel=3)
     return V, F, UV, UVF
+
+
+def _fan(polygons) -> np.ndarray:
+    """Triangles of polygons (arrays of vertex indices), fanned from each one's first vertex,
+    polygon after polygon."""
+    tris = []
+    for poly in polygons:
+        poly = np.asarray(poly, np.int64)
+        if len(poly) < 3:
+            raise ValueError(f"a face needs 3 or more vertices, got {len(poly)}")
+        k = np.arange(1, len(poly) - 1)
+        tris.append(np.stack([np.full(len(k), poly[0]), poly[k], poly[k + 1]], axis=1))
+    return np.concatenate(tris) if tris else np.zeros((0, 3), np.int64)
+
+
+def _read_polygons(path: Path, suffix: str):
+    """PLY and OFF files whose faces include polygons, triangulated in file order (trimesh
+    puts the second triangles of all quads after all the first ones). None when every face is
+    a triangle (trimesh's order is then the file's) or the file is beyond this reader (PLY
+    with per-face uvs): trimesh reads it."""
+    if suffix == ".off":
+        try:
+            tokens = [ln.split("#")[0].split() for ln in path.read_text(errors="replace").splitlines()]
+        except OSError as exc:
+            raise SurfaceError(f"{path}: cannot read the file: {exc}") from None
+        tokens = [t for t in tokens if t]
+        if not tokens or not tokens[0][0].endswith("OFF"):
+            return None
+        rest = tokens[0][1:] if len(tokens[0]) > 1 else None
+        rows = tokens[1:] if rest is None else [rest] + tokens[1:]
+        try:
+            nv, nf = int(rows[0][0]), int(rows[0][1])
+            V = np.array([[float(x) for x in r[:3]] for r in rows[1:1 + nv]], np.float64)
+            polys = [[int(x) for x in r[1:1 + int(r[0])]] for r in rows[1 + nv:1 + nv + nf]]
+        except (ValueError, IndexError) as exc:
+            raise SurfaceError(f"{path}: cannot read the file as OFF: {exc}") from None
+        if all(len(p) == 3 for p in polys):
+            return None
+        try:
+            return V.reshape(-1, 3), _fan(polys), None, None
+        except ValueError as exc:
+            raise SurfaceError(f"{path}: {exc}") from None
+    try:  # PLY through trimesh's own element reader, to see the polygons before it splits them
+        import trimesh.exchange.ply as ply
+
+        with open(path, "rb") as f:
+            elements, is_ascii, _ = ply._parse_header(f)
+            (ply._ply_ascii if is_ascii else ply._ply_binary)(elements, f)
+        faces = elements["face"]["data"]
+        key = "vertex_indices" if "vertex_indices" in faces else "vertex_index"
+        polys = faces[key]
+        if isinstance(polys, np.ndarray) and polys.ndim == 2 and polys.shape[1] == 3:
+            return None
+        if any(k in faces for k in ("texcoord", "texcoords")):
+            return None
+        vd = elements["vertex"]["data"]
+        V = np.stack([np.asarray(vd[c], np.float64).ravel() for c in ("x", "y", "z")], axis=1)
+        UV = None
+        for u, v in (("s", "t"), ("u", "v"), ("texture_u", "texture_v")):
+            if u in vd and v in vd:
+                UV = np.stack([np.asarray(vd[u], np.float64).ravel(), np.asarray(vd[v], np.float64).ravel()], axis=1)
+                break
+        F = _fan(list(polys))
+        return V, F, UV, (F if UV is not None else None)
+    except SurfaceError:
+        raise
+    except Exception:  # a PLY this reader does not follow: trimesh reads it (its own messages)
+        return None
 
 
 def _read_obj_fast(text: str):
