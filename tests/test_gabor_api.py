@@ -148,7 +148,10 @@ def test_long_calls_release_the_gil_and_stop_on_ctrl_c():
     import time
 
     script = (
-        "import sys, threading, time, numpy as np, noisepaint as nzp\n"
+        "import signal, sys, threading, time, numpy as np, noisepaint as nzp\n"
+        # a process started in the background by a shell inherits SIGINT ignored, and Python
+        # then installs no handler: put the usual one back (this is what failed, exit 0, no output)
+        "signal.signal(signal.SIGINT, signal.default_int_handler)\n"
         "ticks = []\n"
         "def tick():\n"
         "    while True:\n"
@@ -171,8 +174,6 @@ def test_long_calls_release_the_gil_and_stop_on_ctrl_c():
     out, err = proc.communicate(timeout=30)
     elapsed = time.time() - sent
     words = out.split()
-    # (once seen failing with no output at all in a loaded full run, not reproduced since: the
-    # message now says how the process ended)
     assert words and words[0] == "interrupted", f"exit {proc.returncode}, stdout {out!r}, stderr {err[-2000:]!r}"
     assert int(words[1]) > 30  # the other thread ticked while the kernel ran: the GIL was free
     assert elapsed < 2.0

@@ -762,25 +762,10 @@ NOISEPAINT_INLINE void impulse_direction_of_kind(const Terms& T, float u0, float
 
 template <bool Project>
 NOISEPAINT_INLINE void impulse_direction(const Terms& T, float u0, float u1, float& a0, float& a1, float& a2) {
-    if (T.angle) {
-        const float y = T.iso * (2.0f * u0 - 1.0f) * 0.25f;
-        a0 = cos2pi(y);
-        a1 = cos2pi(y - 0.25f);
-        a2 = 0.0f;
-    } else {
-        const float ct = 1.0f - T.iso * u0;
-        const float stt = std::sqrt(std::max(0.0f, 1.0f - ct * ct));
-        const float cp = stt * cos2pi(u1), sp = stt * cos2pi(u1 - 0.25f);
-        a0 = ct * T.axis[0] + cp * T.perp1[0] + sp * T.perp2[0];
-        a1 = ct * T.axis[1] + cp * T.perp1[1] + sp * T.perp2[1];
-        a2 = ct * T.axis[2] + cp * T.perp1[2] + sp * T.perp2[2];
-    }
-    if constexpr (Project) {
-        const float dn = a0 * T.n[0] + a1 * T.n[1] + a2 * T.n[2];
-        a0 -= dn * T.n[0]; a1 -= dn * T.n[1]; a2 -= dn * T.n[2];
-        const float inv = 1.0f / std::sqrt(std::max(a0 * a0 + a1 * a1 + a2 * a2, 1e-20f));
-        a0 *= inv; a1 *= inv; a2 *= inv;
-    }
+    if (T.angle)
+        impulse_direction_of_kind<true, Project>(T, u0, u1, a0, a1, a2);
+    else
+        impulse_direction_of_kind<false, Project>(T, u0, u1, a0, a1, a2);
 }
 
 // Directions of n impulses (n a multiple of kLanes) from their uniforms: one compiled body for
