@@ -2,7 +2,8 @@
 
     python benchmarks/bench_gabor.py [--size 1024] [--random 200000] [--isotropy 0 1] [--repeat 3]
 
-For uv, solid and surface noise, unfiltered and filtered, on 1 and 2 threads, for a coherent
+For uv (plain, and "uv+J" with a constant sheared Jacobian of det 1.71: two impulse-density
+levels per sample), solid and surface noise, unfiltered and filtered, on 1 and 2 threads, for a coherent
 size x size grid (a texture-like sweep; 32 samples per period) and for random points, it prints
 samples/s and three ratios measured here and now (these machines are shared and noisy; an
 absolute rate alone means little):
@@ -68,6 +69,7 @@ def sample_sets(size, n_random, rng):
             f2 = rng.normal(0.0, spacing, (n, 2, 2))
         f3 = np.concatenate([f2, np.zeros((n, 1, 2))], axis=1)
         sets[name] = dict(p2=p2, p3=p3, f2=f2, f3=f3, normals=np.tile([0.0, 0.0, 1.0], (n, 1)),
+                          jac=np.tile([[1.7, 0.6], [-0.3, 0.9]], (n, 1, 1)),
                           dirs=np.tile([1.0, 0.3, 0.0], (n, 1)))
     return sets
 
@@ -90,12 +92,15 @@ def run(args):
           f"{'base':>10s} {'vs base':>8s} {'filter':>7s} {'2 thr':>6s}")
     for iso in args.isotropy:
         noise = nzp.GaborNoise(frequency=F0, isotropy=float(iso))
-        for domain in ("uv", "solid", "surface"):
+        for domain in ("uv", "uv+J", "solid", "surface"):
             for name, s in sets.items():
                 n = len(s["p2"])
                 dirs = None if iso == 1 else s["dirs"]
                 calls = {
                     "uv": lambda fp, t: noise.uv(s["p2"], footprints=s["f2"] if fp else None, threads=t),
+                    # a sheared, stretched map, |det J| = 1.71: two impulse-density levels per sample
+                    "uv+J": lambda fp, t: noise.uv(s["p2"], jacobians=s["jac"], footprints=s["f2"] if fp else None,
+                                                   threads=t),
                     "solid": lambda fp, t: noise.solid(s["p3"], footprints=s["f3"] if fp else None, threads=t),
                     "surface": lambda fp, t: noise.surface(s["p3"], s["normals"], dirs,
                                                            footprints=s["f3"] if fp else None, threads=t),
@@ -105,7 +110,7 @@ def run(args):
                 for fp in (False, True):
                     for t in (1, 2):
                         times[(fp, t)] = best_time(lambda: fn(fp, t), args.repeat)
-                b = base[(name, 2 if domain == "uv" else 3, iso)]
+                b = base[(name, 2 if domain.startswith("uv") else 3, iso)]
                 for fp in (False, True):
                     r1, r2 = n / times[(fp, 1)], n / times[(fp, 2)]
                     print(f"{domain:8s} {iso:3g} {name:6s} {'filtered' if fp else 'unfiltered':10s} "

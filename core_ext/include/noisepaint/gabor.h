@@ -29,6 +29,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <memory>
 #include <type_traits>
 #include <utility>
 #include <vector>
@@ -383,6 +384,16 @@ struct alignas(64) Scratch {
     void reserve_inside(size_t count) {  // each checked: in_a trades places with pk
         for (auto* vec : {&in_d[0], &in_d[1], &in_d[2], &in_q, &in_w, &in_ph, &in_a[0], &in_a[1], &in_a[2]})
             if (vec->size() < count) vec->resize(count + count / 2);
+    }
+    // uv with a Jacobian sums two density levels per sample: levels of one parity here, the
+    // other in a scratch of their own, so that each keeps its gathered impulses, set-up memo and
+    // derived terms from one sample to the next (sharing one scratch, the two levels evicted
+    // each other's on every sample: 13-16x the cost of plain uv)
+    std::unique_ptr<Scratch> odd;
+    Scratch& for_level(int level) {
+        if ((level & 1) == 0) return *this;
+        if (!odd) odd = std::make_unique<Scratch>();
+        return *odd;
     }
     // room for count impulses, padded with zero-weight ones to a multiple of kLanes
     void resize(size_t count) {
@@ -1369,7 +1380,8 @@ inline float eval_uv(const Model& model, const double* uv, const double* J, cons
         const double cell = g.cell * std::exp2(-levels[l]);
         const double norm = g.norm * std::sqrt(detJ * std::exp2(-2.0 * levels[l]));
         out += weights[l] * norm *
-               eval_level<2>(model, g, spec, uv, cell, k + l, A, SG, F, fr, call, sc, l == 0 ? var_out : nullptr);
+               eval_level<2>(model, g, spec, uv, cell, k + l, A, SG, F, fr, call, sc.for_level(k + l),
+                             l == 0 ? var_out : nullptr);
     }
     return static_cast<float>(out);
 }
