@@ -1365,9 +1365,10 @@ inline float eval_uv(const Model& model, const double* uv, const double* J, cons
         return static_cast<float>(g.norm) *
                eval_level<2>(model, g, spec, uv, g.cell, 0, A, SG, F, fr, call, sc, var_out);
     }
-    // impulse density follows the area factor |det J|: blend the two levels of density 4^k
-    // around it with variance-preserving weights, continuous in J
-    const double ell = 0.5 * std::log2(detJ);
+    // impulse density follows the area factor |det J|: blend the two levels of density 2^k
+    // around it (cells 2^(-k/2) of the plain ones) with variance-preserving weights, continuous
+    // in J. Steps of 2, not 4: the pair then costs 1.5-3 plain kernels' worth, not 2-5
+    const double ell = std::log2(detJ);
     const double kf = std::floor(ell);
     const int k = static_cast<int>(kf);
     const double t = ell - kf;
@@ -1377,8 +1378,8 @@ inline float eval_uv(const Model& model, const double* uv, const double* J, cons
     const double weights[2] = {wa, wb};
     for (int l = 0; l < 2; ++l) {
         if (weights[l] == 0.0) continue;
-        const double cell = g.cell * std::exp2(-levels[l]);
-        const double norm = g.norm * std::sqrt(detJ * std::exp2(-2.0 * levels[l]));
+        const double cell = g.cell * std::exp2(-0.5 * levels[l]);
+        const double norm = g.norm * std::sqrt(detJ * std::exp2(-levels[l]));
         out += weights[l] * norm *
                eval_level<2>(model, g, spec, uv, cell, k + l, A, SG, F, fr, call, sc.for_level(k + l),
                              l == 0 ? var_out : nullptr);
