@@ -1180,8 +1180,19 @@ inline void prepare_kernel(const Model& model, const GenSpec& spec, double cell,
             Amu[i] = acc;
         }
     }
+    // per-impulse orientations with an isotropic lobe (A = a I) and E = I (solid, isotropic
+    // surface): L = a P^-1 and Q = a I - a^2 P^-1, so the frequency maps need no products
+    bool plain_var = false;
+    if constexpr (D == 3) {
+        plain_var = fr.var;
+        for (int i = 0; i < 3 && plain_var; ++i)
+            for (int j = 0; j < 3; ++j) {
+                const bool diag = i == j;
+                plain_var = plain_var && A[i * 3 + j] == (diag ? A[0] : 0.0) && fr.E[i * 3 + j] == (diag ? 1.0 : 0.0);
+            }
+    }
     const auto prepare = [&](double shrink) NOISEPAINT_INLINE_LAMBDA {
-        if (fr.var)
+        if (fr.var && !plain_var)
             make_filter<D, true>(A, SG, F, sigma, shrink, flt);
         else
             make_filter<D, false>(A, SG, F, sigma, shrink, flt);
@@ -1208,6 +1219,15 @@ inline void prepare_kernel(const Model& model, const GenSpec& spec, double cell,
         }
         if (!flt.filtered) {
             for (int k = 0; k < D * 3; ++k) LE[k] = fr.E[k];
+            return;
+        }
+        if (plain_var) {
+            const double a = A[0];
+            for (int i = 0; i < D; ++i)
+                for (int j = 0; j < 3; ++j) {
+                    LE[i * 3 + j] = a * flt.Pinv[i * D + j];
+                    QE[i * 3 + j] = F0 * F0 * ((i == j ? a : 0.0) - a * a * flt.Pinv[i * D + j]);
+                }
             return;
         }
         // frequency maps: m_i = F0 L E v_i, amplitude exp(-1/2 v^T (F0^2 E^T Q E) v)
