@@ -75,9 +75,10 @@ int resolve_threads(std::optional<int> threads) {
     return hc > 0 ? static_cast<int>(hc) : 1;
 }
 
-// Runs fn(i, scratch, var_ptr) -> float for every sample i; returns (values, variance|None).
+// Runs fn(i, call, scratch, var_ptr, second scratch) -> float for every sample i; returns
+// (values, variance|None). The second scratch (null unless `pair`) is for uv with Jacobians.
 template <class Fn>
-nb::tuple run(size_t n, std::optional<int> threads, bool want_var, Fn&& fn) {
+nb::tuple run(size_t n, std::optional<int> threads, bool want_var, Fn&& fn, bool pair = false) {
     float* values = nullptr;
     float* var = nullptr;
     Out out_values = make_out(n, &values);
@@ -88,14 +89,21 @@ nb::tuple run(size_t n, std::optional<int> threads, bool want_var, Fn&& fn) {
     bool finished;
     {
         nb::gil_scoped_release release;
-        // one scratch (gathered impulses, cell cache) per worker
-        auto scratch = scratch_pool().take(static_cast<size_t>(workers));
+        // one scratch (gathered impulses, cell cache) per worker, or two
+        const size_t per = pair ? 2 : 1;
+        auto scratch = scratch_pool().take(static_cast<size_t>(workers) * per);
         finished = noisepaint::parallel_for(
             n, workers, 1024,
             [&](size_t begin, size_t end, int worker) {
-                auto& sc = scratch[static_cast<size_t>(worker)];
+                auto& sc = scratch[static_cast<size_t>(worker) * per];
                 if (!sc) sc = std::make_unique<Scratch>();
-                for (size_t i = begin; i < end; ++i) values[i] = fn(i, call, *sc, var ? var + i : nullptr);
+                Scratch* second = nullptr;
+                if (pair) {
+                    auto& s2 = scratch[static_cast<size_t>(worker) * per + 1];
+                    if (!s2) s2 = std::make_unique<Scratch>();
+                    second = s2.get();
+                }
+                for (size_t i = begin; i < end; ++i) values[i] = fn(i, call, *sc, var ? var + i : nullptr, second);
             },
             [] {
                 nb::gil_scoped_acquire acquire;
@@ -142,11 +150,13 @@ void bind_gabor(nb::module_& m) {
                  const double* u = uv.data();
                  const double* J = jac ? jac->data() : nullptr;
                  const double* F = fp ? fp->data() : nullptr;
-                 return run(uv.shape(0), threads, want_var,
-                            [&](size_t i, uint64_t call, Scratch& sc, float* v) {
-                                return noisepaint::gabor::eval_uv(md, u + 2 * i, J ? J + 4 * i : nullptr,
-                                                                  F ? F + 4 * i : nullptr, call, sc, v);
-                            });
+                 return run(
+                     uv.shape(0), threads, want_var,
+                     [&](size_t i, uint64_t call, Scratch& sc, float* v, Scratch* odd) {
+                         return noisepaint::gabor::eval_uv(md, u + 2 * i, J ? J + 4 * i : nullptr,
+                                                           F ? F + 4 * i : nullptr, call, sc, v, odd);
+                     },
+                     J != nullptr);
              },
              "uv"_a, "jacobians"_a.none(), "footprints"_a.none(), "threads"_a.none(), "want_variance"_a)
         .def("solid",
@@ -155,7 +165,7 @@ void bind_gabor(nb::module_& m) {
                  const double* x = pts.data();
                  const double* F = fp ? fp->data() : nullptr;
                  return run(pts.shape(0), threads, want_var,
-                            [&](size_t i, uint64_t call, Scratch& sc, float* v) {
+                            [&](size_t i, uint64_t call, Scratch& sc, float* v, Scratch*) {
                                 return noisepaint::gabor::eval_solid(md, x + 3 * i, F ? F + 6 * i : nullptr,
                                                                      call, sc, v);
                             });
@@ -169,7 +179,7 @@ void bind_gabor(nb::module_& m) {
                  const double* d = dirs ? dirs->data() : nullptr;
                  const double* F = fp ? fp->data() : nullptr;
                  return run(pts.shape(0), threads, want_var,
-                            [&](size_t i, uint64_t call, Scratch& sc, float* v) {
+                            [&](size_t i, uint64_t call, Scratch& sc, float* v, Scratch*) {
                                 return noisepaint::gabor::eval_surface(md, x + 3 * i, n + 3 * i,
                                                                        d ? d + 3 * i : nullptr,
                                                                        F ? F + 6 * i : nullptr, call, sc, v);
@@ -220,7 +230,7 @@ void bind_gabor(nb::module_& m) {
             const auto ref = noisepaint::reference::make_reference(int(dim), frequency, bandwidth, orientation,
                                                                    isotropic, impulses, seed);
             const double* x = pts.data();
-            nb::tuple res = run(pts.shape(0), threads, false, [&](size_t i, uint64_t, Scratch&, float*) {
+            nb::tuple res = run(pts.shape(0), threads, false, [&](size_t i, uint64_t, Scratch&, float*, Scratch*) {
                 const double* p = x + dim * i;
                 return static_cast<float>(dim == 2 ? noisepaint::reference::reference_gabor_2d(ref, p[0], p[1])
                                                    : noisepaint::reference::reference_gabor_3d(ref, p[0], p[1], p[2]));

@@ -29,7 +29,6 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
-#include <memory>
 #include <type_traits>
 #include <utility>
 #include <vector>
@@ -384,16 +383,6 @@ struct alignas(64) Scratch {
     void reserve_inside(size_t count) {  // each checked: in_a trades places with pk
         for (auto* vec : {&in_d[0], &in_d[1], &in_d[2], &in_q, &in_w, &in_ph, &in_a[0], &in_a[1], &in_a[2]})
             if (vec->size() < count) vec->resize(count + count / 2);
-    }
-    // uv with a Jacobian sums two density levels per sample: levels of one parity here, the
-    // other in a scratch of their own, so that each keeps its gathered impulses, set-up memo and
-    // derived terms from one sample to the next (sharing one scratch, the two levels evicted
-    // each other's on every sample: 13-16x the cost of plain uv)
-    std::unique_ptr<Scratch> odd;
-    Scratch& for_level(int level) {
-        if ((level & 1) == 0) return *this;
-        if (!odd) odd = std::make_unique<Scratch>();
-        return *odd;
     }
     // room for count impulses, padded with zero-weight ones to a multiple of kLanes
     void resize(size_t count) {
@@ -1339,8 +1328,12 @@ inline GenSpec vector_spec(const Model& m, bool surface_isotropic) {
 // --- domains -------------------------------------------------------------------------------
 
 // uv: J row-major 2x2 (d tangent_i / d uv_j) or null; F row-major 2x2 (d uv_i / d pixel_j) or null.
+// sc_odd: with a Jacobian, the scratch for odd density levels (null: sc for both). A sample
+// sums two levels; in a scratch each, both keep their gathered impulses, set-up memo and derived
+// terms from one sample to the next (sharing one, they evicted each other's on every sample:
+// 13-16x the cost of plain uv). The scratches only skip work: values are the same either way.
 inline float eval_uv(const Model& model, const double* uv, const double* J, const double* F,
-                     uint64_t call, Scratch& sc, float* var_out) {
+                     uint64_t call, Scratch& sc, float* var_out, Scratch* sc_odd = nullptr) {
     if (!std::isfinite(uv[0]) || !std::isfinite(uv[1])) {
         if (var_out) *var_out = NAN;
         return NAN;
@@ -1401,8 +1394,8 @@ inline float eval_uv(const Model& model, const double* uv, const double* J, cons
         const double cell = g.cell * std::exp2(-0.5 * levels[l]);
         const double norm = g.norm * std::sqrt(detJ * std::exp2(-levels[l]));
         out += weights[l] * norm *
-               eval_level<2>(model, g, spec, uv, cell, k + l, A, SG, F, fr, call, sc.for_level(k + l),
-                             l == 0 ? var_out : nullptr);
+               eval_level<2>(model, g, spec, uv, cell, k + l, A, SG, F, fr, call,
+                             ((k + l) & 1) && sc_odd ? *sc_odd : sc, l == 0 ? var_out : nullptr);
     }
     return static_cast<float>(out);
 }
