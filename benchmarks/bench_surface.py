@@ -43,16 +43,6 @@ def torus_obj(path: Path, faces: int) -> None:
         f.write("".join(f"f {p} {q} {r}\n" for p, q, r in F))
 
 
-def peak_mb() -> float:
-    """Peak resident memory of this process (VmHWM, which exec resets, unlike getrusage's
-    maxrss: the benchmark process would otherwise inherit its parent's peak)."""
-    with open("/proc/self/status") as f:
-        for line in f:
-            if line.startswith("VmHWM:"):
-                return int(line.split()[1]) / 1024.0
-    return float("nan")
-
-
 def one(path: str, resolution: int, atlas: bool) -> dict:
     import os
 
@@ -61,6 +51,7 @@ def one(path: str, resolution: int, atlas: bool) -> dict:
     import xatlas
 
     import noisepaint as nzp
+    from noisepaint._atlas_worker import peak_mb
 
     os.environ["NOISEPAINT_CACHE"] = tempfile.mkdtemp(prefix="npbench-cache-")
     out = {}

@@ -41,14 +41,14 @@ def main(src: str, dst: str) -> int:
     np.savez(tmp, vmapping=vmapping, indices=indices, uvs=uvs, atlas=np.asarray(atlas_index, np.int64),
              atlas_count=atlas.atlas_count, chart_count=atlas.chart_count, width=atlas.width,
              height=atlas.height, utilization=float(np.mean(atlas.utilization)) if np.size(atlas.utilization) else 0.0,
-             peak_mb=_peak_mb())
+             peak_mb=peak_mb())
     os.replace(tmp, dst)
     return 0
 
 
-def _peak_mb() -> float:
-    """This process's peak resident memory (VmHWM: getrusage's maxrss would also count the
-    parent's pages shared before exec)."""
+def peak_mb() -> float:
+    """This process's peak resident memory in MB (VmHWM, which exec resets: getrusage's maxrss
+    would also count the parent's pages shared before exec). NaN where /proc is missing."""
     try:
         with open("/proc/self/status") as f:
             for line in f:

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 from . import __version__
 
@@ -28,10 +27,10 @@ def _inspect(args):
 
     import numpy as np
 
-    from .data import bundled_mesh
+    from .data import mesh_path
     from .surface import SurfaceWarning, load_surface
 
-    path = bundled_mesh(args.mesh) if not Path(args.mesh).suffix else Path(args.mesh)
+    path = mesh_path(args.mesh)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", SurfaceWarning)
         surface = load_surface(path)

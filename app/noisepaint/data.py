@@ -27,3 +27,9 @@ def bundled_mesh(name: str) -> Path:
     if name not in meshes:
         raise ValueError(f"no bundled mesh {name!r}; choose one of {sorted(meshes)}")
     return meshes[name]
+
+
+def mesh_path(name_or_path) -> Path:
+    """A bundled mesh's path when given its name (no extension), else the path as given."""
+    p = Path(name_or_path)
+    return bundled_mesh(str(name_or_path)) if not p.suffix else p

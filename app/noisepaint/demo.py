@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from . import analysis
-from .data import bundled_mesh
+from .data import mesh_path
 from .io_util import atomic_path
 from .noise.gabor import GaborNoise
 
@@ -42,8 +42,7 @@ def _azimuthal(points, normals):
 def _vertex_footprints(surface):
     """A footprint per vertex: its tangent plane scaled by half the mean incident edge length,
     so vertex colours are filtered to what the vertex spacing can show."""
-    V, F = surface.vertices, surface.faces
-    edges = np.unique(np.sort(F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1), axis=0)
+    V, edges = surface.vertices, surface.edges
     length = np.linalg.norm(V[edges[:, 0]] - V[edges[:, 1]], axis=1)
     total = np.zeros(len(V))
     count = np.zeros(len(V))
@@ -97,7 +96,7 @@ def run_demo(out="noisepaint-demo.png", mesh="straw_hat", frequency=9.0, bandwid
     out = Path(out)
     if out.suffix.lower() != ".png":
         raise ValueError(f"the demo writes a PNG picture; got {out}")
-    path = bundled_mesh(mesh) if not Path(mesh).suffix else Path(mesh)
+    path = mesh_path(mesh)
     steps = tqdm(total=7, desc="noisepaint demo", unit="step", disable=not progress)
     m = _load(path, 100_000)
     normals = m.vertex_normals

@@ -108,21 +108,13 @@ def _tangent_unit(vec: np.ndarray, normals: np.ndarray, frames: np.ndarray) -> n
     return v / length[:, None]
 
 
-def _edges(surface) -> np.ndarray:
-    F = surface.faces
-    nv = np.int64(len(surface.vertices))
-    e = np.sort(F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-    key = np.unique(e[:, 0] * nv + e[:, 1])
-    return np.stack([key // nv, key % nv], axis=1)
-
-
 def _comb(surface, vectors: np.ndarray) -> np.ndarray:
     """Flip line-field vectors so that neighbours agree along a breadth-first spanning tree
     (weighted by agreement, so the cuts fall where the field turns fastest)."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import breadth_first_order, minimum_spanning_tree
 
-    E = _edges(surface)
+    E = surface.edges
     nv = len(vectors)
     agree = np.abs(np.einsum("ij,ij->i", vectors[E[:, 0]], vectors[E[:, 1]]))
     # minimum spanning tree of (2 - |agreement|): the tree keeps the edges where the lines agree best
@@ -161,7 +153,7 @@ def solve_rosy(surface, symmetry: int, *, fixed=None, fixed_vectors=None, soft=N
     nv = len(surface.vertices)
     frames = surface.vertex_frames()
     n = symmetry
-    E = _edges(surface)
+    E = surface.edges
     X = surface.vertices
     ev = X[E[:, 1]] - X[E[:, 0]]
     phi_i = _angles(frames[E[:, 0]], ev)

@@ -222,8 +222,8 @@ class Surface:
         from scipy.sparse.csgraph import connected_components
 
         F = self.faces
-        edges = np.sort(F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-        counts = _edge_counts(F, len(self.vertices))
+        edges, counts = _unique_edges(F, len(self.vertices))
+        self._edges = edges
         used = np.zeros(len(self.vertices), bool)
         used[F.ravel()] = True
         nv = len(self.vertices)
@@ -243,6 +243,11 @@ class Surface:
         return 1001 + tu + 10 * tv
 
     # --- geometry -------------------------------------------------------------------------
+    @property
+    def edges(self) -> np.ndarray:
+        """(k, 2) every undirected edge once, the smaller vertex index first."""
+        return self._edges
+
     @property
     def has_uvs(self) -> bool:
         return self.uvs is not None
@@ -710,11 +715,13 @@ def _read_obj_fast(text: str):
     return V.reshape(-1, 3), F.reshape(-1, 3) - 1, None, None
 
 
-def _edge_counts(faces: np.ndarray, n_vertices: int) -> np.ndarray:
-    """Use count of every undirected edge (one 1-D sort on an integer key)."""
+def _unique_edges(faces: np.ndarray, n_vertices: int) -> tuple[np.ndarray, np.ndarray]:
+    """Every undirected edge once, (k, 2) with the smaller index first, and how many faces use
+    it (one 1-D sort on an integer key)."""
+    nv = np.int64(n_vertices)
     e = np.sort(faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-    _, counts = np.unique(e[:, 0] * np.int64(n_vertices) + e[:, 1], return_counts=True)
-    return counts
+    key, counts = np.unique(e[:, 0] * nv + e[:, 1], return_counts=True)
+    return np.stack([key // nv, key % nv], axis=1), counts
 
 
 def _meshes_of(loaded) -> list:

@@ -61,19 +61,19 @@ NOISEPAINT_INLINE float exp2_neg(float x) {
     return p * scale;
 }
 
-NOISEPAINT_INLINE float window_envelope(float q) {
-    const float e = exp2_neg(-1.4426950408889634f * q);
+// The taper of the envelope at q: 1 up to 5 % of the peak, 0 from 1 %, a smoothstep between
+// (C1 at both ends).
+NOISEPAINT_INLINE float window_taper(float q) {
     float t = (q - kQTaperF) * (1.0f / (kQMaxF - kQTaperF));
     t = t < 0.0f ? 0.0f : (t > 1.0f ? 1.0f : t);
-    return e * (1.0f - t * t * (3.0f - 2.0f * t));  // smoothstep taper: C1 at both ends
+    return 1.0f - t * t * (3.0f - 2.0f * t);
 }
+
+NOISEPAINT_INLINE float window_envelope(float q) { return exp2_neg(-1.4426950408889634f * q) * window_taper(q); }
 
 // window_envelope(q) * exp(-extra), with one exp: the taper depends on q alone.
 NOISEPAINT_INLINE float window_envelope_exp(float q, float extra) {
-    const float e = exp2_neg(-1.4426950408889634f * (q + extra));
-    float t = (q - kQTaperF) * (1.0f / (kQMaxF - kQTaperF));
-    t = t < 0.0f ? 0.0f : (t > 1.0f ? 1.0f : t);
-    return e * (1.0f - t * t * (3.0f - 2.0f * t));
+    return exp2_neg(-1.4426950408889634f * (q + extra)) * window_taper(q);
 }
 
 }  // namespace noisepaint

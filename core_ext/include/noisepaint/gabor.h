@@ -375,8 +375,6 @@ struct alignas(64) Scratch {
     void reserve_packed_dirs(size_t count) {
         for (auto& vec : pk)
             if (vec.size() < count) vec.resize(count + count / 2);
-        for (auto& vec : in_a)
-            if (vec.size() < count) vec.resize(count + count / 2);
     }
     // the impulses inside the support, packed for the second pass of the inner loop
     std::vector<float> in_d[3], in_q, in_w, in_ph, in_a[3];
@@ -732,10 +730,8 @@ struct Terms {
 
 // An impulse's orientation from its two uniforms: an angle spread around the first basis
 // vector, or a direction on a spherical cap (projected onto the tangent plane, normalised).
-template <bool Project>
-NOISEPAINT_INLINE void impulse_direction(const Terms& T, float u0, float u1, float& a0, float& a1, float& a2);
-
-// The same for a kind known at compile time (no branch in a vectorised loop).
+// Of a kind known at compile time (no branch in a vectorised loop); impulse_direction below
+// picks the kind at run time.
 template <bool Angle, bool Project>
 NOISEPAINT_INLINE void impulse_direction_of_kind(const Terms& T, float u0, float u1, float& a0, float& a1,
                                                  float& a2) {
@@ -822,7 +818,8 @@ inline int pack_oriented(const Setup<D>& st, const Terms& T, Scratch& sc, const 
     sc.dir_project = Project;
     if (cached) return select_inside<D, 3>(st, sc, frac, sc.dir[0].data(), sc.dir[1].data(), sc.dir[2].data());
     const int m = select_inside<D, 2>(st, sc, frac, sc.v[0].data(), sc.v[1].data(), nullptr);
-    // the packed uniforms sit in in_a[0], in_a[1]: directions into in_v, then swapped in
+    // the packed uniforms sit in in_a[0], in_a[1]: their directions go to pk, which then
+    // trades places with in_a
     sc.reserve_packed_dirs(static_cast<size_t>(m) + kLanes);
     directions_of<Project>(T, sc.in_a[0].data(), sc.in_a[1].data(), sc.pk[0].data(), sc.pk[1].data(),
                            sc.pk[2].data(), m);
