@@ -55,6 +55,31 @@ def test_continuous_across_cell_boundaries(isotropy, offset):
         assert v.std() > 0.2  # and it is not flat
 
 
+@pytest.mark.parametrize("isotropy", [0.0, 1.0])
+@pytest.mark.parametrize("frequency", [1.0, 4.0])
+def test_surface_noise_is_continuous_along_a_curved_surface(isotropy, frequency):
+    """Along a great circle of the unit sphere, with the normal turning with the point, surface
+    noise changes smoothly. Isotropic surface noise projects uniform 3D directions onto the
+    tangent plane; without the weight that fades kernels whose direction is nearly normal, such a
+    kernel's direction swings round within a small turn of the normal: over these four seeds the
+    steepest step was 8.5x (F0 = 1) and 20x (F0 = 4) the flat-case scale 2 pi F0 step, against
+    1.7-2.6x with the weight (and for aligned noise). Bound: 5x, as on the plane."""
+    n = 60000
+    step = 1e-4
+    ang = np.arange(n) * step
+    axis_a, axis_b = np.array([0.6, 0.8, 0.0]), np.array([0.0, 0.0, 1.0])
+    pts = np.cos(ang)[:, None] * axis_a + np.sin(ang)[:, None] * axis_b
+    tangent = -np.sin(ang)[:, None] * axis_a + np.cos(ang)[:, None] * axis_b
+    dirs = tangent + 0.3 * np.cross(pts, tangent)
+    w = 2 * math.pi * frequency
+    for seed in range(4):
+        noise = nzp.GaborNoise(frequency=frequency, isotropy=isotropy, seed=seed)
+        v = noise.surface(pts, pts, None if isotropy == 1 else dirs).astype(np.float64)
+        d1 = np.abs(np.diff(v))
+        assert d1.max() <= 5 * w * step, f"seed {seed}: step {d1.max() / (w * step):.1f} x 2 pi F0 step"
+        assert v.std() > 0.3
+
+
 def test_uv_jacobian_levels_blend_continuously():
     """The impulse density follows |det J| through levels 4^k; sweeping the Jacobian's scale
     across level boundaries changes the value smoothly."""

@@ -361,7 +361,7 @@ struct alignas(64) Scratch {
 
     // aligned kernels: the per-impulse parts of q and of the phase, for the gathered set and
     // the kernel set-up they were computed from (see accumulate)
-    std::vector<float> ex_g[3], ex_c, ex_tau, ex_m[3];
+    std::vector<float> ex_g[3], ex_c, ex_tau, ex_m[3], ex_s;  // ex_s: projected weights (isotropic surface)
     uint64_t ex_gathered = 0, ex_setup = 0;
     int ex_dim = 0;
     // filtered kernels with per-impulse orientations: every gathered impulse's unit direction,
@@ -748,12 +748,25 @@ NOISEPAINT_INLINE void impulse_direction_of_kind(const Terms& T, float u0, float
         a1 = ct * T.axis[1] + cp * T.perp1[1] + sp * T.perp2[1];
         a2 = ct * T.axis[2] + cp * T.perp1[2] + sp * T.perp2[2];
     }
-    if constexpr (Project) {
+    if constexpr (Project) {  // left unnormalised: its length weights the kernel (see projected_weight)
         const float dn = a0 * T.n[0] + a1 * T.n[1] + a2 * T.n[2];
         a0 -= dn * T.n[0]; a1 -= dn * T.n[1]; a2 -= dn * T.n[2];
-        const float inv = 1.0f / std::sqrt(std::max(a0 * a0 + a1 * a1 + a2 * a2, 1e-20f));
-        a0 *= inv; a1 *= inv; a2 *= inv;
     }
+}
+
+// Isotropic surface noise projects a uniform 3D direction w onto the tangent plane. Where w is
+// nearly normal, the direction of its projection Pw swings round for a tiny change of the
+// normal — normalised alone it would make the noise jump along curved surfaces. So the kernel
+// is weighted by |Pw|^2 = sin^2(angle to the normal): it fades out exactly where its direction
+// becomes unstable (continuous, and differentiable), while the direction of Pw stays uniform in
+// the plane. The weight is independent of that direction, so the spectrum keeps its ring and
+// the filtered variance fraction is unchanged; the variance scales by E[sin^4] = 8/15.
+constexpr double kProjectedVariance = 8.0 / 15.0;
+NOISEPAINT_INLINE float projected_weight(float& a0, float& a1, float& a2) {
+    const float len2 = a0 * a0 + a1 * a1 + a2 * a2;
+    const float inv = 1.0f / std::sqrt(std::max(len2, 1e-30f));
+    a0 *= inv; a1 *= inv; a2 *= inv;
+    return len2;
 }
 
 template <bool Project>
@@ -829,9 +842,10 @@ inline int pack_oriented(const Setup<D>& st, const Terms& T, Scratch& sc, const 
 
 // One filtered impulse with its own orientation (unit direction a): weight * envelope *
 // carrier, with the filtered frequency and amplitude of that direction.
-template <int D>
+template <int D, bool Project>
 NOISEPAINT_INLINE float oriented_filtered_term(const Terms& T, float dx, float dy, float dz, float q, float w,
                                                float ph, float a0, float a1, float a2) {
+    if constexpr (Project) w *= projected_weight(a0, a1, a2);
     const float* LE = T.LE;
     const float* QE = T.QE;
     float t, e;
@@ -873,7 +887,7 @@ inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint
 #pragma omp simd
             for (int l = 0; l < kLanes; ++l) {
                 const int i = base + l;
-                lane[l] += oriented_filtered_term<D>(T, d0[i], d1[i], D == 3 ? d2[i] : 0.0f, qq[i],
+                lane[l] += oriented_filtered_term<D, Project>(T, d0[i], d1[i], D == 3 ? d2[i] : 0.0f, qq[i],
                                                      w[i], ph[i], a0[i], a1[i], a2[i]);
             }
     } else if constexpr (HasQ) {
@@ -939,6 +953,8 @@ inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint
             float* __restrict e0 = sc.ex_m[0].data();
             float* __restrict e1 = sc.ex_m[1].data();
             float* __restrict e2 = sc.ex_m[2].data();
+            if (Project && sc.ex_s.size() < static_cast<size_t>(n)) sc.ex_s.resize(static_cast<size_t>(n) + n / 2);
+            float* __restrict sw = sc.ex_s.data();
 #pragma omp simd
             for (int i = 0; i < n; ++i) {
                 const float a = p0[i], b = p1[i], c = D == 3 ? p2[i] : 0.0f;
@@ -959,6 +975,7 @@ inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint
                 if constexpr (Var) {
                     float d0, d1, d2;
                     impulse_direction<Project>(T, u0[i], u1[i], d0, d1, d2);
+                    if constexpr (Project) sw[i] = projected_weight(d0, d1, d2);
                     const float* LE = T.LE;
                     m0 = cell * (LE[0] * d0 + LE[1] * d1 + LE[2] * d2);
                     m1 = cell * (LE[3] * d0 + LE[4] * d1 + LE[5] * d2);
@@ -991,6 +1008,7 @@ inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint
         const float* __restrict e1 = sc.ex_m[1].data();
         const float* __restrict e2 = sc.ex_m[2].data();
         const float* __restrict w = sc.w.data();
+        const float* __restrict sw = Project ? sc.ex_s.data() : nullptr;
         for (int base = 0; base < n; base += kLanes)
 #pragma omp simd
             for (int l = 0; l < kLanes; ++l) {
@@ -1002,7 +1020,10 @@ inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint
                     t += f2 * e2[i];
                 }
                 q = std::max(q, 0.0f);  // rounding can dip just below zero at the centre
-                lane[l] += w[i] * window_envelope(q) * cos2pi(t);
+                if constexpr (Project)
+                    lane[l] += w[i] * sw[i] * window_envelope(q) * cos2pi(t);
+                else
+                    lane[l] += w[i] * window_envelope(q) * cos2pi(t);
             }
     }
     return lane_sum(lane);
@@ -1081,6 +1102,18 @@ inline double quad_form3(const double* QE, const double* v) {
     return e;
 }
 
+// exp(-x) I0(x) for x >= 0 (Abramowitz & Stegun 9.8.1-9.8.2, relative error below 2e-7).
+inline double bessel_i0e(double x) {
+    if (x < 3.75) {
+        const double t = (x / 3.75) * (x / 3.75);
+        return std::exp(-x) *
+               (1.0 + t * (3.5156229 + t * (3.0899424 + t * (1.2067492 + t * (0.2659732 + t * (0.0360768 + t * 0.0045813))))));
+    }
+    const double u = 3.75 / x;
+    return (0.39894228 + u * (0.01328592 + u * (0.00225319 + u * (-0.00157565 + u * (0.00916281 + u * (-0.02057706 +
+            u * (0.02635537 + u * (-0.01647633 + u * 0.00392377)))))))) / std::sqrt(x);
+}
+
 // Fraction of variance surviving the filter: alpha * E_v[exp(-mu^T Q mu)], by quadrature
 // over the orientation distribution (exact average for aligned kernels).
 // e_aligned: v0^T QE v0, the exponent of aligned kernels (which need no QE).
@@ -1091,6 +1124,18 @@ inline double surviving_variance(const Filter<D>& flt, const double* QE, double 
     if (!fr.var) return flt.alpha * std::exp(-e_aligned);
     double acc = 0.0;
     int count = 0;
+    // orientations uniform in a plane (t, b): with v = cos(w) t + sin(w) b,
+    // v^T QE v = m + r cos(2w - phi), and its average over w of exp(-m - r cos(...)) is
+    // exp(-m) I0(r) — the Bessel term of the filtered variance, exact
+    const auto planar = [&](const double* t, const double* b) {
+        const double qtt = quad_form3<D>(QE, t), qbb = quad_form3<D>(QE, b);
+        double qtb = 0.0;
+        for (int i = 0; i < 3; ++i)
+            for (int j = 0; j < 3; ++j) qtb += 0.5 * (t[i] * b[j] + b[i] * t[j]) * QE[i * 3 + j];
+        const double m = 0.5 * (qtt + qbb);
+        const double r = std::sqrt(0.25 * (qtt - qbb) * (qtt - qbb) + qtb * qtb);
+        return flt.alpha * std::exp(r - m) * bessel_i0e(r);
+    };
     if (fr.project) {  // uniform in the tangent plane: any frame will do
         const double* nn = fr.n;
         double t[3] = {1, 0, 0};
@@ -1101,16 +1146,13 @@ inline double surviving_variance(const Filter<D>& flt, const double* QE, double 
         for (int k = 0; k < 3; ++k) t[k] /= d;
         const double b[3] = {nn[1] * t[2] - nn[2] * t[1], nn[2] * t[0] - nn[0] * t[2],
                              nn[0] * t[1] - nn[1] * t[0]};
-        const int K = 32;
-        for (int k = 0; k < K; ++k) {
-            const double ang = kPi * (k + 0.5) / K;
-            const double v[3] = {std::cos(ang) * t[0] + std::sin(ang) * b[0],
-                                 std::cos(ang) * t[1] + std::sin(ang) * b[1],
-                                 std::cos(ang) * t[2] + std::sin(ang) * b[2]};
-            acc += std::exp(-quad_form3<D>(QE, v));
-            ++count;
-        }
-    } else if (spec.kind == Kind::Angle) {
+        return planar(t, b);
+    }
+    if (spec.kind == Kind::Angle && spec.iso >= 1.0) {  // the whole half circle: uniform in the plane
+        const double t[3] = {1, 0, 0}, b[3] = {0, 1, 0};
+        return planar(t, b);
+    }
+    if (spec.kind == Kind::Angle) {
         const int K = 32;
         for (int k = 0; k < K; ++k) {
             const double y = spec.iso * (2.0 * (k + 0.5) / K - 1.0) * 0.25;
@@ -1439,7 +1481,7 @@ inline float eval_surface(const Model& model, const double* x, const double* n, 
             return NAN;
         }
         const Grid& g = model.g3;
-        return static_cast<float>(g.norm) *
+        return static_cast<float>(fm.fr.project ? g.norm / std::sqrt(kProjectedVariance) : g.norm) *
                eval_level<3>(model, g, fm.spec, x, g.cell, 0, A, SG, F, fm.fr, call, sc, var_out);
     }
     std::memcpy(fm.key, key, sizeof key);
@@ -1479,7 +1521,8 @@ inline float eval_surface(const Model& model, const double* x, const double* n, 
         spec = vector_spec(model, true);
     }
     const Grid& g = model.g3;
-    return static_cast<float>(g.norm) * eval_level<3>(model, g, spec, x, g.cell, 0, A, SG, F, fr, call, sc, var_out);
+    const double norm = fr.project ? g.norm / std::sqrt(kProjectedVariance) : g.norm;
+    return static_cast<float>(norm) * eval_level<3>(model, g, spec, x, g.cell, 0, A, SG, F, fr, call, sc, var_out);
 }
 
 }  // namespace noisepaint::gabor
