@@ -15,7 +15,8 @@ find_package(nanobind CONFIG REQUIRED)
 
 nanobind_add_module(_core NB_STATIC NOMINSIZE
   core_ext/bindings/module.cpp
-  core_ext/bindings/bind_gabor.cpp)
+  core_ext/bindings/bind_gabor.cpp
+  core_ext/bindings/bind_raster.cpp)
 target_include_directories(_core PRIVATE core_ext/include)
 target_compile_features(_core PRIVATE cxx_std_17)
 # No -ffast-math: NaN inputs must stay NaN. These two let libm-free loops vectorise.

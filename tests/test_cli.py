@@ -91,3 +91,84 @@ def test_inspect_reports_a_mesh_and_its_uvs(capsys, tmp_path, monkeypatch):
     assert cli.main(["inspect", str(bad)]) == 2
     err = capsys.readouterr().err
     assert "bad.obj: face index out of range" in err
+
+
+def test_bake_writes_textures_and_a_mesh_that_reload(tmp_path):
+    import trimesh
+
+    from noisepaint import texio
+
+    exr, png, normal, glb = (tmp_path / n for n in ("n.exr", "c.png", "nm.png", "m.glb"))
+    result = subprocess.run(
+        [sys.executable, "-m", "noisepaint.cli", "bake", "capsule_uv", "-o", str(exr), "-o", str(png), "--size", "64",
+         "--mipmaps", "--normal-map", str(normal), "--mesh-out", str(glb), "--colormap", "bands", "-q"],
+        capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    assert "wrote" in result.stdout and "7 mip levels" in result.stdout
+    data = texio.read_image(exr)
+    assert data.shape == (64, 64, 1) and np.isfinite(data).all() and 0.5 < data.std() < 1.5
+    assert texio.read_image(exr, 6).shape == (1, 1, 1)
+    colour = texio.read_image(png)
+    assert colour.shape == (64, 64, 3) and colour.std() > 0.05
+    nm = texio.read_image(normal) * 2 - 1
+    assert np.allclose(np.linalg.norm(nm, axis=2), 1.0, atol=0.02) and (nm[..., 2] > 0).all()
+    mesh = trimesh.load(glb, force="mesh")
+    assert mesh.visual.uv.shape[1] == 2 and mesh.visual.material.baseColorTexture.size == (64, 64)
+
+
+def test_bake_help_lists_presets_and_outputs(capsys):
+    with pytest.raises(SystemExit):
+        cli.main(["bake", "--help"])
+    out = capsys.readouterr().out
+    for word in ("granite", "--mipmaps", "--padding", "--normal-map", "--mesh-out", ".exr", "sRGB"):
+        assert word in out, word
+
+
+def test_bake_errors_leave_nothing_behind(tmp_path, capsys):
+    existing = tmp_path / "keep.exr"
+    existing.write_bytes(b"precious")
+    cases = [
+        (["bake", str(tmp_path / "missing.obj"), "-o", str(existing)], "not found"),
+        (["bake", "capsule_uv", "-o", str(tmp_path / "x.jpg")], "extension picks the output"),
+        (["bake", "capsule_uv", "-o", str(existing), "--padding", "lots"], "padding"),
+        (["bake", "capsule_uv", "-o", str(existing), "--frequency", "0"], "frequency must be > 0"),
+        (["bake", "capsule_uv", "-o", str(existing), "--preset", "granite", "--frequency", "3"], "drop --frequency"),
+        (["bake", "capsule_uv", "-o", str(existing), "--size", "0"], "texture size"),
+        (["bake", "capsule_uv", "-o", str(existing), "--colormap", "nope"], "unknown colour map"),
+        (["bake", "capsule_uv", "-o", str(tmp_path / "t.tx")], "--mipmaps"),
+        (["bake", "capsule_uv", "-o", str(existing), "--layers", str(tmp_path / "none.json")], "does not exist"),
+        (["bake", "capsule_uv", "-o", str(existing), "--direction", "up"], "--direction"),
+        (["bake", "capsule_uv", "-o", str(tmp_path / "no" / "dir.exr")], "does not exist"),
+    ]
+    for argv, message in cases:
+        assert cli.main(argv + ["-q"]) == 2, argv
+        err = capsys.readouterr().err
+        assert message in err, (argv, err)
+    assert existing.read_bytes() == b"precious"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.exr"]
+
+
+def test_bake_stops_cleanly_on_ctrl_c(tmp_path):
+    """SIGINT during a long bake: exit code 130, the existing output untouched, no stray files."""
+    import signal
+    import time
+
+    existing = tmp_path / "out.exr"
+    existing.write_bytes(b"precious")
+    code = ("import signal, sys\n"
+            "signal.signal(signal.SIGINT, signal.default_int_handler)\n"
+            "from noisepaint import cli\n"
+            f"sys.exit(cli.main(['bake', 'capsule_uv', '-o', {str(existing)!r}, '--size', '8192', '--preset', 'granite']))\n")
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    # wait until the progress bar shows the bake is under way
+    deadline = time.time() + 120
+    seen = b""
+    while time.time() < deadline and b"texel" not in seen and proc.poll() is None:
+        seen += proc.stderr.read1(4096)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    err = (seen + err).decode(errors="replace")
+    assert proc.returncode == 130, (proc.returncode, err[-2000:])
+    assert "interrupted" in err
+    assert existing.read_bytes() == b"precious"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.exr"]

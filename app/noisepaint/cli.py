@@ -60,6 +60,118 @@ def _inspect(args):
         print("  uvs: none (add --atlas to make an xatlas atlas)")
 
 
+def _layers_from_args(args):
+    from .noise.layers import Layers
+
+    single = {k: getattr(args, k) for k in ("frequency", "bandwidth", "isotropy", "orientation", "seed")
+              if getattr(args, k) is not None}
+    if (args.preset or args.layers) and single:
+        raise ValueError(f"--{'preset' if args.preset else 'layers'} describes the layers already; drop "
+                         + ", ".join("--" + k for k in single))
+    if args.layers:
+        return Layers.load(args.layers)
+    if args.preset:
+        return Layers.preset(args.preset)
+    if not single:
+        return Layers.preset("granite")
+    if "frequency" in single:
+        return Layers.single(**single)
+    return Layers.single(frequency=24.0, units="diagonal", **single)
+
+
+def _direction_of(text):
+    if text is None or text == "curvature":
+        return text
+    try:
+        axis = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        axis = ()
+    if len(axis) != 3:
+        raise ValueError(f"--direction must be 'curvature' or an axis 'x,y,z', got {text!r}")
+    return axis
+
+
+def _bake(args):
+    import time
+    from pathlib import Path
+
+    from . import texio
+    from .baking import bake, normal_map
+    from .data import mesh_path
+    from .surface import load_surface
+
+    outputs = [Path(p) for p in (args.output or ["noisepaint-bake.exr", "noisepaint-bake.png"])]
+    for out in outputs:
+        if out.suffix.lower() not in texio.DATA_EXTS + texio.COLOR_EXTS:
+            raise ValueError(f"-o {out}: the extension picks the output: {', '.join(texio.DATA_EXTS)} for raw noise, "
+                             f"{', '.join(texio.COLOR_EXTS)} for a colour-mapped image")
+        if out.suffix.lower() == ".tx" and not args.mipmaps:
+            raise ValueError(f"-o {out}: a .tx texture is mip-mapped: add --mipmaps (or write .exr)")
+    for extra, what in ((args.normal_map, "--normal-map"), (args.mesh_out, "--mesh-out")):
+        if extra is not None and not Path(extra).parent.is_dir() and str(Path(extra).parent):
+            raise FileNotFoundError(f"{what} {extra}: folder {Path(extra).parent} does not exist")
+    for out in outputs:
+        if str(out.parent) and not out.parent.is_dir():
+            raise FileNotFoundError(f"-o {out}: folder {out.parent} does not exist")
+    if args.mesh_out and Path(args.mesh_out).suffix.lower() not in texio.MESH_EXTS:
+        raise ValueError(f"--mesh-out {args.mesh_out}: must end in .glb or .obj")
+    if args.normal_map and Path(args.normal_map).suffix.lower() not in texio.COLOR_EXTS:
+        raise ValueError(f"--normal-map {args.normal_map}: must end in .png, .tif or .tiff")
+    layers = _layers_from_args(args)
+    direction = _direction_of(args.direction)
+    from . import colormaps
+
+    colormaps.apply([0.0], cmap=args.colormap)  # an unknown name fails before the bake, not after
+    path = mesh_path(args.mesh)
+    surface = load_surface(path)
+    if direction == "curvature":
+        from .fields import curvature_directions
+
+        direction = curvature_directions(surface)
+    colour_out = [o for o in outputs if o.suffix.lower() in texio.COLOR_EXTS]
+    start = time.perf_counter()
+    if not surface.has_uvs:
+        surface.ensure_uvs(resolution=args.size, progress=not args.quiet)
+    result = bake(surface, layers, size=args.size, domain=args.domain, filtered=not args.no_filter, aa=args.aa,
+                  padding=args.padding, mipmaps=args.mipmaps, directions=direction,
+                  compensate=not args.no_compensation, variance=bool(colour_out) or args.variance_channel,
+                  filter_width=args.filter_width, threads=args.threads, progress=not args.quiet)
+    normals = None
+    if args.normal_map:
+        normals = normal_map(surface, result, args.bump_strength, threads=args.threads)
+    took = time.perf_counter() - start
+    # everything is computed: now the files, each written whole or not at all
+    written = []
+    for out in outputs:
+        if out.suffix.lower() in texio.DATA_EXTS:
+            texio.write_data(out, result, half=not args.float, variance=args.variance_channel)
+        else:
+            texio.write_color(out, result, args.colormap, bits=args.bits)
+        written.append(out)
+    normal_path = None
+    if args.normal_map:
+        normal_path = texio.write_normal_map(args.normal_map, normals, bits=args.bits)
+        written.append(normal_path)
+    if args.mesh_out:
+        mesh_out = Path(args.mesh_out)
+        colour = next((o for o in colour_out if o.suffix.lower() == ".png"), None)
+        if colour is None:
+            colour = mesh_out.with_name(mesh_out.stem + "-color.png")
+            texio.write_color(colour, result, args.colormap, bits=8)
+            written.append(colour)
+        texio.write_mesh(mesh_out, surface, colour, normal_path)
+        written.append(mesh_out)
+        if mesh_out.suffix.lower() == ".obj":
+            written.append(mesh_out.with_suffix(".mtl"))
+    w, h = result.options["size"]
+    freqs = ", ".join(f"{layer.frequency:.4g}" for layer in result.layers.layers)
+    print(f"baked {path.name}: {w} x {h}, {args.domain} noise, {'filtered' if not args.no_filter else 'unfiltered'}"
+          f"{', %d mip levels' % len(result.levels) if args.mipmaps else ''}, frequencies {freqs} cycles/unit, "
+          f"{took:.2f} s")
+    for out in written:
+        print(f"wrote {out}")
+
+
 def build_parser():
     parser = argparse.ArgumentParser(
         prog="noisepaint",
@@ -98,6 +210,71 @@ def build_parser():
                          help="atlas resolution in texels the charts are packed for (default: %(default)s)")
     inspect.add_argument("-q", "--quiet", action="store_true", help="no progress display")
     inspect.set_defaults(func=_inspect)
+
+    from .noise.layers import PRESETS
+
+    bake = sub.add_parser(
+        "bake", help="bake noise into uv textures: EXR, colour-mapped PNG/TIFF, normal map, GLB/OBJ",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Bake noise into the mesh's uv atlas (made with xatlas when the mesh has none). Every texel "
+                    "touched by a triangle is evaluated at its surface point, filtered analytically by its own "
+                    "footprint (the texel's Jacobian on the surface); empty texels are padded. The -o extension "
+                    "picks the output: .exr raw noise (half float, channel 'noise'; linear data), .tx a tiled "
+                    "mip-mapped texture (with --mipmaps), .png/.tif/.tiff the noise through --colormap, sRGB, "
+                    "its colours filtered by the variance the texel filter removed.",
+        epilog="layers: --preset NAME, --layers FILE (JSON), or one Gabor layer from --frequency/--bandwidth/"
+               "--isotropy/--orientation/--seed; with none of them, the 'granite' preset.\npresets "
+               "(frequencies in cycles per bounding-box diagonal):\n"
+               + "\n".join(f"  {name:9s} {desc}" for name, (desc, _) in PRESETS.items())
+               + "\nlayers file: {\"units\": \"world\"|\"diagonal\", \"layers\": [{\"frequency\": 8, "
+                 "\"bandwidth\": 1, \"orientation\": 0, \"isotropy\": 0, \"seed\": 0, \"weight\": 1}, ...]}")
+    bake.add_argument("mesh", nargs="?", default="straw_hat",
+                      help="a mesh file, or a bundled mesh name (default: %(default)s)")
+    bake.add_argument("-o", "--output", action="append", metavar="FILE",
+                      help="an output image; repeat for several (default: noisepaint-bake.exr and noisepaint-bake.png)")
+    bake.add_argument("--size", type=int, default=2048, help="texels per side (default: %(default)s)")
+    bake.add_argument("--domain", choices=("surface", "solid", "uv"), default="surface",
+                      help="surface: 2D noise in every tangent plane, seam-free; solid: 3D noise; uv: 2D noise in "
+                           "the atlas, distortion-compensated (default: %(default)s)")
+    group = bake.add_mutually_exclusive_group()
+    group.add_argument("--preset", choices=sorted(PRESETS), help="a named layer stack")
+    group.add_argument("--layers", metavar="FILE", help="a JSON layers file")
+    bake.add_argument("--padding", default="infinite",
+                      help="texels to fill around the charts, or 'infinite' (pull-push, every texel; default)")
+    bake.add_argument("--no-filter", action="store_true", help="point samples instead of analytic filtering")
+    bake.add_argument("--aa", type=int, default=1, choices=(1, 2, 4, 8),
+                      help="with --no-filter: N x N point samples per texel, box-averaged (for comparison)")
+    bake.add_argument("--filter-width", type=float, default=0.5,
+                      help="the texel filter's Gaussian standard deviation, in texels (default: %(default)s)")
+    bake.add_argument("--mipmaps", action="store_true",
+                      help="bake every mip level procedurally (each with its own footprints) into the .exr/.tx")
+    bake.add_argument("--colormap", default="YlOrBr_r",
+                      help="colour map for .png/.tif outputs: a matplotlib name, 'threshold' or 'bands' "
+                           "(default: %(default)s; noise values -2.5..2.5 span the map)")
+    bake.add_argument("--bits", type=int, choices=(8, 16), default=8, help="bits per channel of PNG/TIFF (default: 8)")
+    bake.add_argument("--float", action="store_true", help="32-bit float EXR instead of half")
+    bake.add_argument("--variance-channel", action="store_true",
+                      help="add the surviving-variance channel 'variance' to .exr outputs")
+    bake.add_argument("--normal-map", metavar="FILE", help="also write a tangent-space normal map (OpenGL, +y up; "
+                                                            "linear: Non-Color in Blender) from the noise as a bump")
+    bake.add_argument("--bump-strength", type=float, default=0.5,
+                      help="the bump's typical slope for --normal-map (default: %(default)s)")
+    bake.add_argument("--mesh-out", metavar="FILE",
+                      help="write the mesh with uvs and textures wired: .glb, or .obj (+ .mtl)")
+    bake.add_argument("--direction", default=None,
+                      help="direction field for anisotropic surface noise: an axis 'x,y,z' (default 0,1,0) or "
+                           "'curvature' (principal curvature lines)")
+    bake.add_argument("--no-compensation", action="store_true",
+                      help="uv domain: plain 2D noise in the atlas (frequency in cycles per uv unit)")
+    bake.add_argument("--threads", type=int, default=None, help="worker threads (default: all cores)")
+    single = bake.add_argument_group("a single Gabor layer")
+    single.add_argument("--frequency", type=float, help="cycles per world unit (default: 24 per bounding-box diagonal)")
+    single.add_argument("--bandwidth", type=float, help="octaves (default 1)")
+    single.add_argument("--isotropy", type=float, help="0 aligned .. 1 isotropic (default 0)")
+    single.add_argument("--orientation", type=float, help="radians from the direction field (default 0)")
+    single.add_argument("--seed", type=int, help="random seed (default 0)")
+    bake.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
+    bake.set_defaults(func=_bake)
 
     meshes = sub.add_parser("meshes", help="list the bundled meshes")
     meshes.set_defaults(func=_meshes)

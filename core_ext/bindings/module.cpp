@@ -4,8 +4,10 @@
 namespace nb = nanobind;
 
 void bind_gabor(nb::module_& m);
+void bind_raster(nb::module_& m);
 
 NB_MODULE(_core, m) {
     m.doc() = "noisepaint's C++ kernels. Use the noisepaint package; this module is internal.";
     bind_gabor(m);
+    bind_raster(m);
 }

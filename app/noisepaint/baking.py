@@ -1,0 +1,406 @@
+"""Bake noise into uv textures: atlas rasterisation, per-texel footprints, padding, mip levels.
+
+Every texel whose square touches a uv triangle is a sample (conservative rasterisation in C++,
+``noisepaint._core.rasterize``): its surface point is the triangle's point nearest to the texel
+centre, with the interpolated position, shading normal, uv and direction there. Its footprint is
+the Jacobian of that point with respect to the texel: the face's dP/d(u, v) times the texel size
+in uv (1/width, -1/height; rows run down while v runs up). Each layer is evaluated in the chosen
+domain with that footprint — so every texel is filtered analytically by its own footprint — and
+mip level k is evaluated the same way at its own size, not box-filtered from level 0.
+
+* ``surface``: seam-free by construction: both sides of a uv seam are the same surface point.
+* ``solid``: the same, with features fixed in space.
+* ``uv``: 2D noise in the atlas; with ``compensate`` (the default) each texel passes its face's
+  uv Jacobian, so the pattern keeps its size (cycles per world unit) and orientation on the
+  surface; without it, frequencies are cycles per uv unit and the atlas's distortion shows.
+
+Texels no triangle touches are padding: filled by pull-push (``padding="infinite"``, the
+default: every texel gets a value, so box-filtered mips and bilinear lookups never read black)
+or from the nearest covered texel up to N texels away (``padding=N``).
+
+Images are arrays (height, width) with row 0 at the top (v = 1), as image files store them.
+
+>>> import noisepaint as nzp
+>>> surface = nzp.load_surface(nzp.data.bundled_mesh("capsule_uv"))
+>>> result = nzp.bake(surface, nzp.Layers.single(frequency=3.0, isotropy=1.0), size=64)
+>>> result.value.shape, result.value.dtype.name, bool(np.isfinite(result.value).all())
+((64, 64), 'float32', True)
+"""
+from __future__ import annotations
+
+import math
+import numbers
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import _core
+from .noise.layers import Layers
+
+__all__ = ["bake", "BakeResult", "BakeLevel", "pad", "texel_samples", "normal_map", "DOMAINS"]
+
+DOMAINS = ("surface", "solid", "uv")
+
+
+@dataclass
+class BakeLevel:
+    """One mip level: the noise (normalised: zero mean, unit variance before filtering), the
+    surviving variance fraction (None unless asked for), and coverage (2 texel centre on a
+    triangle, 1 texel square touches one, 0 padding)."""
+
+    value: np.ndarray
+    variance: np.ndarray | None
+    cover: np.ndarray
+
+    @property
+    def size(self) -> tuple[int, int]:
+        return self.value.shape[1], self.value.shape[0]
+
+
+@dataclass
+class BakeResult:
+    levels: list[BakeLevel]
+    domain: str
+    filtered: bool
+    layers: Layers            # frequencies resolved to cycles per world unit
+    options: dict = field(default_factory=dict)
+
+    @property
+    def value(self) -> np.ndarray:
+        return self.levels[0].value
+
+    @property
+    def variance(self) -> np.ndarray | None:
+        return self.levels[0].variance
+
+    @property
+    def cover(self) -> np.ndarray:
+        return self.levels[0].cover
+
+
+@dataclass
+class TexelSamples:
+    """The samples of one tile: flat indices into the tile, and per sample the face,
+    barycentrics, surface point, shading normal, uv and texel footprint dP/d(texel) (k, 3, 2)."""
+
+    index: np.ndarray
+    face: np.ndarray
+    barycentrics: np.ndarray
+    positions: np.ndarray
+    normals: np.ndarray
+    uvs: np.ndarray
+    footprints: np.ndarray
+    cover: np.ndarray
+
+
+def _size_of(size) -> tuple[int, int]:
+    if isinstance(size, (numbers.Integral, np.integer)) and not isinstance(size, bool):
+        w = h = int(size)
+    else:
+        try:
+            w, h = (int(s) for s in size)
+        except (TypeError, ValueError):
+            raise ValueError(f"size must be an integer or (width, height), got {size!r}") from None
+    if not (1 <= w <= 65536 and 1 <= h <= 65536):
+        raise ValueError(f"texture size must be between 1 and 65536 texels per side, got {w} x {h}")
+    return w, h
+
+
+def _texel_triangles(surface, width: int, height: int) -> np.ndarray:
+    """(m, 3, 2) uv triangles in texel coordinates (x = u W, y = (1 - v) H)."""
+    tri = surface.uvs[surface.uv_faces].astype(np.float64)
+    out = np.empty_like(tri)
+    out[..., 0] = tri[..., 0] * width
+    out[..., 1] = (1.0 - tri[..., 1]) * height
+    return np.ascontiguousarray(out)
+
+
+def texel_samples(surface, width: int, height: int, x0: int = 0, y0: int = 0, w: int | None = None,
+                  h: int | None = None, *, triangles=None, uv_to_surface=None, threads=None) -> TexelSamples:
+    """Rasterise the tile [x0, x0 + w) x [y0, y0 + h) of a width x height texture of `surface`."""
+    w = width - x0 if w is None else w
+    h = height - y0 if h is None else h
+    tris = _texel_triangles(surface, width, height) if triangles is None else triangles
+    D = surface.uv_to_surface() if uv_to_surface is None else uv_to_surface
+    face_img, bary_img, cover_img = _core.rasterize(tris, x0, y0, w, h, threads=threads)
+    out = _core.texel_samples(face_img, bary_img, cover_img, surface.vertices, _int64(surface.faces),
+                              surface.vertex_normals, surface.face_normals, surface.uvs, _int64(surface.uv_faces),
+                              D, 1.0 / width, -1.0 / height, threads=threads)
+    index, face, bary, cover, pos, normals, uvs, fp = out
+    return TexelSamples(index, face, bary, pos, normals, uvs, fp, cover)
+
+
+def _int64(a: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=np.int64)
+
+
+def _directions(surface, directions, layers: Layers, domain: str):
+    """The direction field for anisotropic surface noise or field-aligned uv frames."""
+    from . import fields
+
+    if domain == "solid" or not layers.anisotropic:
+        return None
+    if directions is None:
+        if domain == "uv":
+            return None  # uv noise follows the charts' u axis (surface.uv_frames)
+        directions = (0.0, 1.0, 0.0)
+    if isinstance(directions, fields.DirectionField):
+        return directions
+    axis = np.asarray(directions, dtype=np.float64)
+    if axis.shape != (3,) or not np.isfinite(axis).all() or not np.linalg.norm(axis) > 0:
+        raise ValueError(f"directions must be a DirectionField or a nonzero 3-vector axis, got {directions!r}")
+    return fields.from_axis(surface, axis=tuple(axis))
+
+
+def _uv_frames(surface, field_):
+    if field_ is None:
+        return None
+    from .surface import _frames_from
+
+    return _frames_from(field_.at_faces(), surface.face_normals)
+
+
+def _check_bakeable(surface):
+    tiles = np.unique(surface.uv_tiles)
+    if len(tiles) > 1 or tiles[0] != 1001:
+        raise ValueError(f"{surface.name}: its uvs span UDIM tiles {tiles.tolist()}; bake writes the [0, 1] tile "
+                         "(1001) only: re-make the atlas with surface.ensure_uvs(force=True) (one atlas, no "
+                         "texels_per_unit) or move the uvs into [0, 1]")
+
+
+def bake(surface, layers=None, *, size=2048, domain: str = "surface", filtered: bool = True, aa: int = 1,
+         padding="infinite", mipmaps: bool = False, directions=None, compensate: bool = True,
+         variance: bool = False, filter_width: float = 0.5, threads=None, tile: int = 512,
+         progress: bool = False) -> BakeResult:
+    """Bake `layers` (a :class:`Layers`, default the ``granite`` preset) on `surface`.
+
+    Parameters
+    ----------
+    size : int or (width, height) in texels.
+    domain : ``"surface"`` (default), ``"solid"`` or ``"uv"``.
+    filtered : filter every texel analytically by its footprint (default). False: point samples.
+    aa : with ``filtered=False``, average aa x aa point samples per texel (box filter) — for
+        comparison with the analytic filter.
+    padding : ``"infinite"`` (pull-push; default) or a number of texels (0: none; empty texels 0).
+    mipmaps : also bake every mip level down to 1 x 1, each with its own footprints.
+    directions : a :class:`~noisepaint.fields.DirectionField` or a 3-vector axis for anisotropic
+        layers (default: the y axis for surface noise; the charts' u axis for uv noise).
+    compensate : uv domain: pass the uv Jacobians (pattern uniform on the surface).
+    variance : also return the surviving variance fraction (for colour-map filtering).
+    filter_width : the pixel filter's standard deviation in texels.
+    threads : worker threads (default all cores). tile : tile edge in texels (bounds memory).
+    progress : show a progress bar (texels done, time left).
+
+    The surface gets an xatlas atlas first if it has no uvs.
+    """
+    from tqdm import tqdm
+
+    if domain not in DOMAINS:
+        raise ValueError(f"domain must be one of {DOMAINS}, got {domain!r}")
+    width, height = _size_of(size)
+    if isinstance(aa, bool) or not isinstance(aa, (numbers.Integral, np.integer)) or not 1 <= aa <= 16:
+        raise ValueError(f"aa must be an integer in [1, 16], got {aa!r}")
+    if aa > 1 and filtered:
+        raise ValueError("aa (supersampling) compares point samples with the analytic filter: use it with "
+                         "filtered=False")
+    padding = _padding_of(padding)
+    if isinstance(tile, bool) or not isinstance(tile, (numbers.Integral, np.integer)) or not 16 <= tile <= 8192:
+        raise ValueError(f"tile must be an integer in [16, 8192], got {tile!r}")
+    if layers is None:
+        layers = Layers.preset("granite")
+    if not isinstance(layers, Layers):
+        raise ValueError(f"layers must be a noisepaint.Layers, got {type(layers).__name__}")
+    if not surface.has_uvs:
+        surface.ensure_uvs(resolution=max(width, height), progress=progress)
+    _check_bakeable(surface)
+    diagonal = float(np.linalg.norm(surface.vertices.max(axis=0) - surface.vertices.min(axis=0)))
+    layers = layers.resolve(diagonal)
+    field_ = _directions(surface, directions, layers, domain)
+    D = surface.uv_to_surface()
+    J = surface.uv_jacobians(_uv_frames(surface, field_))[0] if domain == "uv" and compensate else None
+
+    sizes = [(width, height)]
+    while mipmaps and sizes[-1] != (1, 1):
+        w, h = sizes[-1]
+        sizes.append((max(1, w // 2), max(1, h // 2)))
+    total = sum(w * h for w, h in sizes)
+    bar = tqdm(total=total, desc=f"bake {domain}", unit="texel", unit_scale=True, disable=not progress,
+               smoothing=0.1)
+    levels = []
+    try:
+        for w, h in sizes:
+            tris = _texel_triangles(surface, w, h)
+            value = np.zeros((h, w), np.float32)
+            var = np.ones((h, w), np.float32) if variance else None
+            cover = np.zeros((h, w), np.uint8)
+            for y0 in range(0, h, tile):
+                for x0 in range(0, w, tile):
+                    tw, th = min(tile, w - x0), min(tile, h - y0)
+                    s = texel_samples(surface, w, h, x0, y0, tw, th, triangles=tris, uv_to_surface=D, threads=threads)
+                    if len(s.index):
+                        v, sv = _evaluate(layers, domain, s, field_, J, w, h, filtered, aa, variance,
+                                          filter_width, threads)
+                        _scatter(value, y0, x0, th, tw, s.index, v, 0.0)
+                        _scatter(cover, y0, x0, th, tw, s.index, s.cover, 0)
+                        if variance:
+                            _scatter(var, y0, x0, th, tw, s.index, sv, 1.0)
+                    bar.update(tw * th)
+            filled = cover > 0
+            pad([value] + ([var] if variance else []), filled, padding)
+            levels.append(BakeLevel(value, var, cover))
+    finally:
+        bar.close()
+    return BakeResult(levels, domain, filtered, layers,
+                      {"size": (width, height), "padding": padding, "aa": aa, "compensate": compensate,
+                       "filter_width": filter_width, "directions": field_})
+
+
+def _scatter(image, y0, x0, th, tw, index, values, fill) -> None:
+    """Write per-sample values into the tile [y0, y0 + th) x [x0, x0 + tw) of `image`."""
+    block = np.full(th * tw, fill, image.dtype)
+    block[index] = values
+    image[y0:y0 + th, x0:x0 + tw] = block.reshape(th, tw)
+
+
+def _evaluate(layers, domain, s: TexelSamples, field_, J, w, h, filtered, aa, want_var, filter_width, threads):
+    fp = s.footprints if filtered else None
+    dirs = None if field_ is None or domain != "surface" else field_.at(s.face, s.barycentrics)
+    offsets = [(0.0, 0.0)] if aa == 1 else [((i + 0.5) / aa - 0.5, (j + 0.5) / aa - 0.5)
+                                             for j in range(aa) for i in range(aa)]
+    total = None
+    var = None
+    for dx, dy in offsets:
+        # a sub-texel offset (dx, dy) texels: along the face's plane, dP = footprint (dx, dy)
+        step = np.array([dx, dy])
+        if domain == "uv":
+            uv = s.uvs + step * np.array([1.0 / w, -1.0 / h])
+            kw = {"uv": uv, "jacobians": None if J is None else J[s.face],
+                  "footprints": None if fp is None else np.broadcast_to(
+                      np.array([[1.0 / w, 0.0], [0.0, -1.0 / h]]), (len(uv), 2, 2))}
+        else:
+            pts = s.positions + s.footprints @ step if aa > 1 else s.positions
+            kw = {"points": pts, "footprints": fp}
+            if domain == "surface":
+                kw.update(normals=s.normals, directions=dirs)
+        out = layers.evaluate(domain, filter_width=filter_width, return_variance=want_var, threads=threads, **kw)
+        v, sv = out if want_var else (out, None)
+        total = v.astype(np.float64) if total is None else total + v
+        if want_var:
+            var = sv if var is None else var + sv
+    n = len(offsets)
+    return (total / n).astype(np.float32), (None if var is None else (var / n).astype(np.float32))
+
+
+def _padding_of(padding):
+    if isinstance(padding, str):
+        if padding == "infinite":
+            return padding
+        try:
+            padding = int(padding)
+        except ValueError:
+            raise ValueError(f"padding must be 'infinite' or a number of texels, got {padding!r}") from None
+    if isinstance(padding, bool) or not isinstance(padding, (numbers.Integral, np.integer)) or padding < 0:
+        raise ValueError(f"padding must be 'infinite' or a number of texels >= 0, got {padding!r}")
+    return int(padding)
+
+
+def pad(channels, filled: np.ndarray, padding="infinite", band: int = 512) -> None:
+    """Fill the texels of `channels` ((h, w) float arrays, in place) where `filled` is False.
+
+    ``"infinite"``: pull-push — average the filled texels down a pyramid, then fill each empty
+    texel from the first coarser level that has data; every texel gets a value. ``N``: the value
+    of the nearest filled texel (Euclidean), for empty texels at most N texels away (others 0).
+    Works in row bands, so memory stays bounded for large textures.
+    """
+    padding = _padding_of(padding)
+    if filled.all() or padding == 0:
+        return
+    if not filled.any():
+        return
+    if padding == "infinite":
+        mask = np.ascontiguousarray(filled, dtype=np.uint8)
+        for ch in channels:
+            if ch.dtype == np.float32 and ch.flags.c_contiguous:
+                _core.pull_push(ch, mask)
+            else:
+                tmp = np.ascontiguousarray(ch, dtype=np.float32)
+                _core.pull_push(tmp, mask)
+                ch[...] = tmp
+        return
+    from scipy.ndimage import distance_transform_edt
+
+    h = filled.shape[0]
+    for r0 in range(0, h, band):
+        r1 = min(h, r0 + band)
+        a, b = max(0, r0 - padding), min(h, r1 + padding)
+        empty = ~filled[a:b]
+        if not empty[r0 - a:r1 - a].any():
+            continue
+        dist, (iy, ix) = distance_transform_edt(empty, return_indices=True)
+        sel = empty[r0 - a:r1 - a] & (dist[r0 - a:r1 - a] <= padding)
+        rows, cols = np.nonzero(sel)
+        src_r, src_c = iy[r0 - a:r1 - a][sel] + a, ix[r0 - a:r1 - a][sel]
+        for ch in channels:
+            ch[r0 + rows, cols] = ch[src_r, src_c]
+
+
+def normal_map(surface, result: BakeResult, strength: float = 0.5, *, band: int = 256, threads=None) -> np.ndarray:
+    """A tangent-space normal map (h, w, 3) in [-1, 1] from level 0 of `result` used as a bump.
+
+    The height is ``strength / (2π F)`` times the noise, F the stack's highest frequency, so
+    `strength` is about the typical slope. Tangent space as Blender's normal map node expects
+    (OpenGL convention, +y along +v): t along dP/du in the tangent plane, b = sign · n x t with
+    the uv handedness sign, n the shading normal. Padding texels get the padding of the
+    covered ones.
+    """
+    V = _validate_strength(strength)
+    level = result.levels[0]
+    value = level.value
+    h, w = value.shape
+    height = V / (2 * math.pi * result.layers.max_frequency)
+    D = surface.uv_to_surface()
+    _, sign = surface.uv_jacobians()
+    tris = _texel_triangles(surface, w, h)
+    out = np.zeros((h, w, 3), np.float32)
+    out[..., 2] = 1.0
+    padded = np.pad(value.astype(np.float64), 1, mode="edge")
+    for r0 in range(0, h, band):
+        th = min(band, h - r0)
+        s = texel_samples(surface, w, h, 0, r0, w, th, triangles=tris, uv_to_surface=D, threads=threads)
+        if not len(s.index):
+            continue
+        r, c = np.divmod(s.index, w)
+        R, C = r0 + r + 1, c + 1
+        # central differences in texels -> derivatives in u and v (rows run against v)
+        dh_du = 0.5 * (padded[R, C + 1] - padded[R, C - 1]) * w * height
+        dh_dv = -0.5 * (padded[R + 1, C] - padded[R - 1, C]) * h * height
+        Df = D[s.face]                                           # (k, 3, 2): dP/du, dP/dv
+        G = np.einsum("kai,kaj->kij", Df, Df)                    # metric
+        det = G[:, 0, 0] * G[:, 1, 1] - G[:, 0, 1] ** 2
+        Ginv = np.stack([np.stack([G[:, 1, 1], -G[:, 0, 1]], 1), np.stack([-G[:, 0, 1], G[:, 0, 0]], 1)], 1)
+        Ginv /= det[:, None, None]
+        grad_uv = np.einsum("kij,kj->ki", Ginv, np.stack([dh_du, dh_dv], 1))
+        grad = np.einsum("kai,ki->ka", Df, grad_uv)              # surface gradient of the height
+        n = s.normals
+        t = Df[:, :, 0] - np.einsum("ka,ka->k", Df[:, :, 0], n)[:, None] * n
+        t /= np.linalg.norm(t, axis=1, keepdims=True)
+        b = np.cross(n, t) * np.where(sign[s.face] < 0, -1.0, 1.0)[:, None]
+        local = np.stack([-np.einsum("ka,ka->k", grad, t), -np.einsum("ka,ka->k", grad, b), np.ones(len(t))], 1)
+        local /= np.linalg.norm(local, axis=1, keepdims=True)
+        bad = ~np.isfinite(local).all(axis=1)
+        local[bad] = (0.0, 0.0, 1.0)
+        out[R - 1, C - 1] = local
+    filled = level.cover > 0
+    pad([out[..., k] for k in range(3)], filled, result.options.get("padding", "infinite"))
+    norm = np.linalg.norm(out, axis=2, keepdims=True)
+    out /= np.where(norm > 0, norm, 1.0)
+    return out
+
+
+def _validate_strength(strength) -> float:
+    from . import _validate as V
+
+    s = V.real("strength", strength)
+    if s < 0:
+        raise ValueError(f"strength must be >= 0, got {strength!r}")
+    return s

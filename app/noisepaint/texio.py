@@ -1,0 +1,295 @@
+"""Texture and mesh files through OpenImageIO and trimesh, every one written atomically.
+
+* :func:`write_data` — raw noise (and optionally the surviving variance) as EXR, half or float,
+  channels named ``noise`` (and ``variance``); with ``mipmaps`` a tiled, mip-mapped texture whose
+  levels are the procedurally baked ones (EXR, or TIFF ``.tx``). Data: linear, no colour space.
+* :func:`write_color` — noise through a colour map, filtered by the lost variance, as PNG or TIFF,
+  8 or 16 bit, sRGB-encoded (tagged sRGB).
+* :func:`write_normal_map` — a tangent-space normal map (OpenGL convention), PNG or TIFF, linear
+  data (Blender: set the image node to *Non-Color*).
+* :func:`write_mesh` — GLB, or OBJ + MTL, with the uvs and the textures wired.
+
+Files are written to a temporary file beside the target and renamed over it only when complete,
+so a failed or interrupted write leaves nothing behind and never damages an existing file.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .io_util import atomic_path
+
+__all__ = ["write_data", "write_color", "write_normal_map", "write_mesh", "read_image", "DATA_EXTS", "COLOR_EXTS"]
+
+DATA_EXTS = (".exr", ".tx")
+COLOR_EXTS = (".png", ".tif", ".tiff")
+MESH_EXTS = (".glb", ".obj")
+
+
+def _oiio():
+    import OpenImageIO as oiio
+
+    return oiio
+
+
+def _suffix(path: Path, allowed, what: str) -> str:
+    ext = path.suffix.lower()
+    if ext not in allowed:
+        raise ValueError(f"{path}: {what} must be one of {', '.join(allowed)} (got {ext or 'no extension'!r})")
+    return ext
+
+
+def _open(oiio, tmp: Path, final: Path, spec, mode="create"):
+    out = oiio.ImageOutput.create(str(tmp))
+    if out is None:
+        raise RuntimeError(f"cannot write {final}: OpenImageIO has no writer for it ({oiio.geterror()})")
+    if not out.open(str(tmp), spec, mode):
+        raise RuntimeError(f"cannot write {final}: {out.geterror()}")
+    return out
+
+
+def _write_rows(out, final: Path, image: np.ndarray, convert=None, band: int = 256) -> None:
+    """Write an image in bands of scanlines (bounded memory when `convert` expands it)."""
+    h = image.shape[0]
+    for r0 in range(0, h, band):
+        r1 = min(h, r0 + band)
+        block = image[r0:r1] if convert is None else convert(r0, r1)
+        if not out.write_scanlines(r0, r1, 0, np.ascontiguousarray(block)):
+            raise RuntimeError(f"cannot write {final}: {out.geterror()}")
+
+
+def write_data(path, result, *, half: bool = True, variance: bool = False, mipmaps: bool | None = None,
+               tile: int = 64) -> Path:
+    """Write the raw noise of a bake (`result`, a :class:`~noisepaint.baking.BakeResult`).
+
+    ``mipmaps`` (default: whether the bake has them) writes every baked level into one tiled,
+    mip-mapped file. ``variance`` adds the surviving-variance channel.
+    """
+    oiio = _oiio()
+    path = Path(path)
+    ext = _suffix(path, DATA_EXTS, "a data texture")
+    levels = result.levels
+    if mipmaps is None:
+        mipmaps = len(levels) > 1
+    if mipmaps and len(levels) == 1:
+        raise ValueError("mipmaps=True needs a bake with mip levels (bake(..., mipmaps=True))")
+    if ext == ".tx":
+        mipmaps = True
+        if len(levels) == 1:
+            raise ValueError(f"{path}: a .tx texture is mip-mapped; bake with mipmaps (--mipmaps)")
+    if variance and levels[0].variance is None:
+        raise ValueError("variance=True needs a bake with variance (bake(..., variance=True))")
+    names = ("noise", "variance") if variance else ("noise",)
+    fmt = "half" if half and ext == ".exr" else "float"
+
+    def spec_of(level):
+        w, h = level.size
+        spec = oiio.ImageSpec(w, h, len(names), fmt)
+        spec.channelnames = names
+        spec.attribute("oiio:ColorSpace", "Raw")
+        spec.attribute("Software", "noisepaint")
+        if mipmaps:
+            spec.tile_width = spec.tile_height = tile
+            spec.attribute("textureformat", "Plain Texture")
+            spec.attribute("wrapmodes", "periodic,periodic")
+        if ext == ".exr":
+            spec.attribute("compression", "zip")
+        else:
+            spec.attribute("tiff:write_exif", 0)
+            spec.attribute("compression", "zip")
+        return spec
+
+    def pixels(level, r0, r1):
+        if variance:
+            return np.stack([level.value[r0:r1], level.variance[r0:r1]], axis=2).astype(np.float32)
+        return np.ascontiguousarray(level.value[r0:r1, :, None], dtype=np.float32)
+
+    def write_level(out, level):
+        # in bands of rows (whole tiles when tiled): no full-size copy of a large level
+        w, h = level.size
+        band = tile * max(1, 1024 // tile) if mipmaps else 256
+        for r0 in range(0, h, band):
+            r1 = min(h, r0 + band)
+            block = pixels(level, r0, r1)
+            ok = (out.write_tiles(0, w, r0, r1, 0, 1, block) if mipmaps else
+                  out.write_scanlines(r0, r1, 0, block))
+            if not ok:
+                raise RuntimeError(f"cannot write {path}: {out.geterror()}")
+
+    with atomic_path(path) as tmp:
+        out = _open(oiio, tmp, path, spec_of(levels[0]))
+        try:
+            for k, level in enumerate(levels if mipmaps else levels[:1]):
+                if k > 0:
+                    mode = "AppendMIPLevel" if ext == ".exr" else "AppendSubimage"
+                    if not out.open(str(tmp), spec_of(level), mode):
+                        raise RuntimeError(f"cannot write mip level {k} of {path}: {out.geterror()}")
+                write_level(out, level)
+        finally:
+            out.close()
+    return path
+
+
+def _colour_bits(bits: int) -> str:
+    if bits not in (8, 16):
+        raise ValueError(f"bits must be 8 or 16, got {bits!r}")
+    return "uint8" if bits == 8 else "uint16"
+
+
+def write_color(path, result, cmap: str = "gray", *, bits: int = 8, level: int = 0) -> Path:
+    """Write the noise through colour map `cmap`, filtered by the variance the texel filter
+    removed (the bake needs ``variance=True`` for that; without it the map is applied as is).
+    sRGB-encoded, PNG or TIFF, 8 or 16 bit."""
+    from . import colormaps
+
+    oiio = _oiio()
+    path = Path(path)
+    _suffix(path, COLOR_EXTS, "a colour image")
+    fmt = _colour_bits(bits)
+    colormaps.apply(np.zeros(1), cmap=cmap)  # an unknown name fails before any file is made
+    lv = result.levels[level]
+    w, h = lv.size
+    spec = oiio.ImageSpec(w, h, 3, fmt)
+    spec.attribute("oiio:ColorSpace", "sRGB")
+    spec.attribute("Software", "noisepaint")
+    scale = 255.0 if bits == 8 else 65535.0
+    dtype = np.uint8 if bits == 8 else np.uint16
+
+    def convert(r0, r1):
+        var = None if lv.variance is None else lv.variance[r0:r1]
+        rgb = colormaps.apply(lv.value[r0:r1], var, cmap=cmap)
+        return np.clip(np.rint(rgb * scale), 0, scale).astype(dtype)
+
+    with atomic_path(path) as tmp:
+        out = _open(oiio, tmp, path, spec)
+        try:
+            _write_rows(out, path, lv.value, convert)
+        finally:
+            out.close()
+    return path
+
+
+def write_normal_map(path, normals: np.ndarray, *, bits: int = 8) -> Path:
+    """Write a tangent-space normal map (h, w, 3) in [-1, 1] as (n + 1) / 2, linear data."""
+    oiio = _oiio()
+    path = Path(path)
+    _suffix(path, COLOR_EXTS, "a normal map")
+    fmt = _colour_bits(bits)
+    n = np.asarray(normals)
+    if n.ndim != 3 or n.shape[2] != 3:
+        raise ValueError(f"normals must have shape (height, width, 3), got {n.shape}")
+    h, w = n.shape[:2]
+    spec = oiio.ImageSpec(w, h, 3, fmt)
+    spec.attribute("oiio:ColorSpace", "Raw")
+    spec.attribute("Software", "noisepaint")
+    scale = 255.0 if bits == 8 else 65535.0
+    dtype = np.uint8 if bits == 8 else np.uint16
+
+    def convert(r0, r1):
+        return np.clip(np.rint((n[r0:r1] * 0.5 + 0.5) * scale), 0, scale).astype(dtype)
+
+    with atomic_path(path) as tmp:
+        out = _open(oiio, tmp, path, spec)
+        try:
+            _write_rows(out, path, n, convert)
+        finally:
+            out.close()
+    return path
+
+
+def read_image(path, level: int = 0) -> np.ndarray:
+    """An image file (or one mip level of it) as a float32 array (h, w, channels)."""
+    oiio = _oiio()
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"image {path} does not exist")
+    buf = oiio.ImageBuf(str(path), 0, level)
+    pixels = buf.get_pixels(oiio.FLOAT)
+    if buf.has_error or pixels is None:
+        raise ValueError(f"cannot read {path} (level {level}): {buf.geterror()}")
+    return np.asarray(pixels)
+
+
+def _split_corners(surface):
+    """Vertices split where a position meets several uvs: (positions, normals, uvs, faces)."""
+    corners = np.stack([surface.faces.ravel(), surface.uv_faces.ravel()], axis=1)
+    unique, inverse = np.unique(corners, axis=0, return_inverse=True)
+    faces = inverse.reshape(-1, 3)
+    return (surface.vertices[unique[:, 0]], surface.vertex_normals[unique[:, 0]], surface.uvs[unique[:, 1]],
+            faces)
+
+
+def write_mesh(path, surface, color_image, normal_image=None) -> Path:
+    """Write `surface` with its uvs and textures: GLB (textures embedded, a PBR material) or
+    OBJ + MTL (textures referenced by relative path; they must exist beside or below the OBJ).
+
+    `color_image` / `normal_image` are paths of written images (PNG for GLB)."""
+    path = Path(path)
+    ext = _suffix(path, MESH_EXTS, "a mesh file")
+    if not surface.has_uvs:
+        raise ValueError(f"{surface.name} has no uvs to write")
+    color_image = Path(color_image)
+    for img in (color_image, normal_image):
+        if img is not None and not Path(img).is_file():
+            raise FileNotFoundError(f"texture {img} does not exist")
+    if ext == ".glb":
+        return _write_glb(path, surface, color_image, None if normal_image is None else Path(normal_image))
+    return _write_obj(path, surface, color_image, None if normal_image is None else Path(normal_image))
+
+
+def _write_glb(path: Path, surface, color_image: Path, normal_image: Path | None) -> Path:
+    import trimesh
+    from PIL import Image
+
+    for img in (color_image, normal_image):
+        if img is not None and img.suffix.lower() != ".png":
+            raise ValueError(f"a GLB embeds PNG textures; {img} is not a PNG")
+    pos, nrm, uvs, faces = _split_corners(surface)
+    with Image.open(color_image) as im:
+        base = im.convert("RGB")
+    normal = None
+    if normal_image is not None:
+        with Image.open(normal_image) as im:
+            normal = im.convert("RGB")
+    material = trimesh.visual.material.PBRMaterial(name="noisepaint", baseColorTexture=base, normalTexture=normal,
+                                                   metallicFactor=0.0, roughnessFactor=0.8)
+    mesh = trimesh.Trimesh(pos, faces, vertex_normals=nrm, process=False,
+                           visual=trimesh.visual.TextureVisuals(uv=uvs, material=material))
+    data = mesh.export(file_type="glb")
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
+    return path
+
+
+def _relative(target: Path, base: Path) -> str:
+    import os
+
+    return Path(os.path.relpath(target.resolve(), base.resolve().parent)).as_posix()
+
+
+def _write_obj(path: Path, surface, color_image: Path, normal_image: Path | None) -> Path:
+    mtl = path.with_suffix(".mtl")
+    lines = ["# noisepaint", "newmtl noisepaint", "Ka 0 0 0", "Kd 1 1 1", "Ks 0 0 0", "d 1", "illum 1",
+             f"map_Kd {_relative(color_image, mtl)}"]
+    if normal_image is not None:
+        lines.append(f"map_Bump {_relative(normal_image, mtl)}")
+        lines.append(f"norm {_relative(normal_image, mtl)}")
+    V, UV, F, UF = surface.vertices, surface.uvs, surface.faces + 1, surface.uv_faces + 1
+    N = surface.vertex_normals
+    body = [f"# noisepaint: {len(V)} vertices, {len(F)} faces", f"mtllib {mtl.name}", "o noisepaint"]
+    chunks = ["\n".join(body), "\n"]
+    chunks.append("\n".join("v %.9g %.9g %.9g" % tuple(p) for p in V))
+    chunks.append("\n")
+    chunks.append("\n".join("vt %.9g %.9g" % tuple(t) for t in UV))
+    chunks.append("\n")
+    chunks.append("\n".join("vn %.7g %.7g %.7g" % tuple(n) for n in N))
+    chunks.append("\nusemtl noisepaint\ns 1\n")
+    chunks.append("\n".join(f"f {a}/{ta}/{a} {b}/{tb}/{b} {c}/{tc}/{c}"
+                            for (a, b, c), (ta, tb, tc) in zip(F.tolist(), UF.tolist())))
+    chunks.append("\n")
+    with atomic_path(mtl) as tmp:
+        tmp.write_text("\n".join(lines) + "\n")
+    with atomic_path(path) as tmp:
+        tmp.write_text("".join(chunks))
+    return path

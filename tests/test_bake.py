@@ -1,0 +1,438 @@
+"""Baking: rasterisation, lookups against direct evaluation, seams, padding, mip levels against a
+supersampled reference, distortion compensation, and the files."""
+import math
+
+import numpy as np
+import pytest
+
+import noisepaint as nzp
+from noisepaint import _core, baking, texio
+
+
+def lookup(image, uv):
+    """Bilinear lookup as a renderer does it: texel centres at ((i + 1/2) / W, 1 - (j + 1/2) / H)."""
+    h, w = image.shape[:2]
+    x = uv[:, 0] * w - 0.5
+    y = (1.0 - uv[:, 1]) * h - 0.5
+    x0 = np.clip(np.floor(x).astype(int), 0, w - 2)
+    y0 = np.clip(np.floor(y).astype(int), 0, h - 2)
+    fx = np.clip(x - x0, 0, 1)
+    fy = np.clip(y - y0, 0, 1)
+    if image.ndim == 3:
+        fx, fy = fx[:, None], fy[:, None]
+    return ((1 - fy) * ((1 - fx) * image[y0, x0] + fx * image[y0, x0 + 1])
+            + fy * ((1 - fx) * image[y0 + 1, x0] + fx * image[y0 + 1, x0 + 1]))
+
+
+def cross2(u, v):
+    return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+
+
+@pytest.fixture(scope="module")
+def capsule():
+    return nzp.load_surface(nzp.data.bundled_mesh("capsule_uv"))
+
+
+@pytest.fixture(scope="module")
+def plane():
+    return nzp.load_surface(nzp.data.bundled_mesh("tilted_plane"))
+
+
+# --- rasterisation --------------------------------------------------------------------------
+def test_rasteriser_covers_every_texel_a_bilinear_lookup_reads():
+    rng = np.random.default_rng(3)
+    tris = rng.random((40, 3, 2)) * 30.0
+    face, bary, cover = _core.rasterize(np.ascontiguousarray(tris), 0, 0, 32, 32)
+    ys, xs = np.mgrid[0:32, 0:32]
+    centres = np.stack([xs + 0.5, ys + 0.5], axis=-1)
+    # a lookup at a point of a triangle reads texels whose centres are within one texel (in x
+    # and y): every texel with a triangle point in [c - 1, c + 1]^2 must be covered — checked
+    # with points sampled densely over that square
+    sub = np.linspace(-1.0, 1.0, 17)
+    needed = np.zeros((32, 32), bool)
+    for dy in sub:
+        for dx in sub:
+            p = (centres + [dx, dy]).reshape(-1, 2)
+            for t in tris:
+                a, b, c = t
+                d1 = cross2(b - a, p - a)
+                d2 = cross2(c - b, p - b)
+                d3 = cross2(a - c, p - c)
+                inside = ((d1 >= 0) & (d2 >= 0) & (d3 >= 0)) | ((d1 <= 0) & (d2 <= 0) & (d3 <= 0))
+                needed |= inside.reshape(32, 32)
+    assert not (needed & (face < 0)).any(), "a texel a bilinear lookup reads was left out"
+    # claimed texels carry the barycentrics of their centre: inside for cover 2; for a border
+    # texel (cover 1) outside, on the triangle's plane, with the centre within a texel diagonal
+    sel = face >= 0
+    pts = np.einsum("kc,kcd->kd", bary[sel], tris[face[sel]])
+    assert np.abs(pts - centres[sel]).max() < 1e-9
+    assert np.allclose(bary[sel].sum(axis=1), 1.0)
+    inside = cover[sel] == 2
+    assert inside.any() and (bary[sel][inside] >= -1e-12).all()
+    border = ~inside
+    assert border.any() and (bary[sel][border].min(axis=1) < 0).all()
+    c = centres[sel][border]
+    t = tris[face[sel][border]]
+    dist = np.full(len(c), np.inf)
+    for k in range(3):
+        a, e = t[:, k], t[:, (k + 1) % 3] - t[:, k]
+        s = np.clip(np.einsum("kd,kd->k", c - a, e) / np.einsum("kd,kd->k", e, e), 0, 1)
+        dist = np.minimum(dist, np.linalg.norm(c - a - s[:, None] * e, axis=1))
+    assert dist.max() <= math.sqrt(2.0) + 1e-9
+    # tiles and thread counts give the same claims
+    f2, b2, c2 = _core.rasterize(np.ascontiguousarray(tris), 0, 16, 32, 16, threads=1)
+    assert (f2 == face[16:]).all() and (b2 == bary[16:]).all() and (c2 == cover[16:]).all()
+
+
+# --- values ---------------------------------------------------------------------------------
+def test_bilinear_lookup_matches_direct_evaluation(capsule):
+    """Low-frequency noise baked unfiltered, looked up bilinearly at random surface points, matches
+    the noise evaluated there. Bilinear interpolation of a signal with wavelength λ on texels of
+    size h errs by about (π h / λ)² / 2 of its amplitude; at 512² on the capsule h ≈ 0.005 and
+    λ = 0.5 (frequency 2), so about 5e-4 — the bounds below leave room for the anisotropic texels
+    near the poles, and fail at once if a texel were off by one, flipped in v, or took another face."""
+    layers = nzp.Layers.single(frequency=2.0, isotropy=1.0, seed=5)
+    result = nzp.bake(capsule, layers, size=512, filtered=False)
+    s = capsule.sample(20_000, seed=1)
+    baked = lookup(result.value, s.uvs)
+    direct = layers.evaluate("surface", points=s.positions, normals=s.normals)
+    err = np.abs(baked - direct)
+    assert np.sqrt(np.mean(err ** 2)) < 0.01, np.sqrt(np.mean(err ** 2))
+    assert np.percentile(err, 99.9) < 0.05, np.percentile(err, 99.9)
+    # the same lookup in a bake of another seed is unrelated: the comparison can fail
+    other = nzp.bake(capsule, nzp.Layers.single(frequency=2.0, isotropy=1.0, seed=6), size=512, filtered=False)
+    assert np.sqrt(np.mean((lookup(other.value, s.uvs) - direct) ** 2)) > 0.5
+
+
+def _seam_points(surface, per_edge=5):
+    """Points on uv seam edges, with their uv on each side: (uv_a, uv_b)."""
+    F, UF = surface.faces, surface.uv_faces
+    edges = {}
+    for f in range(len(F)):
+        for k in range(3):
+            a, b = F[f, k], F[f, (k + 1) % 3]
+            key = (min(a, b), max(a, b))
+            uva, uvb = UF[f, k], UF[f, (k + 1) % 3]
+            if a > b:
+                uva, uvb = uvb, uva
+            edges.setdefault(key, []).append((uva, uvb))
+    t = (np.arange(per_edge) + 0.5) / per_edge
+    side_a, side_b = [], []
+    for sides in edges.values():
+        if len(sides) == 2 and sides[0] != sides[1]:
+            (a0, a1), (b0, b1) = sides
+            UV = surface.uvs
+            side_a.append(UV[a0] + t[:, None] * (UV[a1] - UV[a0]))
+            side_b.append(UV[b0] + t[:, None] * (UV[b1] - UV[b0]))
+    return np.concatenate(side_a), np.concatenate(side_b)
+
+
+@pytest.fixture(scope="module")
+def sphere():
+    surface = nzp.load_surface(nzp.data.bundled_mesh("sphere"))
+    return surface.ensure_uvs(resolution=512)
+
+
+def test_surface_bake_is_continuous_across_uv_seams(sphere):
+    """Both sides of a seam are the same surface point: a surface-domain bake looked up on either
+    side of every seam of an xatlas atlas agrees to interpolation accuracy (about the error of a
+    lookup inside a chart), while a uv-domain bake jumps."""
+    uv_a, uv_b = _seam_points(sphere)
+    assert len(uv_a) > 500
+    layers = nzp.Layers.single(frequency=3.0, isotropy=1.0, seed=2)
+    surf = nzp.bake(sphere, layers, size=512, filtered=False)
+    jump = np.abs(lookup(surf.value, uv_a) - lookup(surf.value, uv_b))
+    s = sphere.sample(5000, seed=1)
+    inner = np.abs(lookup(surf.value, s.uvs) - layers.evaluate("surface", points=s.positions, normals=s.normals))
+    uvb = nzp.bake(sphere, layers, size=512, domain="uv")
+    jump_uv = np.abs(lookup(uvb.value, uv_a) - lookup(uvb.value, uv_b))
+    assert np.percentile(jump, 99) < 3 * np.percentile(inner, 99) + 0.005, (np.percentile(jump, 99),
+                                                                            np.percentile(inner, 99))
+    assert jump.max() < 0.03, jump.max()
+    assert np.median(jump_uv) > 0.3
+
+
+def test_outputs_are_finite_and_deterministic(capsule):
+    layers = nzp.Layers.preset("granite")
+    for domain in nzp.baking.DOMAINS:
+        r = nzp.bake(capsule, layers, size=96, domain=domain, mipmaps=True, variance=True)
+        for level in r.levels:
+            assert np.isfinite(level.value).all() and np.isfinite(level.variance).all()
+            assert ((level.variance >= 0) & (level.variance <= 1.0 + 1e-6)).all()
+    a = nzp.bake(capsule, layers, size=200, threads=1, tile=64)
+    b = nzp.bake(capsule, layers, size=200, threads=2, tile=512)
+    assert np.array_equal(a.value, b.value), "tiles or threads changed a value"
+
+
+def test_padding_covers_what_it_promises(capsule):
+    from scipy.ndimage import distance_transform_edt
+
+    layers = nzp.Layers.single(frequency=4.0, isotropy=1.0)
+    sphere = nzp.load_surface(nzp.data.bundled_mesh("sphere"))
+    sphere.ensure_uvs(resolution=256)
+    none = nzp.bake(sphere, layers, size=256, padding=0)
+    four = nzp.bake(sphere, layers, size=256, padding=4)
+    full = nzp.bake(sphere, layers, size=256, padding="infinite")
+    covered = none.cover > 0
+    assert 0.2 < covered.mean() < 0.95
+    assert (none.value[~covered] == 0).all()
+    dist, (iy, ix) = distance_transform_edt(~covered, return_indices=True)
+    near = ~covered & (dist <= 4)
+    # within 4 texels: the nearest covered texel's value; beyond: untouched
+    assert np.array_equal(four.value[near], none.value[iy[near], ix[near]])
+    assert (four.value[~covered & (dist > 4)] == 0).all()
+    assert np.array_equal(four.value[covered], none.value[covered])
+    # infinite: every texel, covered ones unchanged, fill within the covered values' range
+    assert np.array_equal(full.value[covered], none.value[covered])
+    gap = full.value[~covered]
+    assert (gap != 0).mean() > 0.99
+    assert gap.min() >= none.value[covered].min() - 1e-6 and gap.max() <= none.value[covered].max() + 1e-6
+
+
+def test_pad_fills_smoothly():
+    img = np.zeros((64, 64), np.float32)
+    filled = np.zeros((64, 64), bool)
+    filled[20:40, 20:40] = True
+    yy, xx = np.mgrid[0:64, 0:64]
+    img[filled] = (0.05 * xx)[filled]
+    out = img.copy()
+    baking.pad([out], filled, "infinite")
+    assert np.array_equal(out[filled], img[filled])
+    # the fill continues a ramp without jumps of more than a few of its steps
+    assert np.abs(np.diff(out, axis=1)).max() < 0.3
+
+
+# --- filtering ------------------------------------------------------------------------------
+def _reference_level(surface, result, level, count=1500, n=24):
+    """Reference for one level at `count` random interior texels: the unfiltered noise averaged
+    under the texel's Gaussian filter (std filter_width texels) on the texel's plane, by an
+    n x n Gaussian-weighted grid over +-3.5 std (a quadrature of a smooth integrand: its error is
+    far below the bounds tested, unlike Monte Carlo's)."""
+    lv = result.levels[level]
+    w, h = lv.size
+    s = baking.texel_samples(surface, w, h)
+    keep = np.flatnonzero(s.cover == 2)
+    keep = np.random.default_rng(0).choice(keep, size=min(count, len(keep)), replace=False)
+    idx, fp, pos, nrm = s.index[keep], s.footprints[keep], s.positions[keep], s.normals[keep]
+    sigma = result.options["filter_width"]
+    x = np.linspace(-3.5, 3.5, n)
+    wts = np.exp(-0.5 * x ** 2)
+    acc = np.zeros(len(idx))
+    total = 0.0
+    for i, dx in enumerate(x):
+        for j, dy in enumerate(x):
+            wij = wts[i] * wts[j]
+            acc += wij * result.layers.evaluate("surface", points=pos + fp @ (sigma * np.array([dx, dy])),
+                                                normals=nrm)
+            total += wij
+    return idx, acc / total
+
+
+def test_mip_levels_match_a_supersampled_reference(plane):
+    """Level k of a filtered mip chain, evaluated with level k's footprints, agrees with the
+    supersampled unfiltered noise under the same Gaussian texel filter; point samples alias.
+    On the plane the texel footprint is exact, so the filter should match to float precision."""
+    layers = nzp.Layers.single(frequency=6.0, isotropy=1.0, seed=4)
+    filt = nzp.bake(plane, layers, size=256, mipmaps=True)
+    point = nzp.bake(plane, layers, size=256, mipmaps=True, filtered=False)
+    # 0.19 cycles per texel at level 0, so 0.375 at level 1 and 0.75 (above Nyquist) at level 2
+    for level in (1, 2):
+        idx, ref = _reference_level(plane, filt, level)
+        f = filt.levels[level].value.ravel()[idx]
+        p = point.levels[level].value.ravel()[idx]
+        scale = ref.std()
+        err_f = np.sqrt(np.mean((f - ref) ** 2)) / scale
+        err_p = np.sqrt(np.mean((p - ref) ** 2)) / scale
+        # the kernels are windowed (tapered to zero at the support radius), which the analytic
+        # filter treats as plain Gaussians: measured 2 % where half the amplitude survives
+        # (level 1) and 6 % where an eighth does (level 2), in every domain
+        assert err_f < (0.04, 0.1)[level - 1], (level, err_f)
+        assert err_p > 1.0, (level, err_p)
+
+
+def test_mip_file_levels_are_the_baked_levels(plane, tmp_path):
+    r = nzp.bake(plane, nzp.Layers.single(frequency=4.0, isotropy=1.0), size=128, mipmaps=True, variance=True)
+    exr = texio.write_data(tmp_path / "n.exr", r, variance=True)
+    tx = texio.write_data(tmp_path / "n.tx", r)
+    for k in (0, 3, len(r.levels) - 1):
+        a = texio.read_image(exr, k)
+        assert a.shape == r.levels[k].value.shape + (2,)
+        assert np.allclose(a[..., 0], r.levels[k].value, atol=2e-3 * max(1, np.abs(r.levels[k].value).max()))
+        assert np.allclose(a[..., 1], r.levels[k].variance, atol=2e-3)
+        assert np.allclose(texio.read_image(tx, k)[..., 0], r.levels[k].value, atol=1e-6)
+    import OpenImageIO as oiio
+
+    buf = oiio.ImageBuf(str(exr))
+    assert buf.nmiplevels == len(r.levels) == 8 and buf.spec().channelnames == ("noise", "variance")
+    assert buf.spec().tile_width > 0
+
+
+def test_colour_map_is_filtered_by_the_lost_variance(plane):
+    """A threshold map of heavily filtered noise: the variance-filtered colour matches the mean
+    colour of supersamples; applying the map to the filtered value (or to a point sample) does not."""
+    from noisepaint import colormaps
+
+    layers = nzp.Layers.single(frequency=24.0, isotropy=1.0, seed=4)
+    r = nzp.bake(plane, layers, size=256, mipmaps=True, variance=True)
+    level = 3
+    lv = r.levels[level]
+    w, h = lv.size
+    s = baking.texel_samples(plane, w, h)
+    keep = s.cover == 2
+    idx, fp, pos, nrm = s.index[keep], s.footprints[keep], s.positions[keep], s.normals[keep]
+    g = np.random.default_rng(1).standard_normal((400, 2)) * 0.5
+    ref = np.zeros(len(idx))
+    lin = colormaps._srgb_to_linear
+    for d in g:
+        v = r.layers.evaluate("surface", points=pos + fp @ d, normals=nrm)
+        ref += lin(colormaps.apply(v, cmap="threshold")[:, 0])
+    ref /= len(g)
+    ours = lin(colormaps.apply(lv.value.ravel()[idx], lv.variance.ravel()[idx], cmap="threshold")[:, 0])
+    naive = lin(colormaps.apply(lv.value.ravel()[idx], cmap="threshold")[:, 0])
+    e_ours = np.sqrt(np.mean((ours - ref) ** 2))
+    e_naive = np.sqrt(np.mean((naive - ref) ** 2))
+    assert e_ours < 0.08 and e_naive > 3 * e_ours, (e_ours, e_naive)
+
+
+# --- uv domain ------------------------------------------------------------------------------
+def _local_frequency(surface, result, faces_mask, rng, n=20_000):
+    """sqrt(E|grad n|^2) / (2 pi sd) over the faces in the mask, by central differences of
+    bilinear lookups along random tangent directions on the surface (isotropic noise:
+    E[(d n / d s)^2] = 2 pi^2 F0^2 for a ring at F0 along any one direction)."""
+    s = surface.sample(n * 4, seed=int(rng.integers(1 << 30)))
+    sel = faces_mask[s.face]
+    face, bary = s.face[sel][:n], s.barycentrics[sel][:n]
+    D = surface.uv_to_surface()[face]                          # dP/duv
+    fr = surface.face_frames()[face]
+    ang = rng.random(len(face)) * 2 * np.pi
+    t = np.cos(ang)[:, None] * fr[:, 0] + np.sin(ang)[:, None] * fr[:, 1]
+    duv = np.einsum("kij,kj->ki", np.linalg.pinv(D), t)          # uv step per unit of surface length
+    uv = np.einsum("kc,kcd->kd", bary, surface.uvs[surface.uv_faces[face]])
+    eps = 0.02
+    d = (lookup(result.value, uv + eps * duv) - lookup(result.value, uv - eps * duv)) / (2 * eps)
+    return np.sqrt(np.mean(d ** 2) / 2) / (np.pi * result.value[result.cover == 2].std())
+
+
+def test_uv_compensation_keeps_frequency_uniform_on_the_surface(capsule):
+    """The capsule's cylindrical uvs stretch the caps anisotropically (σmax/σmin of the uv map
+    from 1 on the barrel to over 10 at the poles). With the uv Jacobians the noise's local
+    frequency on the surface is the requested one on near-conformal faces and on faces stretched
+    1.5-3x alike; without them the stretched faces show a finer pattern."""
+    d = capsule.uv_distortion()
+    mild = d["angle"] <= 1.2
+    stretched = (d["angle"] > 1.5) & (d["angle"] <= 3.0)
+    assert mild.sum() > 1000 and stretched.sum() > 500
+    F0 = 3.0
+    comp = nzp.bake(capsule, nzp.Layers.single(frequency=F0, isotropy=1.0), size=1024, domain="uv")
+    f_mild = _local_frequency(capsule, comp, mild, np.random.default_rng(0))
+    f_str = _local_frequency(capsule, comp, stretched, np.random.default_rng(1))
+    # measured 3.15 and 3.13
+    assert abs(f_mild / F0 - 1) < 0.1 and abs(f_str / f_mild - 1) < 0.1, (f_mild, f_str)
+    # without compensation the frequency is in cycles per uv unit: pick it to match the mild
+    # faces (uv length per world length there: sqrt(area ratio / surface area), the uvs
+    # filling [0, 1]^2); measured 3.2 and 4.7
+    per_uv = F0 * math.sqrt(capsule.area / np.nanmedian(d["area"][mild]))
+    plain = nzp.bake(capsule, nzp.Layers.single(frequency=per_uv, isotropy=1.0), size=1024, domain="uv",
+                     compensate=False)
+    g_mild = _local_frequency(capsule, plain, mild, np.random.default_rng(0))
+    g_str = _local_frequency(capsule, plain, stretched, np.random.default_rng(1))
+    assert abs(g_mild / F0 - 1) < 0.15, g_mild
+    assert g_str / g_mild > 1.3, (g_mild, g_str)
+
+
+# --- normal maps and files ------------------------------------------------------------------
+def test_normal_map_tilts_against_the_height_gradient(plane):
+    """Tangent space (OpenGL): x along +u, y along +v. Where the height rises with u the normal
+    leans towards -u; likewise for v."""
+    r = nzp.bake(plane, nzp.Layers.single(frequency=1.0, isotropy=1.0), size=128)
+    nm = nzp.normal_map(plane, r, strength=0.5)
+    h = r.value.astype(np.float64)
+    dh_du = np.gradient(h, axis=1)
+    dh_dv = -np.gradient(h, axis=0)  # rows run down, v up
+    inner = (slice(2, -2), slice(2, -2))
+    cx = np.corrcoef(nm[..., 0][inner].ravel(), -dh_du[inner].ravel())[0, 1]
+    cy = np.corrcoef(nm[..., 1][inner].ravel(), -dh_dv[inner].ravel())[0, 1]
+    assert cx > 0.95 and cy > 0.95, (cx, cy)
+    assert np.allclose(np.linalg.norm(nm, axis=2), 1.0, atol=1e-5)
+
+
+@pytest.mark.parametrize("ext", [".glb", ".obj"])
+def test_exported_mesh_reloads_with_its_uvs_and_texture(capsule, tmp_path, ext):
+    import trimesh
+    from PIL import Image
+
+    r = nzp.bake(capsule, nzp.Layers.single(frequency=3.0, isotropy=1.0), size=64, variance=True)
+    png = texio.write_color(tmp_path / "c.png", r, "viridis")
+    out = texio.write_mesh(tmp_path / f"m{ext}", capsule, png)
+    loaded = trimesh.load(out, force="mesh", process=False)
+    # every face corner: the same (position, uv) pairs, as sets
+    ours = np.concatenate([capsule.vertices[capsule.faces.ravel()], capsule.uvs[capsule.uv_faces.ravel()]], axis=1)
+    theirs = np.concatenate([loaded.vertices[loaded.faces.ravel()], loaded.visual.uv[loaded.faces.ravel()]], axis=1)
+    from scipy.spatial import cKDTree
+
+    # GLB stores float32: match within 1e-5 both ways
+    assert cKDTree(theirs).query(ours)[0].max() < 1e-5
+    assert cKDTree(ours).query(theirs)[0].max() < 1e-5
+    mat = loaded.visual.material
+    image = getattr(mat, "baseColorTexture", None) or getattr(mat, "image", None)
+    assert image is not None
+    assert np.array_equal(np.asarray(image.convert("RGB")), np.asarray(Image.open(png).convert("RGB")))
+
+
+def test_writers_are_atomic_and_check_their_input(plane, tmp_path):
+    r = nzp.bake(plane, nzp.Layers.single(frequency=2.0), size=32)
+    target = tmp_path / "keep.png"
+    target.write_bytes(b"precious")
+    with pytest.raises(ValueError, match="unknown colour map"):
+        texio.write_color(target, r, "no-such-map")
+    with pytest.raises(ValueError, match="must be one of"):
+        texio.write_data(tmp_path / "x.jpg", r)
+    with pytest.raises(ValueError, match="mip-mapped"):
+        texio.write_data(tmp_path / "x.tx", r)
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        texio.write_data(tmp_path / "missing" / "x.exr", r)
+    assert target.read_bytes() == b"precious"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.png"]
+
+
+def test_bake_rejects_bad_arguments(plane):
+    layers = nzp.Layers.single(frequency=2.0)
+    with pytest.raises(ValueError, match="domain"):
+        nzp.bake(plane, layers, domain="volume")
+    with pytest.raises(ValueError, match="texture size"):
+        nzp.bake(plane, layers, size=0)
+    with pytest.raises(ValueError, match="padding"):
+        nzp.bake(plane, layers, padding="lots")
+    with pytest.raises(ValueError, match="aa"):
+        nzp.bake(plane, layers, aa=4)  # supersampling is for unfiltered comparisons
+    with pytest.raises(ValueError, match="layers"):
+        nzp.bake(plane, {"frequency": 2})
+    with pytest.raises(ValueError, match="weight"):
+        nzp.Layers((nzp.Layer(2.0, weight=0.0),))
+    with pytest.raises(ValueError, match="frequency"):
+        nzp.Layers.single(frequency=-1.0)
+    with pytest.raises(ValueError, match="unknown preset"):
+        nzp.Layers.preset("marble")
+
+
+def test_layers_file_round_trip_and_errors(tmp_path):
+    import json
+
+    stack = nzp.Layers.preset("woven")
+    path = tmp_path / "layers.json"
+    path.write_text(json.dumps(stack.to_dict()))
+    assert nzp.Layers.load(path) == stack
+    path.write_text('{"layers": [{"frequency": 3, "colour": 1}]}')
+    with pytest.raises(ValueError, match="unknown keys"):
+        nzp.Layers.load(path)
+    path.write_text("{not json")
+    with pytest.raises(ValueError, match="not valid JSON"):
+        nzp.Layers.load(path)
+    with pytest.raises(FileNotFoundError):
+        nzp.Layers.load(tmp_path / "none.json")
+
+
+def test_layer_stack_keeps_unit_variance(plane):
+    r = nzp.bake(plane, nzp.Layers.preset("granite"), size=256, filtered=False)
+    v = r.value[r.cover == 2]
+    assert abs(v.std() - 1.0) < 0.1 and abs(v.mean()) < 0.1
