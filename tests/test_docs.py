@@ -6,20 +6,25 @@ from pathlib import Path
 import numpy as np
 
 import noisepaint
+import noisepaint.baking
+import noisepaint.colormaps
 import noisepaint.fields
 import noisepaint.noise.gabor
+import noisepaint.noise.layers
 import noisepaint.surface
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_docstring_examples():
-    for module in (noisepaint, noisepaint.noise.gabor, noisepaint.surface, noisepaint.fields):
+    for module in (noisepaint, noisepaint.noise.gabor, noisepaint.surface, noisepaint.fields, noisepaint.baking,
+                   noisepaint.colormaps, noisepaint.noise.layers):
         result = doctest.testmod(module)
         assert result.attempted > 0 and result.failed == 0, module.__name__
 
 
-def test_readme_python_example_runs():
+def test_readme_python_example_runs(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # the example writes files
     text = (ROOT / "README.md").read_text()
     blocks = re.findall(r"```python\n(.*?)```", text, re.S)
     assert blocks, "README has a Python example"
@@ -32,3 +37,7 @@ def test_readme_python_example_runs():
         values = scope[name]
         assert values.shape == (10_000,) and np.isfinite(values).all()
         assert abs(float(values.std()) - 1.0) < 0.15, name
+    # the bake part: the arrays and the files
+    result = scope["result"]
+    assert result.value.shape == (256, 256) and len(result.levels) == 9
+    assert (tmp_path / "noise.exr").stat().st_size > 0 and (tmp_path / "colour.png").stat().st_size > 0

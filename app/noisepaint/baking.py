@@ -91,6 +91,7 @@ class TexelSamples:
     uvs: np.ndarray
     footprints: np.ndarray
     cover: np.ndarray
+    directions: np.ndarray | None = None
 
 
 def _size_of(size) -> tuple[int, int]:
@@ -116,8 +117,10 @@ def _texel_triangles(surface, width: int, height: int) -> np.ndarray:
 
 
 def texel_samples(surface, width: int, height: int, x0: int = 0, y0: int = 0, w: int | None = None,
-                  h: int | None = None, *, triangles=None, uv_to_surface=None, threads=None) -> TexelSamples:
-    """Rasterise the tile [x0, x0 + w) x [y0, y0 + h) of a width x height texture of `surface`."""
+                  h: int | None = None, *, triangles=None, uv_to_surface=None, field=None,
+                  threads=None) -> TexelSamples:
+    """Rasterise the tile [x0, x0 + w) x [y0, y0 + h) of a width x height texture of `surface`;
+    with a direction `field`, also its unit vectors at the samples (``directions``)."""
     w = width - x0 if w is None else w
     h = height - y0 if h is None else h
     tris = _texel_triangles(surface, width, height) if triangles is None else triangles
@@ -125,9 +128,21 @@ def texel_samples(surface, width: int, height: int, x0: int = 0, y0: int = 0, w:
     face_img, bary_img, cover_img = _core.rasterize(tris, x0, y0, w, h, threads=threads)
     out = _core.texel_samples(face_img, bary_img, cover_img, surface.vertices, _int64(surface.faces),
                               surface.vertex_normals, surface.face_normals, surface.uvs, _int64(surface.uv_faces),
-                              D, 1.0 / width, -1.0 / height, threads=threads)
-    index, face, bary, cover, pos, normals, uvs, fp = out
-    return TexelSamples(index, face, bary, pos, normals, uvs, fp, cover)
+                              D, 1.0 / width, -1.0 / height,
+                              vertex_directions=None if field is None or field.symmetry != 1 else field.vectors,
+                              threads=threads)
+    index, face, bary, cover, pos, normals, uvs, fp, dirs = out
+    if field is not None:
+        if dirs is None:  # line fields: their own (tensor) interpolation
+            dirs = field.at(face, bary)
+        else:
+            # a flow field interpolates linearly; where the blend cancels, the field's own rules
+            length = np.linalg.norm(dirs, axis=1)
+            weak = ~(length > 1e-9)
+            dirs /= np.where(weak, 1.0, length)[:, None]
+            if weak.any():
+                dirs[weak] = field.at(face[weak], bary[weak])
+    return TexelSamples(index, face, bary, pos, normals, uvs, fp, cover, dirs)
 
 
 def _int64(a: np.ndarray) -> np.ndarray:
@@ -188,7 +203,8 @@ def bake(surface, layers=None, *, size=2048, domain: str = "surface", filtered: 
     compensate : uv domain: pass the uv Jacobians (pattern uniform on the surface).
     variance : also return the surviving variance fraction (for colour-map filtering).
     filter_width : the pixel filter's standard deviation in texels.
-    threads : worker threads (default all cores). tile : tile edge in texels (bounds memory).
+    threads : worker threads (default all cores). tile : texels are processed in bands of whole
+        rows of about tile² texels (bounds memory).
     progress : show a progress bar (texels done, time left).
 
     The surface gets an xatlas atlas first if it has no uvs.
@@ -233,18 +249,23 @@ def bake(surface, layers=None, *, size=2048, domain: str = "surface", filtered: 
             value = np.zeros((h, w), np.float32)
             var = np.ones((h, w), np.float32) if variance else None
             cover = np.zeros((h, w), np.uint8)
-            for y0 in range(0, h, tile):
-                for x0 in range(0, w, tile):
-                    tw, th = min(tile, w - x0), min(tile, h - y0)
-                    s = texel_samples(surface, w, h, x0, y0, tw, th, triangles=tris, uv_to_surface=D, threads=threads)
-                    if len(s.index):
-                        v, sv = _evaluate(layers, domain, s, field_, J, w, h, filtered, aa, variance,
-                                          filter_width, threads)
-                        _scatter(value, y0, x0, th, tw, s.index, v, 0.0)
-                        _scatter(cover, y0, x0, th, tw, s.index, s.cover, 0)
-                        if variance:
-                            _scatter(var, y0, x0, th, tw, s.index, sv, 1.0)
-                    bar.update(tw * th)
+            # bands of whole rows, about tile² texels each: a band is contiguous in the images
+            rows = max(1, min(h, (tile * tile) // w))
+            flat_value, flat_cover = value.reshape(-1), cover.reshape(-1)
+            flat_var = var.reshape(-1) if variance else None
+            for y0 in range(0, h, rows):
+                th = min(rows, h - y0)
+                s = texel_samples(surface, w, h, 0, y0, w, th, triangles=tris, uv_to_surface=D,
+                                  field=field_ if domain == "surface" else None, threads=threads)
+                if len(s.index):
+                    v, sv = _evaluate(layers, domain, s, field_, J, w, h, filtered, aa, variance,
+                                      filter_width, threads)
+                    at = s.index + y0 * w
+                    flat_value[at] = v
+                    flat_cover[at] = s.cover
+                    if variance:
+                        flat_var[at] = sv
+                bar.update(w * th)
             filled = cover > 0
             pad([value] + ([var] if variance else []), filled, padding)
             levels.append(BakeLevel(value, var, cover))
@@ -255,16 +276,9 @@ def bake(surface, layers=None, *, size=2048, domain: str = "surface", filtered: 
                        "filter_width": filter_width, "directions": field_})
 
 
-def _scatter(image, y0, x0, th, tw, index, values, fill) -> None:
-    """Write per-sample values into the tile [y0, y0 + th) x [x0, x0 + tw) of `image`."""
-    block = np.full(th * tw, fill, image.dtype)
-    block[index] = values
-    image[y0:y0 + th, x0:x0 + tw] = block.reshape(th, tw)
-
-
 def _evaluate(layers, domain, s: TexelSamples, field_, J, w, h, filtered, aa, want_var, filter_width, threads):
     fp = s.footprints if filtered else None
-    dirs = None if field_ is None or domain != "surface" else field_.at(s.face, s.barycentrics)
+    dirs = s.directions
     offsets = [(0.0, 0.0)] if aa == 1 else [((i + 0.5) / aa - 0.5, (j + 0.5) / aa - 0.5)
                                              for j in range(aa) for i in range(aa)]
     total = None

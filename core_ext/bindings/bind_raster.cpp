@@ -16,12 +16,13 @@ using namespace nb::literals;
 
 namespace {
 
+// A NumPy array owning new memory, filled with `fill` (or left for the caller to fill).
 template <class T, size_t N>
-nb::ndarray<nb::numpy, T> owned(const size_t (&shape)[N], T fill) {
+nb::ndarray<nb::numpy, T> owned(const size_t (&shape)[N], T fill, bool init = true) {
     size_t count = 1;
     for (size_t s : shape) count *= s;
     T* data = new T[count > 0 ? count : 1];
-    std::fill(data, data + count, fill);
+    if (init) std::fill(data, data + count, fill);
     nb::capsule owner(data, [](void* p) noexcept { delete[] static_cast<T*>(p); });
     return nb::ndarray<nb::numpy, T>(data, N, shape, owner);
 }
@@ -98,26 +99,32 @@ void bind_raster(nb::module_& m) {
            nb::ndarray<const double, nb::shape<-1, 2>, nb::c_contig, nb::device::cpu> UV,
            nb::ndarray<const int64_t, nb::shape<-1, 3>, nb::c_contig, nb::device::cpu> UVF,
            nb::ndarray<const double, nb::shape<-1, 3, 2>, nb::c_contig, nb::device::cpu> D, double sx, double sy,
+           std::optional<nb::ndarray<const double, nb::shape<-1, 3>, nb::c_contig, nb::device::cpu>> vdirs,
            std::optional<int> threads) {
             const size_t h = face_img.shape(0), w = face_img.shape(1);
             if (bary_img.shape(0) != h || bary_img.shape(1) != w || bary_img.shape(2) != 3 ||
                 cover_img.shape(0) != h || cover_img.shape(1) != w)
                 throw nb::value_error("face, barycentrics and cover images must match");
             const size_t m = F.shape(0), nv = V.shape(0);
-            if (N.shape(0) != nv || FN.shape(0) != m || UVF.shape(0) != m || D.shape(0) != m)
+            if (N.shape(0) != nv || FN.shape(0) != m || UVF.shape(0) != m || D.shape(0) != m ||
+                (vdirs && vdirs->shape(0) != nv))
                 throw nb::value_error("per-vertex and per-face arrays must match the mesh");
             const int32_t* fi = face_img.data();
             const size_t texels = h * w;
             size_t k = 0;
             for (size_t i = 0; i < texels; ++i) k += fi[i] >= 0;
-            auto index = owned<int64_t>({k}, 0);
-            auto face = owned<int64_t>({k}, 0);
-            auto bary = owned<double>({k, size_t(3)}, 0.0);
-            auto cover = owned<uint8_t>({k}, 0);
-            auto pos = owned<double>({k, size_t(3)}, 0.0);
-            auto nrm = owned<double>({k, size_t(3)}, 0.0);
-            auto uvs = owned<double>({k, size_t(2)}, 0.0);
-            auto fp = owned<double>({k, size_t(3), size_t(2)}, 0.0);
+            // every element is written below
+            auto index = owned<int64_t>({k}, 0, false);
+            auto face = owned<int64_t>({k}, 0, false);
+            auto bary = owned<double>({k, size_t(3)}, 0.0, false);
+            auto cover = owned<uint8_t>({k}, 0, false);
+            auto pos = owned<double>({k, size_t(3)}, 0.0, false);
+            auto nrm = owned<double>({k, size_t(3)}, 0.0, false);
+            auto uvs = owned<double>({k, size_t(2)}, 0.0, false);
+            auto fp = owned<double>({k, size_t(3), size_t(2)}, 0.0, false);
+            auto dirs = owned<double>({vdirs ? k : size_t(0), size_t(3)}, 0.0, false);
+            const double* vd = vdirs ? vdirs->data() : nullptr;
+            double* dd_out = dirs.data();
             int64_t* ix = index.data();
             for (size_t i = 0, j = 0; i < texels; ++i)
                 if (fi[i] >= 0) ix[j++] = static_cast<int64_t>(i);
@@ -140,20 +147,32 @@ void bind_raster(nb::module_& m) {
                         fo[j] = static_cast<int64_t>(fc);
                         co[j] = ci[t];
                         const double* l = bi + 3 * t;
-                        double nn[3] = {0, 0, 0};
+                        double nn[3] = {0, 0, 0}, pp[3] = {0, 0, 0}, tt[2] = {0, 0};
                         for (int c = 0; c < 3; ++c) {
                             b[3 * j + c] = l[c];
                             const size_t vi = static_cast<size_t>(f[3 * fc + c]);
                             const size_t ui = static_cast<size_t>(uf[3 * fc + c]);
                             for (int d = 0; d < 3; ++d) {
-                                p[3 * j + d] += l[c] * v[3 * vi + d];
+                                pp[d] += l[c] * v[3 * vi + d];
                                 nn[d] += l[c] * n[3 * vi + d];
                             }
-                            for (int d = 0; d < 2; ++d) u[2 * j + d] += l[c] * uv[2 * ui + d];
+                            for (int d = 0; d < 2; ++d) tt[d] += l[c] * uv[2 * ui + d];
                         }
+                        for (int d = 0; d < 3; ++d) p[3 * j + d] = pp[d];
+                        for (int d = 0; d < 2; ++d) u[2 * j + d] = tt[d];
                         const double len = std::sqrt(nn[0] * nn[0] + nn[1] * nn[1] + nn[2] * nn[2]);
                         for (int d = 0; d < 3; ++d)
                             q[3 * j + d] = len > 1e-12 ? nn[d] / len : fn[3 * fc + d];
+                        if (vd) {  // the direction field, interpolated and made tangent (length kept)
+                            double dv[3] = {0, 0, 0};
+                            for (int c = 0; c < 3; ++c) {
+                                const size_t vi = static_cast<size_t>(f[3 * fc + c]);
+                                for (int d = 0; d < 3; ++d) dv[d] += l[c] * vd[3 * vi + d];
+                            }
+                            const double* qn = q + 3 * j;
+                            const double dn = dv[0] * qn[0] + dv[1] * qn[1] + dv[2] * qn[2];
+                            for (int d = 0; d < 3; ++d) dd_out[3 * j + d] = dv[d] - dn * qn[d];
+                        }
                         for (int r = 0; r < 3; ++r) {
                             g[6 * j + 2 * r] = dd[6 * fc + 2 * r] * sx;
                             g[6 * j + 2 * r + 1] = dd[6 * fc + 2 * r + 1] * sy;
@@ -162,12 +181,16 @@ void bind_raster(nb::module_& m) {
                 },
                 [] { return false; });
             }
-            return nb::make_tuple(index, face, bary, cover, pos, nrm, uvs, fp);
+            nb::object dir_obj = nb::none();
+            if (vd) dir_obj = nb::cast(dirs);
+            return nb::make_tuple(index, face, bary, cover, pos, nrm, uvs, fp, dir_obj);
         },
         "face"_a, "barycentrics"_a, "cover"_a, "vertices"_a, "faces"_a, "vertex_normals"_a, "face_normals"_a,
-        "uvs"_a, "uv_faces"_a, "uv_to_surface"_a, "sx"_a, "sy"_a, "threads"_a.none() = nb::none(),
+        "uvs"_a, "uv_faces"_a, "uv_to_surface"_a, "sx"_a, "sy"_a, "vertex_directions"_a.none() = nb::none(),
+        "threads"_a.none() = nb::none(),
         "The covered texels of a rasterised tile, compacted: (index, face, barycentrics, cover, positions, "
-        "shading normals, uvs, footprints dP/d(texel) = dP/d(u, v) diag(sx, sy)).");
+        "shading normals, uvs, footprints dP/d(texel) = dP/d(u, v) diag(sx, sy), and with vertex_directions "
+        "their interpolation made tangent to the shading normal (not normalised), else None).");
 
     m.def(
         "pull_push",

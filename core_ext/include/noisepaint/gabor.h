@@ -370,7 +370,6 @@ struct alignas(64) Scratch {
     uint64_t dir_gathered = 0, seen_gathered = 0;
     int dir_dim = 0;
     bool dir_project = false;
-    float dir_n[3] = {0, 0, 0}, seen_n[3] = {0, 0, 0};
     std::vector<float> pk[3];  // directions of the packed impulses (swapped into in_a)
     void reserve_packed_dirs(size_t count) {
         for (auto& vec : pk)
@@ -729,7 +728,8 @@ struct Terms {
 };
 
 // An impulse's orientation from its two uniforms: an angle spread around the first basis
-// vector, or a direction on a spherical cap (projected onto the tangent plane, normalised).
+// vector, or a direction on a spherical cap (for isotropic surface noise projected onto the
+// tangent plane where it is used: projected_weight).
 // Of a kind known at compile time (no branch in a vectorised loop); impulse_direction below
 // picks the kind at run time.
 template <bool Angle, bool Project>
@@ -748,10 +748,8 @@ NOISEPAINT_INLINE void impulse_direction_of_kind(const Terms& T, float u0, float
         a1 = ct * T.axis[1] + cp * T.perp1[1] + sp * T.perp2[1];
         a2 = ct * T.axis[2] + cp * T.perp1[2] + sp * T.perp2[2];
     }
-    if constexpr (Project) {  // left unnormalised: its length weights the kernel (see projected_weight)
-        const float dn = a0 * T.n[0] + a1 * T.n[1] + a2 * T.n[2];
-        a0 -= dn * T.n[0]; a1 -= dn * T.n[1]; a2 -= dn * T.n[2];
-    }
+    (void)T;  // Project: the direction is projected where it is used (projected_weight), so that
+              // it does not depend on the normal and can be kept while the normal changes
 }
 
 // Isotropic surface noise projects a uniform 3D direction w onto the tangent plane. Where w is
@@ -762,7 +760,9 @@ NOISEPAINT_INLINE void impulse_direction_of_kind(const Terms& T, float u0, float
 // the plane. The weight is independent of that direction, so the spectrum keeps its ring and
 // the filtered variance fraction is unchanged; the variance scales by E[sin^4] = 8/15.
 constexpr double kProjectedVariance = 8.0 / 15.0;
-NOISEPAINT_INLINE float projected_weight(float& a0, float& a1, float& a2) {
+NOISEPAINT_INLINE float projected_weight(const float* n, float& a0, float& a1, float& a2) {
+    const float dn = a0 * n[0] + a1 * n[1] + a2 * n[2];
+    a0 -= dn * n[0]; a1 -= dn * n[1]; a2 -= dn * n[2];
     const float len2 = a0 * a0 + a1 * a1 + a2 * a2;
     const float inv = 1.0f / std::sqrt(std::max(len2, 1e-30f));
     a0 *= inv; a1 *= inv; a2 *= inv;
@@ -804,29 +804,27 @@ __attribute__((noinline)) void directions_of(const Terms& terms, const float* __
 }
 
 // The impulses inside the support of a filtered kernel with per-impulse orientations, packed
-// with their directions (pass 1 of accumulate). A sample that finds the gathered set (and,
-// for projected directions, the normal) of the sample before it computes the directions of
+// with their directions (pass 1 of accumulate). A sample that finds the gathered set of the
+// sample before it computes the directions of
 // the whole set once and keeps them; a sample on a new set (random points) computes only its
 // packed impulses' directions. Either way by directions_of: the same bits.
 template <int D, bool Project>
 inline int pack_oriented(const Setup<D>& st, const Terms& T, Scratch& sc, const float* frac) {
     const int n = static_cast<int>(sc.n);
-    const auto same_key = [&](uint64_t gathered, const float* nn) {
-        return gathered == sc.gathered && sc.dir_dim == D && sc.dir_project == Project &&
-               (!Project || std::memcmp(nn, T.n, 3 * sizeof(float)) == 0);
+    // directions do not depend on the normal (projected where used): keyed by the set alone
+    const auto same_key = [&](uint64_t gathered) {
+        return gathered == sc.gathered && sc.dir_dim == D && sc.dir_project == Project;
     };
-    bool cached = same_key(sc.dir_gathered, sc.dir_n) && sc.dir[0].size() >= static_cast<size_t>(n);
-    if (!cached && same_key(sc.seen_gathered, sc.seen_n)) {  // the second sample on this set
+    bool cached = same_key(sc.dir_gathered) && sc.dir[0].size() >= static_cast<size_t>(n);
+    if (!cached && same_key(sc.seen_gathered)) {  // the second sample on this set
         for (auto& vec : sc.dir)
             if (vec.size() < static_cast<size_t>(n)) vec.resize(static_cast<size_t>(n) + n / 2);
         directions_of<Project>(T, sc.v[0].data(), sc.v[1].data(), sc.dir[0].data(), sc.dir[1].data(),
                                sc.dir[2].data(), n);
         sc.dir_gathered = sc.gathered;
-        std::memcpy(sc.dir_n, T.n, sizeof sc.dir_n);
         cached = true;
     }
     sc.seen_gathered = sc.gathered;
-    std::memcpy(sc.seen_n, T.n, sizeof sc.seen_n);
     sc.dir_dim = D;
     sc.dir_project = Project;
     if (cached) return select_inside<D, 3>(st, sc, frac, sc.dir[0].data(), sc.dir[1].data(), sc.dir[2].data());
@@ -845,7 +843,7 @@ inline int pack_oriented(const Setup<D>& st, const Terms& T, Scratch& sc, const 
 template <int D, bool Project>
 NOISEPAINT_INLINE float oriented_filtered_term(const Terms& T, float dx, float dy, float dz, float q, float w,
                                                float ph, float a0, float a1, float a2) {
-    if constexpr (Project) w *= projected_weight(a0, a1, a2);
+    if constexpr (Project) w *= projected_weight(T.n, a0, a1, a2);
     const float* LE = T.LE;
     const float* QE = T.QE;
     float t, e;
@@ -975,7 +973,7 @@ inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint
                 if constexpr (Var) {
                     float d0, d1, d2;
                     impulse_direction<Project>(T, u0[i], u1[i], d0, d1, d2);
-                    if constexpr (Project) sw[i] = projected_weight(d0, d1, d2);
+                    if constexpr (Project) sw[i] = projected_weight(T.n, d0, d1, d2);
                     const float* LE = T.LE;
                     m0 = cell * (LE[0] * d0 + LE[1] * d1 + LE[2] * d2);
                     m1 = cell * (LE[3] * d0 + LE[4] * d1 + LE[5] * d2);
