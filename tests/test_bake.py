@@ -42,7 +42,7 @@ def plane():
 def test_rasteriser_covers_every_texel_a_bilinear_lookup_reads():
     rng = np.random.default_rng(3)
     tris = rng.random((40, 3, 2)) * 30.0
-    face, bary, cover = _core.rasterize(np.ascontiguousarray(tris), 0, 0, 32, 32)
+    face, bary, cover, _ = _core.rasterize(np.ascontiguousarray(tris), 0, 0, 32, 32)
     ys, xs = np.mgrid[0:32, 0:32]
     centres = np.stack([xs + 0.5, ys + 0.5], axis=-1)
     # a lookup at a point of a triangle reads texels whose centres are within one texel (in x
@@ -80,8 +80,28 @@ def test_rasteriser_covers_every_texel_a_bilinear_lookup_reads():
         dist = np.minimum(dist, np.linalg.norm(c - a - s[:, None] * e, axis=1))
     assert dist.max() <= math.sqrt(2.0) + 1e-9
     # tiles and thread counts give the same claims
-    f2, b2, c2 = _core.rasterize(np.ascontiguousarray(tris), 0, 16, 32, 16, threads=1)
+    f2, b2, c2, _ = _core.rasterize(np.ascontiguousarray(tris), 0, 16, 32, 16, threads=1)
     assert (f2 == face[16:]).all() and (b2 == bary[16:]).all() and (c2 == cover[16:]).all()
+
+
+def test_overlapping_uvs_are_detected_and_warn():
+    """Two separate squares mapped onto the same uv square (a mirrored or stacked chart): a
+    surface bake can hold only one of them, and says so."""
+    quad = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], float)
+    V = np.concatenate([quad, quad + [0, 0, 2.0]])
+    F = np.array([[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 6, 7]])
+    uv = np.array([[0.1, 0.1], [0.9, 0.1], [0.9, 0.9], [0.1, 0.9]])
+    with pytest.warns(nzp.SurfaceWarning, match="components"):
+        surface = nzp.Surface(V, F, uvs=np.concatenate([uv, uv]), uv_faces=F, name="stacked")
+    with pytest.warns(nzp.SurfaceWarning, match="overlapping uv triangles"):
+        nzp.bake(surface, nzp.Layers.single(frequency=2.0), size=64)
+    _, _, _, overlaps = _core.rasterize(baking._texel_triangles(surface, 64, 64), 0, 0, 64, 64)
+    assert overlaps > 0.5 * 51 * 51
+    # apart in uv space: no overlap counted, not even along the shared diagonal of each square
+    with pytest.warns(nzp.SurfaceWarning, match="components"):
+        surface = nzp.Surface(V, F, uvs=np.concatenate([uv * 0.5, uv * 0.5 + 0.5]), uv_faces=F, name="apart")
+    _, _, _, overlaps = _core.rasterize(baking._texel_triangles(surface, 64, 64), 0, 0, 64, 64)
+    assert overlaps == 0
 
 
 # --- values ---------------------------------------------------------------------------------

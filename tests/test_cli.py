@@ -172,3 +172,13 @@ def test_bake_stops_cleanly_on_ctrl_c(tmp_path):
     assert "interrupted" in err
     assert existing.read_bytes() == b"precious"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out.exr"]
+
+
+def test_bake_atlas_flag_replaces_the_files_uvs(tmp_path, capsys):
+    out = tmp_path / "n.exr"
+    assert cli.main(["bake", "tilted_plane", "--atlas", "--size", "64", "-o", str(out), "-q"]) == 0
+    assert "wrote" in capsys.readouterr().out
+    from noisepaint import texio
+
+    data = texio.read_image(out)
+    assert data.shape == (64, 64, 1) and np.isfinite(data).all()

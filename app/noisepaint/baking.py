@@ -1,8 +1,10 @@
 """Bake noise into uv textures: atlas rasterisation, per-texel footprints, padding, mip levels.
 
-Every texel whose square touches a uv triangle is a sample (conservative rasterisation in C++,
-``noisepaint._core.rasterize``): its surface point is the triangle's point nearest to the texel
-centre, with the interpolated position, shading normal, uv and direction there. Its footprint is
+Every texel a bilinear lookup inside a chart can read — its centre within one texel of a uv
+triangle — is a sample (rasterised in C++, ``noisepaint._core.rasterize``): its surface point is
+the texel centre mapped through that triangle (on the triangle's extended plane for border
+texels, so lookups across a chart border interpolate), with the interpolated position, shading
+normal, uv and direction there. Texels inside two triangles (overlapping uvs) warn. Its footprint is
 the Jacobian of that point with respect to the texel: the face's dP/d(u, v) times the texel size
 in uv (1/width, -1/height; rows run down while v runs up). Each layer is evaluated in the chosen
 domain with that footprint — so every texel is filtered analytically by its own footprint — and
@@ -92,6 +94,7 @@ class TexelSamples:
     footprints: np.ndarray
     cover: np.ndarray
     directions: np.ndarray | None = None
+    overlaps: int = 0   # texels inside two uv triangles (overlapping charts)
 
 
 def _size_of(size) -> tuple[int, int]:
@@ -125,7 +128,7 @@ def texel_samples(surface, width: int, height: int, x0: int = 0, y0: int = 0, w:
     h = height - y0 if h is None else h
     tris = _texel_triangles(surface, width, height) if triangles is None else triangles
     D = surface.uv_to_surface() if uv_to_surface is None else uv_to_surface
-    face_img, bary_img, cover_img = _core.rasterize(tris, x0, y0, w, h, threads=threads)
+    face_img, bary_img, cover_img, overlaps = _core.rasterize(tris, x0, y0, w, h, threads=threads)
     out = _core.texel_samples(face_img, bary_img, cover_img, surface.vertices, _int64(surface.faces),
                               surface.vertex_normals, surface.face_normals, surface.uvs, _int64(surface.uv_faces),
                               D, 1.0 / width, -1.0 / height,
@@ -142,7 +145,7 @@ def texel_samples(surface, width: int, height: int, x0: int = 0, y0: int = 0, w:
             dirs /= np.where(weak, 1.0, length)[:, None]
             if weak.any():
                 dirs[weak] = field.at(face[weak], bary[weak])
-    return TexelSamples(index, face, bary, pos, normals, uvs, fp, cover, dirs)
+    return TexelSamples(index, face, bary, pos, normals, uvs, fp, cover, dirs, int(overlaps))
 
 
 def _int64(a: np.ndarray) -> np.ndarray:
@@ -180,7 +183,7 @@ def _check_bakeable(surface):
     if len(tiles) > 1 or tiles[0] != 1001:
         raise ValueError(f"{surface.name}: its uvs span UDIM tiles {tiles.tolist()}; bake writes the [0, 1] tile "
                          "(1001) only: re-make the atlas with surface.ensure_uvs(force=True) (one atlas, no "
-                         "texels_per_unit) or move the uvs into [0, 1]")
+                         "texels_per_unit; `noisepaint bake --atlas`) or move the uvs into [0, 1]")
 
 
 def bake(surface, layers=None, *, size=2048, domain: str = "surface", filtered: bool = True, aa: int = 1,
@@ -253,10 +256,12 @@ def bake(surface, layers=None, *, size=2048, domain: str = "surface", filtered: 
             rows = max(1, min(h, (tile * tile) // w))
             flat_value, flat_cover = value.reshape(-1), cover.reshape(-1)
             flat_var = var.reshape(-1) if variance else None
+            overlapping = 0
             for y0 in range(0, h, rows):
                 th = min(rows, h - y0)
                 s = texel_samples(surface, w, h, 0, y0, w, th, triangles=tris, uv_to_surface=D,
                                   field=field_ if domain == "surface" else None, threads=threads)
+                overlapping += s.overlaps
                 if len(s.index):
                     v, sv = _evaluate(layers, domain, s, field_, J, w, h, filtered, aa, variance,
                                       filter_width, threads)
@@ -267,6 +272,16 @@ def bake(surface, layers=None, *, size=2048, domain: str = "surface", filtered: 
                         flat_var[at] = sv
                 bar.update(w * th)
             filled = cover > 0
+            if len(levels) == 0 and overlapping > 1e-3 * max(1, int(filled.sum())) and domain != "uv":
+                import warnings
+
+                from .surface import SurfaceWarning
+
+                warnings.warn(f"{surface.name}: {overlapping} texels ({100 * overlapping / filled.sum():.1f} % of the "
+                              f"covered ones) lie in overlapping uv triangles (mirrored or stacked charts): a "
+                              f"{domain} bake holds one side's noise there; make a fresh atlas "
+                              "(surface.ensure_uvs(force=True), `noisepaint bake --atlas`) for both",
+                              SurfaceWarning, stacklevel=2)
             pad([value] + ([var] if variance else []), filled, padding)
             levels.append(BakeLevel(value, var, cover))
     finally:

@@ -130,8 +130,8 @@ def _bake(args):
         direction = curvature_directions(surface)
     colour_out = [o for o in outputs if o.suffix.lower() in texio.COLOR_EXTS]
     start = time.perf_counter()
-    if not surface.has_uvs:
-        surface.ensure_uvs(resolution=args.size, progress=not args.quiet)
+    if args.atlas or not surface.has_uvs:
+        surface.ensure_uvs(resolution=args.size, force=True, progress=not args.quiet)
     result = bake(surface, layers, size=args.size, domain=args.domain, filtered=not args.no_filter, aa=args.aa,
                   padding=args.padding, mipmaps=args.mipmaps, directions=direction,
                   compensate=not args.no_compensation, variance=bool(colour_out) or args.variance_channel,
@@ -233,6 +233,9 @@ def build_parser():
     bake.add_argument("-o", "--output", action="append", metavar="FILE",
                       help="an output image; repeat for several (default: noisepaint-bake.exr and noisepaint-bake.png)")
     bake.add_argument("--size", type=int, default=2048, help="texels per side (default: %(default)s)")
+    bake.add_argument("--atlas", action="store_true",
+                      help="ignore the file's uvs and make an xatlas atlas (for meshes whose uvs overlap, "
+                           "tile or spread over UDIM tiles)")
     bake.add_argument("--domain", choices=("surface", "solid", "uv"), default="surface",
                       help="surface: 2D noise in every tangent plane, seam-free; solid: 3D noise; uv: 2D noise in "
                            "the atlas, distortion-compensated (default: %(default)s)")

@@ -48,6 +48,7 @@ void bind_raster(nb::module_& m) {
             constexpr int64_t kBand = 32;
             const int64_t bands = (h + kBand - 1) / kBand;
             bool finished = true;
+            int64_t overlaps = 0;
             {
                 nb::gil_scoped_release release;
                 std::vector<R::Prepared> prep(m);
@@ -64,6 +65,7 @@ void bind_raster(nb::module_& m) {
                         by_band[static_cast<size_t>(b)].push_back(static_cast<int32_t>(f));
                 }
                 std::vector<std::vector<double>> best(static_cast<size_t>(workers));
+                std::vector<int64_t> band_overlaps(static_cast<size_t>(bands), 0);
                 finished = noisepaint::parallel_for(
                     static_cast<size_t>(bands), workers, 1,
                     [&](size_t begin, size_t end, int worker) {
@@ -71,21 +73,22 @@ void bind_raster(nb::module_& m) {
                         buf.resize(static_cast<size_t>(kBand * std::max<int64_t>(w, 1)));
                         for (size_t b = begin; b < end; ++b) {
                             const int64_t r0 = static_cast<int64_t>(b) * kBand;
-                            R::raster_rows(by_band[b], prep, tile, r0, std::min(h, r0 + kBand), out, buf);
+                            band_overlaps[b] = R::raster_rows(by_band[b], prep, tile, r0, std::min(h, r0 + kBand), out, buf);
                         }
                     },
                     [] {
                         nb::gil_scoped_acquire acquire;
                         return PyErr_CheckSignals() != 0;
                     });
+                for (int64_t c : band_overlaps) overlaps += c;
             }
             if (!finished) throw nb::python_error();
-            return nb::make_tuple(face, bary, cover);
+            return nb::make_tuple(face, bary, cover, overlaps);
         },
         "triangles"_a, "x0"_a, "y0"_a, "width"_a, "height"_a, "threads"_a.none() = nb::none(),
         "Rasterisation (dilated by a texel, for bilinear lookups) of uv triangles (texel coordinates, y down) into one tile: "
         "(face (h, w) int32, -1 empty; barycentrics (h, w, 3); cover (h, w) uint8: 2 centre inside, "
-        "1 centre within a texel of the triangle, 0 empty).");
+        "1 centre within a texel of the triangle, 0 empty; overlaps: texels strictly inside two triangles).");
 
     m.def(
         "texel_samples",

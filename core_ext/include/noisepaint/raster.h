@@ -84,9 +84,13 @@ inline double segment_closest(const double* a, const double* e, double cx, doubl
 
 // Rasterise the triangles `order` (ascending indices) into rows [row0, row1) of the tile.
 // `best` holds the current claim's rank per texel: -1 for a centre inside, else squared distance.
-inline void raster_rows(const std::vector<int32_t>& order, const std::vector<Prepared>& prep,
+// Returns the number of texels whose centre lies strictly inside a triangle when another one
+// already contains it: overlapping uvs (mirrored or stacked charts), which a surface bake cannot
+// serve on both sides.
+inline int64_t raster_rows(const std::vector<int32_t>& order, const std::vector<Prepared>& prep,
                         const Tile& tile, int64_t row0, int64_t row1, Target out, std::vector<double>& best) {
     const int64_t W = tile.w;
+    int64_t overlaps = 0;
     std::fill(best.begin(), best.begin() + (row1 - row0) * W, std::numeric_limits<double>::infinity());
     for (const int32_t f : order) {
         const Prepared& t = prep[static_cast<size_t>(f)];
@@ -118,7 +122,13 @@ inline void raster_rows(const std::vector<int32_t>& order, const std::vector<Pre
                     if (!(rank <= 2.0)) continue;  // within reach only by rounding
                 }
                 const size_t at = static_cast<size_t>((r - row0) * W + (x - tile.x0));
-                if (!(rank < best[at])) continue;
+                if (!(rank < best[at])) {
+                    // strictly inside (beyond rounding): a centre on a shared edge is no overlap
+                    if (inside && best[at] < 0.0 && ef[0] > 1e-9 * t.slack[0] && ef[1] > 1e-9 * t.slack[1] &&
+                        ef[2] > 1e-9 * t.slack[2])
+                        ++overlaps;
+                    continue;
+                }
                 best[at] = rank;
                 // barycentrics of the centre (the edge functions over twice the area), in the
                 // original vertex order; they sum to 1 up to rounding
@@ -133,6 +143,7 @@ inline void raster_rows(const std::vector<int32_t>& order, const std::vector<Pre
             }
         }
     }
+    return overlaps;
 }
 
 }  // namespace noisepaint::raster
