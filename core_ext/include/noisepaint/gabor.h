@@ -266,6 +266,11 @@ struct Prepared {
     float amp = 1.0f;
     float surviving = 1.0f;
     bool zero = false;  // filtered to its mean
+    // false when nothing here but st.n depends on the normal (filtered isotropic surface kernels,
+    // no variance asked for, no large-footprint decision): a new normal then only replaces st.n
+    bool normal_dependent = true;
+    double QE[9] = {0};   // for the surviving variance of such a kernel under a new normal
+    double alpha = 1.0;
 };
 
 // The inputs prepare_kernel depends on, as bits: neighbouring samples (texels of one
@@ -287,6 +292,12 @@ struct PrepareKey {
         for (int k = 0; k < 2; ++k) v[i++] = fr.v0[k];
     }
     bool operator==(const PrepareKey& o) const { return std::memcmp(v, o.v, sizeof v) == 0; }
+    // equal but for the normal (which set() writes at kNormal)
+    static constexpr int kNormal = 2 * D + 2 * D * D + 3 * D;
+    bool same_but_normal(const PrepareKey& o) const {
+        return std::memcmp(v, o.v, kNormal * sizeof(double)) == 0 &&
+               std::memcmp(v + kNormal + 3, o.v + kNormal + 3, sizeof v - (kNormal + 3) * sizeof(double)) == 0;
+    }
 };
 
 template <int D>
@@ -1112,8 +1123,36 @@ inline double bessel_i0e(double x) {
             u * (0.02635537 + u * (-0.01647633 + u * 0.00392377)))))))) / std::sqrt(x);
 }
 
+// Orientations uniform in a plane (t, b): with v = cos(w) t + sin(w) b,
+// v^T QE v = m + r cos(2w - phi), and the average over w of alpha exp(-m - r cos(...)) is
+// alpha exp(-m) I0(r) — the Bessel term of the filtered variance, exact.
+template <int D>
+inline double planar_surviving(const double* QE, double alpha, const double* t, const double* b) {
+    const double qtt = quad_form3<D>(QE, t), qbb = quad_form3<D>(QE, b);
+    double qtb = 0.0;
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) qtb += 0.5 * (t[i] * b[j] + b[i] * t[j]) * QE[i * 3 + j];
+    const double m = 0.5 * (qtt + qbb);
+    const double r = std::sqrt(0.25 * (qtt - qbb) * (qtt - qbb) + qtb * qtb);
+    return alpha * std::exp(r - m) * bessel_i0e(r);
+}
+
+// The same for directions uniform in the tangent plane of the unit normal n (any frame will do).
+template <int D>
+inline double projected_surviving(const double* QE, double alpha, const double* nn) {
+    double t[3] = {1, 0, 0};
+    if (std::fabs(nn[0]) > 0.9) { t[0] = 0; t[1] = 1; }
+    double d = t[0] * nn[0] + t[1] * nn[1] + t[2] * nn[2];
+    for (int k = 0; k < 3; ++k) t[k] -= d * nn[k];
+    d = std::sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]);
+    for (int k = 0; k < 3; ++k) t[k] /= d;
+    const double b[3] = {nn[1] * t[2] - nn[2] * t[1], nn[2] * t[0] - nn[0] * t[2], nn[0] * t[1] - nn[1] * t[0]};
+    return planar_surviving<D>(QE, alpha, t, b);
+}
+
 // Fraction of variance surviving the filter: alpha * E_v[exp(-mu^T Q mu)], by quadrature
-// over the orientation distribution (exact average for aligned kernels).
+// over the orientation distribution (exact average for aligned kernels; closed form for
+// orientations uniform in a plane).
 // e_aligned: v0^T QE v0, the exponent of aligned kernels (which need no QE).
 template <int D>
 inline double surviving_variance(const Filter<D>& flt, const double* QE, double e_aligned, const Frequency<D>& fr,
@@ -1122,33 +1161,10 @@ inline double surviving_variance(const Filter<D>& flt, const double* QE, double 
     if (!fr.var) return flt.alpha * std::exp(-e_aligned);
     double acc = 0.0;
     int count = 0;
-    // orientations uniform in a plane (t, b): with v = cos(w) t + sin(w) b,
-    // v^T QE v = m + r cos(2w - phi), and its average over w of exp(-m - r cos(...)) is
-    // exp(-m) I0(r) — the Bessel term of the filtered variance, exact
-    const auto planar = [&](const double* t, const double* b) {
-        const double qtt = quad_form3<D>(QE, t), qbb = quad_form3<D>(QE, b);
-        double qtb = 0.0;
-        for (int i = 0; i < 3; ++i)
-            for (int j = 0; j < 3; ++j) qtb += 0.5 * (t[i] * b[j] + b[i] * t[j]) * QE[i * 3 + j];
-        const double m = 0.5 * (qtt + qbb);
-        const double r = std::sqrt(0.25 * (qtt - qbb) * (qtt - qbb) + qtb * qtb);
-        return flt.alpha * std::exp(r - m) * bessel_i0e(r);
-    };
-    if (fr.project) {  // uniform in the tangent plane: any frame will do
-        const double* nn = fr.n;
-        double t[3] = {1, 0, 0};
-        if (std::fabs(nn[0]) > 0.9) { t[0] = 0; t[1] = 1; }
-        double d = t[0] * nn[0] + t[1] * nn[1] + t[2] * nn[2];
-        for (int k = 0; k < 3; ++k) t[k] -= d * nn[k];
-        d = std::sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]);
-        for (int k = 0; k < 3; ++k) t[k] /= d;
-        const double b[3] = {nn[1] * t[2] - nn[2] * t[1], nn[2] * t[0] - nn[0] * t[2],
-                             nn[0] * t[1] - nn[1] * t[0]};
-        return planar(t, b);
-    }
+    if (fr.project) return projected_surviving<D>(QE, flt.alpha, fr.n);
     if (spec.kind == Kind::Angle && spec.iso >= 1.0) {  // the whole half circle: uniform in the plane
         const double t[3] = {1, 0, 0}, b[3] = {0, 1, 0};
-        return planar(t, b);
+        return planar_surviving<D>(QE, flt.alpha, t, b);
     }
     if (spec.kind == Kind::Angle) {
         const int K = 32;
@@ -1273,7 +1289,12 @@ inline void prepare_kernel(const Model& model, const GenSpec& spec, double cell,
     // The quadrature over orientations costs dozens of exp: it decides what to do only when the
     // footprint is very large (alpha bounds it from above), and is otherwise computed only when
     // asked for, so that asking never changes a value.
+    // what below depends on the normal besides st.n: the unfiltered form's expansion (keyed by
+    // the set-up's generation), the large-footprint decisions; the surviving variance of
+    // projected kernels is recomputed from QE and alpha (eval_level)
+    out.normal_dependent = !(fr.project && flt.filtered);
     if (flt.filtered && (cells > max_cells || flt.alpha < 1e-10)) {
+        out.normal_dependent = true;
         surviving = surviving_variance<D>(flt, QE, e_aligned, fr, spec);
         // filtered to its mean: nothing left worth summing (std < 1e-5), or a footprint so
         // large that its support box would span too many cells while less than 1 % of the
@@ -1294,6 +1315,8 @@ inline void prepare_kernel(const Model& model, const GenSpec& spec, double cell,
         surviving = surviving_variance<D>(flt, QE, e_aligned, fr, spec);
     }
     out.surviving = static_cast<float>(surviving);
+    for (int k = 0; k < 9; ++k) out.QE[k] = QE[k];
+    out.alpha = flt.alpha;
     for (int k = 0; k < D * D; ++k) st.M[k] = static_cast<float>(2.0 * kPi * kPi * flt.Pinv[k]);
     double amp = flt.alpha;
     st.var = fr.var;
@@ -1320,7 +1343,15 @@ inline float eval_level(const Model& model, const Grid& g, const GenSpec& spec, 
     auto& memo = sc.memo<D>();
     PrepareKey<D> key;  // the footprint first: a changed one ends the compare at once
     key.set(cell, level, A, SG, F, fr, var_out != nullptr);
-    if (!(memo.valid && memo.call == call && memo.key == key)) {
+    if (memo.valid && memo.call == call && !memo.prepared.normal_dependent && memo.key.same_but_normal(key)) {
+        // the same set-up but for the normal, which it uses only as st.n: exactly what
+        // prepare_kernel would produce (texels of one triangle with interpolated normals)
+        for (int k = 0; k < 3; ++k) memo.prepared.st.n[k] = static_cast<float>(fr.n[k]);
+        if (var_out)  // as prepare_kernel computes it
+            memo.prepared.surviving =
+                static_cast<float>(projected_surviving<D>(memo.prepared.QE, memo.prepared.alpha, fr.n));
+        memo.key = key;
+    } else if (!(memo.valid && memo.call == call && memo.key == key)) {
         prepare_kernel<D>(model, spec, cell, level, A, SG, F, fr, var_out != nullptr, memo.prepared);
         ++memo.generation;
         memo.valid = true;
