@@ -47,7 +47,7 @@ scene = bpy.context.scene
 scene.render.engine = 'CYCLES'
 scene.cycles.device = 'CPU'
 scene.cycles.samples = 1
-scene.render.bake.margin = 0
+# the default margin (16 px, extend): Blender pads as our bake does
 img = bpy.data.images.new("bake", size, size, float_buffer=True)
 mat = bpy.data.materials.new("gabor")
 mat.use_nodes = True
