@@ -182,3 +182,42 @@ def test_bake_atlas_flag_replaces_the_files_uvs(tmp_path, capsys):
 
     data = texio.read_image(out)
     assert data.shape == (64, 64, 1) and np.isfinite(data).all()
+
+
+def test_preview_writes_an_image_and_raw_channels(tmp_path):
+    from noisepaint import texio
+
+    png, exr = tmp_path / "p.png", tmp_path / "p.exr"
+    result = subprocess.run(
+        [sys.executable, "-m", "noisepaint.cli", "preview", "sphere", "-o", str(png), "--exr", str(exr),
+         "--width", "80", "--height", "60", "--frequency", "5", "--isotropy", "1", "-q"],
+        capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    img = texio.read_image(png)
+    assert img.shape == (60, 80, 3) and img.std() > 0.05
+    import OpenImageIO as oiio
+
+    names = list(oiio.ImageBuf(str(exr)).spec().channelnames)  # EXR keeps channels sorted by name
+    assert sorted(names) == ["coverage", "footprint", "noise"]
+    raw = texio.read_image(exr)
+    cov, size = raw[..., names.index("coverage")], raw[..., names.index("footprint")]
+    assert cov.max() == 1.0 and cov.min() == 0.0 and (size[cov == 1] > 0).all()
+
+
+def test_preview_errors_leave_nothing_behind(tmp_path, capsys):
+    existing = tmp_path / "keep.png"
+    existing.write_bytes(b"precious")
+    cases = [
+        (["preview", "sphere", "-o", str(tmp_path / "p.jpg")], ".png, .tif"),
+        (["preview", "sphere", "-o", str(existing), "--camera", "1,2,3;0,0,0"], "--camera"),
+        (["preview", "sphere", "-o", str(existing), "--camera", "nan,0,5;0,0,0;0,1,0;30"], "finite"),
+        (["preview", "sphere", "-o", str(existing), "--width", "0"], "width"),
+        (["preview", "sphere", "-o", str(existing), "--spp", "0", "--mode", "reference"], "spp"),
+        (["preview", str(tmp_path / "none.obj"), "-o", str(existing)], "not found"),
+    ]
+    for argv, message in cases:
+        assert cli.main(argv + ["-q"]) == 2, argv
+        err = capsys.readouterr().err
+        assert message in err, (argv, err)
+    assert existing.read_bytes() == b"precious"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.png"]

@@ -10,7 +10,9 @@ from .noise.layers import Layer, Layers
 from .surface import Surface, SurfaceError, SurfaceWarning, load_surface
 from . import analysis, colormaps, data, fields
 from .baking import BakeResult, bake, normal_map
+from .preview import PreviewResult, preview
+from .raycast import Camera
 
 __version__ = "0.1.0"
-__all__ = ["GaborNoise", "Layer", "Layers", "bake", "BakeResult", "normal_map", "Surface", "SurfaceError", "SurfaceWarning", "load_surface", "analysis",
+__all__ = ["GaborNoise", "Layer", "Layers", "bake", "BakeResult", "normal_map", "preview", "PreviewResult", "Camera", "Surface", "SurfaceError", "SurfaceWarning", "load_surface", "analysis",
            "colormaps", "data", "fields", "__version__"]

@@ -172,6 +172,67 @@ def _bake(args):
         print(f"wrote {out}")
 
 
+def _preview(args):
+    import time
+    from pathlib import Path
+
+    from . import colormaps, texio
+    from .data import mesh_path
+    from .preview import preview
+    from .raycast import Camera
+    from .surface import load_surface
+
+    out = Path(args.output)
+    if out.suffix.lower() not in texio.COLOR_EXTS:
+        raise ValueError(f"-o {out}: a preview is a .png, .tif or .tiff image")
+    for p, what in ((out, "-o"), (None if args.exr is None else Path(args.exr), "--exr")):
+        if p is not None and str(p.parent) and not p.parent.is_dir():
+            raise FileNotFoundError(f"{what} {p}: folder {p.parent} does not exist")
+    if args.exr and Path(args.exr).suffix.lower() != ".exr":
+        raise ValueError(f"--exr {args.exr}: must end in .exr")
+    layers = _layers_from_args(args)
+    direction = _direction_of(args.direction)
+    colormaps.apply([0.0], cmap=args.colormap)
+    surface = load_surface(mesh_path(args.mesh))
+    if direction == "curvature":
+        from .fields import curvature_directions
+
+        direction = curvature_directions(surface)
+    if args.domain == "uv" and not surface.has_uvs:
+        surface.ensure_uvs(progress=not args.quiet)
+    camera = (Camera.parse(args.camera, args.width, args.height) if args.camera
+              else Camera.framing(surface, args.width, args.height))
+    start = time.perf_counter()
+    result = preview(surface, layers, camera, mode=args.mode, spp=args.spp, domain=args.domain, directions=direction,
+                     filter_width=args.filter_width, cmap=args.colormap, threads=args.threads)
+    took = time.perf_counter() - start
+    texio.write_rgb(out, result.image)
+    print(f"{args.mode} preview of {Path(args.mesh).name}: {args.width} x {args.height}, {args.domain} noise, "
+          f"{took:.2f} s")
+    print(f"wrote {out}")
+    if args.exr:
+        texio.write_channels(args.exr, {"noise": result.noise, "coverage": result.coverage,
+                                        "footprint": result.footprint})
+        print(f"wrote {args.exr}")
+
+
+def _layer_arguments(parser):
+    from .noise.layers import PRESETS
+
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument("--preset", choices=sorted(PRESETS), help="a named layer stack")
+    group.add_argument("--layers", metavar="FILE", help="a JSON layers file")
+    parser.add_argument("--direction", default=None,
+                        help="direction field for anisotropic surface noise: an axis 'x,y,z' (default 0,1,0) or "
+                             "'curvature' (principal curvature lines)")
+    single = parser.add_argument_group("a single Gabor layer")
+    single.add_argument("--frequency", type=float, help="cycles per world unit (default: 24 per bounding-box diagonal)")
+    single.add_argument("--bandwidth", type=float, help="octaves (default 1)")
+    single.add_argument("--isotropy", type=float, help="0 aligned .. 1 isotropic (default 0)")
+    single.add_argument("--orientation", type=float, help="radians from the direction field (default 0)")
+    single.add_argument("--seed", type=int, help="random seed (default 0)")
+
+
 def build_parser():
     parser = argparse.ArgumentParser(
         prog="noisepaint",
@@ -239,9 +300,7 @@ def build_parser():
     bake.add_argument("--domain", choices=("surface", "solid", "uv"), default="surface",
                       help="surface: 2D noise in every tangent plane, seam-free; solid: 3D noise; uv: 2D noise in "
                            "the atlas, distortion-compensated (default: %(default)s)")
-    group = bake.add_mutually_exclusive_group()
-    group.add_argument("--preset", choices=sorted(PRESETS), help="a named layer stack")
-    group.add_argument("--layers", metavar="FILE", help="a JSON layers file")
+    _layer_arguments(bake)
     bake.add_argument("--padding", default="infinite",
                       help="texels to fill around the charts, or 'infinite' (pull-push, every texel; default)")
     bake.add_argument("--no-filter", action="store_true", help="point samples instead of analytic filtering")
@@ -264,20 +323,41 @@ def build_parser():
                       help="the bump's typical slope for --normal-map (default: %(default)s)")
     bake.add_argument("--mesh-out", metavar="FILE",
                       help="write the mesh with uvs and textures wired: .glb, or .obj (+ .mtl)")
-    bake.add_argument("--direction", default=None,
-                      help="direction field for anisotropic surface noise: an axis 'x,y,z' (default 0,1,0) or "
-                           "'curvature' (principal curvature lines)")
     bake.add_argument("--no-compensation", action="store_true",
                       help="uv domain: plain 2D noise in the atlas (frequency in cycles per uv unit)")
     bake.add_argument("--threads", type=int, default=None, help="worker threads (default: all cores)")
-    single = bake.add_argument_group("a single Gabor layer")
-    single.add_argument("--frequency", type=float, help="cycles per world unit (default: 24 per bounding-box diagonal)")
-    single.add_argument("--bandwidth", type=float, help="octaves (default 1)")
-    single.add_argument("--isotropy", type=float, help="0 aligned .. 1 isotropic (default 0)")
-    single.add_argument("--orientation", type=float, help="radians from the direction field (default 0)")
-    single.add_argument("--seed", type=int, help="random seed (default 0)")
     bake.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
     bake.set_defaults(func=_bake)
+
+    prev = sub.add_parser(
+        "preview", help="render noise on a mesh through a camera: filtered, unfiltered or supersampled",
+        description="Ray-cast the mesh (embree) and shade noise on it. 'filtered': one ray per pixel, the noise "
+                    "filtered analytically by the pixel's footprint (ray differentials); 'unfiltered': point "
+                    "samples; 'reference': --spp Gaussian-jittered rays per pixel, the ground truth 'filtered' "
+                    "converges to. Silhouettes are supersampled in every mode. The colour map is filtered by the "
+                    "variance the pixel filter removed; a headlight Lambert term shades it.",
+        epilog="layers: as for `noisepaint bake` (--preset, --layers, or one layer; default the 'granite' preset).")
+    prev.add_argument("mesh", nargs="?", default="straw_hat",
+                      help="a mesh file, or a bundled mesh name (default: %(default)s)")
+    prev.add_argument("-o", "--output", default="noisepaint-preview.png", help="PNG/TIFF to write (default: %(default)s)")
+    prev.add_argument("--mode", choices=("filtered", "unfiltered", "reference"), default="filtered",
+                      help="(default: %(default)s)")
+    prev.add_argument("--spp", type=int, default=64, help="rays per pixel for --mode reference (default: %(default)s)")
+    prev.add_argument("--width", type=int, default=1024, help="pixels (default: %(default)s)")
+    prev.add_argument("--height", type=int, default=768, help="pixels (default: %(default)s)")
+    prev.add_argument("--camera", metavar='"px,py,pz;fx,fy,fz;ux,uy,uz;fov"',
+                      help="position; focal point; view-up; vertical field of view in degrees (pyvista's camera "
+                           "model; default: frame the whole mesh)")
+    prev.add_argument("--domain", choices=("surface", "solid", "uv"), default="surface",
+                      help="(default: %(default)s)")
+    prev.add_argument("--colormap", default="YlOrBr_r", help="a matplotlib name, 'threshold' or 'bands'")
+    prev.add_argument("--filter-width", type=float, default=0.5,
+                      help="the pixel filter's Gaussian standard deviation in pixels (default: %(default)s)")
+    prev.add_argument("--exr", metavar="FILE", help="also write raw channels noise, coverage, footprint (world units)")
+    prev.add_argument("--threads", type=int, default=None, help="worker threads (default: all cores)")
+    _layer_arguments(prev)
+    prev.add_argument("-q", "--quiet", action="store_true", help="no progress display")
+    prev.set_defaults(func=_preview)
 
     meshes = sub.add_parser("meshes", help="list the bundled meshes")
     meshes.set_defaults(func=_meshes)

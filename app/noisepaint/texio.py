@@ -20,7 +20,8 @@ import numpy as np
 
 from .io_util import atomic_path
 
-__all__ = ["write_data", "write_color", "write_normal_map", "write_mesh", "read_image", "DATA_EXTS", "COLOR_EXTS"]
+__all__ = ["write_data", "write_color", "write_normal_map", "write_mesh", "write_rgb", "write_channels",
+           "read_image", "DATA_EXTS", "COLOR_EXTS"]
 
 DATA_EXTS = (".exr", ".tx")
 COLOR_EXTS = (".png", ".tif", ".tiff")
@@ -193,6 +194,56 @@ def write_normal_map(path, normals: np.ndarray, *, bits: int = 8) -> Path:
         out = _open(oiio, tmp, path, spec)
         try:
             _write_rows(out, path, n, convert)
+        finally:
+            out.close()
+    return path
+
+
+def write_rgb(path, rgb: np.ndarray, *, bits: int = 8) -> Path:
+    """Write an sRGB-encoded image (h, w, 3) in [0, 1] as PNG or TIFF, 8 or 16 bit."""
+    oiio = _oiio()
+    path = Path(path)
+    _suffix(path, COLOR_EXTS, "an image")
+    fmt = _colour_bits(bits)
+    rgb = np.asarray(rgb)
+    if rgb.ndim != 3 or rgb.shape[2] != 3:
+        raise ValueError(f"rgb must have shape (height, width, 3), got {rgb.shape}")
+    h, w = rgb.shape[:2]
+    spec = oiio.ImageSpec(w, h, 3, fmt)
+    spec.attribute("oiio:ColorSpace", "sRGB")
+    spec.attribute("Software", "noisepaint")
+    scale = 255.0 if bits == 8 else 65535.0
+    dtype = np.uint8 if bits == 8 else np.uint16
+    with atomic_path(path) as tmp:
+        out = _open(oiio, tmp, path, spec)
+        try:
+            _write_rows(out, path, rgb, lambda r0, r1: np.clip(np.rint(rgb[r0:r1] * scale), 0, scale).astype(dtype))
+        finally:
+            out.close()
+    return path
+
+
+def write_channels(path, channels: dict, *, half: bool = False) -> Path:
+    """Write named (h, w) float channels to an EXR (linear data)."""
+    oiio = _oiio()
+    path = Path(path)
+    _suffix(path, (".exr",), "a channel image")
+    names = tuple(channels)
+    arrays = [np.asarray(channels[k], np.float32) for k in names]
+    shape = arrays[0].shape
+    if len(shape) != 2 or any(a.shape != shape for a in arrays):
+        raise ValueError(f"channels must be (height, width) arrays of one shape, got {[a.shape for a in arrays]}")
+    h, w = shape
+    spec = oiio.ImageSpec(w, h, len(names), "half" if half else "float")
+    spec.channelnames = names
+    spec.attribute("oiio:ColorSpace", "Raw")
+    spec.attribute("compression", "zip")
+    spec.attribute("Software", "noisepaint")
+    stacked = np.stack(arrays, axis=2)
+    with atomic_path(path) as tmp:
+        out = _open(oiio, tmp, path, spec)
+        try:
+            _write_rows(out, path, stacked)
         finally:
             out.close()
     return path

@@ -1,0 +1,237 @@
+"""Filtered, unfiltered and supersampled previews: noise on a mesh seen by a camera.
+
+Three modes, one pixel filter — a Gaussian of standard deviation ``filter_width`` pixels:
+
+* ``filtered``: one ray per pixel; the noise evaluated with the pixel's footprint (ray
+  differentials on the hit triangle), so each kernel is filtered analytically by the pixel's
+  Gaussian — the image the supersampled one converges to, at the cost of one sample.
+* ``unfiltered``: one ray per pixel, point-sampled noise: what aliasing looks like.
+* ``reference``: ``spp`` rays per pixel at Gaussian-distributed offsets (the same filter),
+  point-sampled noise averaged: the ground truth ``filtered`` must match.
+
+Silhouettes and depth steps are supersampled in every mode (no texture filter fixes a
+geometric edge): pixels whose neighbours differ in hit or depth get ``edge_samples``² rays on a
+Gaussian-weighted grid. Colour: the noise through a colour map — filtered by the variance the
+pixel filter removed, as in bakes — times a headlight Lambert term, over a plain background.
+
+>>> import noisepaint as nzp
+>>> surface = nzp.load_surface(nzp.data.bundled_mesh("sphere"))
+>>> layers = nzp.Layers.single(frequency=4.0, isotropy=1.0)
+>>> result = nzp.preview(surface, layers, nzp.Camera.framing(surface, 80, 60))
+>>> result.image.shape, result.image.dtype.name, float(result.coverage.max())
+((60, 80, 3), 'float32', 1.0)
+"""
+from __future__ import annotations
+
+import numbers
+from dataclasses import dataclass
+
+import numpy as np
+
+from .noise.layers import Layers
+from .raycast import Camera, cast, uv_footprints
+
+__all__ = ["preview", "PreviewResult", "MODES"]
+
+MODES = ("filtered", "unfiltered", "reference")
+
+
+@dataclass
+class PreviewResult:
+    """image (h, w, 3) sRGB in [0, 1]; noise (h, w): the pixel's noise value (coverage-weighted
+    mean over its samples; 0 where nothing was hit); coverage (h, w): the fraction of the pixel
+    filter on the mesh; footprint (h, w): the pixel's size on the surface in world units
+    (sqrt of the footprint's area; 0 off the mesh); variance (h, w): surviving variance fraction."""
+
+    image: np.ndarray
+    noise: np.ndarray
+    coverage: np.ndarray
+    footprint: np.ndarray
+    variance: np.ndarray
+    camera: Camera
+    mode: str
+
+
+def _check_int(name, value, lo, hi):
+    if isinstance(value, bool) or not isinstance(value, (numbers.Integral, np.integer)) or not lo <= value <= hi:
+        raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {value!r}")
+    return int(value)
+
+
+def _samples_eval(surface, layers, domain, hits, sel, field, J, filtered, filter_width, threads):
+    """Noise and surviving variance at the hit samples `sel` (flat indices)."""
+    face = hits.face[sel]
+    bary = hits.barycentrics[sel]
+    pos = hits.positions[sel]
+    fp = hits.footprints[sel] if filtered else None
+    if domain == "uv":
+        uvs = np.einsum("kc,kcd->kd", bary, surface.uvs[surface.uv_faces[face]])
+        kw = {"uv": uvs, "jacobians": None if J is None else J[face],
+              "footprints": None if fp is None else uv_footprints(surface, face, fp)}
+    else:
+        kw = {"points": pos, "footprints": fp}
+        if domain == "surface":
+            kw["normals"] = hits.normals[sel]
+            kw["directions"] = None if field is None else field.at(face, bary)
+    return layers.evaluate(domain, filter_width=filter_width, return_variance=True, threads=threads, **kw)
+
+
+def _edges(hits) -> np.ndarray:
+    """Pixels at silhouettes and depth steps: a 4-neighbour differs in hit, or in depth by more
+    than a few footprints."""
+    hit = hits.hit
+    t = np.where(hit, hits.t, np.inf)
+    size = np.where(hit, np.sqrt(np.abs(np.linalg.norm(np.cross(hits.footprints[..., 0], hits.footprints[..., 1]),
+                                                       axis=-1))), 0.0)
+    dist = np.where(hit, hits.t * np.linalg.norm(hits.directions, axis=-1), np.inf)
+    edge = np.zeros(hit.shape, bool)
+    for axis in (0, 1):
+        a = [slice(None)] * 2
+        b = [slice(None)] * 2
+        a[axis], b[axis] = slice(1, None), slice(None, -1)
+        a, b = tuple(a), tuple(b)
+        diff = hit[a] != hit[b]
+        with np.errstate(invalid="ignore"):
+            step = np.abs(dist[a] - dist[b]) > 4.0 * np.maximum(size[a], size[b])
+        both = hit[a] & hit[b] & step & np.isfinite(t[a]) & np.isfinite(t[b])
+        mark = diff | both
+        edge[a] |= mark
+        edge[b] |= mark
+    return edge
+
+
+def preview(surface, layers: Layers | None = None, camera: Camera | None = None, *, mode: str = "filtered",
+            spp: int = 16, domain: str = "surface", directions=None, compensate: bool = True,
+            filter_width: float = 0.5, cmap: str = "YlOrBr_r", background=(1.0, 1.0, 1.0), edge_samples: int = 4,
+            seed: int = 0, threads=None) -> PreviewResult:
+    """Render `layers` (default: the granite preset) on `surface` as `camera` sees it.
+
+    mode: 'filtered' (default), 'unfiltered' or 'reference' (spp Gaussian-jittered samples per
+    pixel). domain: 'surface', 'solid' or 'uv'. directions: as in :func:`noisepaint.bake`.
+    """
+    from . import colormaps
+    from .baking import DOMAINS, _directions, _uv_frames
+
+    if mode not in MODES:
+        raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+    if domain not in DOMAINS:
+        raise ValueError(f"domain must be one of {DOMAINS}, got {domain!r}")
+    spp = _check_int("spp", spp, 1, 4096)
+    edge_samples = _check_int("edge_samples", edge_samples, 1, 16)
+    bg = np.asarray(background, np.float64)
+    if bg.shape != (3,) or not np.isfinite(bg).all():
+        raise ValueError(f"background must be 3 numbers in [0, 1], got {background!r}")
+    if layers is None:
+        layers = Layers.preset("granite")
+    if not isinstance(layers, Layers):
+        raise ValueError(f"layers must be a noisepaint.Layers, got {type(layers).__name__}")
+    if camera is None:
+        camera = Camera.framing(surface)
+    if not isinstance(camera, Camera):
+        raise ValueError(f"camera must be a noisepaint.Camera, got {type(camera).__name__}")
+    colormaps.apply(np.zeros(1), cmap=cmap)
+    diagonal = float(np.linalg.norm(surface.vertices.max(axis=0) - surface.vertices.min(axis=0)))
+    layers = layers.resolve(diagonal)
+    field = _directions(surface, directions, layers, domain)
+    J = None
+    if domain == "uv":
+        surface._require_uvs("a uv-domain preview")
+        if compensate:
+            J = surface.uv_jacobians(_uv_frames(surface, field))[0]
+    W, H = camera.width, camera.height
+    filtered = mode == "filtered"
+    _, _, _, s = camera.basis()
+
+    def shade(hits, sel, value, var):
+        """Colour of hit samples: colour map times a headlight Lambert term."""
+        d = hits.directions[sel]
+        d = d / np.linalg.norm(d, axis=1, keepdims=True)
+        lam = np.abs(np.einsum("kd,kd->k", hits.normals[sel], d))
+        rgb = colormaps.apply(value, var, cmap=cmap)
+        return rgb * (0.25 + 0.75 * lam)[:, None]
+
+    def render_points(x, y):
+        """(value, variance, colour, hit) per ray through image points x, y."""
+        hits = cast(surface, camera, x, y)
+        sel = np.flatnonzero(hits.hit)
+        n = len(x)
+        value = np.zeros(n)
+        var = np.ones(n)
+        colour = np.zeros((n, 3))
+        if len(sel):
+            v, sv = _samples_eval(surface, layers, domain, hits, sel, field, J, filtered, filter_width, threads)
+            value[sel] = v
+            var[sel] = sv
+            colour[sel] = shade(hits, sel, v, None if mode != "filtered" else sv)
+        return value, var, colour, hits
+
+    ys, xs = np.mgrid[0:H, 0:W]
+    px, py = xs.ravel() + 0.5, ys.ravel() + 0.5
+    npx = W * H
+    rng = np.random.default_rng(seed)
+    if mode == "reference":
+        acc_v = np.zeros(npx)
+        acc_c = np.zeros((npx, 3))
+        acc_w = np.zeros(npx)
+        for k in range(spp):
+            off = rng.standard_normal((npx, 2)) * filter_width
+            v, _, c, hits = render_points(px + off[:, 0], py + off[:, 1])
+            h = hits.hit.astype(np.float64)
+            acc_v += v * h
+            acc_c += c
+            acc_w += h
+        coverage = acc_w / spp
+        with np.errstate(invalid="ignore", divide="ignore"):
+            noise = np.where(acc_w > 0, acc_v / np.maximum(acc_w, 1), 0.0)
+        colour = acc_c / spp
+        variance = np.ones(npx)
+        centre = cast(surface, camera)
+    else:
+        value, var, colour, centre_flat = render_points(px, py)
+        centre = _reshape(centre_flat, H, W)  # image-shaped, for edge detection
+        coverage = centre_flat.hit.astype(np.float64)
+        noise = value
+        variance = var
+        edge = _edges(centre).ravel()
+        if edge.any() and edge_samples > 1:
+            idx = np.flatnonzero(edge)
+            g = (np.arange(edge_samples) + 0.5) / edge_samples * 4.0 - 2.0   # +-2 std of the filter
+            gx, gy = np.meshgrid(g, g)
+            offs = np.stack([gx.ravel(), gy.ravel()], axis=1) * filter_width
+            wts = np.exp(-0.5 * (offs ** 2).sum(axis=1) / filter_width ** 2)
+            wts /= wts.sum()
+            acc_v = np.zeros(len(idx))
+            acc_c = np.zeros((len(idx), 3))
+            acc_w = np.zeros(len(idx))
+            acc_s = np.zeros(len(idx))
+            for (ox, oy), wt in zip(offs, wts):
+                v, sv, c, hits = render_points(px[idx] + ox, py[idx] + oy)
+                h = hits.hit.astype(np.float64)
+                acc_v += wt * v * h
+                acc_s += wt * sv * h
+                acc_c += wt * c
+                acc_w += wt * h
+            coverage[idx] = acc_w
+            with np.errstate(invalid="ignore", divide="ignore"):
+                noise[idx] = np.where(acc_w > 0, acc_v / np.maximum(acc_w, 1e-300), 0.0)
+                variance[idx] = np.where(acc_w > 0, acc_s / np.maximum(acc_w, 1e-300), 1.0)
+            colour[idx] = acc_c
+    image = colour + (1.0 - coverage)[:, None] * bg[None, :]
+    fpa = np.where(centre.hit, np.sqrt(np.linalg.norm(np.cross(centre.footprints[..., 0], centre.footprints[..., 1]),
+                                                      axis=-1)), 0.0)
+    return PreviewResult(np.clip(image, 0, 1).reshape(H, W, 3).astype(np.float32),
+                         noise.reshape(H, W).astype(np.float32), coverage.reshape(H, W).astype(np.float32),
+                         np.nan_to_num(fpa, nan=0.0).astype(np.float32), variance.reshape(H, W).astype(np.float32),
+                         camera, mode)
+
+
+def _reshape(hits, H, W):
+    out = type(hits)(**{k: v for k, v in vars(hits).items()})
+    shape = (H, W)
+    out.hit = hits.hit.reshape(shape)
+    out.face = hits.face.reshape(shape)
+    out.t = hits.t.reshape(shape)
+    for k in ("barycentrics", "positions", "normals", "face_normals", "directions"):
+        setattr(out, k, getattr(hits, k).reshape(shape + (3,)))
+    out.footprints = hits.footprints.reshape(shape + (3, 2))
+    return out

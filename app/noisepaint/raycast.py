@@ -1,0 +1,235 @@
+"""Camera rays through embree, and per-pixel footprints from ray differentials.
+
+The camera is pyvista's model: a position, a focal point, a view-up vector and a vertical field
+of view in degrees; pixel (i, j) of a W x H image (row 0 at the top) has its centre at
+(i + 1/2, j + 1/2). The ray through image point (x, y) has the unnormalised direction
+
+    D(x, y) = f + (x - W/2) s r - (y - H/2) s u,    s = tan(fov / 2) / (H / 2)
+
+with f the unit view direction, r the unit right vector and u the orthonormalised view-up. So
+dD/dx = s r and dD/dy = -s u. A hit at P = O + t D on a triangle with normal n moves, for a change
+of the pixel position, as the plane's intersection does (Igehy 1999, ray differentials):
+
+    dP/dx = t (dD/dx - (dD/dx . n) / (D . n) D)      and likewise for y,
+
+the footprint (3 x 2) of the pixel on the surface, exact for a plane. uv footprints follow from
+the face's uv map: du/dx = (dP/d(u, v))^+ dP/dx.
+
+>>> import noisepaint as nzp
+>>> surface = nzp.load_surface(nzp.data.bundled_mesh("sphere"))
+>>> cam = Camera.framing(surface, 64, 48)
+>>> hits = cast(surface, cam)
+>>> hits.hit.shape, bool(hits.hit.any()), hits.footprints.shape[1:]
+((48, 64), True, (3, 2))
+"""
+from __future__ import annotations
+
+import math
+import numbers
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["Camera", "Hits", "cast"]
+
+
+def _vec3(name, value) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"camera {name} must be 3 numbers, got {value!r}") from None
+    if arr.shape != (3,):
+        raise ValueError(f"camera {name} must be 3 numbers, got {value!r}")
+    if not np.isfinite(arr).all():
+        raise ValueError(f"camera {name} must be finite, got {value!r}")
+    return arr
+
+
+@dataclass(frozen=True)
+class Camera:
+    """A pinhole camera: position, focal point, view-up, vertical field of view (degrees) and
+    the image size in pixels."""
+
+    position: tuple
+    focal_point: tuple
+    up: tuple = (0.0, 1.0, 0.0)
+    fov: float = 30.0
+    width: int = 640
+    height: int = 480
+
+    def __post_init__(self):
+        pos = _vec3("position", self.position)
+        foc = _vec3("focal point", self.focal_point)
+        up = _vec3("view-up", self.up)
+        object.__setattr__(self, "position", tuple(pos))
+        object.__setattr__(self, "focal_point", tuple(foc))
+        object.__setattr__(self, "up", tuple(up))
+        if not np.linalg.norm(foc - pos) > 0:
+            raise ValueError("camera position and focal point must differ")
+        f = (foc - pos) / np.linalg.norm(foc - pos)
+        if not np.linalg.norm(np.cross(f, up)) > 1e-9 * max(np.linalg.norm(up), 1e-300):
+            raise ValueError(f"camera view-up {tuple(up)} must not be parallel to the view direction")
+        fov = self.fov
+        if isinstance(fov, bool) or not isinstance(fov, (numbers.Real, np.floating, np.integer)) or \
+                not math.isfinite(float(fov)) or not 0.0 < float(fov) < 180.0:
+            raise ValueError(f"camera field of view must be in (0, 180) degrees, got {fov!r}")
+        object.__setattr__(self, "fov", float(fov))
+        for name in ("width", "height"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (numbers.Integral, np.integer)) or not 1 <= int(v) <= 16384:
+                raise ValueError(f"image {name} must be an integer in [1, 16384], got {v!r}")
+            object.__setattr__(self, name, int(v))
+
+    @classmethod
+    def parse(cls, text: str, width: int, height: int) -> "Camera":
+        """From "px,py,pz;fx,fy,fz;ux,uy,uz;fov" (the command line's --camera)."""
+        parts = [p.strip() for p in str(text).split(";")]
+        if len(parts) != 4:
+            raise ValueError(f'--camera must be "px,py,pz;fx,fy,fz;ux,uy,uz;fov", got {text!r}')
+        try:
+            vecs = [tuple(float(x) for x in p.split(",")) for p in parts[:3]]
+            fov = float(parts[3])
+        except ValueError:
+            raise ValueError(f'--camera must be "px,py,pz;fx,fy,fz;ux,uy,uz;fov" (numbers), got {text!r}') from None
+        return cls(vecs[0], vecs[1], vecs[2], fov, width, height)
+
+    @classmethod
+    def framing(cls, surface, width: int = 640, height: int = 480, direction=(0.45, 0.55, 1.0),
+                up=(0.0, 1.0, 0.0), fov: float = 30.0) -> "Camera":
+        """A camera looking at the centre of the mesh's bounding box from `direction`, far
+        enough that the sphere around that centre through the farthest vertex fits the narrower
+        field of view."""
+        cls((0.0, 0.0, 1.0), (0.0, 0.0, 0.0), up, fov, width, height)  # the arguments' checks first
+        lo, hi = surface.vertices.min(axis=0), surface.vertices.max(axis=0)
+        centre = 0.5 * (lo + hi)
+        radius = float(np.linalg.norm(surface.vertices - centre, axis=1).max())
+        d = _vec3("direction", direction)
+        d /= np.linalg.norm(d)
+        half = math.radians(fov) / 2
+        half_narrow = min(half, math.atan(math.tan(half) * width / height))
+        dist = radius / math.sin(half_narrow) * 1.05
+        return cls(tuple(centre + dist * d), tuple(centre), tuple(up), fov, width, height)
+
+    @classmethod
+    def from_plotter(cls, plotter, width: int | None = None, height: int | None = None) -> "Camera":
+        """The camera of a pyvista Plotter (its window size unless given)."""
+        cam = plotter.camera
+        w, h = plotter.window_size
+        return cls(tuple(cam.position), tuple(cam.focal_point), tuple(cam.up), float(cam.view_angle),
+                   int(width or w), int(height or h))
+
+    def basis(self):
+        """(unit forward f, unit right r, unit up u, s = tan(fov/2) / (H/2))."""
+        pos, foc = np.array(self.position), np.array(self.focal_point)
+        f = (foc - pos) / np.linalg.norm(foc - pos)
+        r = np.cross(f, np.array(self.up))
+        r /= np.linalg.norm(r)
+        u = np.cross(r, f)
+        return f, r, u, math.tan(math.radians(self.fov) / 2) / (self.height / 2)
+
+    def directions(self, x, y) -> np.ndarray:
+        """Unnormalised ray directions through image points (x, y) (pixel units, centres at +1/2)."""
+        f, r, u, s = self.basis()
+        x = np.asarray(x, np.float64)
+        y = np.asarray(y, np.float64)
+        return (f[None, :] + ((x - self.width / 2) * s)[:, None] * r[None, :]
+                - ((y - self.height / 2) * s)[:, None] * u[None, :])
+
+
+@dataclass
+class Hits:
+    """What the rays found, per ray (image-shaped when cast for the whole image): hit mask,
+    face, barycentrics, distance t along the unnormalised direction, position, shading normal,
+    geometric normal and the footprint dP/d(x, y) (3 x 2); NaN or -1 where nothing was hit."""
+
+    hit: np.ndarray
+    face: np.ndarray
+    barycentrics: np.ndarray
+    t: np.ndarray
+    positions: np.ndarray
+    normals: np.ndarray
+    face_normals: np.ndarray
+    footprints: np.ndarray
+    directions: np.ndarray
+
+
+def cast(surface, camera: Camera, x=None, y=None, batch: int = 1 << 20) -> Hits:
+    """Cast rays through image points (x, y) — by default every pixel centre, image-shaped."""
+    shape = None
+    if x is None:
+        ys, xs = np.mgrid[0:camera.height, 0:camera.width]
+        x, y = xs.ravel() + 0.5, ys.ravel() + 0.5
+        shape = (camera.height, camera.width)
+    x = np.asarray(x, np.float64).ravel()
+    y = np.asarray(y, np.float64).ravel()
+    n = len(x)
+    f, r, u, s = camera.basis()
+    origin = np.array(camera.position)
+    D = camera.directions(x, y)
+    scene = surface.bvh
+    face = np.full(n, -1, np.int64)
+    uu = np.zeros(n)
+    vv = np.zeros(n)
+    o32 = np.ascontiguousarray(np.broadcast_to(origin.astype(np.float32), (min(n, batch), 3)))
+    for a in range(0, n, batch):
+        b = min(n, a + batch)
+        res = scene.run(o32[: b - a], np.ascontiguousarray(D[a:b], dtype=np.float32), output=1)
+        face[a:b] = res["primID"]
+        uu[a:b] = res["u"]
+        vv[a:b] = res["v"]
+    hit = face >= 0
+    bary = np.zeros((n, 3))
+    bary[hit] = np.stack([1.0 - uu[hit] - vv[hit], uu[hit], vv[hit]], axis=1)
+    bary[hit] = np.clip(bary[hit], 0.0, 1.0)
+    bary[hit] /= bary[hit].sum(axis=1, keepdims=True)
+    pos = np.full((n, 3), np.nan)
+    nrm = np.full((n, 3), np.nan)
+    fnrm = np.full((n, 3), np.nan)
+    t = np.full(n, np.nan)
+    fp = np.full((n, 3, 2), np.nan)
+    if hit.any():
+        fh = face[hit]
+        V, F = surface.vertices, surface.faces
+        ng = surface.face_normals[fh]
+        Dh = D[hit]
+        dn = np.einsum("kd,kd->k", Dh, ng)
+        # embree works in float32: intersect the hit face's plane again in double precision
+        with np.errstate(divide="ignore", invalid="ignore"):
+            th = np.einsum("kd,kd->k", V[F[fh, 0]] - origin, ng) / dn
+        P = origin + th[:, None] * Dh
+        bad = ~np.isfinite(P).all(axis=1)  # a ray in the face's plane: keep embree's point
+        if bad.any():
+            P[bad] = np.einsum("kc,kcd->kd", bary[hit][bad], V[F[fh[bad]]])
+            th[bad] = np.linalg.norm(P[bad] - origin, axis=1) / np.linalg.norm(Dh[bad], axis=1)
+        bary[hit] = surface.barycentrics(fh, P)
+        dDx = s * r
+        dDy = -s * u
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dPdx = th[:, None] * (dDx[None, :] - (ng @ dDx / dn)[:, None] * Dh)
+            dPdy = th[:, None] * (dDy[None, :] - (ng @ dDy / dn)[:, None] * Dh)
+        pos[hit] = P
+        nrm[hit] = surface.shading_normals(fh, bary[hit])
+        fnrm[hit] = ng
+        t[hit] = th
+        fp[hit] = np.stack([dPdx, dPdy], axis=2)
+    out = Hits(hit, face, bary, t, pos, nrm, fnrm, fp, D)
+    if shape is not None:
+        for name in ("hit", "face", "t"):
+            setattr(out, name, getattr(out, name).reshape(shape))
+        for name in ("barycentrics", "positions", "normals", "face_normals", "directions"):
+            setattr(out, name, getattr(out, name).reshape(shape + (3,)))
+        out.footprints = out.footprints.reshape(shape + (3, 2))
+    return out
+
+
+def uv_footprints(surface, face: np.ndarray, footprints: np.ndarray) -> np.ndarray:
+    """du/d(x, y) (k, 2, 2) from dP/d(x, y) (k, 3, 2): through the pseudo-inverse of the face's
+    dP/d(u, v)."""
+    D = surface.uv_to_surface()[face]                 # (k, 3, 2)
+    G = np.einsum("kai,kaj->kij", D, D)
+    det = G[:, 0, 0] * G[:, 1, 1] - G[:, 0, 1] ** 2
+    Ginv = np.stack([np.stack([G[:, 1, 1], -G[:, 0, 1]], 1), np.stack([-G[:, 0, 1], G[:, 0, 0]], 1)], 1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        Ginv = Ginv / det[:, None, None]
+    pinv = np.einsum("kij,kaj->kia", Ginv, D)       # (k, 2, 3)
+    return np.einsum("kia,kaj->kij", pinv, footprints)
