@@ -175,3 +175,27 @@ def test_camera_matches_pyvista():
         ours.append((cam.width / 2 + (d @ r) / z / s, cam.height / 2 - (d @ u) / z / s))
     plotter.close()
     assert np.allclose(ours, theirs, atol=0.05), (ours, theirs)
+
+
+def test_viewer_renders_the_preview_of_the_current_view(tmp_path):
+    """The viewer's key callback renders the filtered preview of the left view's camera into
+    the right viewport; after the view moves, the next refresh follows it."""
+    from noisepaint import viewer
+
+    surface = nzp.load_surface(nzp.data.bundled_mesh("capsule_uv"))
+    layers = nzp.Layers.single(frequency=4.0, isotropy=1.0)
+    plotter = viewer.show(surface, layers, off_screen=True, window_size=(320, 160))
+    try:
+        img = np.asarray(plotter.screenshot(return_img=True), np.float64)
+        left, right = img[:, :160], img[:, 160:]
+        assert right.std() > 20 and left.std() > 20        # both show the mesh
+        refresh = viewer.attach_preview(plotter, surface, layers)
+        first = refresh()
+        cam = plotter.renderers[0].camera
+        cam.position = tuple(np.array(cam.position) * 0.6)  # move closer
+        second = refresh()
+        assert second.camera.position != first.camera.position
+        assert second.coverage.mean() > first.coverage.mean()
+        assert first.image.shape == (160, 160, 3)
+    finally:
+        plotter.close()

@@ -216,6 +216,29 @@ def _preview(args):
         print(f"wrote {args.exr}")
 
 
+def _view(args):
+    import os
+
+    from .data import mesh_path
+    from .surface import load_surface
+    from .viewer import show
+
+    if not args.screenshot and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise RuntimeError("no display to open a window on (DISPLAY is not set): use --screenshot FILE, or "
+                           "`noisepaint preview` for an image, or run under Xvfb (xvfb-run noisepaint view ...)")
+    surface = load_surface(mesh_path(args.mesh))
+    direction = _direction_of(args.direction)
+    if direction == "curvature":
+        from .fields import curvature_directions
+
+        direction = curvature_directions(surface)
+    plotter = show(surface, _layers_from_args(args), off_screen=bool(args.screenshot), screenshot=args.screenshot,
+                   directions=direction)
+    if args.screenshot:
+        plotter.close()
+        print(f"wrote {args.screenshot}")
+
+
 def _layer_arguments(parser):
     from .noise.layers import PRESETS
 
@@ -358,6 +381,16 @@ def build_parser():
     _layer_arguments(prev)
     prev.add_argument("-q", "--quiet", action="store_true", help="no progress display")
     prev.set_defaults(func=_preview)
+
+    view = sub.add_parser(
+        "view", help="open the viewer: the mesh in 3D beside its filtered preview (key p refreshes it)",
+        description="An interactive pyvista window: left, the mesh with the noise per vertex (orbit, zoom); right, "
+                    "the filtered preview of the left view, ray-cast with per-pixel footprints. Press p to render "
+                    "the preview of the current view. Needs a display; --screenshot renders once off screen.")
+    view.add_argument("mesh", nargs="?", default="straw_hat", help="a mesh file or a bundled mesh name")
+    view.add_argument("--screenshot", metavar="PNG", help="render the window once off screen into this file")
+    _layer_arguments(view)
+    view.set_defaults(func=_view)
 
     meshes = sub.add_parser("meshes", help="list the bundled meshes")
     meshes.set_defaults(func=_meshes)

@@ -1,0 +1,115 @@
+"""The filtered preview inside pyvista: beside an interactive 3D view, or from any Plotter.
+
+* :func:`preview_from_plotter` — the preview of what a Plotter's camera sees (scripts, notebooks).
+* :func:`attach_preview` — give a two-viewport Plotter a key (default ``p``) that renders the
+  filtered preview of the left viewport's current camera and shows it in the right one.
+* :func:`show` — the viewer: the mesh with the noise per vertex on the left (orbit it), the
+  filtered preview of that view on the right, refreshed with ``p``. ``noisepaint view`` runs it.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .noise.layers import Layers
+from .preview import preview
+from .raycast import Camera
+
+__all__ = ["preview_from_plotter", "attach_preview", "show"]
+
+
+def _renderer_camera(plotter, index: int, width: int | None = None, height: int | None = None) -> Camera:
+    renderer = plotter.renderers[index]
+    cam = renderer.camera
+    # the viewport's pixel size: the window's times the viewport's fraction
+    x0, y0, x1, y1 = renderer.GetViewport()
+    w, h = plotter.window_size
+    vw = max(1, int(round((x1 - x0) * w)))
+    vh = max(1, int(round((y1 - y0) * h)))
+    return Camera(tuple(cam.position), tuple(cam.focal_point), tuple(cam.up), float(cam.view_angle),
+                  int(width or vw), int(height or vh))
+
+
+def preview_from_plotter(plotter, surface, layers: Layers | None = None, *, renderer: int = 0, width=None,
+                         height=None, **kwargs):
+    """:func:`noisepaint.preview` through the camera of `plotter` (its renderer `renderer`, at
+    that viewport's pixel size unless given)."""
+    return preview(surface, layers, _renderer_camera(plotter, renderer, width, height), **kwargs)
+
+
+def _image_mesh(image: np.ndarray):
+    """A unit-height plane textured with `image` (rows top down)."""
+    import pyvista as pv
+
+    h, w = image.shape[:2]
+    plane = pv.Plane(center=(w / h / 2, 0.5, 0), direction=(0, 0, 1), i_size=w / h, j_size=1.0)
+    plane.texture_map_to_plane(inplace=True)
+    rgb = (np.clip(image, 0, 1) * 255).astype(np.uint8)
+    return plane, pv.Texture(np.ascontiguousarray(rgb))
+
+
+def attach_preview(plotter, surface, layers: Layers | None = None, *, key: str = "p", source: int = 0,
+                   target: int = 1, **kwargs):
+    """On `key`, render the filtered preview of renderer `source`'s camera and show it in
+    renderer `target` (a Plotter made with ``shape=(1, 2)``). Returns the callback (call it to
+    render now)."""
+    if len(plotter.renderers) <= max(source, target):
+        raise ValueError(f"the plotter needs renderers {source} and {target}: make it with shape=(1, 2)")
+
+    def refresh():
+        result = preview_from_plotter(plotter, surface, layers, renderer=source, **kwargs)
+        plane, texture = _image_mesh(result.image)
+        plotter.subplot(0, target)
+        plotter.remove_actor("noisepaint-preview", reset_camera=False, render=False)
+        plotter.add_mesh(plane, texture=texture, name="noisepaint-preview", lighting=False, show_scalar_bar=False)
+        # the image fills the viewport: parallel view of the unit-height plane, no margin
+        h, w = result.image.shape[:2]
+        centre = (w / h / 2, 0.5, 0.0)
+        plotter.camera.parallel_projection = True
+        plotter.camera.focal_point = centre
+        plotter.camera.position = (centre[0], centre[1], 10.0)
+        plotter.camera.up = (0.0, 1.0, 0.0)
+        plotter.camera.parallel_scale = 0.5
+        plotter.subplot(0, source)
+        plotter.render()
+        return result
+
+    plotter.add_key_event(key, refresh)
+    return refresh
+
+
+def show(surface, layers: Layers | None = None, *, window_size=(1400, 700), off_screen: bool = False,
+         screenshot=None, cmap: str = "YlOrBr_r", **kwargs):
+    """Open the viewer (or, with ``off_screen``, render it once and return the Plotter; with
+    ``screenshot`` a path, save the window there)."""
+    import pyvista as pv
+
+    from .demo import _vertex_footprints
+
+    if layers is None:
+        layers = Layers.preset("granite")
+    diagonal = float(np.linalg.norm(surface.vertices.max(axis=0) - surface.vertices.min(axis=0)))
+    resolved = layers.resolve(diagonal)
+    values = resolved.evaluate("surface", points=surface.vertices, normals=surface.vertex_normals,
+                               footprints=_vertex_footprints(surface))
+    faces = np.c_[np.full(len(surface.faces), 3), surface.faces].ravel()
+    poly = pv.PolyData(surface.vertices, faces)
+    poly.point_data["noise"] = values
+    plotter = pv.Plotter(shape=(1, 2), window_size=window_size, off_screen=off_screen)
+    plotter.subplot(0, 0)
+    plotter.add_text("3D view (noise per vertex) — press p for the filtered preview", font_size=9)
+    plotter.add_mesh(poly, scalars="noise", cmap=cmap, clim=(-2.5, 2.5), smooth_shading=True, show_scalar_bar=False)
+    cam = Camera.framing(surface, window_size[0] // 2, window_size[1])
+    plotter.camera.position, plotter.camera.focal_point = cam.position, cam.focal_point
+    plotter.camera.up, plotter.camera.view_angle = cam.up, cam.fov
+    plotter.renderer.camera_set = True  # keep this view: no automatic reset on the first render
+    plotter.subplot(0, 1)
+    plotter.add_text("filtered preview (one ray per pixel)", font_size=9)
+    plotter.subplot(0, 0)
+    refresh = attach_preview(plotter, surface, layers, cmap=cmap, **kwargs)
+    refresh()
+    if screenshot is not None:
+        plotter.screenshot(str(screenshot))
+    if off_screen:
+        return plotter
+    plotter.show()
+    return plotter
