@@ -302,7 +302,7 @@ def test_colour_map_is_filtered_by_the_lost_variance(plane):
     idx, fp, pos, nrm = s.index[keep], s.footprints[keep], s.positions[keep], s.normals[keep]
     g = np.random.default_rng(1).standard_normal((400, 2)) * 0.5
     ref = np.zeros(len(idx))
-    lin = colormaps._srgb_to_linear
+    lin = colormaps.srgb_to_linear
     for d in g:
         v = r.layers.evaluate("surface", points=pos + fp @ d, normals=nrm)
         ref += lin(colormaps.apply(v, cmap="threshold")[:, 0])

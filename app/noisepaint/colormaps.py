@@ -25,7 +25,7 @@ from functools import lru_cache
 
 import numpy as np
 
-__all__ = ["apply", "names", "VALUE_RANGE"]
+__all__ = ["apply", "names", "VALUE_RANGE", "srgb_to_linear", "linear_to_srgb"]
 
 VALUE_RANGE = (-2.5, 2.5)  # the noise values mapped onto the colour map's [0, 1]
 _SPAN = 6.0                # the table covers |value| <= 6
@@ -52,11 +52,13 @@ def names() -> list[str]:
     return ["threshold", "bands"] + sorted(matplotlib.colormaps)
 
 
-def _srgb_to_linear(c):
+def srgb_to_linear(c):
+    """sRGB-encoded values in [0, 1] to linear light."""
     return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
 
 
-def _linear_to_srgb(c):
+def linear_to_srgb(c):
+    """Linear light to sRGB-encoded values (clipped to [0, 1])."""
     c = np.clip(c, 0.0, 1.0)
     return np.where(c <= 0.0031308, 12.92 * c, 1.055 * c ** (1 / 2.4) - 0.055)
 
@@ -77,7 +79,7 @@ def _table(cmap: str) -> np.ndarray:
     values = np.linspace(-_SPAN, _SPAN, _N_VALUE)
     lo, hi = VALUE_RANGE
     t = np.clip((values - lo) / (hi - lo), 0.0, 1.0)
-    base = _srgb_to_linear(samples[np.minimum((t * (len(samples) - 1) + 0.5).astype(int), len(samples) - 1)])
+    base = srgb_to_linear(samples[np.minimum((t * (len(samples) - 1) + 0.5).astype(int), len(samples) - 1)])
     step = values[1] - values[0]
     table = np.empty((_N_SIGMA, _N_VALUE, 3))
     for j, sigma in enumerate(np.linspace(0.0, 1.0, _N_SIGMA)):
@@ -110,6 +112,6 @@ def apply(values, variance=None, cmap: str = "gray") -> np.ndarray:
     fx, fy = (x - x0)[:, None], (y - y0)[:, None]
     lin = ((1 - fy) * ((1 - fx) * table[y0, x0] + fx * table[y0, x0 + 1])
            + fy * ((1 - fx) * table[y0 + 1, x0] + fx * table[y0 + 1, x0 + 1]))
-    rgb = _linear_to_srgb(lin)
+    rgb = linear_to_srgb(lin)
     rgb[bad] = np.nan
     return rgb.reshape(shape + (3,))

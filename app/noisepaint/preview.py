@@ -12,7 +12,8 @@ Three modes, one pixel filter — a Gaussian of standard deviation ``filter_widt
 Silhouettes and depth steps are supersampled in every mode (no texture filter fixes a
 geometric edge): pixels whose neighbours differ in hit or depth get ``edge_samples``² rays on a
 Gaussian-weighted grid. Colour: the noise through a colour map — filtered by the variance the
-pixel filter removed, as in bakes — times a headlight Lambert term, over a plain background.
+pixel filter removed, as in bakes — times a headlight Lambert term, over a plain background;
+the samples of a pixel are averaged in linear light and the image is sRGB-encoded.
 
 >>> import noisepaint as nzp
 >>> surface = nzp.load_surface(nzp.data.bundled_mesh("sphere"))
@@ -143,11 +144,12 @@ def preview(surface, layers: Layers | None = None, camera: Camera | None = None,
     _, _, _, s = camera.basis()
 
     def shade(hits, sel, value, var):
-        """Colour of hit samples: colour map times a headlight Lambert term."""
+        """Linear-light colour of hit samples: colour map times a headlight Lambert term (samples
+        of a pixel are averaged in linear light, as light is; the image is encoded at the end)."""
         d = hits.directions[sel]
         d = d / np.linalg.norm(d, axis=1, keepdims=True)
         lam = np.abs(np.einsum("kd,kd->k", hits.normals[sel], d))
-        rgb = colormaps.apply(value, var, cmap=cmap)
+        rgb = colormaps.srgb_to_linear(colormaps.apply(value, var, cmap=cmap))
         return rgb * (0.25 + 0.75 * lam)[:, None]
 
     def render_points(x, y):
@@ -216,7 +218,7 @@ def preview(surface, layers: Layers | None = None, camera: Camera | None = None,
                 noise[idx] = np.where(acc_w > 0, acc_v / np.maximum(acc_w, 1e-300), 0.0)
                 variance[idx] = np.where(acc_w > 0, acc_s / np.maximum(acc_w, 1e-300), 1.0)
             colour[idx] = acc_c
-    image = colour + (1.0 - coverage)[:, None] * bg[None, :]
+    image = colormaps.linear_to_srgb(colour + (1.0 - coverage)[:, None] * colormaps.srgb_to_linear(bg)[None, :])
     fpa = np.where(centre.hit, np.sqrt(np.linalg.norm(np.cross(centre.footprints[..., 0], centre.footprints[..., 1]),
                                                       axis=-1)), 0.0)
     return PreviewResult(np.clip(image, 0, 1).reshape(H, W, 3).astype(np.float32),
