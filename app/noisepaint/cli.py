@@ -204,7 +204,8 @@ def _preview(args):
               else Camera.framing(surface, args.width, args.height))
     start = time.perf_counter()
     result = preview(surface, layers, camera, mode=args.mode, spp=args.spp, domain=args.domain, directions=direction,
-                     filter_width=args.filter_width, cmap=args.colormap, threads=args.threads)
+                     filter_width=args.filter_width, cmap=args.colormap, threads=args.threads,
+                     progress=not args.quiet)
     took = time.perf_counter() - start
     texio.write_rgb(out, result.image)
     print(f"{args.mode} preview of {Path(args.mesh).name}: {args.width} x {args.height}, {args.domain} noise, "

@@ -104,12 +104,16 @@ def _edges(hits) -> np.ndarray:
 def preview(surface, layers: Layers | None = None, camera: Camera | None = None, *, mode: str = "filtered",
             spp: int = 16, domain: str = "surface", directions=None, compensate: bool = True,
             filter_width: float = 0.5, cmap: str = "YlOrBr_r", background=(1.0, 1.0, 1.0), edge_samples: int = 4,
-            seed: int = 0, threads=None) -> PreviewResult:
+            seed: int = 0, threads=None, progress: bool = False) -> PreviewResult:
     """Render `layers` (default: the granite preset) on `surface` as `camera` sees it.
 
     mode: 'filtered' (default), 'unfiltered' or 'reference' (spp Gaussian-jittered samples per
     pixel). domain: 'surface', 'solid' or 'uv'. directions: as in :func:`noisepaint.bake`.
+    progress: a progress bar over the passes (one per reference sample, or the primary rays and
+    the silhouette samples).
     """
+    from tqdm import tqdm
+
     from . import colormaps
     from .baking import DOMAINS, _directions, _uv_frames
 
@@ -171,6 +175,8 @@ def preview(surface, layers: Layers | None = None, camera: Camera | None = None,
     px, py = xs.ravel() + 0.5, ys.ravel() + 0.5
     npx = W * H
     rng = np.random.default_rng(seed)
+    passes = spp if mode == "reference" else 1 + edge_samples ** 2
+    bar = tqdm(total=passes, desc=f"preview {mode}", unit="pass", disable=not progress)
     if mode == "reference":
         acc_v = np.zeros(npx)
         acc_c = np.zeros((npx, 3))
@@ -182,6 +188,7 @@ def preview(surface, layers: Layers | None = None, camera: Camera | None = None,
             acc_v += v * h
             acc_c += c
             acc_w += h
+            bar.update()
         coverage = acc_w / spp
         with np.errstate(invalid="ignore", divide="ignore"):
             noise = np.where(acc_w > 0, acc_v / np.maximum(acc_w, 1), 0.0)
@@ -195,6 +202,9 @@ def preview(surface, layers: Layers | None = None, camera: Camera | None = None,
         noise = value
         variance = var
         edge = _edges(centre).ravel()
+        if not (edge.any() and edge_samples > 1):
+            bar.total = 1
+        bar.update()
         if edge.any() and edge_samples > 1:
             idx = np.flatnonzero(edge)
             g = (np.arange(edge_samples) + 0.5) / edge_samples * 4.0 - 2.0   # +-2 std of the filter
@@ -213,11 +223,13 @@ def preview(surface, layers: Layers | None = None, camera: Camera | None = None,
                 acc_s += wt * sv * h
                 acc_c += wt * c
                 acc_w += wt * h
+                bar.update()
             coverage[idx] = acc_w
             with np.errstate(invalid="ignore", divide="ignore"):
                 noise[idx] = np.where(acc_w > 0, acc_v / np.maximum(acc_w, 1e-300), 0.0)
                 variance[idx] = np.where(acc_w > 0, acc_s / np.maximum(acc_w, 1e-300), 1.0)
             colour[idx] = acc_c
+    bar.close()
     image = colormaps.linear_to_srgb(colour + (1.0 - coverage)[:, None] * colormaps.srgb_to_linear(bg)[None, :])
     fpa = np.where(centre.hit, np.sqrt(np.linalg.norm(np.cross(centre.footprints[..., 0], centre.footprints[..., 1]),
                                                       axis=-1)), 0.0)
