@@ -50,13 +50,12 @@ def _open(oiio, tmp: Path, final: Path, spec, mode="create"):
     return out
 
 
-def _write_rows(out, final: Path, image: np.ndarray, convert=None, band: int = 256) -> None:
-    """Write an image in bands of scanlines (bounded memory when `convert` expands it)."""
-    h = image.shape[0]
-    for r0 in range(0, h, band):
-        r1 = min(h, r0 + band)
-        block = image[r0:r1] if convert is None else convert(r0, r1)
-        if not out.write_scanlines(r0, r1, 0, np.ascontiguousarray(block)):
+def _write_rows(out, final: Path, height: int, rows, band: int = 256) -> None:
+    """Write an image of `height` rows in bands of scanlines, band r0:r1 being `rows(r0, r1)`
+    (bounded memory when converting makes the rows larger)."""
+    for r0 in range(0, height, band):
+        r1 = min(height, r0 + band)
+        if not out.write_scanlines(r0, r1, 0, np.ascontiguousarray(rows(r0, r1))):
             raise RuntimeError(f"cannot write {final}: {out.geterror()}")
 
 
@@ -138,89 +137,60 @@ def _colour_bits(bits: int) -> str:
     return "uint8" if bits == 8 else "uint16"
 
 
+def _write_rgb_rows(path: Path, what: str, width: int, height: int, colour_space: str, bits: int, rows) -> Path:
+    """Write a 3-channel 8- or 16-bit PNG/TIFF whose rows r0:r1 are `rows(r0, r1)`: floats in
+    [0, 1], (r1 - r0, width, 3) — converted band by band, so no full-size copy is made."""
+    oiio = _oiio()
+    _suffix(path, COLOR_EXTS, what)
+    fmt = _colour_bits(bits)
+    spec = oiio.ImageSpec(width, height, 3, fmt)
+    spec.attribute("oiio:ColorSpace", colour_space)
+    spec.attribute("Software", "noisepaint")
+    scale = 255.0 if bits == 8 else 65535.0
+    dtype = np.uint8 if bits == 8 else np.uint16
+    with atomic_path(path) as tmp:
+        out = _open(oiio, tmp, path, spec)
+        try:
+            _write_rows(out, path, height, lambda r0, r1: np.clip(np.rint(rows(r0, r1) * scale), 0, scale).astype(dtype))
+        finally:
+            out.close()
+    return path
+
+
 def write_color(path, result, cmap: str = "gray", *, bits: int = 8, level: int = 0) -> Path:
     """Write the noise through colour map `cmap`, filtered by the variance the texel filter
     removed (the bake needs ``variance=True`` for that; without it the map is applied as is).
     sRGB-encoded, PNG or TIFF, 8 or 16 bit."""
     from . import colormaps
 
-    oiio = _oiio()
-    path = Path(path)
-    _suffix(path, COLOR_EXTS, "a colour image")
-    fmt = _colour_bits(bits)
+    _colour_bits(bits)
     colormaps.apply(np.zeros(1), cmap=cmap)  # an unknown name fails before any file is made
     lv = result.levels[level]
     w, h = lv.size
-    spec = oiio.ImageSpec(w, h, 3, fmt)
-    spec.attribute("oiio:ColorSpace", "sRGB")
-    spec.attribute("Software", "noisepaint")
-    scale = 255.0 if bits == 8 else 65535.0
-    dtype = np.uint8 if bits == 8 else np.uint16
 
-    def convert(r0, r1):
+    def rows(r0, r1):
         var = None if lv.variance is None else lv.variance[r0:r1]
-        rgb = colormaps.apply(lv.value[r0:r1], var, cmap=cmap)
-        return np.clip(np.rint(rgb * scale), 0, scale).astype(dtype)
+        return colormaps.apply(lv.value[r0:r1], var, cmap=cmap)
 
-    with atomic_path(path) as tmp:
-        out = _open(oiio, tmp, path, spec)
-        try:
-            _write_rows(out, path, lv.value, convert)
-        finally:
-            out.close()
-    return path
+    return _write_rgb_rows(Path(path), "a colour image", w, h, "sRGB", bits, rows)
 
 
 def write_normal_map(path, normals: np.ndarray, *, bits: int = 8) -> Path:
     """Write a tangent-space normal map (h, w, 3) in [-1, 1] as (n + 1) / 2, linear data."""
-    oiio = _oiio()
-    path = Path(path)
-    _suffix(path, COLOR_EXTS, "a normal map")
-    fmt = _colour_bits(bits)
     n = np.asarray(normals)
     if n.ndim != 3 or n.shape[2] != 3:
         raise ValueError(f"normals must have shape (height, width, 3), got {n.shape}")
-    h, w = n.shape[:2]
-    spec = oiio.ImageSpec(w, h, 3, fmt)
-    spec.attribute("oiio:ColorSpace", "Raw")
-    spec.attribute("Software", "noisepaint")
-    scale = 255.0 if bits == 8 else 65535.0
-    dtype = np.uint8 if bits == 8 else np.uint16
-
-    def convert(r0, r1):
-        return np.clip(np.rint((n[r0:r1] * 0.5 + 0.5) * scale), 0, scale).astype(dtype)
-
-    with atomic_path(path) as tmp:
-        out = _open(oiio, tmp, path, spec)
-        try:
-            _write_rows(out, path, n, convert)
-        finally:
-            out.close()
-    return path
+    return _write_rgb_rows(Path(path), "a normal map", n.shape[1], n.shape[0], "Raw", bits,
+                           lambda r0, r1: n[r0:r1] * 0.5 + 0.5)
 
 
 def write_rgb(path, rgb: np.ndarray, *, bits: int = 8) -> Path:
     """Write an sRGB-encoded image (h, w, 3) in [0, 1] as PNG or TIFF, 8 or 16 bit."""
-    oiio = _oiio()
-    path = Path(path)
-    _suffix(path, COLOR_EXTS, "an image")
-    fmt = _colour_bits(bits)
     rgb = np.asarray(rgb)
     if rgb.ndim != 3 or rgb.shape[2] != 3:
         raise ValueError(f"rgb must have shape (height, width, 3), got {rgb.shape}")
-    h, w = rgb.shape[:2]
-    spec = oiio.ImageSpec(w, h, 3, fmt)
-    spec.attribute("oiio:ColorSpace", "sRGB")
-    spec.attribute("Software", "noisepaint")
-    scale = 255.0 if bits == 8 else 65535.0
-    dtype = np.uint8 if bits == 8 else np.uint16
-    with atomic_path(path) as tmp:
-        out = _open(oiio, tmp, path, spec)
-        try:
-            _write_rows(out, path, rgb, lambda r0, r1: np.clip(np.rint(rgb[r0:r1] * scale), 0, scale).astype(dtype))
-        finally:
-            out.close()
-    return path
+    return _write_rgb_rows(Path(path), "an image", rgb.shape[1], rgb.shape[0], "sRGB", bits,
+                           lambda r0, r1: rgb[r0:r1])
 
 
 def write_channels(path, channels: dict, *, half: bool = False) -> Path:
@@ -243,7 +213,7 @@ def write_channels(path, channels: dict, *, half: bool = False) -> Path:
     with atomic_path(path) as tmp:
         out = _open(oiio, tmp, path, spec)
         try:
-            _write_rows(out, path, stacked)
+            _write_rows(out, path, h, lambda r0, r1: stacked[r0:r1])
         finally:
             out.close()
     return path
