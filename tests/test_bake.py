@@ -104,6 +104,45 @@ def test_overlapping_uvs_are_detected_and_warn():
     assert overlaps == 0
 
 
+def _udim_quads():
+    """Two unit squares side by side, the second one's uvs in UDIM tile 1002."""
+    V = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [2, 0, 0], [2, 1, 0]], float)
+    F = np.array([[0, 1, 2], [0, 2, 3], [1, 4, 5], [1, 5, 2]])
+    UV = np.array([[0.05, 0.05], [0.95, 0.05], [0.95, 0.95], [0.05, 0.95],
+                   [1.05, 0.05], [1.95, 0.05], [1.95, 0.95], [1.05, 0.95]])
+    UF = np.array([[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 6, 7]])
+    return nzp.Surface(V, F, uvs=UV, uv_faces=UF, name="udim")
+
+
+def test_udim_tiles_bake_one_texture_each(tmp_path):
+    surface = _udim_quads()
+    layers = nzp.Layers.single(frequency=1.5, isotropy=1.0, seed=2)
+    with pytest.raises(ValueError, match="UDIM tiles"):
+        nzp.bake(surface, layers, size=64)
+    results = baking.bake_tiles(surface, layers, size=128, filtered=False)
+    assert sorted(results) == [1001, 1002]
+    s = surface.sample(4000, seed=3)
+    direct = layers.evaluate("surface", points=s.positions, normals=s.normals)
+    for tile, result in results.items():
+        on = surface.uv_tiles[s.face] == tile
+        local = s.uvs[on] - [(tile - 1001) % 10, (tile - 1001) // 10]
+        err = np.abs(lookup(result.value, local) - direct[on])
+        assert on.sum() > 1000 and err.max() < 0.02, (tile, err.max())
+    # the command line writes a file per tile
+    obj = tmp_path / "quads.obj"
+    lines = [f"v {x} {y} {z}" for x, y, z in surface.vertices] + [f"vt {u} {v}" for u, v in surface.uvs]
+    lines += [f"f {a+1}/{ta+1} {b+1}/{tb+1} {c+1}/{tc+1}" for (a, b, c), (ta, tb, tc) in
+              zip(surface.faces.tolist(), surface.uv_faces.tolist())]
+    obj.write_text("\n".join(lines) + "\n")
+    from noisepaint import cli
+
+    assert cli.main(["bake", str(obj), "--size", "32", "-o", str(tmp_path / "n.<UDIM>.exr"),
+                     "-o", str(tmp_path / "c.png"), "-q"]) == 0
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert names == ["c.1001.png", "c.1002.png", "n.1001.exr", "n.1002.exr", "quads.obj"], names
+    assert cli.main(["bake", str(obj), "--size", "32", "--mesh-out", str(tmp_path / "m.glb"), "-q"]) == 2
+
+
 # --- values ---------------------------------------------------------------------------------
 def test_bilinear_lookup_matches_direct_evaluation(capsule):
     """Low-frequency noise baked unfiltered, looked up bilinearly at random surface points, matches

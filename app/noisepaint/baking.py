@@ -39,7 +39,7 @@ import numpy as np
 from . import _core
 from .noise.layers import Layers
 
-__all__ = ["bake", "BakeResult", "BakeLevel", "pad", "texel_samples", "normal_map", "DOMAINS"]
+__all__ = ["bake", "bake_tiles", "udim_tiles", "BakeResult", "BakeLevel", "pad", "texel_samples", "normal_map", "DOMAINS"]
 
 DOMAINS = ("surface", "solid", "uv")
 
@@ -110,13 +110,24 @@ def _size_of(size) -> tuple[int, int]:
     return w, h
 
 
-def _texel_triangles(surface, width: int, height: int) -> np.ndarray:
-    """(m, 3, 2) uv triangles in texel coordinates (x = u W, y = (1 - v) H)."""
+def _texel_triangles(surface, width: int, height: int, udim: int = 1001) -> np.ndarray:
+    """(m, 3, 2) uv triangles in texel coordinates of UDIM tile `udim` (x = (u - u0) W,
+    y = (1 - (v - v0)) H); faces of other tiles are NaN, which the rasteriser skips."""
     tri = surface.uvs[surface.uv_faces].astype(np.float64)
+    u0, v0 = (udim - 1001) % 10, (udim - 1001) // 10
     out = np.empty_like(tri)
-    out[..., 0] = tri[..., 0] * width
-    out[..., 1] = (1.0 - tri[..., 1]) * height
+    out[..., 0] = (tri[..., 0] - u0) * width
+    out[..., 1] = (1.0 - (tri[..., 1] - v0)) * height
+    if surface.uv_tiles is not None and (surface.uv_tiles != udim).any():
+        out[surface.uv_tiles != udim] = np.nan
     return np.ascontiguousarray(out)
+
+
+def udim_tiles(surface) -> list[int]:
+    """The UDIM tiles (1001 + u + 10 v) the surface's uvs use, in order."""
+    if not surface.has_uvs:
+        return []
+    return [int(t) for t in np.unique(surface.uv_tiles)]
 
 
 def texel_samples(surface, width: int, height: int, x0: int = 0, y0: int = 0, w: int | None = None,
@@ -178,18 +189,23 @@ def _uv_frames(surface, field_):
     return _frames_from(field_.at_faces(), surface.face_normals)
 
 
-def _check_bakeable(surface):
-    tiles = np.unique(surface.uv_tiles)
-    if len(tiles) > 1 or tiles[0] != 1001:
-        raise ValueError(f"{surface.name}: its uvs span UDIM tiles {tiles.tolist()}; bake writes the [0, 1] tile "
-                         "(1001) only: re-make the atlas with surface.ensure_uvs(force=True) (one atlas, no "
-                         "texels_per_unit; `noisepaint bake --atlas`) or move the uvs into [0, 1]")
+def _check_tile(surface, udim):
+    tiles = udim_tiles(surface)
+    if udim is None:
+        if len(tiles) > 1:
+            raise ValueError(f"{surface.name}: its uvs span UDIM tiles {tiles}; bake one with udim=N (or all with "
+                             "bake_tiles), or make one atlas with surface.ensure_uvs(force=True) "
+                             "(`noisepaint bake --atlas`)")
+        return tiles[0]
+    if isinstance(udim, bool) or not isinstance(udim, (numbers.Integral, np.integer)) or int(udim) not in tiles:
+        raise ValueError(f"udim must be one of the surface's UDIM tiles {tiles}, got {udim!r}")
+    return int(udim)
 
 
 def bake(surface, layers=None, *, size=2048, domain: str = "surface", filtered: bool = True, aa: int = 1,
          padding="infinite", mipmaps: bool = False, directions=None, compensate: bool = True,
          variance: bool = False, filter_width: float = 0.5, threads=None, tile: int = 512,
-         progress: bool = False) -> BakeResult:
+         udim: int | None = None, progress: bool = False) -> BakeResult:
     """Bake `layers` (a :class:`Layers`, default the ``granite`` preset) on `surface`.
 
     Parameters
@@ -208,6 +224,8 @@ def bake(surface, layers=None, *, size=2048, domain: str = "surface", filtered: 
     filter_width : the pixel filter's standard deviation in texels.
     threads : worker threads (default all cores). tile : texels are processed in bands of whole
         rows of about tile² texels (bounds memory).
+    udim : the UDIM tile to bake (1001 + u + 10 v), needed when the uvs span several;
+        :func:`bake_tiles` bakes them all.
     progress : show a progress bar (texels done, time left).
 
     The surface gets an xatlas atlas first if it has no uvs.
@@ -231,7 +249,7 @@ def bake(surface, layers=None, *, size=2048, domain: str = "surface", filtered: 
         raise ValueError(f"layers must be a noisepaint.Layers, got {type(layers).__name__}")
     if not surface.has_uvs:
         surface.ensure_uvs(resolution=max(width, height), progress=progress)
-    _check_bakeable(surface)
+    udim = _check_tile(surface, udim)
     diagonal = float(np.linalg.norm(surface.vertices.max(axis=0) - surface.vertices.min(axis=0)))
     layers = layers.resolve(diagonal)
     field_ = _directions(surface, directions, layers, domain)
@@ -248,7 +266,7 @@ def bake(surface, layers=None, *, size=2048, domain: str = "surface", filtered: 
     levels = []
     try:
         for w, h in sizes:
-            tris = _texel_triangles(surface, w, h)
+            tris = _texel_triangles(surface, w, h, udim)
             value = np.zeros((h, w), np.float32)
             var = np.ones((h, w), np.float32) if variance else None
             cover = np.zeros((h, w), np.uint8)
@@ -287,8 +305,15 @@ def bake(surface, layers=None, *, size=2048, domain: str = "surface", filtered: 
     finally:
         bar.close()
     return BakeResult(levels, domain, filtered, layers,
-                      {"size": (width, height), "padding": padding, "aa": aa, "compensate": compensate,
+                      {"size": (width, height), "padding": padding, "aa": aa, "compensate": compensate, "udim": udim,
                        "filter_width": filter_width, "directions": field_})
+
+
+def bake_tiles(surface, layers=None, **kwargs) -> dict[int, BakeResult]:
+    """:func:`bake` every UDIM tile of the surface's uvs: {tile: result}."""
+    if not surface.has_uvs:
+        surface.ensure_uvs(resolution=max(_size_of(kwargs.get("size", 2048))), progress=kwargs.get("progress", False))
+    return {t: bake(surface, layers, udim=t, **kwargs) for t in udim_tiles(surface)}
 
 
 def _evaluate(layers, domain, s: TexelSamples, field_, J, w, h, filtered, aa, want_var, filter_width, threads):
@@ -389,7 +414,7 @@ def normal_map(surface, result: BakeResult, strength: float = 0.5, *, band: int 
     height = V / (2 * math.pi * result.layers.max_frequency)
     D = surface.uv_to_surface()
     _, sign = surface.uv_jacobians()
-    tris = _texel_triangles(surface, w, h)
+    tris = _texel_triangles(surface, w, h, result.options.get("udim", 1001))
     out = np.zeros((h, w, 3), np.float32)
     out[..., 2] = 1.0
     padded = np.pad(value.astype(np.float64), 1, mode="edge")

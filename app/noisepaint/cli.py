@@ -132,26 +132,45 @@ def _bake(args):
     start = time.perf_counter()
     if args.atlas or not surface.has_uvs:
         surface.ensure_uvs(resolution=args.size, force=True, progress=not args.quiet)
-    result = bake(surface, layers, size=args.size, domain=args.domain, filtered=not args.no_filter, aa=args.aa,
-                  padding=args.padding, mipmaps=args.mipmaps, directions=direction,
-                  compensate=not args.no_compensation, variance=bool(colour_out) or args.variance_channel,
-                  filter_width=args.filter_width, threads=args.threads, progress=not args.quiet)
-    normals = None
-    if args.normal_map:
-        normals = normal_map(surface, result, args.bump_strength, threads=args.threads)
+    from .baking import udim_tiles
+
+    tiles = udim_tiles(surface)
+    if len(tiles) > 1 and args.mesh_out:
+        raise ValueError(f"the uvs span UDIM tiles {tiles}: GLB and OBJ materials take one texture each; bake one "
+                         "atlas (--atlas) for --mesh-out")
+    results, normals = {}, {}
+    for tile in tiles:
+        results[tile] = bake(surface, layers, size=args.size, domain=args.domain, filtered=not args.no_filter,
+                             aa=args.aa, padding=args.padding, mipmaps=args.mipmaps, directions=direction,
+                             compensate=not args.no_compensation,
+                             variance=bool(colour_out) or args.variance_channel, filter_width=args.filter_width,
+                             threads=args.threads, udim=tile, progress=not args.quiet)
+        if args.normal_map:
+            normals[tile] = normal_map(surface, results[tile], args.bump_strength, threads=args.threads)
     took = time.perf_counter() - start
+
+    def tile_path(p, tile):
+        """The file for one tile: <UDIM> in the name replaced, or .NNNN before the extension."""
+        p = Path(p)
+        if len(tiles) == 1 and "<UDIM>" not in p.name:
+            return p
+        name = p.name.replace("<UDIM>", str(tile)) if "<UDIM>" in p.name else f"{p.stem}.{tile}{p.suffix}"
+        return p.with_name(name)
+
     # everything is computed: now the files, each written whole or not at all
     written = []
-    for out in outputs:
-        if out.suffix.lower() in texio.DATA_EXTS:
-            texio.write_data(out, result, half=not args.float, variance=args.variance_channel)
-        else:
-            texio.write_color(out, result, args.colormap, bits=args.bits)
-        written.append(out)
-    normal_path = None
-    if args.normal_map:
-        normal_path = texio.write_normal_map(args.normal_map, normals, bits=args.bits)
-        written.append(normal_path)
+    for tile, result in results.items():
+        for out in outputs:
+            target = tile_path(out, tile)
+            if out.suffix.lower() in texio.DATA_EXTS:
+                texio.write_data(target, result, half=not args.float, variance=args.variance_channel)
+            else:
+                texio.write_color(target, result, args.colormap, bits=args.bits)
+            written.append(target)
+        if args.normal_map:
+            written.append(texio.write_normal_map(tile_path(args.normal_map, tile), normals[tile], bits=args.bits))
+    normal_path = tile_path(args.normal_map, tiles[0]) if args.normal_map else None
+    result = results[tiles[0]]
     if args.mesh_out:
         mesh_out = Path(args.mesh_out)
         colour = next((o for o in colour_out if o.suffix.lower() == ".png"), None)
@@ -165,7 +184,9 @@ def _bake(args):
             written.append(mesh_out.with_suffix(".mtl"))
     w, h = result.options["size"]
     freqs = ", ".join(f"{layer.frequency:.4g}" for layer in result.layers.layers)
-    print(f"baked {path.name}: {w} x {h}, {args.domain} noise, {'filtered' if not args.no_filter else 'unfiltered'}"
+    udims = f" x {len(tiles)} UDIM tiles" if len(tiles) > 1 else ""
+    print(f"baked {path.name}: {w} x {h}{udims}, {args.domain} noise, "
+          f"{'filtered' if not args.no_filter else 'unfiltered'}"
           f"{', %d mip levels' % len(result.levels) if args.mipmaps else ''}, frequencies {freqs} cycles/unit, "
           f"{took:.2f} s")
     for out in written:
@@ -316,7 +337,9 @@ def build_parser():
     bake.add_argument("mesh", nargs="?", default="straw_hat",
                       help="a mesh file, or a bundled mesh name (default: %(default)s)")
     bake.add_argument("-o", "--output", action="append", metavar="FILE",
-                      help="an output image; repeat for several (default: noisepaint-bake.exr and noisepaint-bake.png)")
+                      help="an output image; repeat for several (default: noisepaint-bake.exr and "
+                           "noisepaint-bake.png); uvs on several UDIM tiles give a file per tile: <UDIM> in the "
+                           "name is replaced, or .1001 etc. goes before the extension")
     bake.add_argument("--size", type=int, default=2048, help="texels per side (default: %(default)s)")
     bake.add_argument("--atlas", action="store_true",
                       help="ignore the file's uvs and make an xatlas atlas (for meshes whose uvs overlap, "
