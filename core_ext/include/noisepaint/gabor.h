@@ -1044,10 +1044,10 @@ inline float accumulate_dispatch(const Setup<D>& st, Scratch& sc, const float* f
         if (st.hasQ) return accumulate<D, false, false, true>(st, sc, frac, setup_generation);
         return accumulate<D, false, false, false>(st, sc, frac, setup_generation);
     }
-    if (st.project) {
-        if (st.hasQ) return accumulate<D, true, true, true>(st, sc, frac, setup_generation);
-        return accumulate<D, true, true, false>(st, sc, frac, setup_generation);
-    }
+    // Isotropic surface kernels, filtered or not: the packed form, whose set-up does not change
+    // with the normal. (The expanded unfiltered form pays off only while the set-up repeats,
+    // which on a curved surface, with its normal turning from sample to sample, it never does.)
+    if (st.project) return accumulate<D, true, true, true>(st, sc, frac, setup_generation);
     if (st.hasQ) return accumulate<D, true, false, true>(st, sc, frac, setup_generation);
     return accumulate<D, true, false, false>(st, sc, frac, setup_generation);
 }
@@ -1292,7 +1292,7 @@ inline void prepare_kernel(const Model& model, const GenSpec& spec, double cell,
     // what below depends on the normal besides st.n: the unfiltered form's expansion (keyed by
     // the set-up's generation), the large-footprint decisions; the surviving variance of
     // projected kernels is recomputed from QE and alpha (eval_level)
-    out.normal_dependent = !(fr.project && flt.filtered);
+    out.normal_dependent = !fr.project;
     if (flt.filtered && (cells > max_cells || flt.alpha < 1e-10)) {
         out.normal_dependent = true;
         surviving = surviving_variance<D>(flt, QE, e_aligned, fr, spec);
