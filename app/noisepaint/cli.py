@@ -91,6 +91,15 @@ def _direction_of(text):
     return axis
 
 
+def _field_of(direction, surface):
+    """--direction as parsed by _direction_of, made a field on `surface` where it names one."""
+    if direction == "curvature":
+        from .fields import curvature_directions
+
+        return curvature_directions(surface)
+    return direction
+
+
 def _bake(args):
     import time
     from pathlib import Path
@@ -124,10 +133,7 @@ def _bake(args):
     colormaps.apply([0.0], cmap=args.colormap)  # an unknown name fails before the bake, not after
     path = mesh_path(args.mesh)
     surface = load_surface(path)
-    if direction == "curvature":
-        from .fields import curvature_directions
-
-        direction = curvature_directions(surface)
+    direction = _field_of(direction, surface)
     colour_out = [o for o in outputs if o.suffix.lower() in texio.COLOR_EXTS]
     start = time.perf_counter()
     if args.atlas or not surface.has_uvs:
@@ -215,10 +221,7 @@ def _preview(args):
     direction = _direction_of(args.direction)
     colormaps.apply([0.0], cmap=args.colormap)
     surface = load_surface(mesh_path(args.mesh))
-    if direction == "curvature":
-        from .fields import curvature_directions
-
-        direction = curvature_directions(surface)
+    direction = _field_of(direction, surface)
     if args.domain == "uv" and not surface.has_uvs:
         surface.ensure_uvs(progress=not args.quiet)
     camera = (Camera.parse(args.camera, args.width, args.height) if args.camera
@@ -250,10 +253,7 @@ def _view(args):
                            "`noisepaint preview` for an image, or run under Xvfb (xvfb-run noisepaint view ...)")
     surface = load_surface(mesh_path(args.mesh))
     direction = _direction_of(args.direction)
-    if direction == "curvature":
-        from .fields import curvature_directions
-
-        direction = curvature_directions(surface)
+    direction = _field_of(direction, surface)
     plotter = show(surface, _layers_from_args(args), off_screen=bool(args.screenshot), screenshot=args.screenshot,
                    directions=direction)
     if args.screenshot:
