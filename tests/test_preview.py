@@ -30,16 +30,16 @@ def grazing_camera(plane, width=128, height=96):
     return nzp.Camera(tuple(c - 3.8 * e + 0.35 * n), tuple(c + 4.0 * e), tuple(n), 50.0, width, height)
 
 
-def _errors(surface, layers, camera):
+def _errors(surface, layers, camera, domain="surface"):
     """RMS error of each mode against the converged reference, over the reference's sd. The
     converged image is estimated by two independent 256-sample references; their own Monte
     Carlo variance (a quarter of their mean squared difference, for their mean) is taken out of
     each mean squared error, so what remains is the error against the limit."""
-    ref_a = nzp.preview(surface, layers, camera, mode="reference", spp=256, seed=1)
-    ref_b = nzp.preview(surface, layers, camera, mode="reference", spp=256, seed=4)
-    out = {"filtered": nzp.preview(surface, layers, camera, mode="filtered"),
-           "unfiltered": nzp.preview(surface, layers, camera, mode="unfiltered"),
-           "reference16": nzp.preview(surface, layers, camera, mode="reference", spp=16, seed=2)}
+    ref_a = nzp.preview(surface, layers, camera, mode="reference", spp=256, seed=1, domain=domain)
+    ref_b = nzp.preview(surface, layers, camera, mode="reference", spp=256, seed=4, domain=domain)
+    out = {"filtered": nzp.preview(surface, layers, camera, mode="filtered", domain=domain),
+           "unfiltered": nzp.preview(surface, layers, camera, mode="unfiltered", domain=domain),
+           "reference16": nzp.preview(surface, layers, camera, mode="reference", spp=16, seed=2, domain=domain)}
     inside = (ref_a.coverage > 0.999) & (ref_b.coverage > 0.999) & (out["filtered"].coverage > 0.999)
     assert inside.mean() > 0.2
     a, b = ref_a.noise[inside].astype(np.float64), ref_b.noise[inside].astype(np.float64)
@@ -66,6 +66,18 @@ def test_filtered_matches_the_supersampled_reference(case, plane, sphere):
     assert err["filtered"] < 0.08, err
     assert err["unfiltered"] > 5 * err["filtered"], err
     assert err["filtered"] < err["reference16"] < err["unfiltered"], err
+
+
+def test_uv_domain_filters_through_the_uv_map():
+    """uv noise with distortion compensation, filtered by du/d(x, y) (the pixel footprint through
+    the face's uv map): close to the converged reference, far closer than point samples. Looser
+    than on the surface (measured 0.10): the per-face uv Jacobians step from face to face, so the
+    compensated noise has small steps at face edges that the pixel filter averages across."""
+    capsule = nzp.load_surface(nzp.data.bundled_mesh("capsule_uv"))
+    camera = nzp.Camera((2.2, 1.9, 3.0), (0.0, 0.6, 0.0), (0.0, 1.0, 0.0), 32.0, 64, 48)
+    err = _errors(capsule, nzp.Layers.single(frequency=8.0, isotropy=1.0, seed=3), camera, domain="uv")
+    assert err["filtered"] < 0.15 and err["unfiltered"] > 4 * err["filtered"], err
+    assert err["filtered"] < err["reference16"], err
 
 
 def test_footprints_match_finite_differences_of_rays(plane, sphere):

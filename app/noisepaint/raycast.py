@@ -99,7 +99,7 @@ class Camera:
         """A camera looking at the centre of the mesh's bounding box from `direction`, far
         enough that the sphere around that centre through the farthest vertex fits the narrower
         field of view."""
-        cls((0.0, 0.0, 1.0), (0.0, 0.0, 0.0), up, fov, width, height)  # the arguments' checks first
+        cls((0.0, 0.0, 1.0), (0.0, 0.0, 0.0), (0.0, 1.0, 0.0), fov, width, height)  # size and fov checks first
         lo, hi = surface.vertices.min(axis=0), surface.vertices.max(axis=0)
         centre = 0.5 * (lo + hi)
         radius = float(np.linalg.norm(surface.vertices - centre, axis=1).max())
