@@ -251,7 +251,8 @@ def bake(surface, layers=None, *, size=2048, domain: str = "surface", filtered: 
         surface.ensure_uvs(resolution=max(width, height), progress=progress)
     udim = _check_tile(surface, udim)
     diagonal = float(np.linalg.norm(surface.vertices.max(axis=0) - surface.vertices.min(axis=0)))
-    layers = layers.resolve(diagonal)
+    # plain uv noise lives in uv units: a preset's "per diagonal" is then the uv square's diagonal
+    layers = layers.resolve(math.sqrt(2.0) if domain == "uv" and not compensate else diagonal)
     field_ = _directions(surface, directions, layers, domain)
     D = surface.uv_to_surface()
     J = surface.uv_jacobians(_uv_frames(surface, field_))[0] if domain == "uv" and compensate else None

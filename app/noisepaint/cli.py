@@ -228,6 +228,7 @@ def _preview(args):
               else Camera.framing(surface, args.width, args.height))
     start = time.perf_counter()
     result = preview(surface, layers, camera, mode=args.mode, spp=args.spp, domain=args.domain, directions=direction,
+                     compensate=not args.no_compensation,
                      filter_width=args.filter_width, cmap=args.colormap, threads=args.threads,
                      progress=not args.quiet)
     took = time.perf_counter() - start
@@ -401,6 +402,8 @@ def build_parser():
     prev.add_argument("--filter-width", type=float, default=0.5,
                       help="the pixel filter's Gaussian standard deviation in pixels (default: %(default)s)")
     prev.add_argument("--exr", metavar="FILE", help="also write raw channels noise, coverage, footprint (world units)")
+    prev.add_argument("--no-compensation", action="store_true",
+                      help="uv domain: plain 2D noise in the atlas (frequency in cycles per uv unit)")
     prev.add_argument("--threads", type=int, default=None, help="worker threads (default: all cores)")
     _layer_arguments(prev)
     prev.add_argument("-q", "--quiet", action="store_true", help="no progress display")

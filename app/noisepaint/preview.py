@@ -24,6 +24,8 @@ the samples of a pixel are averaged in linear light and the image is sRGB-encode
 """
 from __future__ import annotations
 
+import math
+
 import numbers
 from dataclasses import dataclass
 
@@ -136,7 +138,8 @@ def preview(surface, layers: Layers | None = None, camera: Camera | None = None,
         raise ValueError(f"camera must be a noisepaint.Camera, got {type(camera).__name__}")
     colormaps.apply(np.zeros(1), cmap=cmap)
     diagonal = float(np.linalg.norm(surface.vertices.max(axis=0) - surface.vertices.min(axis=0)))
-    layers = layers.resolve(diagonal)
+    # plain uv noise lives in uv units: a preset's "per diagonal" is then the uv square's diagonal
+    layers = layers.resolve(math.sqrt(2.0) if domain == "uv" and not compensate else diagonal)
     field = _directions(surface, directions, layers, domain)
     J = None
     if domain == "uv":
