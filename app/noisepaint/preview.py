@@ -80,24 +80,23 @@ def _samples_eval(surface, layers, domain, hits, sel, field, J, filtered, filter
 
 
 def _edges(hits) -> np.ndarray:
-    """Pixels at silhouettes and depth steps: a 4-neighbour differs in hit, or in depth by more
-    than a few footprints."""
+    """Pixels at silhouettes and depth steps: a 4-neighbour differs in hit, or its hit point is
+    farther than twice the footprint's step along that axis predicts (on a continuous surface
+    the distance to the camera changes by at most |dP/dx| per pixel, however grazing)."""
     hit = hits.hit
-    t = np.where(hit, hits.t, np.inf)
-    size = np.where(hit, np.sqrt(np.abs(np.linalg.norm(np.cross(hits.footprints[..., 0], hits.footprints[..., 1]),
-                                                       axis=-1))), 0.0)
     dist = np.where(hit, hits.t * np.linalg.norm(hits.directions, axis=-1), np.inf)
     edge = np.zeros(hit.shape, bool)
-    for axis in (0, 1):
+    for axis, column in ((0, 1), (1, 0)):  # rows step in y (dP/dy), columns in x (dP/dx)
+        step = np.where(hit, np.linalg.norm(hits.footprints[..., column], axis=-1), 0.0)
         a = [slice(None)] * 2
         b = [slice(None)] * 2
         a[axis], b[axis] = slice(1, None), slice(None, -1)
         a, b = tuple(a), tuple(b)
         diff = hit[a] != hit[b]
+        both = hit[a] & hit[b]
         with np.errstate(invalid="ignore"):
-            step = np.abs(dist[a] - dist[b]) > 4.0 * np.maximum(size[a], size[b])
-        both = hit[a] & hit[b] & step & np.isfinite(t[a]) & np.isfinite(t[b])
-        mark = diff | both
+            jump = both & (np.abs(dist[a] - dist[b]) > 2.0 * np.maximum(step[a], step[b]))
+        mark = diff | jump
         edge[a] |= mark
         edge[b] |= mark
     return edge
