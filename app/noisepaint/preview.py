@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .noise.layers import Layers
-from .raycast import Camera, cast, uv_footprints
+from .raycast import Camera, Hits, cast, uv_footprints
 
 __all__ = ["preview", "PreviewResult", "MODES"]
 
@@ -61,12 +61,13 @@ def _check_int(name, value, lo, hi):
     return int(value)
 
 
-def _samples_eval(surface, layers, domain, hits, sel, field, J, filtered, filter_width, threads):
-    """Noise and surviving variance at the hit samples `sel` (flat indices)."""
-    face = hits.face[sel]
-    bary = hits.barycentrics[sel]
-    pos = hits.positions[sel]
-    fp = hits.footprints[sel] if filtered else None
+def _samples_eval(surface, layers, domain, hits, field, J, filtered, filter_width, threads):
+    """Noise and surviving variance at the hits (in hits.index order)."""
+    h = hits.at_hits
+    face = hits.face.reshape(-1)[hits.index]
+    bary = h["barycentrics"]
+    pos = h["positions"]
+    fp = h["footprints"] if filtered else None
     if domain == "uv":
         uvs = np.einsum("kc,kcd->kd", bary, surface.uvs[surface.uv_faces[face]])
         kw = {"uv": uvs, "jacobians": None if J is None else J[face],
@@ -74,7 +75,7 @@ def _samples_eval(surface, layers, domain, hits, sel, field, J, filtered, filter
     else:
         kw = {"points": pos, "footprints": fp}
         if domain == "surface":
-            kw["normals"] = hits.normals[sel]
+            kw["normals"] = h["normals"]
             kw["directions"] = None if field is None else field.at(face, bary)
     return layers.evaluate(domain, filter_width=filter_width, return_variance=True, threads=threads, **kw)
 
@@ -84,10 +85,15 @@ def _edges(hits) -> np.ndarray:
     farther than twice the footprint's step along that axis predicts (on a continuous surface
     the distance to the camera changes by at most |dP/dx| per pixel, however grazing)."""
     hit = hits.hit
-    dist = np.where(hit, hits.t * np.linalg.norm(hits.directions, axis=-1), np.inf)
+    h = hits.at_hits
+    dist = np.full(hit.size, np.inf)
+    dist[hits.index] = h["t"] * np.linalg.norm(h["directions"], axis=1)
+    dist = dist.reshape(hit.shape)
     edge = np.zeros(hit.shape, bool)
     for axis, column in ((0, 1), (1, 0)):  # rows step in y (dP/dy), columns in x (dP/dx)
-        step = np.where(hit, np.linalg.norm(hits.footprints[..., column], axis=-1), 0.0)
+        step = np.zeros(hit.size)
+        step[hits.index] = np.linalg.norm(h["footprints"][:, :, column], axis=1)
+        step = step.reshape(hit.shape)
         a = [slice(None)] * 2
         b = [slice(None)] * 2
         a[axis], b[axis] = slice(1, None), slice(None, -1)
@@ -149,28 +155,28 @@ def preview(surface, layers: Layers | None = None, camera: Camera | None = None,
     filtered = mode == "filtered"
     _, _, _, s = camera.basis()
 
-    def shade(hits, sel, value, var):
-        """Linear-light colour of hit samples: colour map times a headlight Lambert term (samples
+    def shade(hits, value, var):
+        """Linear-light colour of the hits: colour map times a headlight Lambert term (samples
         of a pixel are averaged in linear light, as light is; the image is encoded at the end)."""
-        d = hits.directions[sel]
+        d = hits.at_hits["directions"]
         d = d / np.linalg.norm(d, axis=1, keepdims=True)
-        lam = np.abs(np.einsum("kd,kd->k", hits.normals[sel], d))
+        lam = np.abs(np.einsum("kd,kd->k", hits.at_hits["normals"], d))
         rgb = colormaps.srgb_to_linear(colormaps.apply(value, var, cmap=cmap))
         return rgb * (0.25 + 0.75 * lam)[:, None]
 
     def render_points(x, y):
         """(value, variance, colour, hit) per ray through image points x, y."""
         hits = cast(surface, camera, x, y)
-        sel = np.flatnonzero(hits.hit)
+        sel = hits.index
         n = len(x)
         value = np.zeros(n)
         var = np.ones(n)
         colour = np.zeros((n, 3))
         if len(sel):
-            v, sv = _samples_eval(surface, layers, domain, hits, sel, field, J, filtered, filter_width, threads)
+            v, sv = _samples_eval(surface, layers, domain, hits, field, J, filtered, filter_width, threads)
             value[sel] = v
             var[sel] = sv
-            colour[sel] = shade(hits, sel, v, None if mode != "filtered" else sv)
+            colour[sel] = shade(hits, v, None if mode != "filtered" else sv)
         return value, var, colour, hits
 
     ys, xs = np.mgrid[0:H, 0:W]
@@ -198,9 +204,9 @@ def preview(surface, layers: Layers | None = None, camera: Camera | None = None,
         variance = np.ones(npx)
         centre = cast(surface, camera)
     else:
-        value, var, colour, centre_flat = render_points(px, py)
-        centre = _reshape(centre_flat, H, W)  # image-shaped, for edge detection
-        coverage = centre_flat.hit.astype(np.float64)
+        value, var, colour, centre = render_points(px, py)
+        centre = Hits((H, W), centre.face, centre.index, centre.at_hits)  # image-shaped, for edge detection
+        coverage = centre.hit.reshape(-1).astype(np.float64)
         noise = value
         variance = var
         edge = _edges(centre).ravel()
@@ -232,22 +238,15 @@ def preview(surface, layers: Layers | None = None, camera: Camera | None = None,
                 variance[idx] = np.where(acc_w > 0, acc_s / np.maximum(acc_w, 1e-300), 1.0)
             colour[idx] = acc_c
     bar.close()
-    image = colormaps.linear_to_srgb(colour + (1.0 - coverage)[:, None] * colormaps.srgb_to_linear(bg)[None, :])
-    fpa = np.where(centre.hit, np.sqrt(np.linalg.norm(np.cross(centre.footprints[..., 0], centre.footprints[..., 1]),
-                                                      axis=-1)), 0.0)
+    image = np.empty((npx, 3))
+    image[:] = bg
+    on = coverage > 0  # encode only where the mesh shows; elsewhere the background as given
+    image[on] = colormaps.linear_to_srgb(colour[on] + (1.0 - coverage[on])[:, None] *
+                                         colormaps.srgb_to_linear(bg)[None, :])
+    fp = centre.at_hits["footprints"]
+    fpa = np.zeros(npx)
+    fpa[centre.index] = np.nan_to_num(np.sqrt(np.linalg.norm(np.cross(fp[:, :, 0], fp[:, :, 1]), axis=1)), nan=0.0)
     return PreviewResult(np.clip(image, 0, 1).reshape(H, W, 3).astype(np.float32),
                          noise.reshape(H, W).astype(np.float32), coverage.reshape(H, W).astype(np.float32),
-                         np.nan_to_num(fpa, nan=0.0).astype(np.float32), variance.reshape(H, W).astype(np.float32),
+                         fpa.reshape(H, W).astype(np.float32), variance.reshape(H, W).astype(np.float32),
                          camera, mode)
-
-
-def _reshape(hits, H, W):
-    out = type(hits)(**{k: v for k, v in vars(hits).items()})
-    shape = (H, W)
-    out.hit = hits.hit.reshape(shape)
-    out.face = hits.face.reshape(shape)
-    out.t = hits.t.reshape(shape)
-    for k in ("barycentrics", "positions", "normals", "face_normals", "directions"):
-        setattr(out, k, getattr(hits, k).reshape(shape + (3,)))
-    out.footprints = hits.footprints.reshape(shape + (3, 2))
-    return out

@@ -19,7 +19,7 @@ the face's uv map: du/dx = (dP/d(u, v))^+ dP/dx.
 >>> surface = nzp.load_surface(nzp.data.bundled_mesh("sphere"))
 >>> cam = Camera.framing(surface, 64, 48)
 >>> hits = cast(surface, cam)
->>> hits.hit.shape, bool(hits.hit.any()), hits.footprints.shape[1:]
+>>> hits.hit.shape, bool(hits.hit.any()), hits.footprints.shape[2:]
 ((48, 64), True, (3, 2))
 """
 from __future__ import annotations
@@ -136,21 +136,41 @@ class Camera:
                 - ((y - self.height / 2) * s)[:, None] * u[None, :])
 
 
-@dataclass
 class Hits:
-    """What the rays found, per ray (image-shaped when cast for the whole image): hit mask,
-    face, barycentrics, distance t along the unnormalised direction, position, shading normal,
-    geometric normal and the footprint dP/d(x, y) (3 x 2); NaN or -1 where nothing was hit."""
+    """What the rays found. ``hit`` (bool) and ``face`` (-1 where nothing was hit) have the
+    rays' shape (the image's when cast for the whole image); the per-hit quantities are kept
+    compact, one row per hit in ``index`` order (flat ray indices): ``at_hits[name]`` for name in
+    barycentrics, t (distance along the unnormalised direction), positions, normals (shading),
+    face_normals, footprints (dP/d(x, y), 3 x 2), directions. The attributes of the same names
+    give them ray-shaped, NaN where nothing was hit (built on first use: a full image of them
+    is large)."""
 
-    hit: np.ndarray
-    face: np.ndarray
-    barycentrics: np.ndarray
-    t: np.ndarray
-    positions: np.ndarray
-    normals: np.ndarray
-    face_normals: np.ndarray
-    footprints: np.ndarray
-    directions: np.ndarray
+    _FIELDS = ("barycentrics", "t", "positions", "normals", "face_normals", "footprints", "directions")
+
+    def __init__(self, shape, face, index, at_hits):
+        self.shape = tuple(shape)
+        self.face = face.reshape(self.shape)
+        self.hit = self.face >= 0
+        self.index = index
+        self.at_hits = at_hits
+        self._full = {}
+
+    def __getattr__(self, name):
+        if name in Hits._FIELDS:
+            if name not in self._full:
+                rows = self.at_hits[name]
+                full = np.full((int(np.prod(self.shape)),) + rows.shape[1:], np.nan)
+                full[self.index] = rows
+                self._full[name] = full.reshape(self.shape + rows.shape[1:])
+            return self._full[name]
+        raise AttributeError(name)
+
+    def image(self, name, fill=np.nan):
+        """One per-hit quantity ray-shaped, `fill` where nothing was hit."""
+        rows = self.at_hits[name]
+        full = np.full((int(np.prod(self.shape)),) + rows.shape[1:], fill, dtype=rows.dtype)
+        full[self.index] = rows
+        return full.reshape(self.shape + rows.shape[1:])
 
 
 def cast(surface, camera: Camera, x=None, y=None, batch: int = 1 << 20) -> Hits:
@@ -163,63 +183,49 @@ def cast(surface, camera: Camera, x=None, y=None, batch: int = 1 << 20) -> Hits:
     x = np.asarray(x, np.float64).ravel()
     y = np.asarray(y, np.float64).ravel()
     n = len(x)
+    if shape is None:
+        shape = (n,)
     f, r, u, s = camera.basis()
     origin = np.array(camera.position)
-    D = camera.directions(x, y)
+    D32 = np.empty((n, 3), np.float32)
+    for a in range(0, n, batch):  # directions in float32 for embree, in bands
+        b = min(n, a + batch)
+        D32[a:b] = camera.directions(x[a:b], y[a:b])
     scene = surface.bvh
     face = np.full(n, -1, np.int64)
-    uu = np.zeros(n)
-    vv = np.zeros(n)
+    uu = np.zeros(n, np.float32)
+    vv = np.zeros(n, np.float32)
     o32 = np.ascontiguousarray(np.broadcast_to(origin.astype(np.float32), (min(n, batch), 3)))
     for a in range(0, n, batch):
         b = min(n, a + batch)
-        res = scene.run(o32[: b - a], np.ascontiguousarray(D[a:b], dtype=np.float32), output=1)
+        res = scene.run(o32[: b - a], D32[a:b], output=1)
         face[a:b] = res["primID"]
         uu[a:b] = res["u"]
         vv[a:b] = res["v"]
-    hit = face >= 0
-    bary = np.zeros((n, 3))
-    bary[hit] = np.stack([1.0 - uu[hit] - vv[hit], uu[hit], vv[hit]], axis=1)
-    bary[hit] = np.clip(bary[hit], 0.0, 1.0)
-    bary[hit] /= bary[hit].sum(axis=1, keepdims=True)
-    pos = np.full((n, 3), np.nan)
-    nrm = np.full((n, 3), np.nan)
-    fnrm = np.full((n, 3), np.nan)
-    t = np.full(n, np.nan)
-    fp = np.full((n, 3, 2), np.nan)
-    if hit.any():
-        fh = face[hit]
-        V, F = surface.vertices, surface.faces
-        ng = surface.face_normals[fh]
-        Dh = D[hit]
-        dn = np.einsum("kd,kd->k", Dh, ng)
-        # embree works in float32: intersect the hit face's plane again in double precision
-        with np.errstate(divide="ignore", invalid="ignore"):
-            th = np.einsum("kd,kd->k", V[F[fh, 0]] - origin, ng) / dn
-        P = origin + th[:, None] * Dh
-        bad = ~np.isfinite(P).all(axis=1)  # a ray in the face's plane: keep embree's point
-        if bad.any():
-            P[bad] = np.einsum("kc,kcd->kd", bary[hit][bad], V[F[fh[bad]]])
-            th[bad] = np.linalg.norm(P[bad] - origin, axis=1) / np.linalg.norm(Dh[bad], axis=1)
-        bary[hit] = surface.barycentrics(fh, P)
-        dDx = s * r
-        dDy = -s * u
-        with np.errstate(divide="ignore", invalid="ignore"):
-            dPdx = th[:, None] * (dDx[None, :] - (ng @ dDx / dn)[:, None] * Dh)
-            dPdy = th[:, None] * (dDy[None, :] - (ng @ dDy / dn)[:, None] * Dh)
-        pos[hit] = P
-        nrm[hit] = surface.shading_normals(fh, bary[hit])
-        fnrm[hit] = ng
-        t[hit] = th
-        fp[hit] = np.stack([dPdx, dPdy], axis=2)
-    out = Hits(hit, face, bary, t, pos, nrm, fnrm, fp, D)
-    if shape is not None:
-        for name in ("hit", "face", "t"):
-            setattr(out, name, getattr(out, name).reshape(shape))
-        for name in ("barycentrics", "positions", "normals", "face_normals", "directions"):
-            setattr(out, name, getattr(out, name).reshape(shape + (3,)))
-        out.footprints = out.footprints.reshape(shape + (3, 2))
-    return out
+    index = np.flatnonzero(face >= 0)
+    fh = face[index]
+    V, F = surface.vertices, surface.faces
+    Dh = camera.directions(x[index], y[index])            # double precision at the hits
+    ng = surface.face_normals[fh]
+    dn = np.einsum("kd,kd->k", Dh, ng)
+    # embree works in float32: intersect the hit face's plane again in double precision
+    with np.errstate(divide="ignore", invalid="ignore"):
+        th = np.einsum("kd,kd->k", V[F[fh, 0]] - origin, ng) / dn
+    P = origin + th[:, None] * Dh
+    bad = ~np.isfinite(P).all(axis=1)  # a ray in the face's plane: keep embree's point
+    if bad.any():
+        bu, bv = uu[index][bad].astype(np.float64), vv[index][bad].astype(np.float64)
+        bb = np.stack([1.0 - bu - bv, bu, bv], axis=1)
+        P[bad] = np.einsum("kc,kcd->kd", bb, V[F[fh[bad]]])
+        th[bad] = np.linalg.norm(P[bad] - origin, axis=1) / np.linalg.norm(Dh[bad], axis=1)
+    bary = surface.barycentrics(fh, P)
+    dDx, dDy = s * r, -s * u
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dPdx = th[:, None] * (dDx[None, :] - (ng @ dDx / dn)[:, None] * Dh)
+        dPdy = th[:, None] * (dDy[None, :] - (ng @ dDy / dn)[:, None] * Dh)
+    at_hits = {"barycentrics": bary, "t": th, "positions": P, "normals": surface.shading_normals(fh, bary),
+               "face_normals": ng, "footprints": np.stack([dPdx, dPdy], axis=2), "directions": Dh}
+    return Hits(shape, face, index, at_hits)
 
 
 def uv_footprints(surface, face: np.ndarray, footprints: np.ndarray) -> np.ndarray:
