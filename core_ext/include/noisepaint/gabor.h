@@ -253,7 +253,7 @@ template <int D>
 struct Frequency {
     double E[D * 3];
     bool var = false;      // per-impulse frequencies
-    bool project = false;  // normalise the projection of v_i onto the tangent plane
+    bool project = false;  // v_i projected onto the tangent plane where used, weighted by its length^2
     double n[3] = {0, 0, 1};
     double v0[3] = {1, 0, 0};  // the impulse vector when all are alike
 };
@@ -375,8 +375,8 @@ struct alignas(64) Scratch {
     std::vector<float> ex_g[3], ex_c, ex_tau, ex_m[3], ex_s;  // ex_s: projected weights (isotropic surface)
     uint64_t ex_gathered = 0, ex_setup = 0;
     int ex_dim = 0;
-    // filtered kernels with per-impulse orientations: every gathered impulse's unit direction,
-    // for the gathered set (and, projected ones, the normal) they were computed from
+    // kernels with per-impulse orientations (packed form): every gathered impulse's direction,
+    // for the gathered set they were computed from (isotropic surface directions unprojected)
     std::vector<float> dir[3];
     uint64_t dir_gathered = 0, seen_gathered = 0;
     int dir_dim = 0;
@@ -879,9 +879,9 @@ inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint
     float lane[kLanes] = {0};
     if constexpr (Var && HasQ) {
         const Terms T(st);
-        // Filtered kernels with per-impulse orientations: the term is expensive, so the
-        // impulses' directions are kept with the gathered set and the impulses inside the
-        // support are packed first.
+        // Filtered kernels with per-impulse orientations (and unfiltered isotropic surface
+        // kernels, see accumulate_dispatch): the term is expensive, so the impulses' directions
+        // are kept with the gathered set and the impulses inside the support are packed first.
         const int n = pack_oriented<D, Project>(st, T, sc, frac);
         const float* __restrict d0 = sc.in_d[0].data();
         const float* __restrict d1 = sc.in_d[1].data();
