@@ -1,5 +1,4 @@
 """Measured statistics against the analytic ones: variance, amplitude distribution, spectra."""
-import math
 
 import numpy as np
 import pytest
