@@ -131,3 +131,16 @@ def test_bad_atlas_options():
         s.ensure_uvs(texels_per_unit=-1)
     with pytest.raises(ValueError, match="padding must be an integer"):
         s.ensure_uvs(padding=-3)
+
+
+def test_faces_xatlas_ignores_stay_in_the_first_tile():
+    """xatlas reports vertices of faces it ignores (degenerate to it) in atlas -1, as the unsigned
+    0xFFFFFFFF; they must not become a UDIM tile 429 million rows up (the Stanford bunny has 13
+    such faces at a 512 atlas)."""
+    from noisepaint.atlas import udim_offsets
+
+    uvs = np.array([[0.25, 0.5], [0.5, 0.5], [0.0, 0.0], [0.75, 0.25]])
+    atlas = np.array([0, 1, 0xFFFFFFFF, 12])
+    out = udim_offsets(uvs, atlas, 13)
+    assert np.allclose(out, [[0.25, 0.5], [1.5, 0.5], [0.0, 0.0], [2.75, 1.25]])
+    assert np.array_equal(udim_offsets(uvs, np.array([0, 0, 0xFFFFFFFF, 0]), 1), uvs)

@@ -25,7 +25,7 @@ import numpy as np
 
 from .io_util import atomic_path
 
-ATLAS_VERSION = 1                       # bump when the stored atlas changes meaning
+ATLAS_VERSION = 2                       # bump when the stored atlas changes meaning (2: ignored faces)
 PERTURBATIONS = (0.0, 1e-5, 1e-4, 1e-3)  # relative to the bounding-box diagonal
 
 
@@ -126,6 +126,19 @@ def _run_worker(vertices: np.ndarray, faces: np.ndarray, options: dict, workdir:
         return {k: z[k] for k in z.files}, "ok"
 
 
+def udim_offsets(uvs: np.ndarray, atlas_of_vertex: np.ndarray, atlas_count: int) -> np.ndarray:
+    """Several atlases -> UDIM tiles: the uvs of atlas k move to (k % 10, k // 10). Vertices xatlas
+    put in no atlas (the faces it ignores, reported as atlas -1, i.e. 0xFFFFFFFF as unsigned)
+    stay in tile 1001: their uv triangles have no area, so a bake gives them no texels."""
+    a = np.asarray(atlas_of_vertex, np.int64)
+    if len(a) != len(uvs):
+        return uvs
+    k = np.where((a < 0) | (a >= max(atlas_count, 1)), 0, a)
+    if not k.any():
+        return uvs
+    return uvs + np.stack([k % 10, k // 10], axis=1)
+
+
 def compute_atlas(surface, *, resolution=2048, texels_per_unit=None, padding=None, cache=True,
                   progress=False, timeout: float = 1800.0):
     """(uvs (k, 2), uv_faces (m, 3), info dict) for `surface` (see Surface.ensure_uvs)."""
@@ -175,10 +188,7 @@ def compute_atlas(surface, *, resolution=2048, texels_per_unit=None, padding=Non
     if indices.shape != F.shape or not np.array_equal(vmap[indices], F):
         raise AtlasError(f"{surface.name}: xatlas returned faces that do not match the mesh's "
                          f"({indices.shape} for {F.shape})")
-    # several atlases -> UDIM tiles: atlas k at (k % 10, k // 10)
-    if len(atlas_of_vertex) == len(uvs) and atlas_of_vertex.max(initial=0) > 0:
-        k = np.maximum(atlas_of_vertex, 0)
-        uvs = uvs + np.stack([k % 10, k // 10], axis=1)
+    uvs = udim_offsets(uvs, atlas_of_vertex, int(result["atlas_count"]))
     info = {"atlases": int(result["atlas_count"]), "charts": int(result["chart_count"]),
             "width": int(result["width"]), "height": int(result["height"]),
             "utilization": float(result["utilization"]), "seconds": time.perf_counter() - t0,
