@@ -51,6 +51,13 @@ def in_range(name: str, value, lo: float, hi: float) -> float:
     return v
 
 
+def integer(name: str, value, lo: int, hi: int, unit: str = "") -> int:
+    """`value` as an int in [lo, hi]; ValueError naming `name` otherwise (bools are refused)."""
+    if isinstance(value, bool) or not isinstance(value, (numbers.Integral, np.integer)) or not lo <= int(value) <= hi:
+        raise ValueError(f"{name} must be an integer in [{lo}, {hi}]{unit}, got {value!r}")
+    return int(value)
+
+
 def threads(value) -> int | None:
     if value is None:
         return None

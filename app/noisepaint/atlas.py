@@ -44,10 +44,9 @@ def cache_dir() -> Path:
 def _options(resolution, texels_per_unit, padding) -> dict:
     import numbers
 
-    if isinstance(resolution, bool) or not isinstance(resolution, (numbers.Integral, np.integer)) \
-            or not 16 <= int(resolution) <= 65536:
-        raise ValueError(f"resolution must be an integer in [16, 65536] texels, got {resolution!r}")
-    resolution = int(resolution)
+    from . import _validate as V
+
+    resolution = V.integer("resolution", resolution, 16, 65536, " texels")
     if padding is None:
         padding = max(2, resolution // 512)
     if isinstance(padding, bool) or not isinstance(padding, (numbers.Integral, np.integer)) \

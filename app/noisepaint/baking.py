@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import _core
+from . import _validate as V
 from .noise.layers import Layers
 
 __all__ = ["bake", "bake_tiles", "udim_tiles", "BakeResult", "BakeLevel", "pad", "texel_samples", "normal_map", "DOMAINS"]
@@ -235,14 +236,12 @@ def bake(surface, layers=None, *, size=2048, domain: str = "surface", filtered: 
     if domain not in DOMAINS:
         raise ValueError(f"domain must be one of {DOMAINS}, got {domain!r}")
     width, height = _size_of(size)
-    if isinstance(aa, bool) or not isinstance(aa, (numbers.Integral, np.integer)) or not 1 <= aa <= 16:
-        raise ValueError(f"aa must be an integer in [1, 16], got {aa!r}")
+    aa = V.integer("aa", aa, 1, 16)
     if aa > 1 and filtered:
         raise ValueError("aa (supersampling) compares point samples with the analytic filter: use it with "
                          "filtered=False")
     padding = _padding_of(padding)
-    if isinstance(tile, bool) or not isinstance(tile, (numbers.Integral, np.integer)) or not 16 <= tile <= 8192:
-        raise ValueError(f"tile must be an integer in [16, 8192], got {tile!r}")
+    tile = V.integer("tile", tile, 16, 8192)
     if layers is None:
         layers = Layers.preset("granite")
     if not isinstance(layers, Layers):
@@ -282,8 +281,7 @@ def bake(surface, layers=None, *, size=2048, domain: str = "surface", filtered: 
                                   field=field_ if domain == "surface" else None, threads=threads)
                 overlapping += s.overlaps
                 if len(s.index):
-                    v, sv = _evaluate(layers, domain, s, field_, J, w, h, filtered, aa, variance,
-                                      filter_width, threads)
+                    v, sv = _evaluate(layers, domain, s, J, w, h, filtered, aa, variance, filter_width, threads)
                     at = s.index + y0 * w
                     flat_value[at] = v
                     flat_cover[at] = s.cover
@@ -317,7 +315,7 @@ def bake_tiles(surface, layers=None, **kwargs) -> dict[int, BakeResult]:
     return {t: bake(surface, layers, udim=t, **kwargs) for t in udim_tiles(surface)}
 
 
-def _evaluate(layers, domain, s: TexelSamples, field_, J, w, h, filtered, aa, want_var, filter_width, threads):
+def _evaluate(layers, domain, s: TexelSamples, J, w, h, filtered, aa, want_var, filter_width, threads):
     fp = s.footprints if filtered else None
     dirs = s.directions
     offsets = [(0.0, 0.0)] if aa == 1 else [((i + 0.5) / aa - 0.5, (j + 0.5) / aa - 0.5)
@@ -414,6 +412,7 @@ def normal_map(surface, result: BakeResult, strength: float = 0.5, *, band: int 
     h, w = value.shape
     height = V / (2 * math.pi * result.layers.max_frequency)
     D = surface.uv_to_surface()
+    grad_uv_of_face = surface.uv_gradients()
     _, sign = surface.uv_jacobians()
     tris = _texel_triangles(surface, w, h, result.options.get("udim", 1001))
     out = np.zeros((h, w, 3), np.float32)
@@ -430,12 +429,8 @@ def normal_map(surface, result: BakeResult, strength: float = 0.5, *, band: int 
         dh_du = 0.5 * (padded[R, C + 1] - padded[R, C - 1]) * w * height
         dh_dv = -0.5 * (padded[R + 1, C] - padded[R - 1, C]) * h * height
         Df = D[s.face]                                           # (k, 3, 2): dP/du, dP/dv
-        G = np.einsum("kai,kaj->kij", Df, Df)                    # metric
-        det = G[:, 0, 0] * G[:, 1, 1] - G[:, 0, 1] ** 2
-        Ginv = np.stack([np.stack([G[:, 1, 1], -G[:, 0, 1]], 1), np.stack([-G[:, 0, 1], G[:, 0, 0]], 1)], 1)
-        Ginv /= det[:, None, None]
-        grad_uv = np.einsum("kij,kj->ki", Ginv, np.stack([dh_du, dh_dv], 1))
-        grad = np.einsum("kai,ki->ka", Df, grad_uv)              # surface gradient of the height
+        # surface gradient of the height: dh/du grad u + dh/dv grad v
+        grad = np.einsum("kia,ki->ka", grad_uv_of_face[s.face], np.stack([dh_du, dh_dv], 1))
         n = s.normals
         t = Df[:, :, 0] - np.einsum("ka,ka->k", Df[:, :, 0], n)[:, None] * n
         t /= np.linalg.norm(t, axis=1, keepdims=True)

@@ -100,11 +100,23 @@ def _field_of(direction, surface):
     return direction
 
 
+def _check_folders(*targets):
+    """Fail before any work if an output's folder is missing: (path or None, option) pairs."""
+    from pathlib import Path
+
+    for target, what in targets:
+        if target is None:
+            continue
+        folder = Path(target).parent
+        if str(folder) and not folder.is_dir():
+            raise FileNotFoundError(f"{what} {target}: folder {folder} does not exist")
+
+
 def _bake(args):
     import time
     from pathlib import Path
 
-    from . import texio
+    from . import colormaps, texio
     from .baking import bake, normal_map
     from .data import mesh_path
     from .surface import load_surface
@@ -116,20 +128,13 @@ def _bake(args):
                              f"{', '.join(texio.COLOR_EXTS)} for a colour-mapped image")
         if out.suffix.lower() == ".tx" and not args.mipmaps:
             raise ValueError(f"-o {out}: a .tx texture is mip-mapped: add --mipmaps (or write .exr)")
-    for extra, what in ((args.normal_map, "--normal-map"), (args.mesh_out, "--mesh-out")):
-        if extra is not None and not Path(extra).parent.is_dir() and str(Path(extra).parent):
-            raise FileNotFoundError(f"{what} {extra}: folder {Path(extra).parent} does not exist")
-    for out in outputs:
-        if str(out.parent) and not out.parent.is_dir():
-            raise FileNotFoundError(f"-o {out}: folder {out.parent} does not exist")
+    _check_folders((args.normal_map, "--normal-map"), (args.mesh_out, "--mesh-out"), *((o, "-o") for o in outputs))
     if args.mesh_out and Path(args.mesh_out).suffix.lower() not in texio.MESH_EXTS:
         raise ValueError(f"--mesh-out {args.mesh_out}: must end in .glb or .obj")
     if args.normal_map and Path(args.normal_map).suffix.lower() not in texio.COLOR_EXTS:
         raise ValueError(f"--normal-map {args.normal_map}: must end in .png, .tif or .tiff")
     layers = _layers_from_args(args)
     direction = _direction_of(args.direction)
-    from . import colormaps
-
     colormaps.apply([0.0], cmap=args.colormap)  # an unknown name fails before the bake, not after
     path = mesh_path(args.mesh)
     surface = load_surface(path)
@@ -212,9 +217,7 @@ def _preview(args):
     out = Path(args.output)
     if out.suffix.lower() not in texio.COLOR_EXTS:
         raise ValueError(f"-o {out}: a preview is a .png, .tif or .tiff image")
-    for p, what in ((out, "-o"), (None if args.exr is None else Path(args.exr), "--exr")):
-        if p is not None and str(p.parent) and not p.parent.is_dir():
-            raise FileNotFoundError(f"{what} {p}: folder {p.parent} does not exist")
+    _check_folders((out, "-o"), (args.exr, "--exr"))
     if args.exr and Path(args.exr).suffix.lower() != ".exr":
         raise ValueError(f"--exr {args.exr}: must end in .exr")
     layers = _layers_from_args(args)

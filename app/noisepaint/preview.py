@@ -25,12 +25,11 @@ the samples of a pixel are averaged in linear light and the image is sRGB-encode
 from __future__ import annotations
 
 import math
-
-import numbers
 from dataclasses import dataclass
 
 import numpy as np
 
+from . import _validate as V
 from .noise.layers import Layers
 from .raycast import Camera, Hits, cast, uv_footprints
 
@@ -55,13 +54,7 @@ class PreviewResult:
     mode: str
 
 
-def _check_int(name, value, lo, hi):
-    if isinstance(value, bool) or not isinstance(value, (numbers.Integral, np.integer)) or not lo <= value <= hi:
-        raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {value!r}")
-    return int(value)
-
-
-def _samples_eval(surface, layers, domain, hits, field, J, filtered, filter_width, threads):
+def _samples_eval(surface, layers, domain, hits, field, J, grad, filtered, filter_width, threads):
     """Noise and surviving variance at the hits (in hits.index order)."""
     h = hits.at_hits
     face = hits.face.reshape(-1)[hits.index]
@@ -71,7 +64,7 @@ def _samples_eval(surface, layers, domain, hits, field, J, filtered, filter_widt
     if domain == "uv":
         uvs = np.einsum("kc,kcd->kd", bary, surface.uvs[surface.uv_faces[face]])
         kw = {"uv": uvs, "jacobians": None if J is None else J[face],
-              "footprints": None if fp is None else uv_footprints(surface, face, fp)}
+              "footprints": None if fp is None else uv_footprints(grad[face], fp)}
     else:
         kw = {"points": pos, "footprints": fp}
         if domain == "surface":
@@ -128,8 +121,8 @@ def preview(surface, layers: Layers | None = None, camera: Camera | None = None,
         raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
     if domain not in DOMAINS:
         raise ValueError(f"domain must be one of {DOMAINS}, got {domain!r}")
-    spp = _check_int("spp", spp, 1, 4096)
-    edge_samples = _check_int("edge_samples", edge_samples, 1, 16)
+    spp = V.integer("spp", spp, 1, 4096)
+    edge_samples = V.integer("edge_samples", edge_samples, 1, 16)
     bg = np.asarray(background, np.float64)
     if bg.shape != (3,) or not np.isfinite(bg).all():
         raise ValueError(f"background must be 3 numbers in [0, 1], got {background!r}")
@@ -146,14 +139,14 @@ def preview(surface, layers: Layers | None = None, camera: Camera | None = None,
     # plain uv noise lives in uv units: a preset's "per diagonal" is then the uv square's diagonal
     layers = layers.resolve(math.sqrt(2.0) if domain == "uv" and not compensate else diagonal)
     field = _directions(surface, directions, layers, domain)
-    J = None
-    if domain == "uv":
+    J = grad = None
+    if domain == "uv":  # per face, once: the passes below all use them
         surface._require_uvs("a uv-domain preview")
+        grad = surface.uv_gradients()
         if compensate:
             J = surface.uv_jacobians(_uv_frames(surface, field))[0]
     W, H = camera.width, camera.height
     filtered = mode == "filtered"
-    _, _, _, s = camera.basis()
 
     def shade(hits, value, var):
         """Linear-light colour of the hits: colour map times a headlight Lambert term (samples
@@ -173,7 +166,7 @@ def preview(surface, layers: Layers | None = None, camera: Camera | None = None,
         var = np.ones(n)
         colour = np.zeros((n, 3))
         if len(sel):
-            v, sv = _samples_eval(surface, layers, domain, hits, field, J, filtered, filter_width, threads)
+            v, sv = _samples_eval(surface, layers, domain, hits, field, J, grad, filtered, filter_width, threads)
             value[sel] = v
             var[sel] = sv
             colour[sel] = shade(hits, v, None if mode != "filtered" else sv)

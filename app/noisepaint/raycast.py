@@ -30,6 +30,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import _validate as V
+
 __all__ = ["Camera", "Hits", "cast"]
 
 
@@ -75,10 +77,7 @@ class Camera:
             raise ValueError(f"camera field of view must be in (0, 180) degrees, got {fov!r}")
         object.__setattr__(self, "fov", float(fov))
         for name in ("width", "height"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (numbers.Integral, np.integer)) or not 1 <= int(v) <= 16384:
-                raise ValueError(f"image {name} must be an integer in [1, 16384], got {v!r}")
-            object.__setattr__(self, name, int(v))
+            object.__setattr__(self, name, V.integer(f"image {name}", getattr(self, name), 1, 16384))
 
     @classmethod
     def parse(cls, text: str, width: int, height: int) -> "Camera":
@@ -158,17 +157,14 @@ class Hits:
     def __getattr__(self, name):
         if name in Hits._FIELDS:
             if name not in self._full:
-                rows = self.at_hits[name]
-                full = np.full((int(np.prod(self.shape)),) + rows.shape[1:], np.nan)
-                full[self.index] = rows
-                self._full[name] = full.reshape(self.shape + rows.shape[1:])
+                self._full[name] = self.image(name)
             return self._full[name]
         raise AttributeError(name)
 
     def image(self, name, fill=np.nan):
         """One per-hit quantity ray-shaped, `fill` where nothing was hit."""
         rows = self.at_hits[name]
-        full = np.full((int(np.prod(self.shape)),) + rows.shape[1:], fill, dtype=rows.dtype)
+        full = np.full((int(np.prod(self.shape)),) + rows.shape[1:], fill, dtype=np.result_type(rows, fill))
         full[self.index] = rows
         return full.reshape(self.shape + rows.shape[1:])
 
@@ -228,14 +224,7 @@ def cast(surface, camera: Camera, x=None, y=None, batch: int = 1 << 20) -> Hits:
     return Hits(shape, face, index, at_hits)
 
 
-def uv_footprints(surface, face: np.ndarray, footprints: np.ndarray) -> np.ndarray:
-    """du/d(x, y) (k, 2, 2) from dP/d(x, y) (k, 3, 2): through the pseudo-inverse of the face's
-    dP/d(u, v)."""
-    D = surface.uv_to_surface()[face]                 # (k, 3, 2)
-    G = np.einsum("kai,kaj->kij", D, D)
-    det = G[:, 0, 0] * G[:, 1, 1] - G[:, 0, 1] ** 2
-    Ginv = np.stack([np.stack([G[:, 1, 1], -G[:, 0, 1]], 1), np.stack([-G[:, 0, 1], G[:, 0, 0]], 1)], 1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        Ginv = Ginv / det[:, None, None]
-    pinv = np.einsum("kij,kaj->kia", Ginv, D)       # (k, 2, 3)
-    return np.einsum("kia,kaj->kij", pinv, footprints)
+def uv_footprints(uv_gradients: np.ndarray, footprints: np.ndarray) -> np.ndarray:
+    """du/d(x, y) (k, 2, 2) from dP/d(x, y) (k, 3, 2) and the hit faces' rows of
+    :meth:`Surface.uv_gradients` (k, 2, 3)."""
+    return np.einsum("kia,kaj->kij", uv_gradients, footprints)

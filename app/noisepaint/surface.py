@@ -428,6 +428,17 @@ class Surface:
         Uinv[ok, 1, 1] = U[ok, 0, 0] / d
         return np.einsum("kij,kjl->kil", E, Uinv)
 
+    def uv_gradients(self) -> np.ndarray:
+        """(m, 2, 3): the surface gradients of u and v per face — the pseudo-inverse of
+        dP/d(u, v), so d(u, v) = G dP for a tangent step dP (NaN where the uv triangle has no area)."""
+        D = self.uv_to_surface()
+        M = np.einsum("kai,kaj->kij", D, D)  # the uv map's metric
+        det = M[:, 0, 0] * M[:, 1, 1] - M[:, 0, 1] ** 2
+        Minv = np.stack([np.stack([M[:, 1, 1], -M[:, 0, 1]], 1), np.stack([-M[:, 0, 1], M[:, 0, 0]], 1)], 1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            Minv = Minv / det[:, None, None]
+        return np.einsum("kij,kaj->kia", Minv, D)
+
     def uv_frames(self) -> np.ndarray:
         """(m, 3, 3) per-face frames (t, b, n) with t along the image of the u axis (dP/du):
         smooth within a chart, so anisotropic uv noise keeps its orientation across faces."""
