@@ -743,7 +743,9 @@ struct Terms {
 // tangent plane where it is used: projected_weight).
 // Of a kind known at compile time (no branch in a vectorised loop); impulse_direction below
 // picks the kind at run time.
-template <bool Angle, bool Project>
+// Directions do not depend on the normal: isotropic surface ones are projected where they are
+// used (projected_weight), so they can be kept while the normal changes.
+template <bool Angle>
 NOISEPAINT_INLINE void impulse_direction_of_kind(const Terms& T, float u0, float u1, float& a0, float& a1,
                                                  float& a2) {
     if constexpr (Angle) {
@@ -759,8 +761,6 @@ NOISEPAINT_INLINE void impulse_direction_of_kind(const Terms& T, float u0, float
         a1 = ct * T.axis[1] + cp * T.perp1[1] + sp * T.perp2[1];
         a2 = ct * T.axis[2] + cp * T.perp1[2] + sp * T.perp2[2];
     }
-    (void)T;  // Project: the direction is projected where it is used (projected_weight), so that
-              // it does not depend on the normal and can be kept while the normal changes
 }
 
 // Isotropic surface noise projects a uniform 3D direction w onto the tangent plane. Where w is
@@ -780,19 +780,17 @@ NOISEPAINT_INLINE float projected_weight(const float* n, float& a0, float& a1, f
     return len2;
 }
 
-template <bool Project>
 NOISEPAINT_INLINE void impulse_direction(const Terms& T, float u0, float u1, float& a0, float& a1, float& a2) {
     if (T.angle)
-        impulse_direction_of_kind<true, Project>(T, u0, u1, a0, a1, a2);
+        impulse_direction_of_kind<true>(T, u0, u1, a0, a1, a2);
     else
-        impulse_direction_of_kind<false, Project>(T, u0, u1, a0, a1, a2);
+        impulse_direction_of_kind<false>(T, u0, u1, a0, a1, a2);
 }
 
 // Directions of n impulses (n a multiple of kLanes) from their uniforms: one compiled body for
 // every use (never inlined), in fixed blocks of kLanes, so a direction has the same bits
 // whether it was computed for the whole gathered set or for the packed impulses of a sample.
-template <bool Project>
-__attribute__((noinline)) void directions_of(const Terms& terms, const float* __restrict u0,
+inline __attribute__((noinline)) void directions_of(const Terms& terms, const float* __restrict u0,
                                              const float* __restrict u1, float* __restrict a0,
                                              float* __restrict a1, float* __restrict a2, int n) {
     const Terms T = terms;  // a local copy: the stores below cannot alias it, so the loop vectorises
@@ -802,7 +800,7 @@ __attribute__((noinline)) void directions_of(const Terms& terms, const float* __
             for (int l = 0; l < kLanes; ++l) {
                 const int i = base + l;
                 float d0, d1, d2;
-                impulse_direction_of_kind<decltype(angle)::value, Project>(T, u0[i], u1[i], d0, d1, d2);
+                impulse_direction_of_kind<decltype(angle)::value>(T, u0[i], u1[i], d0, d1, d2);
                 a0[i] = d0;
                 a1[i] = d1;
                 a2[i] = d2;
@@ -830,8 +828,7 @@ inline int pack_oriented(const Setup<D>& st, const Terms& T, Scratch& sc, const 
     if (!cached && same_key(sc.seen_gathered)) {  // the second sample on this set
         for (auto& vec : sc.dir)
             if (vec.size() < static_cast<size_t>(n)) vec.resize(static_cast<size_t>(n) + n / 2);
-        directions_of<Project>(T, sc.v[0].data(), sc.v[1].data(), sc.dir[0].data(), sc.dir[1].data(),
-                               sc.dir[2].data(), n);
+        directions_of(T, sc.v[0].data(), sc.v[1].data(), sc.dir[0].data(), sc.dir[1].data(), sc.dir[2].data(), n);
         sc.dir_gathered = sc.gathered;
         cached = true;
     }
@@ -843,8 +840,7 @@ inline int pack_oriented(const Setup<D>& st, const Terms& T, Scratch& sc, const 
     // the packed uniforms sit in in_a[0], in_a[1]: their directions go to pk, which then
     // trades places with in_a
     sc.reserve_packed_dirs(static_cast<size_t>(m) + kLanes);
-    directions_of<Project>(T, sc.in_a[0].data(), sc.in_a[1].data(), sc.pk[0].data(), sc.pk[1].data(),
-                           sc.pk[2].data(), m);
+    directions_of(T, sc.in_a[0].data(), sc.in_a[1].data(), sc.pk[0].data(), sc.pk[1].data(), sc.pk[2].data(), m);
     for (int k = 0; k < 3; ++k) std::swap(sc.in_a[k], sc.pk[k]);
     return m;
 }
@@ -983,7 +979,7 @@ inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint
                 float m0 = mc[0], m1 = mc[1], m2 = D == 3 ? mc[2] : 0.0f;
                 if constexpr (Var) {
                     float d0, d1, d2;
-                    impulse_direction<Project>(T, u0[i], u1[i], d0, d1, d2);
+                    impulse_direction(T, u0[i], u1[i], d0, d1, d2);
                     if constexpr (Project) sw[i] = projected_weight(T.n, d0, d1, d2);
                     const float* LE = T.LE;
                     m0 = cell * (LE[0] * d0 + LE[1] * d1 + LE[2] * d2);
