@@ -54,28 +54,36 @@ def _vertex_footprints(surface):
     return np.stack([frames[:, 0] * h[:, None], frames[:, 1] * h[:, None]], axis=2)
 
 
-def _render(mesh, scalars, cmap, size):
+def render_offscreen(poly, size, view=(0.0, 1.5, 2.2), **mesh_kwargs):
+    """A white-background off-screen pyvista render (size x size, RGB array) of `poly`, looking
+    at its bounding box's centre from `view` times the half-diagonal; mesh_kwargs go to add_mesh."""
     import pyvista as pv
     from vtkmodules.vtkCommonCore import vtkLogger
 
     vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_ERROR)  # no "bad X server" chatter off screen
-    faces = np.c_[np.full(len(mesh.faces), 3), mesh.faces].ravel()
-    poly = pv.PolyData(np.asarray(mesh.vertices), faces)
-    poly.point_data["noise"] = scalars
     plotter = pv.Plotter(off_screen=True, window_size=(size, size))
     plotter.set_background("white")
-    plotter.add_mesh(poly, scalars="noise", cmap=cmap, clim=(-2.5, 2.5), smooth_shading=True,
-                     show_scalar_bar=False, ambient=0.25, diffuse=0.8, specular=0.1)
-    lo, hi = poly.bounds[::2], poly.bounds[1::2]
-    centre = 0.5 * (np.array(lo) + np.array(hi))
-    radius = 0.5 * np.linalg.norm(np.array(hi) - np.array(lo))
+    plotter.add_mesh(poly, **mesh_kwargs)
+    lo, hi = np.array(poly.bounds[::2]), np.array(poly.bounds[1::2])
+    centre = 0.5 * (lo + hi)
+    radius = 0.5 * np.linalg.norm(hi - lo)
     plotter.camera.focal_point = centre
-    plotter.camera.position = centre + radius * np.array([0.0, 1.5, 2.2])
+    plotter.camera.position = centre + radius * np.array(view)
     plotter.camera.up = (0.0, 1.0, 0.0)
     plotter.camera.view_angle = 30.0
     image = plotter.screenshot(return_img=True)
     plotter.close()
     return image
+
+
+def _render(mesh, scalars, cmap, size):
+    import pyvista as pv
+
+    faces = np.c_[np.full(len(mesh.faces), 3), mesh.faces].ravel()
+    poly = pv.PolyData(np.asarray(mesh.vertices), faces)
+    poly.point_data["noise"] = scalars
+    return render_offscreen(poly, size, scalars="noise", cmap=cmap, clim=(-2.5, 2.5), smooth_shading=True,
+                            show_scalar_bar=False, ambient=0.25, diffuse=0.8, specular=0.1)
 
 
 def run_demo(out="noisepaint-demo.png", mesh="straw_hat", frequency=9.0, bandwidth=1.0, seed=0, size=480,

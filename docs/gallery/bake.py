@@ -28,26 +28,15 @@ def azimuthal_field(surface):
 
 def render(surface, rgb):
     import pyvista as pv
-    from vtkmodules.vtkCommonCore import vtkLogger
 
-    vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_ERROR)
+    from noisepaint.demo import render_offscreen
+
     pos, nrm, uvs, faces = texio._split_corners(surface)
     poly = pv.PolyData(pos, np.c_[np.full(len(faces), 3), faces].ravel())
     poly.point_data["Normals"] = nrm
     poly.active_texture_coordinates = uvs
-    plotter = pv.Plotter(off_screen=True, window_size=(640, 640))
-    plotter.set_background("white")
-    plotter.add_mesh(poly, texture=pv.Texture(np.ascontiguousarray(rgb)), smooth_shading=True,
-                     ambient=0.3, diffuse=0.75, specular=0.05)
-    lo, hi = np.array(poly.bounds[::2]), np.array(poly.bounds[1::2])
-    centre, radius = 0.5 * (lo + hi), 0.5 * np.linalg.norm(hi - lo)
-    plotter.camera.focal_point = centre
-    plotter.camera.position = centre + radius * np.array([0.0, 1.4, 2.3])
-    plotter.camera.up = (0.0, 1.0, 0.0)
-    plotter.camera.view_angle = 30.0
-    image = plotter.screenshot(return_img=True)
-    plotter.close()
-    return image
+    return render_offscreen(poly, 640, view=(0.0, 1.4, 2.3), texture=pv.Texture(np.ascontiguousarray(rgb)),
+                            smooth_shading=True, ambient=0.3, diffuse=0.75, specular=0.05)
 
 
 def main():
