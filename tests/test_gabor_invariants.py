@@ -118,6 +118,8 @@ def test_bit_identical_for_any_threads_batch_and_order():
     iso = nzp.GaborNoise(isotropy=1.0, frequency=6.0)
     calls = {
         "uv": lambda idx, t: noise.uv(pts[idx, :2], jacobians=jac[idx], footprints=fp[idx, :2], threads=t),
+        # without Jacobian: isotropic kernels take the direct 2D pass, set-ups the plain form
+        "uv plain": lambda idx, t: iso.uv(pts[idx, :2], footprints=fp[idx, :2], threads=t),
         "solid": lambda idx, t: noise.solid(pts[idx], footprints=fp[idx], threads=t),
         "surface": lambda idx, t: iso.surface(pts[idx], normals[idx], footprints=fp[idx], threads=t),
     }

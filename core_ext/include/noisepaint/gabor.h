@@ -29,6 +29,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 #include <type_traits>
 #include <utility>
 #include <vector>
@@ -78,6 +79,27 @@ inline double phi_exact(double q) {
     return std::exp(-q) * (1.0 - t * t * (3.0 - 2.0 * t));
 }
 
+// How impulse orientations are drawn: an angle spread around the first basis vector
+// (uv, surface with a direction field) or a direction on a spherical cap (solid, and
+// isotropic surface noise whose directions are projected to the tangent plane).
+enum class Kind : int { Angle = 0, Vector = 1 };
+
+struct GenSpec {
+    Kind kind = Kind::Angle;
+    float iso = 0.0f;
+    float axis[3] = {1, 0, 0}, perp1[3] = {0, 1, 0}, perp2[3] = {0, 0, 1};
+};
+
+// Frequency description of one sample: mu_i = F0 * E v_i, v_i from the impulse.
+template <int D>
+struct Frequency {
+    double E[D * 3];
+    bool var = false;      // per-impulse frequencies
+    bool project = false;  // v_i projected onto the tangent plane where used, weighted by its length^2
+    double n[3] = {0, 0, 1};
+    double v0[3] = {1, 0, 0};  // the impulse vector when all are alike
+};
+
 struct Model {
     Params p;
     double a = 1.0;  // kernel width (1 / length)
@@ -90,6 +112,15 @@ struct Model {
     double cos_o = 1.0, sin_o = 0.0;  // of the orientation angle
     double perp1[3] = {0, 1, 0}, perp2[3] = {0, 0, 1};  // complete the solid axis to a frame
     Grid g2, g3;
+    // What the domains would otherwise build again for every sample (and, just written, read
+    // back through store-forwarding stalls: 10-15 ns a sample). The lobe A = (s G)^-1 and its
+    // covariance SG = s G for G = I: uv without Jacobian (2D), solid and surface (3D).
+    double A2[4], SG2[4], A3[9], SG3[9];
+    GenSpec spec_angle;        // orientations as angles (uv, surface with a direction field)
+    GenSpec spec_solid;        // directions on a cap around the solid axis
+    GenSpec spec_surface_iso;  // uniform directions, projected where used (isotropic surface)
+    Frequency<2> fr_uv;        // uv without Jacobian
+    Frequency<3> fr_solid;
 
     explicit Model(const Params& params)
         : p(params), seed_k(seed_key(params.seed)), cos_o(std::cos(params.orientation)), sin_o(std::sin(params.orientation)) {
@@ -126,6 +157,39 @@ struct Model {
         perp2[0] = o[1] * perp1[2] - o[2] * perp1[1];
         perp2[1] = o[2] * perp1[0] - o[0] * perp1[2];
         perp2[2] = o[0] * perp1[1] - o[1] * perp1[0];
+        // the per-domain constants
+        for (int k = 0; k < 4; ++k) {
+            A2[k] = (k % 3 == 0) ? 1.0 / s : 0.0;
+            SG2[k] = (k % 3 == 0) ? s : 0.0;
+        }
+        for (int k = 0; k < 9; ++k) {
+            A3[k] = (k % 4 == 0) ? 1.0 / s : 0.0;
+            SG3[k] = (k % 4 == 0) ? s : 0.0;
+        }
+        spec_angle.kind = Kind::Angle;
+        spec_angle.iso = static_cast<float>(p.isotropy);
+        spec_solid.kind = Kind::Vector;
+        spec_solid.iso = static_cast<float>(p.isotropy);
+        for (int k = 0; k < 3; ++k) {
+            spec_solid.axis[k] = static_cast<float>(p.axis[k]);
+            spec_solid.perp1[k] = static_cast<float>(perp1[k]);
+            spec_solid.perp2[k] = static_cast<float>(perp2[k]);
+        }
+        spec_surface_iso.kind = Kind::Vector;
+        spec_surface_iso.iso = 1.0f;
+        const float z[3] = {0, 0, 1}, x1[3] = {1, 0, 0}, y1[3] = {0, 1, 0};
+        for (int k = 0; k < 3; ++k) {
+            spec_surface_iso.axis[k] = z[k];
+            spec_surface_iso.perp1[k] = x1[k];
+            spec_surface_iso.perp2[k] = y1[k];
+        }
+        // uv without Jacobian: e1 = (c, s), e2 = (-s, c)
+        fr_uv.E[0] = cos_o; fr_uv.E[1] = -sin_o; fr_uv.E[2] = 0.0;
+        fr_uv.E[3] = sin_o; fr_uv.E[4] = cos_o; fr_uv.E[5] = 0.0;
+        fr_uv.var = p.isotropy > 0.0;
+        for (int k = 0; k < 9; ++k) fr_solid.E[k] = (k % 4 == 0) ? 1.0 : 0.0;
+        fr_solid.var = p.isotropy > 0.0;
+        for (int k = 0; k < 3; ++k) fr_solid.v0[k] = p.axis[k];
     }
 
     Grid make_grid(int D, double energy) const {
@@ -146,17 +210,6 @@ struct Model {
         g.norm = 1.0 / std::sqrt(g.density * ew2 * 0.5 * energy);
         return g;
     }
-};
-
-// How impulse orientations are drawn: an angle spread around the first basis vector
-// (uv, surface with a direction field) or a direction on a spherical cap (solid, and
-// isotropic surface noise whose directions are projected to the tangent plane).
-enum class Kind : int { Angle = 0, Vector = 1 };
-
-struct GenSpec {
-    Kind kind = Kind::Angle;
-    float iso = 0.0f;
-    float axis[3] = {1, 0, 0}, perp1[3] = {0, 1, 0}, perp2[3] = {0, 0, 1};
 };
 
 // Per-sample evaluation set-up in D dimensions.
@@ -248,16 +301,6 @@ struct CellCache {
     CellCache() : entries(kSlots) {}
 };
 
-// Frequency description of one sample: mu_i = F0 * E v_i, v_i from the impulse.
-template <int D>
-struct Frequency {
-    double E[D * 3];
-    bool var = false;      // per-impulse frequencies
-    bool project = false;  // v_i projected onto the tangent plane where used, weighted by its length^2
-    double n[3] = {0, 0, 1};
-    double v0[3] = {1, 0, 0};  // the impulse vector when all are alike
-};
-
 // Everything about one sample's kernel but its position: the filtered kernel's quadratic
 // form and frequency maps, the support box, the amplitude.
 template <int D>
@@ -291,12 +334,39 @@ struct PrepareKey {
         v[i++] = static_cast<double>((F ? 1 : 0) | (fr.var ? 2 : 0) | (fr.project ? 4 : 0) | (want_var ? 8 : 0));
         for (int k = 0; k < 2; ++k) v[i++] = fr.v0[k];
     }
-    bool operator==(const PrepareKey& o) const { return std::memcmp(v, o.v, sizeof v) == 0; }
-    // equal but for the normal (which set() writes at kNormal)
-    static constexpr int kNormal = 2 * D + 2 * D * D + 3 * D;
-    bool same_but_normal(const PrepareKey& o) const {
-        return std::memcmp(v, o.v, kNormal * sizeof(double)) == 0 &&
-               std::memcmp(v + kNormal + 3, o.v + kNormal + 3, sizeof v - (kNormal + 3) * sizeof(double)) == 0;
+    // Compares the stored key with these inputs, in set()'s order, without writing them anywhere
+    // first: a key built by scalar stores and compared at once with wide loads (memcmp) waits
+    // on store forwarding, 10-20 ns a sample. Bits are compared. Returns 0 (different),
+    // 1 (equal but for the normal) or 2 (equal).
+    int match(double cell, int level, const double* A, const double* SG, const double* F, const Frequency<D>& fr,
+              bool want_var) const {
+        int i = 0;
+        const auto same = [&](double x) NOISEPAINT_INLINE_LAMBDA {
+            uint64_t a, b;
+            std::memcpy(&a, &v[i++], sizeof a);
+            std::memcpy(&b, &x, sizeof b);
+            return a == b;
+        };
+        for (int k = 0; k < 2 * D; ++k)
+            if (!same(F ? F[k] : 0.0)) return 0;
+        for (int k = 0; k < D * D; ++k)
+            if (!same(A[k])) return 0;
+        for (int k = 0; k < D * D; ++k)
+            if (!same(SG[k])) return 0;
+        for (int k = 0; k < 3 * D; ++k)
+            if (!same(fr.E[k])) return 0;
+        bool normal = true;
+        for (int k = 0; k < 3; ++k) normal = same(fr.n[k]) && normal;
+        if (!same(cell) || !same(static_cast<double>(level)) ||
+            !same(static_cast<double>((F ? 1 : 0) | (fr.var ? 2 : 0) | (fr.project ? 4 : 0) | (want_var ? 8 : 0))))
+            return 0;
+        for (int k = 0; k < 2; ++k)
+            if (!same(fr.v0[k])) return 0;
+        return normal ? 2 : 1;
+    }
+    static constexpr int kNormal = 2 * D + 2 * D * D + 3 * D;  // where set() writes the normal
+    void set_normal(const double* n) {
+        for (int k = 0; k < 3; ++k) v[kNormal + k] = n[k];
     }
 };
 
@@ -378,6 +448,7 @@ struct alignas(64) Scratch {
     // kernels with per-impulse orientations (packed form): every gathered impulse's direction,
     // for the gathered set they were computed from (isotropic surface directions unprojected)
     std::vector<float> dir[3];
+    std::vector<float> dir2[2];  // 2D: cos 2t and sin 2t of the direction (cos t, sin t)
     uint64_t dir_gathered = 0, seen_gathered = 0;
     int dir_dim = 0;
     bool dir_project = false;
@@ -866,6 +937,63 @@ NOISEPAINT_INLINE float oriented_filtered_term(const Terms& T, float dx, float d
     return w * window_envelope_exp(q, 0.5f * e) * cos2pi(t);  // the envelope times exp(-e/2)
 }
 
+// Filtered 2D kernels with per-impulse orientations (uv): one direct pass over every gathered
+// impulse, with the directions of the whole set kept while the set is (they are computed on
+// the first sample that gathers it). In 2D about half the gathered impulses lie inside the
+// support, and skipping the packing pass costs less than the terms it would save (measured
+// 1.15x faster; in 3D, with a quarter inside, packing still pays). For a = (cos t, sin t) the
+// filtered amplitude's exponent a^T QE a / 2 = E0 + E1 cos 2t + E2 sin 2t, so the set keeps
+// cos 2t and sin 2t too. Impulses outside the support have a zero envelope (fastmath.h).
+template <int D>
+inline float accumulate_oriented_2d(const Setup<D>& st, const Terms& T, Scratch& sc, const float* frac) {
+    static_assert(D == 2, "the direct oriented pass is for 2D kernels");
+    const int n = static_cast<int>(sc.n);  // a multiple of kLanes
+    if (!(sc.dir_gathered == sc.gathered && sc.dir_dim == 2 && sc.dir[0].size() >= static_cast<size_t>(n))) {
+        for (auto* vec : {&sc.dir[0], &sc.dir[1], &sc.dir[2], &sc.dir2[0], &sc.dir2[1]})
+            if (vec->size() < static_cast<size_t>(n)) vec->resize(static_cast<size_t>(n) + n / 2);
+        directions_of(T, sc.v[0].data(), sc.v[1].data(), sc.dir[0].data(), sc.dir[1].data(), sc.dir[2].data(), n);
+        const float* __restrict a0 = sc.dir[0].data();
+        const float* __restrict a1 = sc.dir[1].data();
+        float* __restrict c2 = sc.dir2[0].data();
+        float* __restrict s2 = sc.dir2[1].data();
+#pragma omp simd
+        for (int i = 0; i < n; ++i) {
+            c2[i] = a0[i] * a0[i] - a1[i] * a1[i];
+            s2[i] = 2.0f * a0[i] * a1[i];
+        }
+        sc.dir_gathered = sc.gathered;
+        sc.dir_dim = 2;
+        sc.dir_project = false;
+    }
+    sc.seen_gathered = sc.gathered;
+    // in cell units: q = d^T (cell^2 M) d, phase (cell LE a) . d, d = frac - p
+    const float cell = static_cast<float>(st.cell);
+    const float M0 = st.M[0] * cell * cell, M1 = 2.0f * st.M[1] * cell * cell, M3 = st.M[3] * cell * cell;
+    const float L0 = T.LE[0] * cell, L1 = T.LE[1] * cell, L3 = T.LE[3] * cell, L4 = T.LE[4] * cell;
+    const float E0 = 0.25f * (T.QE[0] + T.QE[4]), E1 = 0.25f * (T.QE[0] - T.QE[4]), E2 = 0.5f * T.QE[1];
+    const float f0 = frac[0], f1 = frac[1];
+    const float* __restrict p0 = sc.pos[0].data();
+    const float* __restrict p1 = sc.pos[1].data();
+    const float* __restrict w = sc.w.data();
+    const float* __restrict ph = sc.ph.data();
+    const float* __restrict a0 = sc.dir[0].data();
+    const float* __restrict a1 = sc.dir[1].data();
+    const float* __restrict c2 = sc.dir2[0].data();
+    const float* __restrict s2 = sc.dir2[1].data();
+    float lane[kLanes] = {0};
+    for (int base = 0; base < n; base += kLanes)
+#pragma omp simd
+        for (int l = 0; l < kLanes; ++l) {
+            const int i = base + l;
+            const float dx = f0 - p0[i], dy = f1 - p1[i];
+            const float q = (M0 * dx + M1 * dy) * dx + M3 * dy * dy;
+            const float t = (L0 * a0[i] + L1 * a1[i]) * dx + (L3 * a0[i] + L4 * a1[i]) * dy + ph[i];
+            const float half_e = E0 + E1 * c2[i] + E2 * s2[i];
+            lane[l] += w[i] * window_envelope_exp(q, half_e) * cos2pi(t);
+        }
+    return lane_sum(lane);
+}
+
 // The sum over gathered impulses, in kLanes independent partial sums (one vector register)
 // added as a fixed tree at the end: vectorised without reassociating anything, so results
 // are reproducible. With per-impulse orientations the term is expensive, and the impulses
@@ -875,7 +1003,8 @@ inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint
     float lane[kLanes] = {0};
     if constexpr (Var && HasQ) {
         const Terms T(st);
-        // Filtered kernels with per-impulse orientations (and unfiltered isotropic surface
+        if constexpr (D == 2) return accumulate_oriented_2d<D>(st, T, sc, frac);
+        // Filtered 3D kernels with per-impulse orientations (and unfiltered isotropic surface
         // kernels, see accumulate_dispatch): the term is expensive, so the impulses' directions
         // are kept with the gathered set and the impulses inside the support are packed first.
         const int n = pack_oriented<D, Project>(st, T, sc, frac);
@@ -1052,16 +1181,22 @@ inline float accumulate_dispatch(const Setup<D>& st, Scratch& sc, const float* f
 template <int D>
 struct Filter {
     double P[D * D], Pinv[D * D], L[D * D], Q[D * D];
+    double ext[D];  // half-extents of the support's bounding box
     double alpha = 1.0;
     bool filtered = false;
 };
 
+// Half-extent of the support along axis k of a kernel whose frequency precision is P:
+// the envelope q = 2 pi^2 d^T P^-1 d reaches kQMax at d_k = sqrt(kQMax P_kk / (2 pi^2)).
+constexpr double kExtent2 = kQMax / (2.0 * kPi * kPi);
+
 // A: inverse frequency covariance of the unfiltered lobe, SG its inverse (the covariance).
-// F: D x 2 footprint or null.
+// F: D x 2 footprint or null. shrink < 1 weakens the filter (prepare_kernel bounds the work of
+// huge footprints with it).
 // NeedLQ: also L and Q, which only kernels with per-impulse orientations use.
 template <int D, bool NeedLQ>
 NOISEPAINT_INLINE void make_filter(const double* A, const double* SG, const double* F, double sigma, double shrink,
-                        Filter<D>& out) {
+                                   Filter<D>& out) {
     for (int k = 0; k < D * D; ++k) out.P[k] = A[k];
     out.filtered = false;
     if (F) {
@@ -1078,6 +1213,7 @@ NOISEPAINT_INLINE void make_filter(const double* A, const double* SG, const doub
             out.filtered = true;
         }
     }
+    for (int k = 0; k < D; ++k) out.ext[k] = std::sqrt(kExtent2 * out.P[k * D + k]);
     if (!out.filtered) {  // the unfiltered kernel: nothing to invert
         for (int k = 0; k < D * D; ++k) {
             out.Pinv[k] = SG[k];
@@ -1219,16 +1355,15 @@ inline void prepare_kernel(const Model& model, const GenSpec& spec, double cell,
         }
     }
     // per-impulse orientations with an isotropic lobe (A = a I) and E = I (solid, isotropic
-    // surface): L = a P^-1 and Q = a I - a^2 P^-1, so the frequency maps need no products
-    bool plain_var = false;
-    if constexpr (D == 3) {
-        plain_var = fr.var;
-        for (int i = 0; i < 3 && plain_var; ++i)
-            for (int j = 0; j < 3; ++j) {
-                const bool diag = i == j;
-                plain_var = plain_var && A[i * 3 + j] == (diag ? A[0] : 0.0) && fr.E[i * 3 + j] == (diag ? 1.0 : 0.0);
-            }
-    }
+    // surface, uv without Jacobian at orientation 0): L = a P^-1 and Q = a I - a^2 P^-1, so
+    // the frequency maps need no products
+    bool plain_var = fr.var;
+    for (int i = 0; i < D && plain_var; ++i)
+        for (int j = 0; j < 3; ++j) {
+            const bool diag = i == j;
+            plain_var = plain_var && (j >= D || A[i * D + j] == (diag ? A[0] : 0.0)) &&
+                        fr.E[i * 3 + j] == (diag ? 1.0 : 0.0);
+        }
     const auto prepare = [&](double shrink) NOISEPAINT_INLINE_LAMBDA {
         if (fr.var && !plain_var)
             make_filter<D, true>(A, SG, F, sigma, shrink, flt);
@@ -1236,7 +1371,7 @@ inline void prepare_kernel(const Model& model, const GenSpec& spec, double cell,
             make_filter<D, false>(A, SG, F, sigma, shrink, flt);
         cells = 1.0;
         for (int k = 0; k < D; ++k) {
-            st.ext[k] = std::sqrt(kQMax / (2.0 * kPi * kPi) * flt.P[k * D + k]);
+            st.ext[k] = flt.ext[k];
             cells *= 2.0 * st.ext[k] * inv_cell + 1.0;
         }
         if (!fr.var) {
@@ -1262,10 +1397,11 @@ inline void prepare_kernel(const Model& model, const GenSpec& spec, double cell,
         if (plain_var) {
             const double a = A[0];
             for (int i = 0; i < D; ++i)
-                for (int j = 0; j < 3; ++j) {
+                for (int j = 0; j < D; ++j) {
                     LE[i * 3 + j] = a * flt.Pinv[i * D + j];
                     QE[i * 3 + j] = F0 * F0 * ((i == j ? a : 0.0) - a * a * flt.Pinv[i * D + j]);
                 }
+            if constexpr (D == 2) LE[2] = LE[5] = 0.0;  // uv directions have no third component
             return;
         }
         // frequency maps: m_i = F0 L E v_i, amplitude exp(-1/2 v^T (F0^2 E^T Q E) v)
@@ -1337,22 +1473,22 @@ inline float eval_level(const Model& model, const Grid& g, const GenSpec& spec, 
                         double cell, int level, const double* A, const double* SG, const double* F,
                         const Frequency<D>& fr, uint64_t call, Scratch& sc, float* var_out) {
     auto& memo = sc.memo<D>();
-    PrepareKey<D> key;  // the footprint first: a changed one ends the compare at once
-    key.set(cell, level, A, SG, F, fr, var_out != nullptr);
-    if (memo.valid && memo.call == call && !memo.prepared.normal_dependent && memo.key.same_but_normal(key)) {
+    const bool want_var = var_out != nullptr;
+    const int match = memo.valid && memo.call == call ? memo.key.match(cell, level, A, SG, F, fr, want_var) : 0;
+    if (match >= 1 && !memo.prepared.normal_dependent) {
         // the same set-up but for the normal, which it uses only as st.n: exactly what
         // prepare_kernel would produce (texels of one triangle with interpolated normals)
         for (int k = 0; k < 3; ++k) memo.prepared.st.n[k] = static_cast<float>(fr.n[k]);
         if (var_out)  // as prepare_kernel computes it
             memo.prepared.surviving =
                 static_cast<float>(projected_surviving<D>(memo.prepared.QE, memo.prepared.alpha, fr.n));
-        memo.key = key;
-    } else if (!(memo.valid && memo.call == call && memo.key == key)) {
-        prepare_kernel<D>(model, spec, cell, level, A, SG, F, fr, var_out != nullptr, memo.prepared);
+        memo.key.set_normal(fr.n);
+    } else if (match != 2) {
+        prepare_kernel<D>(model, spec, cell, level, A, SG, F, fr, want_var, memo.prepared);
         ++memo.generation;
         memo.valid = true;
         memo.call = call;
-        memo.key = key;
+        memo.key.set(cell, level, A, SG, F, fr, want_var);
     }
     Prepared<D>& P = memo.prepared;
     if (var_out) *var_out = P.surviving;
@@ -1361,32 +1497,6 @@ inline float eval_level(const Model& model, const Grid& g, const GenSpec& spec, 
     float frac[3] = {0, 0, 0};
     gather<D>(model, g, P.st, call, sc, frac);
     return P.amp * accumulate_dispatch<D>(P.st, sc, frac, memo.generation);
-}
-
-inline GenSpec angle_spec(const Model& m) {
-    GenSpec s;
-    s.kind = Kind::Angle;
-    s.iso = static_cast<float>(m.p.isotropy);
-    return s;
-}
-
-inline GenSpec vector_spec(const Model& m, bool surface_isotropic) {
-    GenSpec s;
-    s.kind = Kind::Vector;
-    if (surface_isotropic) {
-        s.iso = 1.0f;
-        s.axis[0] = 0; s.axis[1] = 0; s.axis[2] = 1;
-        s.perp1[0] = 1; s.perp1[1] = 0; s.perp1[2] = 0;
-        s.perp2[0] = 0; s.perp2[1] = 1; s.perp2[2] = 0;
-    } else {
-        s.iso = static_cast<float>(m.p.isotropy);
-        for (int k = 0; k < 3; ++k) {
-            s.axis[k] = static_cast<float>(m.p.axis[k]);
-            s.perp1[k] = static_cast<float>(m.perp1[k]);
-            s.perp2[k] = static_cast<float>(m.perp2[k]);
-        }
-    }
-    return s;
 }
 
 // --- domains -------------------------------------------------------------------------------
@@ -1402,15 +1512,20 @@ inline float eval_uv(const Model& model, const double* uv, const double* J, cons
         if (var_out) *var_out = NAN;
         return NAN;
     }
-    double Jm[4] = {1, 0, 0, 1};
-    if (J) {
-        for (int k = 0; k < 4; ++k) Jm[k] = J[k];
-        bool finite = true;
-        for (int k = 0; k < 4; ++k) finite = finite && std::isfinite(Jm[k]);
-        if (!finite) {
-            if (var_out) *var_out = NAN;
-            return NAN;
-        }
+    const Grid& g = model.g2;
+    if (!J) {
+        return static_cast<float>(g.norm) * eval_level<2>(model, g, model.spec_angle, uv, g.cell, 0, model.A2,
+                                                          model.SG2, F, model.fr_uv, call, sc, var_out);
+    }
+    double Jm[4];
+    bool finite = true;
+    for (int k = 0; k < 4; ++k) {
+        Jm[k] = J[k];
+        finite = finite && std::isfinite(Jm[k]);
+    }
+    if (!finite) {
+        if (var_out) *var_out = NAN;
+        return NAN;
     }
     const double detJ = std::fabs(Jm[0] * Jm[3] - Jm[1] * Jm[2]);
     const double scale2 = Jm[0] * Jm[0] + Jm[1] * Jm[1] + Jm[2] * Jm[2] + Jm[3] * Jm[3];
@@ -1436,12 +1551,7 @@ inline float eval_uv(const Model& model, const double* uv, const double* J, cons
     fr.E[0] = e1[0]; fr.E[1] = e2[0]; fr.E[2] = 0.0;
     fr.E[3] = e1[1]; fr.E[4] = e2[1]; fr.E[5] = 0.0;
     fr.var = model.p.isotropy > 0.0;
-    const GenSpec spec = angle_spec(model);
-    const Grid& g = model.g2;
-    if (!J) {
-        return static_cast<float>(g.norm) *
-               eval_level<2>(model, g, spec, uv, g.cell, 0, A, SG, F, fr, call, sc, var_out);
-    }
+    const GenSpec& spec = model.spec_angle;
     // impulse density follows the area factor |det J|: blend the two levels of density 2^k
     // around it (cells 2^(-k/2) of the plain ones) with variance-preserving weights, continuous
     // in J. Steps of 2, not 4: the pair then costs 1.5-3 plain kernels' worth, not 2-5
@@ -1475,16 +1585,9 @@ inline float eval_solid(const Model& model, const double* x, const double* F, ui
         if (var_out) *var_out = NAN;
         return NAN;
     }
-    double A[9] = {0}, SG[9] = {0};
-    A[0] = A[4] = A[8] = 1.0 / model.s;
-    SG[0] = SG[4] = SG[8] = model.s;
-    Frequency<3> fr;
-    for (int k = 0; k < 9; ++k) fr.E[k] = (k % 4 == 0) ? 1.0 : 0.0;
-    fr.var = model.p.isotropy > 0.0;
-    for (int k = 0; k < 3; ++k) fr.v0[k] = model.p.axis[k];
-    const GenSpec spec = vector_spec(model, false);
     const Grid& g = model.g3;
-    return static_cast<float>(g.norm) * eval_level<3>(model, g, spec, x, g.cell, 0, A, SG, F, fr, call, sc, var_out);
+    return static_cast<float>(g.norm) * eval_level<3>(model, g, model.spec_solid, x, g.cell, 0, model.A3, model.SG3,
+                                                      F, model.fr_solid, call, sc, var_out);
 }
 
 // surface: n a nonzero normal; d a direction (not parallel to n) or null (isotropic).
@@ -1494,9 +1597,8 @@ inline float eval_surface(const Model& model, const double* x, const double* n, 
         if (var_out) *var_out = NAN;
         return NAN;
     }
-    double A[9] = {0}, SG[9] = {0};
-    A[0] = A[4] = A[8] = 1.0 / model.s;
-    SG[0] = SG[4] = SG[8] = model.s;
+    const double* A = model.A3;
+    const double* SG = model.SG3;
     // the tangent frame, reused while normal and direction repeat (a plane, a flat region)
     auto& fm = sc.frame;
     const double key[7] = {n[0], n[1], n[2], d ? d[0] : 0.0, d ? d[1] : 0.0, d ? d[2] : 0.0, d ? 1.0 : 0.0};
@@ -1538,16 +1640,17 @@ inline float eval_surface(const Model& model, const double* x, const double* n, 
             fr.E[k * 3 + 2] = 0.0;
         }
         fr.var = model.p.isotropy > 0.0;
-        spec = angle_spec(model);
+        spec = model.spec_angle;
     } else {
         for (int k = 0; k < 9; ++k) fr.E[k] = (k % 4 == 0) ? 1.0 : 0.0;
         fr.var = true;
         fr.project = true;
-        spec = vector_spec(model, true);
+        spec = model.spec_surface_iso;
     }
     const Grid& g = model.g3;
     const double norm = fr.project ? g.norm / std::sqrt(kProjectedVariance) : g.norm;
-    return static_cast<float>(norm) * eval_level<3>(model, g, spec, x, g.cell, 0, A, SG, F, fr, call, sc, var_out);
+    return static_cast<float>(norm) *
+           eval_level<3>(model, g, spec, x, g.cell, 0, A, SG, F, fr, call, sc, var_out);
 }
 
 }  // namespace noisepaint::gabor
