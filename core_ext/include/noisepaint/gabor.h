@@ -96,6 +96,9 @@ struct Frequency {
     double E[D * 3];
     bool var = false;      // per-impulse frequencies
     bool project = false;  // v_i projected onto the tangent plane where used, weighted by its length^2
+    // an isotropic lobe (A = a I) and E = I, as the domain knows (solid, isotropic surface, uv
+    // without Jacobian at orientation 0): the filtered frequency maps need no matrix products
+    bool plain = false;
     double n[3] = {0, 0, 1};
     double v0[3] = {1, 0, 0};  // the impulse vector when all are alike
 };
@@ -187,8 +190,10 @@ struct Model {
         fr_uv.E[0] = cos_o; fr_uv.E[1] = -sin_o; fr_uv.E[2] = 0.0;
         fr_uv.E[3] = sin_o; fr_uv.E[4] = cos_o; fr_uv.E[5] = 0.0;
         fr_uv.var = p.isotropy > 0.0;
+        fr_uv.plain = cos_o == 1.0 && sin_o == 0.0;
         for (int k = 0; k < 9; ++k) fr_solid.E[k] = (k % 4 == 0) ? 1.0 : 0.0;
         fr_solid.var = p.isotropy > 0.0;
+        fr_solid.plain = true;
         for (int k = 0; k < 3; ++k) fr_solid.v0[k] = p.axis[k];
     }
 
@@ -217,6 +222,7 @@ template <int D>
 struct Setup {
     double x[D];        // sample position
     double cell;        // cell size of this level
+    double inv_cell;    // its inverse (gather's, computed with the set-up: one division less a sample)
     int level = 0;
     double ext[D];      // half-extent of the kernel support's bounding box
     float M[D * D];     // envelope quadratic form
@@ -331,7 +337,7 @@ struct PrepareKey {
         for (int k = 0; k < 3; ++k) v[i++] = fr.n[k];
         v[i++] = cell;
         v[i++] = static_cast<double>(level);
-        v[i++] = static_cast<double>((F ? 1 : 0) | (fr.var ? 2 : 0) | (fr.project ? 4 : 0) | (want_var ? 8 : 0));
+        v[i++] = flags(F, fr, want_var);
         for (int k = 0; k < 2; ++k) v[i++] = fr.v0[k];
     }
     // Compares the stored key with these inputs, in set()'s order, without writing them anywhere
@@ -357,12 +363,14 @@ struct PrepareKey {
             if (!same(fr.E[k])) return 0;
         bool normal = true;
         for (int k = 0; k < 3; ++k) normal = same(fr.n[k]) && normal;
-        if (!same(cell) || !same(static_cast<double>(level)) ||
-            !same(static_cast<double>((F ? 1 : 0) | (fr.var ? 2 : 0) | (fr.project ? 4 : 0) | (want_var ? 8 : 0))))
-            return 0;
+        if (!same(cell) || !same(static_cast<double>(level)) || !same(flags(F, fr, want_var))) return 0;
         for (int k = 0; k < 2; ++k)
             if (!same(fr.v0[k])) return 0;
         return normal ? 2 : 1;
+    }
+    static double flags(const double* F, const Frequency<D>& fr, bool want_var) {
+        return static_cast<double>((F ? 1 : 0) | (fr.var ? 2 : 0) | (fr.project ? 4 : 0) | (want_var ? 8 : 0) |
+                                   (fr.plain ? 16 : 0));
     }
     static constexpr int kNormal = 2 * D + 2 * D * D + 3 * D;  // where set() writes the normal
     void set_normal(const double* n) {
@@ -486,7 +494,7 @@ inline void gather(const Model& model, const Grid& g, const Setup<D>& st, uint64
                    float* frac) {
     int64_t home[3] = {0, 0, 0};
     int lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
-    const double inv_cell = 1.0 / st.cell;
+    const double inv_cell = st.inv_cell;
     for (int k = 0; k < D; ++k) {
         const double u = st.x[k] * inv_cell;
         const double fl = std::floor(u);
@@ -889,7 +897,7 @@ inline __attribute__((noinline)) void directions_of(const Terms& terms, const fl
 // the whole set once and keeps them; a sample on a new set (random points) computes only its
 // packed impulses' directions. Either way by directions_of: the same bits.
 template <int D, bool Project>
-inline int pack_oriented(const Setup<D>& st, const Terms& T, Scratch& sc, const float* frac) {
+inline int pack_oriented(const Setup<D>& st, Scratch& sc, const float* frac) {
     const int n = static_cast<int>(sc.n);
     // directions do not depend on the normal (projected where used): keyed by the set alone
     const auto same_key = [&](uint64_t gathered) {
@@ -899,7 +907,8 @@ inline int pack_oriented(const Setup<D>& st, const Terms& T, Scratch& sc, const 
     if (!cached && same_key(sc.seen_gathered)) {  // the second sample on this set
         for (auto& vec : sc.dir)
             if (vec.size() < static_cast<size_t>(n)) vec.resize(static_cast<size_t>(n) + n / 2);
-        directions_of(T, sc.v[0].data(), sc.v[1].data(), sc.dir[0].data(), sc.dir[1].data(), sc.dir[2].data(), n);
+        directions_of(Terms(st), sc.v[0].data(), sc.v[1].data(), sc.dir[0].data(), sc.dir[1].data(),
+                      sc.dir[2].data(), n);
         sc.dir_gathered = sc.gathered;
         cached = true;
     }
@@ -911,7 +920,8 @@ inline int pack_oriented(const Setup<D>& st, const Terms& T, Scratch& sc, const 
     // the packed uniforms sit in in_a[0], in_a[1]: their directions go to pk, which then
     // trades places with in_a
     sc.reserve_packed_dirs(static_cast<size_t>(m) + kLanes);
-    directions_of(T, sc.in_a[0].data(), sc.in_a[1].data(), sc.pk[0].data(), sc.pk[1].data(), sc.pk[2].data(), m);
+    directions_of(Terms(st), sc.in_a[0].data(), sc.in_a[1].data(), sc.pk[0].data(), sc.pk[1].data(), sc.pk[2].data(),
+                  m);
     for (int k = 0; k < 3; ++k) std::swap(sc.in_a[k], sc.pk[k]);
     return m;
 }
@@ -919,11 +929,11 @@ inline int pack_oriented(const Setup<D>& st, const Terms& T, Scratch& sc, const 
 // One filtered impulse with its own orientation (unit direction a): weight * envelope *
 // carrier, with the filtered frequency and amplitude of that direction.
 template <int D, bool Project>
-NOISEPAINT_INLINE float oriented_filtered_term(const Terms& T, float dx, float dy, float dz, float q, float w,
+NOISEPAINT_INLINE float oriented_filtered_term(const Setup<D>& st, float dx, float dy, float dz, float q, float w,
                                                float ph, float a0, float a1, float a2) {
-    if constexpr (Project) w *= projected_weight(T.n, a0, a1, a2);
-    const float* LE = T.LE;
-    const float* QE = T.QE;
+    if constexpr (Project) w *= projected_weight(st.n, a0, a1, a2);
+    const float* LE = st.LE;
+    const float* QE = st.QE;
     float t, e;
     if constexpr (D == 2) {  // uv: directions are angles in the plane, a2 = 0
         t = (LE[0] * a0 + LE[1] * a1) * dx + (LE[3] * a0 + LE[4] * a1) * dy + ph;
@@ -945,10 +955,11 @@ NOISEPAINT_INLINE float oriented_filtered_term(const Terms& T, float dx, float d
 // filtered amplitude's exponent a^T QE a / 2 = E0 + E1 cos 2t + E2 sin 2t, so the set keeps
 // cos 2t and sin 2t too. Impulses outside the support have a zero envelope (fastmath.h).
 template <int D>
-inline float accumulate_oriented_2d(const Setup<D>& st, const Terms& T, Scratch& sc, const float* frac) {
+inline float accumulate_oriented_2d(const Setup<D>& st, Scratch& sc, const float* frac) {
     static_assert(D == 2, "the direct oriented pass is for 2D kernels");
     const int n = static_cast<int>(sc.n);  // a multiple of kLanes
     if (!(sc.dir_gathered == sc.gathered && sc.dir_dim == 2 && sc.dir[0].size() >= static_cast<size_t>(n))) {
+        const Terms T(st);
         for (auto* vec : {&sc.dir[0], &sc.dir[1], &sc.dir[2], &sc.dir2[0], &sc.dir2[1]})
             if (vec->size() < static_cast<size_t>(n)) vec->resize(static_cast<size_t>(n) + n / 2);
         directions_of(T, sc.v[0].data(), sc.v[1].data(), sc.dir[0].data(), sc.dir[1].data(), sc.dir[2].data(), n);
@@ -969,8 +980,8 @@ inline float accumulate_oriented_2d(const Setup<D>& st, const Terms& T, Scratch&
     // in cell units: q = d^T (cell^2 M) d, phase (cell LE a) . d, d = frac - p
     const float cell = static_cast<float>(st.cell);
     const float M0 = st.M[0] * cell * cell, M1 = 2.0f * st.M[1] * cell * cell, M3 = st.M[3] * cell * cell;
-    const float L0 = T.LE[0] * cell, L1 = T.LE[1] * cell, L3 = T.LE[3] * cell, L4 = T.LE[4] * cell;
-    const float E0 = 0.25f * (T.QE[0] + T.QE[4]), E1 = 0.25f * (T.QE[0] - T.QE[4]), E2 = 0.5f * T.QE[1];
+    const float L0 = st.LE[0] * cell, L1 = st.LE[1] * cell, L3 = st.LE[3] * cell, L4 = st.LE[4] * cell;
+    const float E0 = 0.25f * (st.QE[0] + st.QE[4]), E1 = 0.25f * (st.QE[0] - st.QE[4]), E2 = 0.5f * st.QE[1];
     const float f0 = frac[0], f1 = frac[1];
     const float* __restrict p0 = sc.pos[0].data();
     const float* __restrict p1 = sc.pos[1].data();
@@ -1001,13 +1012,13 @@ inline float accumulate_oriented_2d(const Setup<D>& st, const Terms& T, Scratch&
 template <int D, bool Var, bool Project, bool HasQ>
 inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint64_t setup_generation) {
     float lane[kLanes] = {0};
-    if constexpr (Var && HasQ) {
-        const Terms T(st);
-        if constexpr (D == 2) return accumulate_oriented_2d<D>(st, T, sc, frac);
+    if constexpr (Var && HasQ && D == 2) {
+        return accumulate_oriented_2d<D>(st, sc, frac);
+    } else if constexpr (Var && HasQ) {
         // Filtered 3D kernels with per-impulse orientations (and unfiltered isotropic surface
         // kernels, see accumulate_dispatch): the term is expensive, so the impulses' directions
         // are kept with the gathered set and the impulses inside the support are packed first.
-        const int n = pack_oriented<D, Project>(st, T, sc, frac);
+        const int n = pack_oriented<D, Project>(st, sc, frac);
         const float* __restrict d0 = sc.in_d[0].data();
         const float* __restrict d1 = sc.in_d[1].data();
         const float* __restrict d2 = sc.in_d[2].data();
@@ -1021,7 +1032,7 @@ inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint
 #pragma omp simd
             for (int l = 0; l < kLanes; ++l) {
                 const int i = base + l;
-                lane[l] += oriented_filtered_term<D, Project>(T, d0[i], d1[i], D == 3 ? d2[i] : 0.0f, qq[i],
+                lane[l] += oriented_filtered_term<D, Project>(st, d0[i], d1[i], D == 3 ? d2[i] : 0.0f, qq[i],
                                                      w[i], ph[i], a0[i], a1[i], a2[i]);
             }
     } else if constexpr (HasQ) {
@@ -1324,10 +1335,79 @@ inline double surviving_variance(const Filter<D>& flt, const double* QE, double 
 
 // Evaluate one level: build the filtered kernel, gather impulses, sum. Returns the
 // normalised value (before the level's density normalisation `norm`).
+// prepare_kernel's most common case written out: per-impulse orientations, an isotropic lobe
+// and E = I (fr.plain), a footprint that filters and stays of moderate size. Straight-line
+// code with the generic path's expressions (values are bit-identical to it), and half its
+// instructions: this set-up runs for every filtered sample. Returns false, having decided
+// nothing, when the generic path must handle the sample.
+template <int D>
+NOISEPAINT_INLINE bool prepare_plain_filtered(const Model& model, const GenSpec& spec, double cell, int level,
+                                              const double* A, const double* SG, const double* F,
+                                              const Frequency<D>& fr, bool want_var, Prepared<D>& out) {
+    const double c = 4.0 * kPi * kPi * model.p.filter_sigma * model.p.filter_sigma;
+    bool finite = true, zero = true;
+    for (int k = 0; k < D * 2; ++k) {
+        finite = finite && std::isfinite(F[k]);
+        zero = zero && F[k] == 0.0;
+    }
+    if (!(finite && !zero && c > 0.0)) return false;
+    double P[D * D], Pinv[D * D];
+    for (int i = 0; i < D; ++i)
+        for (int j = 0; j < D; ++j)
+            P[i * D + j] = A[i * D + j] + c * (F[i * 2] * F[j * 2] + F[i * 2 + 1] * F[j * 2 + 1]);
+    const double detP = inverse_sym<D>(P, Pinv);
+    const double detSG = D == 2 ? SG[0] * SG[3] - SG[1] * SG[2]
+                                : SG[0] * (SG[4] * SG[8] - SG[5] * SG[7]) - SG[1] * (SG[3] * SG[8] - SG[5] * SG[6]) +
+                                      SG[2] * (SG[3] * SG[7] - SG[4] * SG[6]);
+    const double alpha = 1.0 / std::sqrt(detSG * detP);
+    Setup<D>& st = out.st;
+    const double inv_cell = 1.0 / cell;
+    double cells = 1.0;
+    for (int k = 0; k < D; ++k) {
+        st.ext[k] = std::sqrt(kExtent2 * P[k * D + k]);
+        cells *= 2.0 * st.ext[k] * inv_cell + 1.0;
+    }
+    if (cells > (D == 2 ? 1024.0 : 4096.0) || alpha < 1e-10) return false;  // see prepare_kernel
+    const double F0 = model.p.frequency, a = A[0];
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) {
+            const bool in = i < D && j < D;
+            const double pij = in ? Pinv[i * D + j] : 0.0;
+            const double qe = in ? F0 * F0 * ((i == j ? a : 0.0) - a * a * pij) : 0.0;
+            out.QE[i * 3 + j] = qe;
+            st.QE[i * 3 + j] = static_cast<float>(qe);
+            if (i < D) st.LE[i * 3 + j] = static_cast<float>(F0 * (in ? a * pij : 0.0));
+        }
+    for (int k = 0; k < D * D; ++k) st.M[k] = static_cast<float>(2.0 * kPi * kPi * Pinv[k]);
+    for (int k = 0; k < 3; ++k) st.n[k] = static_cast<float>(fr.n[k]);
+    st.spec = spec;
+    st.cell = cell;
+    st.inv_cell = inv_cell;
+    st.level = level;
+    st.var = true;
+    st.project = fr.project;
+    st.hasQ = true;
+    out.zero = false;
+    out.normal_dependent = !fr.project;
+    out.alpha = alpha;
+    out.amp = static_cast<float>(alpha);
+    double surviving = 1.0;
+    if (want_var) {
+        Filter<D> flt;
+        flt.filtered = true;
+        flt.alpha = alpha;
+        surviving = surviving_variance<D>(flt, out.QE, 0.0, fr, spec);
+    }
+    out.surviving = static_cast<float>(surviving);
+    return true;
+}
+
 template <int D>
 inline void prepare_kernel(const Model& model, const GenSpec& spec, double cell, int level, const double* A,
                            const double* SG, const double* F, const Frequency<D>& fr, bool want_var,
                            Prepared<D>& out) {
+    if (F && fr.var && fr.plain && prepare_plain_filtered<D>(model, spec, cell, level, A, SG, F, fr, want_var, out))
+        return;
     out.zero = false;
     const double sigma = model.p.filter_sigma;
     const double F0 = model.p.frequency;
@@ -1335,10 +1415,11 @@ inline void prepare_kernel(const Model& model, const GenSpec& spec, double cell,
     st.spec = spec;
     st.cell = cell;
     st.level = level;
+    st.inv_cell = 1.0 / cell;
     Filter<D> flt;
     double LE[D * 3], QE[9] = {0};
     double cells = 1.0;
-    const double inv_cell = 1.0 / cell;
+    const double inv_cell = st.inv_cell;
     // aligned kernels need only their one frequency mu = E v0 through the filter:
     // m = F0 L mu = F0 Pinv (A mu) and e = F0^2 mu^T Q mu = F0^2 (mu.(A mu) - (A mu).m / F0)
     double mu[D], Amu[D], mf[D], e_aligned = 0.0;
@@ -1354,16 +1435,9 @@ inline void prepare_kernel(const Model& model, const GenSpec& spec, double cell,
             Amu[i] = acc;
         }
     }
-    // per-impulse orientations with an isotropic lobe (A = a I) and E = I (solid, isotropic
-    // surface, uv without Jacobian at orientation 0): L = a P^-1 and Q = a I - a^2 P^-1, so
-    // the frequency maps need no products
-    bool plain_var = fr.var;
-    for (int i = 0; i < D && plain_var; ++i)
-        for (int j = 0; j < 3; ++j) {
-            const bool diag = i == j;
-            plain_var = plain_var && (j >= D || A[i * D + j] == (diag ? A[0] : 0.0)) &&
-                        fr.E[i * 3 + j] == (diag ? 1.0 : 0.0);
-        }
+    // per-impulse orientations with an isotropic lobe (A = a I) and E = I (fr.plain): L = a P^-1
+    // and Q = a I - a^2 P^-1, so the frequency maps need no products
+    const bool plain_var = fr.var && fr.plain;
     const auto prepare = [&](double shrink) NOISEPAINT_INLINE_LAMBDA {
         if (fr.var && !plain_var)
             make_filter<D, true>(A, SG, F, sigma, shrink, flt);
@@ -1645,6 +1719,7 @@ inline float eval_surface(const Model& model, const double* x, const double* n, 
         for (int k = 0; k < 9; ++k) fr.E[k] = (k % 4 == 0) ? 1.0 : 0.0;
         fr.var = true;
         fr.project = true;
+        fr.plain = true;
         spec = model.spec_surface_iso;
     }
     const Grid& g = model.g3;
