@@ -1335,15 +1335,16 @@ inline double surviving_variance(const Filter<D>& flt, const double* QE, double 
 
 // Evaluate one level: build the filtered kernel, gather impulses, sum. Returns the
 // normalised value (before the level's density normalisation `norm`).
-// prepare_kernel's most common case written out: per-impulse orientations, an isotropic lobe
-// and E = I (fr.plain), a footprint that filters and stays of moderate size. Straight-line
-// code with the generic path's expressions (values are bit-identical to it), and half its
-// instructions: this set-up runs for every filtered sample. Returns false, having decided
-// nothing, when the generic path must handle the sample.
+// prepare_kernel's common cases written out: a footprint that filters and stays of moderate
+// size, and either kernels aligned along one frequency (any lobe) or per-impulse orientations
+// with an isotropic lobe and E = I (fr.plain). Straight-line code with the generic path's
+// expressions (values are bit-identical to it) and half its instructions: this set-up runs
+// for every filtered sample. Returns false, having decided nothing, when the generic path must
+// handle the sample.
 template <int D>
-NOISEPAINT_INLINE bool prepare_plain_filtered(const Model& model, const GenSpec& spec, double cell, int level,
-                                              const double* A, const double* SG, const double* F,
-                                              const Frequency<D>& fr, bool want_var, Prepared<D>& out) {
+NOISEPAINT_INLINE bool prepare_filtered_fast(const Model& model, const GenSpec& spec, double cell, int level,
+                                             const double* A, const double* SG, const double* F,
+                                             const Frequency<D>& fr, bool want_var, Prepared<D>& out) {
     const double c = 4.0 * kPi * kPi * model.p.filter_sigma * model.p.filter_sigma;
     bool finite = true, zero = true;
     for (int k = 0; k < D * 2; ++k) {
@@ -1368,36 +1369,62 @@ NOISEPAINT_INLINE bool prepare_plain_filtered(const Model& model, const GenSpec&
         cells *= 2.0 * st.ext[k] * inv_cell + 1.0;
     }
     if (cells > (D == 2 ? 1024.0 : 4096.0) || alpha < 1e-10) return false;  // see prepare_kernel
-    const double F0 = model.p.frequency, a = A[0];
-    for (int i = 0; i < 3; ++i)
-        for (int j = 0; j < 3; ++j) {
-            const bool in = i < D && j < D;
-            const double pij = in ? Pinv[i * D + j] : 0.0;
-            const double qe = in ? F0 * F0 * ((i == j ? a : 0.0) - a * a * pij) : 0.0;
-            out.QE[i * 3 + j] = qe;
-            st.QE[i * 3 + j] = static_cast<float>(qe);
-            if (i < D) st.LE[i * 3 + j] = static_cast<float>(F0 * (in ? a * pij : 0.0));
+    const double F0 = model.p.frequency;
+    double surviving = 1.0, amp = alpha;
+    if (fr.var) {  // fr.plain: A = a I, E = I
+        const double a = A[0];
+        for (int i = 0; i < 3; ++i)
+            for (int j = 0; j < 3; ++j) {
+                const bool in = i < D && j < D;
+                const double pij = in ? Pinv[i * D + j] : 0.0;
+                const double qe = in ? F0 * F0 * ((i == j ? a : 0.0) - a * a * pij) : 0.0;
+                out.QE[i * 3 + j] = qe;
+                st.QE[i * 3 + j] = static_cast<float>(qe);
+                if (i < D) st.LE[i * 3 + j] = static_cast<float>(F0 * (in ? a * pij : 0.0));
+            }
+        if (want_var) {
+            Filter<D> flt;
+            flt.filtered = true;
+            flt.alpha = alpha;
+            surviving = surviving_variance<D>(flt, out.QE, 0.0, fr, spec);
         }
+    } else {  // the one frequency mu = E v0: m = F0 Pinv (A mu), e = F0^2 (mu.(A mu) - (A mu).Pinv (A mu))
+        double mu[D], Amu[D];
+        for (int k = 0; k < D; ++k) {
+            double acc = 0.0;
+            for (int j = 0; j < 3; ++j) acc += fr.E[k * 3 + j] * fr.v0[j];
+            mu[k] = acc;
+        }
+        for (int i = 0; i < D; ++i) {
+            double acc = 0.0;
+            for (int k = 0; k < D; ++k) acc += A[i * D + k] * mu[k];
+            Amu[i] = acc;
+        }
+        double e = 0.0;
+        for (int i = 0; i < D; ++i) {
+            double acc = 0.0;
+            for (int k = 0; k < D; ++k) acc += Pinv[i * D + k] * Amu[k];
+            st.m[i] = static_cast<float>(F0 * acc);
+            e += Amu[i] * (mu[i] - acc);
+        }
+        const double e_aligned = F0 * F0 * std::max(e, 0.0);
+        for (int k = 0; k < 9; ++k) out.QE[k] = 0.0;
+        if (want_var) surviving = alpha * std::exp(-e_aligned);  // surviving_variance, aligned
+        amp *= exp2_neg(static_cast<float>(-0.72134752044448170 * e_aligned));
+    }
     for (int k = 0; k < D * D; ++k) st.M[k] = static_cast<float>(2.0 * kPi * kPi * Pinv[k]);
     for (int k = 0; k < 3; ++k) st.n[k] = static_cast<float>(fr.n[k]);
     st.spec = spec;
     st.cell = cell;
     st.inv_cell = inv_cell;
     st.level = level;
-    st.var = true;
+    st.var = fr.var;
     st.project = fr.project;
     st.hasQ = true;
     out.zero = false;
     out.normal_dependent = !fr.project;
     out.alpha = alpha;
-    out.amp = static_cast<float>(alpha);
-    double surviving = 1.0;
-    if (want_var) {
-        Filter<D> flt;
-        flt.filtered = true;
-        flt.alpha = alpha;
-        surviving = surviving_variance<D>(flt, out.QE, 0.0, fr, spec);
-    }
+    out.amp = static_cast<float>(amp);
     out.surviving = static_cast<float>(surviving);
     return true;
 }
@@ -1406,7 +1433,7 @@ template <int D>
 inline void prepare_kernel(const Model& model, const GenSpec& spec, double cell, int level, const double* A,
                            const double* SG, const double* F, const Frequency<D>& fr, bool want_var,
                            Prepared<D>& out) {
-    if (F && fr.var && fr.plain && prepare_plain_filtered<D>(model, spec, cell, level, A, SG, F, fr, want_var, out))
+    if (F && (!fr.var || fr.plain) && prepare_filtered_fast<D>(model, spec, cell, level, A, SG, F, fr, want_var, out))
         return;
     out.zero = false;
     const double sigma = model.p.filter_sigma;
