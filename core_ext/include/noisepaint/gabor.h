@@ -1335,37 +1335,41 @@ inline double surviving_variance(const Filter<D>& flt, const double* QE, double 
 
 // Evaluate one level: build the filtered kernel, gather impulses, sum. Returns the
 // normalised value (before the level's density normalisation `norm`).
+// The one frequency of aligned kernels, mu = E v0, and A mu.
+template <int D>
+NOISEPAINT_INLINE void aligned_frequency(const Frequency<D>& fr, const double* A, double* mu, double* Amu) {
+    for (int k = 0; k < D; ++k) {
+        double acc = 0.0;
+        for (int j = 0; j < 3; ++j) acc += fr.E[k * 3 + j] * fr.v0[j];
+        mu[k] = acc;
+    }
+    for (int i = 0; i < D; ++i) {
+        double acc = 0.0;
+        for (int k = 0; k < D; ++k) acc += A[i * D + k] * mu[k];
+        Amu[i] = acc;
+    }
+}
+
 // prepare_kernel's common cases written out: a footprint that filters and stays of moderate
 // size, and either kernels aligned along one frequency (any lobe) or per-impulse orientations
-// with an isotropic lobe and E = I (fr.plain). Straight-line code with the generic path's
-// expressions (values are bit-identical to it) and half its instructions: this set-up runs
-// for every filtered sample. Returns false, having decided nothing, when the generic path must
+// with an isotropic lobe and E = I (fr.plain). The same filter and expressions as the generic
+// path (values are bit-identical to it), written straight to the outputs, in half its
+// instructions: this set-up runs for every filtered sample. Returns false, having decided nothing, when the generic path must
 // handle the sample.
 template <int D>
 NOISEPAINT_INLINE bool prepare_filtered_fast(const Model& model, const GenSpec& spec, double cell, int level,
                                              const double* A, const double* SG, const double* F,
                                              const Frequency<D>& fr, bool want_var, Prepared<D>& out) {
-    const double c = 4.0 * kPi * kPi * model.p.filter_sigma * model.p.filter_sigma;
-    bool finite = true, zero = true;
-    for (int k = 0; k < D * 2; ++k) {
-        finite = finite && std::isfinite(F[k]);
-        zero = zero && F[k] == 0.0;
-    }
-    if (!(finite && !zero && c > 0.0)) return false;
-    double P[D * D], Pinv[D * D];
-    for (int i = 0; i < D; ++i)
-        for (int j = 0; j < D; ++j)
-            P[i * D + j] = A[i * D + j] + c * (F[i * 2] * F[j * 2] + F[i * 2 + 1] * F[j * 2 + 1]);
-    const double detP = inverse_sym<D>(P, Pinv);
-    const double detSG = D == 2 ? SG[0] * SG[3] - SG[1] * SG[2]
-                                : SG[0] * (SG[4] * SG[8] - SG[5] * SG[7]) - SG[1] * (SG[3] * SG[8] - SG[5] * SG[6]) +
-                                      SG[2] * (SG[3] * SG[7] - SG[4] * SG[6]);
-    const double alpha = 1.0 / std::sqrt(detSG * detP);
+    Filter<D> flt;
+    make_filter<D, false>(A, SG, F, model.p.filter_sigma, 1.0, flt);
+    if (!flt.filtered) return false;
+    const double* Pinv = flt.Pinv;
+    const double alpha = flt.alpha;
     Setup<D>& st = out.st;
     const double inv_cell = 1.0 / cell;
     double cells = 1.0;
     for (int k = 0; k < D; ++k) {
-        st.ext[k] = std::sqrt(kExtent2 * P[k * D + k]);
+        st.ext[k] = flt.ext[k];
         cells *= 2.0 * st.ext[k] * inv_cell + 1.0;
     }
     if (cells > (D == 2 ? 1024.0 : 4096.0) || alpha < 1e-10) return false;  // see prepare_kernel
@@ -1382,24 +1386,10 @@ NOISEPAINT_INLINE bool prepare_filtered_fast(const Model& model, const GenSpec& 
                 st.QE[i * 3 + j] = static_cast<float>(qe);
                 if (i < D) st.LE[i * 3 + j] = static_cast<float>(F0 * (in ? a * pij : 0.0));
             }
-        if (want_var) {
-            Filter<D> flt;
-            flt.filtered = true;
-            flt.alpha = alpha;
-            surviving = surviving_variance<D>(flt, out.QE, 0.0, fr, spec);
-        }
+        if (want_var) surviving = surviving_variance<D>(flt, out.QE, 0.0, fr, spec);
     } else {  // the one frequency mu = E v0: m = F0 Pinv (A mu), e = F0^2 (mu.(A mu) - (A mu).Pinv (A mu))
         double mu[D], Amu[D];
-        for (int k = 0; k < D; ++k) {
-            double acc = 0.0;
-            for (int j = 0; j < 3; ++j) acc += fr.E[k * 3 + j] * fr.v0[j];
-            mu[k] = acc;
-        }
-        for (int i = 0; i < D; ++i) {
-            double acc = 0.0;
-            for (int k = 0; k < D; ++k) acc += A[i * D + k] * mu[k];
-            Amu[i] = acc;
-        }
+        aligned_frequency<D>(fr, A, mu, Amu);
         double e = 0.0;
         for (int i = 0; i < D; ++i) {
             double acc = 0.0;
@@ -1450,18 +1440,7 @@ inline void prepare_kernel(const Model& model, const GenSpec& spec, double cell,
     // aligned kernels need only their one frequency mu = E v0 through the filter:
     // m = F0 L mu = F0 Pinv (A mu) and e = F0^2 mu^T Q mu = F0^2 (mu.(A mu) - (A mu).m / F0)
     double mu[D], Amu[D], mf[D], e_aligned = 0.0;
-    if (!fr.var) {
-        for (int k = 0; k < D; ++k) {
-            double acc = 0.0;
-            for (int j = 0; j < 3; ++j) acc += fr.E[k * 3 + j] * fr.v0[j];
-            mu[k] = acc;
-        }
-        for (int i = 0; i < D; ++i) {
-            double acc = 0.0;
-            for (int k = 0; k < D; ++k) acc += A[i * D + k] * mu[k];
-            Amu[i] = acc;
-        }
-    }
+    if (!fr.var) aligned_frequency<D>(fr, A, mu, Amu);
     // per-impulse orientations with an isotropic lobe (A = a I) and E = I (fr.plain): L = a P^-1
     // and Q = a I - a^2 P^-1, so the frequency maps need no products
     const bool plain_var = fr.var && fr.plain;
