@@ -776,11 +776,21 @@ inline int select_inside(const Setup<D>& st, Scratch& sc, const float* frac, con
     }
 #endif
     const int padded = (m + kLanes - 1) / kLanes * kLanes;
+#if defined(__AVX512F__)
+    // the padding as one vector per array (the buffers have kLanes of slack past m): scalar
+    // stores here cost 8 % of this pass
+    {
+        const __m512 zero = _mm512_setzero_ps(), a0_pad = _mm512_set1_ps(Src == 3 ? 1.0f : 0.0f);
+        for (float* dst : {cd0, cd1, cd2, cq, cw, cph, ca1, ca2}) _mm512_storeu_ps(dst + m, zero);
+        _mm512_storeu_ps(ca0 + m, a0_pad);
+    }
+#else
     for (int i = m; i < padded; ++i) {
         cd0[i] = cd1[i] = cd2[i] = cq[i] = cw[i] = cph[i] = 0.0f;
         ca0[i] = Src == 3 ? 1.0f : 0.0f;
         ca1[i] = ca2[i] = 0.0f;
     }
+#endif
     return padded;
 }
 
