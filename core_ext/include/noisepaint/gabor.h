@@ -961,7 +961,7 @@ NOISEPAINT_INLINE float oriented_filtered_term(const Setup<D>& st, float dx, flo
 // impulse, with the directions of the whole set kept while the set is (they are computed on
 // the first sample that gathers it). In 2D about half the gathered impulses lie inside the
 // support, and skipping the packing pass costs less than the terms it would save (measured
-// 1.15x faster; in 3D, with a quarter inside, packing still pays). For a = (cos t, sin t) the
+// 1.17x faster; in 3D, with a quarter inside, packing still pays). For a = (cos t, sin t) the
 // filtered amplitude's exponent a^T QE a / 2 = E0 + E1 cos 2t + E2 sin 2t, so the set keeps
 // cos 2t and sin 2t too. Impulses outside the support have a zero envelope (fastmath.h).
 template <int D>
@@ -1363,9 +1363,10 @@ NOISEPAINT_INLINE void aligned_frequency(const Frequency<D>& fr, const double* A
 // prepare_kernel's common cases written out: a footprint that filters and stays of moderate
 // size, and either kernels aligned along one frequency (any lobe) or per-impulse orientations
 // with an isotropic lobe and E = I (fr.plain). The same filter and expressions as the generic
-// path (values are bit-identical to it), written straight to the outputs, in half its
-// instructions: this set-up runs for every filtered sample. Returns false, having decided nothing, when the generic path must
-// handle the sample.
+// path (values are bit-identical to it), written straight to the outputs without the generic
+// path's intermediate arrays and branches (callgrind: 25 instructions fewer a sample on filtered
+// isotropic uv, 52 on aligned). Returns false, having decided nothing, when the generic path
+// must handle the sample.
 template <int D>
 NOISEPAINT_INLINE bool prepare_filtered_fast(const Model& model, const GenSpec& spec, double cell, int level,
                                              const double* A, const double* SG, const double* F,
