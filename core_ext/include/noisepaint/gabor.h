@@ -29,7 +29,6 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
-#include <limits>
 #include <type_traits>
 #include <utility>
 #include <vector>
@@ -903,9 +902,9 @@ inline __attribute__((noinline)) void directions_of(const Terms& terms, const fl
 
 // The impulses inside the support of a filtered kernel with per-impulse orientations, packed
 // with their directions (pass 1 of accumulate). A sample that finds the gathered set of the
-// sample before it computes the directions of
-// the whole set once and keeps them; a sample on a new set (random points) computes only its
-// packed impulses' directions. Either way by directions_of: the same bits.
+// sample before it computes the directions of the whole set once and keeps them; a sample on
+// a new set (random points) computes only its packed impulses' directions. Either way by
+// directions_of: the same bits.
 template <int D, bool Project>
 inline int pack_oriented(const Setup<D>& st, Scratch& sc, const float* frac) {
     const int n = static_cast<int>(sc.n);
@@ -1343,8 +1342,6 @@ inline double surviving_variance(const Filter<D>& flt, const double* QE, double 
     return flt.alpha * acc / count;
 }
 
-// Evaluate one level: build the filtered kernel, gather impulses, sum. Returns the
-// normalised value (before the level's density normalisation `norm`).
 // The one frequency of aligned kernels, mu = E v0, and A mu.
 template <int D>
 NOISEPAINT_INLINE void aligned_frequency(const Frequency<D>& fr, const double* A, double* mu, double* Amu) {
@@ -1358,6 +1355,30 @@ NOISEPAINT_INLINE void aligned_frequency(const Frequency<D>& fr, const double* A
         for (int k = 0; k < D; ++k) acc += A[i * D + k] * mu[k];
         Amu[i] = acc;
     }
+}
+
+// What both set-ups below write alike once their filter is known: the sample's grid, the
+// envelope form, normal and flags, and the amplitude (aligned kernels' times exp(-e/2), as a
+// float: the amplitude is a float anyway).
+template <int D>
+NOISEPAINT_INLINE void finish_setup(const GenSpec& spec, double cell, double inv_cell, int level,
+                                    const Frequency<D>& fr, const Filter<D>& flt, double e_aligned,
+                                    Prepared<D>& out) {
+    Setup<D>& st = out.st;
+    st.spec = spec;
+    st.cell = cell;
+    st.inv_cell = inv_cell;
+    st.level = level;
+    for (int k = 0; k < D * D; ++k) st.M[k] = static_cast<float>(2.0 * kPi * kPi * flt.Pinv[k]);
+    for (int k = 0; k < 3; ++k) st.n[k] = static_cast<float>(fr.n[k]);
+    st.var = fr.var;
+    st.project = fr.project;
+    st.hasQ = flt.filtered;
+    out.zero = false;
+    out.alpha = flt.alpha;
+    double amp = flt.alpha;
+    if (!fr.var && flt.filtered) amp *= exp2_neg(static_cast<float>(-0.72134752044448170 * e_aligned));
+    out.amp = static_cast<float>(amp);
 }
 
 // prepare_kernel's common cases written out: a footprint that filters and stays of moderate
@@ -1385,7 +1406,7 @@ NOISEPAINT_INLINE bool prepare_filtered_fast(const Model& model, const GenSpec& 
     }
     if (cells > (D == 2 ? 1024.0 : 4096.0) || alpha < 1e-10) return false;  // see prepare_kernel
     const double F0 = model.p.frequency;
-    double surviving = 1.0, amp = alpha;
+    double surviving = 1.0, e_aligned = 0.0;
     if (fr.var) {  // fr.plain: A = a I, E = I
         const double a = A[0];
         for (int i = 0; i < 3; ++i)
@@ -1408,24 +1429,12 @@ NOISEPAINT_INLINE bool prepare_filtered_fast(const Model& model, const GenSpec& 
             st.m[i] = static_cast<float>(F0 * acc);
             e += Amu[i] * (mu[i] - acc);
         }
-        const double e_aligned = F0 * F0 * std::max(e, 0.0);
+        e_aligned = F0 * F0 * std::max(e, 0.0);
         for (int k = 0; k < 9; ++k) out.QE[k] = 0.0;
         if (want_var) surviving = alpha * std::exp(-e_aligned);  // surviving_variance, aligned
-        amp *= exp2_neg(static_cast<float>(-0.72134752044448170 * e_aligned));
     }
-    for (int k = 0; k < D * D; ++k) st.M[k] = static_cast<float>(2.0 * kPi * kPi * Pinv[k]);
-    for (int k = 0; k < 3; ++k) st.n[k] = static_cast<float>(fr.n[k]);
-    st.spec = spec;
-    st.cell = cell;
-    st.inv_cell = inv_cell;
-    st.level = level;
-    st.var = fr.var;
-    st.project = fr.project;
-    st.hasQ = true;
-    out.zero = false;
+    finish_setup<D>(spec, cell, inv_cell, level, fr, flt, e_aligned, out);
     out.normal_dependent = !fr.project;
-    out.alpha = alpha;
-    out.amp = static_cast<float>(amp);
     out.surviving = static_cast<float>(surviving);
     return true;
 }
@@ -1436,18 +1445,13 @@ inline void prepare_kernel(const Model& model, const GenSpec& spec, double cell,
                            Prepared<D>& out) {
     if (F && (!fr.var || fr.plain) && prepare_filtered_fast<D>(model, spec, cell, level, A, SG, F, fr, want_var, out))
         return;
-    out.zero = false;
     const double sigma = model.p.filter_sigma;
     const double F0 = model.p.frequency;
     Setup<D>& st = out.st;
-    st.spec = spec;
-    st.cell = cell;
-    st.level = level;
-    st.inv_cell = 1.0 / cell;
     Filter<D> flt;
     double LE[D * 3], QE[9] = {0};
     double cells = 1.0;
-    const double inv_cell = st.inv_cell;
+    const double inv_cell = 1.0 / cell;
     // aligned kernels need only their one frequency mu = E v0 through the filter:
     // m = F0 L mu = F0 Pinv (A mu) and e = F0^2 mu^T Q mu = F0^2 (mu.(A mu) - (A mu).m / F0)
     double mu[D], Amu[D], mf[D], e_aligned = 0.0;
@@ -1539,22 +1543,13 @@ inline void prepare_kernel(const Model& model, const GenSpec& spec, double cell,
     }
     out.surviving = static_cast<float>(surviving);
     for (int k = 0; k < 9; ++k) out.QE[k] = QE[k];
-    out.alpha = flt.alpha;
-    for (int k = 0; k < D * D; ++k) st.M[k] = static_cast<float>(2.0 * kPi * kPi * flt.Pinv[k]);
-    double amp = flt.alpha;
-    st.var = fr.var;
-    st.project = fr.project;
-    st.hasQ = flt.filtered;
-    for (int k = 0; k < 3; ++k) st.n[k] = static_cast<float>(fr.n[k]);
     if (fr.var) {
         for (int k = 0; k < D * 3; ++k) st.LE[k] = static_cast<float>(F0 * LE[k]);
         for (int k = 0; k < 9; ++k) st.QE[k] = static_cast<float>(QE[k]);
     } else {
         for (int k = 0; k < D; ++k) st.m[k] = static_cast<float>(mf[k]);
-        if (flt.filtered)  // exp(-e/2) as float: the amplitude is a float anyway
-            amp *= exp2_neg(static_cast<float>(-0.72134752044448170 * e_aligned));
     }
-    out.amp = static_cast<float>(amp);
+    finish_setup<D>(spec, cell, inv_cell, level, fr, flt, e_aligned, out);
 }
 
 // Evaluate one level: the kernel (memoised from the previous sample when its inputs repeat),
