@@ -230,6 +230,7 @@ struct Setup {
     bool hasQ = false;
     float n[3] = {0, 0, 1};
     float m[D] = {};         // constant frequency (after filtering)
+    float e_half = 0.0f;     // aligned, filtered: the amplitude's exp(-e/2), folded into the envelope's exp
     float LE[D * 3] = {};    // var: m_i = LE v_i
     float QE[9] = {};        // var: amplitude exp(-1/2 v^T QE v)
     GenSpec spec;       // how impulse orientations are drawn
@@ -1053,6 +1054,7 @@ inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint
         for (int k = 0; k < D * D; ++k) Mc[k] = st.M[k] * cell * cell;
         for (int k = 0; k < D; ++k) mc[k] = st.m[k] * cell;
         const float m01 = 2.0f * Mc[1], m02 = 2.0f * Mc[2], m12 = 2.0f * Mc[5];
+        const float e_half = st.e_half;
         const int n = static_cast<int>(sc.n);
         const float* __restrict p0 = sc.pos[0].data();
         const float* __restrict p1 = sc.pos[1].data();
@@ -1073,7 +1075,7 @@ inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint
                     q = (Mc[0] * dx + m01 * dy + m02 * dz) * dx + (Mc[4] * dy + m12 * dz) * dy + Mc[8] * dz * dz;
                     t = mc[0] * dx + mc[1] * dy + mc[2] * dz + ph[i];
                 }
-                lane[l] += w[i] * window_envelope(q) * cos2pi(t);
+                lane[l] += w[i] * window_envelope_exp(q, e_half) * cos2pi(t);
             }
     } else {
         // Unfiltered kernels: with p_i the impulse and f the sample in cell units, M' = cell^2 M,
@@ -1358,8 +1360,10 @@ NOISEPAINT_INLINE void aligned_frequency(const Frequency<D>& fr, const double* A
 }
 
 // What both set-ups below write alike once their filter is known: the sample's grid, the
-// envelope form, normal and flags, and the amplitude (aligned kernels' times exp(-e/2), as a
-// float: the amplitude is a float anyway).
+// envelope form, normal and flags, and the amplitude alpha. Aligned filtered kernels' further
+// factor exp(-e/2) goes to the inner loop as e/2, added to the envelope's exponent: one add an
+// impulse instead of a scalar exp at the end of the set-up's dependency chain (filtered aligned
+// uv 139 -> 125 ms, standalone, same run).
 template <int D>
 NOISEPAINT_INLINE void finish_setup(const GenSpec& spec, double cell, double inv_cell, int level,
                                     const Frequency<D>& fr, const Filter<D>& flt, double e_aligned,
@@ -1376,9 +1380,8 @@ NOISEPAINT_INLINE void finish_setup(const GenSpec& spec, double cell, double inv
     st.hasQ = flt.filtered;
     out.zero = false;
     out.alpha = flt.alpha;
-    double amp = flt.alpha;
-    if (!fr.var && flt.filtered) amp *= exp2_neg(static_cast<float>(-0.72134752044448170 * e_aligned));
-    out.amp = static_cast<float>(amp);
+    st.e_half = static_cast<float>(0.5 * e_aligned);
+    out.amp = static_cast<float>(flt.alpha);
 }
 
 // prepare_kernel's common cases written out: a footprint that filters and stays of moderate
