@@ -133,6 +133,30 @@ def test_bit_identical_for_any_threads_batch_and_order():
         np.testing.assert_array_equal(half, ref, err_msg=name)
 
 
+def test_values_do_not_depend_on_what_was_evaluated_before():
+    # Each worker keeps its scratch (gathered impulses, cell cache, set-up and frame memos)
+    # from call to call, and noises of other parameters may run in between: each call's
+    # values must be those of that noise alone. Two noises whose fields differ, alternated
+    # on the same samples (a plane with one normal and one direction, so every memo repeats).
+    rng = np.random.default_rng(9)
+    pts = np.c_[rng.random((3000, 2)) * 4, np.zeros(3000)]
+    n = len(pts)
+    normals, dirs = np.tile([0.0, 0.0, 1.0], (n, 1)), np.tile([1.0, 0.0, 0.0], (n, 1))
+    fp = np.tile([[0.01, 0.0], [0.0, 0.01], [0.0, 0.0]], (n, 1, 1))
+    a = nzp.GaborNoise(frequency=F0, orientation=0.0, isotropy=0.0)
+    b = nzp.GaborNoise(frequency=F0, orientation=1.2, isotropy=0.0)
+    for name, fn in {
+        "uv": lambda nz: nz.uv(pts[:, :2], threads=1),
+        "solid": lambda nz: nz.solid(pts, footprints=fp, threads=1),
+        "surface": lambda nz: nz.surface(pts, normals, dirs, threads=1),
+        "surface filtered": lambda nz: nz.surface(pts, normals, dirs, footprints=fp, threads=1),
+    }.items():
+        first_a, first_b = fn(a), fn(b)
+        assert np.abs(first_a - first_b).max() > 1.0, f"{name}: the two noises should differ"
+        np.testing.assert_array_equal(fn(a), first_a, err_msg=f"{name}: a after b")
+        np.testing.assert_array_equal(fn(b), first_b, err_msg=f"{name}: b after a")
+
+
 def test_large_coordinates_keep_statistics():
     rng = np.random.default_rng(2)
     noise = nzp.GaborNoise(frequency=F0, isotropy=1.0)

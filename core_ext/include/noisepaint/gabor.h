@@ -414,10 +414,12 @@ struct alignas(64) Scratch {
     PrepareMemo<3> memo3;
     struct Frame {  // eval_surface's last tangent frame
         bool valid = false, degenerate = false;
-        double key[7];  // n, d (zeros without one), 1 with a direction
+        uint64_t call = 0;  // the frame depends on the model too: kept within one call
+        double key[7];      // n, d (zeros without one), 1 with a direction
         Frequency<3> fr;
         GenSpec spec;
-        void set(const double* n, const double* d) {
+        void set(const double* n, const double* d, uint64_t c) {
+            call = c;
             for (int k = 0; k < 3; ++k) {
                 key[k] = n[k];
                 key[3 + k] = d ? d[k] : 0.0;
@@ -426,14 +428,14 @@ struct alignas(64) Scratch {
         }
         // compared bit for bit, in place (a key built first and memcmp'd waits on store
         // forwarding; see PrepareKey::match)
-        bool matches(const double* n, const double* d) const {
+        bool matches(const double* n, const double* d, uint64_t c) const {
             const auto same = [](double a, double b) NOISEPAINT_INLINE_LAMBDA {
                 uint64_t x, y;
                 std::memcpy(&x, &a, sizeof x);
                 std::memcpy(&y, &b, sizeof y);
                 return x == y;
             };
-            bool eq = valid && same(key[6], d ? 1.0 : 0.0);
+            bool eq = valid && call == c && same(key[6], d ? 1.0 : 0.0);
             for (int k = 0; k < 3; ++k) eq = eq && same(key[k], n[k]) && same(key[3 + k], d ? d[k] : 0.0);
             return eq;
         }
@@ -1710,7 +1712,7 @@ inline float eval_surface(const Model& model, const double* x, const double* n, 
     const double* SG = model.SG3;
     // the tangent frame, reused while normal and direction repeat (a plane, a flat region)
     auto& fm = sc.frame;
-    if (fm.matches(n, d)) {
+    if (fm.matches(n, d, call)) {
         if (fm.degenerate) {
             if (var_out) *var_out = NAN;
             return NAN;
@@ -1719,7 +1721,7 @@ inline float eval_surface(const Model& model, const double* x, const double* n, 
         return static_cast<float>(fm.fr.project ? g.norm / std::sqrt(kProjectedVariance) : g.norm) *
                eval_level<3>(model, g, fm.spec, x, g.cell, 0, A, SG, F, fm.fr, call, sc, var_out);
     }
-    fm.set(n, d);
+    fm.set(n, d, call);
     fm.valid = true;
     fm.degenerate = false;
     const double nl = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
