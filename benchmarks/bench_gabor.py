@@ -1,6 +1,6 @@
 """Throughput of Gabor noise evaluation, against the paper's algorithm measured in the same run.
 
-    python benchmarks/bench_gabor.py [--size 1024] [--random 200000] [--isotropy 0 1] [--repeat 3]
+    python benchmarks/bench_gabor.py [--size 1024] [--random 200000] [--isotropy 0 1] [--repeat 5]
 
 For uv (plain, and "uv+J" with a constant sheared Jacobian of det 1.71: two impulse-density
 levels per sample), solid and surface noise, unfiltered and filtered, on 1 and 2 threads, for a coherent
@@ -15,8 +15,10 @@ absolute rate alone means little):
   2 thr     2-thread rate / 1-thread rate
 
 It also prints the amplitude statistics of both on the random points (equal or better quality
-is the condition for a fair speed comparison). The best of --repeat runs is kept; the 2-thread
-ratio is the most sensitive to other load on the machine.
+is the condition for a fair speed comparison). The best of --repeat runs is kept, and the
+runs of one row's four timings (unfiltered and filtered, 1 and 2 threads) are interleaved, so
+that a burst of other load on the machine slows one run of each rather than every run of one
+and skews a ratio; the 2-thread ratio is still the most sensitive to such load.
 """
 from __future__ import annotations
 
@@ -33,12 +35,22 @@ from noisepaint import _core, analysis
 F0 = 32.0
 
 
+def elapsed(fn):
+    t = time.perf_counter()
+    fn()
+    return time.perf_counter() - t
+
+
 def best_time(fn, repeat):
-    best = float("inf")
+    return min(elapsed(fn) for _ in range(repeat))
+
+
+def best_times(fns, repeat):
+    """The best time of each of `fns` (a dict) over `repeat` rounds, each round running every one."""
+    best = {key: float("inf") for key in fns}
     for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t)
+        for key, fn in fns.items():
+            best[key] = min(best[key], elapsed(fn))
     return best
 
 
@@ -106,10 +118,8 @@ def run(args):
                                                            footprints=s["f3"] if fp else None, threads=t),
                 }
                 fn = calls[domain]
-                times = {}
-                for fp in (False, True):
-                    for t in (1, 2):
-                        times[(fp, t)] = best_time(lambda: fn(fp, t), args.repeat)
+                times = best_times({(fp, t): (lambda fp=fp, t=t: fn(fp, t)) for fp in (False, True) for t in (1, 2)},
+                                   args.repeat)
                 b = base[(name, 2 if domain.startswith("uv") else 3, iso)]
                 for fp in (False, True):
                     r1, r2 = n / times[(fp, 1)], n / times[(fp, 2)]
