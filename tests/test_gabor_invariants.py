@@ -133,6 +133,36 @@ def test_bit_identical_for_any_threads_batch_and_order():
         np.testing.assert_array_equal(half, ref, err_msg=name)
 
 
+def test_a_run_of_samples_equals_its_samples_one_by_one():
+    # Within a call each sample's set-up is staged before the previous one's sum, and memo
+    # hits skip comparing what a run keeps constant; a one-sample call does neither. Samples
+    # in pairs sharing a footprint (memo hits) and normals turning from sample to sample (set-ups
+    # shared but for the normal), with the surviving variance, which that sharing recomputes.
+    rng = np.random.default_rng(21)
+    n = 120
+    pts = rng.random((n, 3)) * 3
+    fp = np.repeat(rng.normal(0, 0.03, (n // 2, 3, 2)), 2, axis=0)
+    normals = np.c_[0.3 * np.sin(np.arange(n) * 0.1), 0.2 * np.cos(np.arange(n) * 0.07), np.ones(n)]
+    dirs = np.tile([1.0, 0.3, 0.0], (n, 1))
+    pts[7] = np.nan  # a non-finite sample inside the run
+    aligned = nzp.GaborNoise(isotropy=0.0, frequency=6.0)
+    iso = nzp.GaborNoise(isotropy=1.0, frequency=6.0)
+    calls = {
+        "uv": lambda s: iso.uv(pts[s, :2], footprints=fp[s, :2], return_variance=True, threads=1),
+        "solid": lambda s: aligned.solid(pts[s], footprints=fp[s], return_variance=True, threads=1),
+        "surface aligned": lambda s: aligned.surface(pts[s], normals[s], dirs[s], footprints=fp[s],
+                                                     return_variance=True, threads=1),
+        "surface isotropic": lambda s: iso.surface(pts[s], normals[s], footprints=fp[s], return_variance=True,
+                                                   threads=1),
+    }
+    for name, fn in calls.items():
+        values, var = fn(slice(None))
+        ones = [fn(slice(i, i + 1)) for i in range(n)]
+        np.testing.assert_array_equal(values, np.concatenate([o[0] for o in ones]), err_msg=name)
+        np.testing.assert_array_equal(var, np.concatenate([o[1] for o in ones]), err_msg=name)
+        assert np.isnan(values[7]) and np.isfinite(np.delete(values, 7)).all(), name
+
+
 def test_values_do_not_depend_on_what_was_evaluated_before():
     # Each worker keeps its scratch (gathered impulses, cell cache, set-up and frame memos)
     # from call to call, and noises of other parameters may run in between: each call's

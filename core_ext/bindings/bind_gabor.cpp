@@ -75,10 +75,11 @@ int resolve_threads(std::optional<int> threads) {
     return hc > 0 ? static_cast<int>(hc) : 1;
 }
 
-// Runs fn(i, call, scratch, var_ptr, second scratch) -> float for every sample i; returns
-// (values, variance|None). The second scratch (null unless `pair`) is for uv with Jacobians.
-template <class Fn>
-nb::tuple run(size_t n, std::optional<int> threads, bool want_var, Fn&& fn, bool pair = false) {
+// Runs chunk(begin, end, call, scratch, values, var|null, second scratch) over [0, n) in
+// chunks; returns (values, variance|None). The second scratch (null unless `pair`) is for uv
+// with Jacobians.
+template <class Chunk>
+nb::tuple run(size_t n, std::optional<int> threads, bool want_var, Chunk&& chunk, bool pair = false) {
     float* values = nullptr;
     float* var = nullptr;
     Out out_values = make_out(n, &values);
@@ -103,7 +104,7 @@ nb::tuple run(size_t n, std::optional<int> threads, bool want_var, Fn&& fn, bool
                     if (!s2) s2 = std::make_unique<Scratch>();
                     second = s2.get();
                 }
-                for (size_t i = begin; i < end; ++i) values[i] = fn(i, call, *sc, var ? var + i : nullptr, second);
+                chunk(begin, end, call, *sc, values, var, second);
             },
             [] {
                 nb::gil_scoped_acquire acquire;
@@ -152,9 +153,12 @@ void bind_gabor(nb::module_& m) {
                  const double* F = fp ? fp->data() : nullptr;
                  return run(
                      uv.shape(0), threads, want_var,
-                     [&](size_t i, uint64_t call, Scratch& sc, float* v, Scratch* odd) {
-                         return noisepaint::gabor::eval_uv(md, u + 2 * i, J ? J + 4 * i : nullptr,
-                                                           F ? F + 4 * i : nullptr, call, sc, v, odd);
+                     [&](size_t begin, size_t end, uint64_t call, Scratch& sc, float* values, float* var,
+                         Scratch* odd) {
+                         if (!J) return noisepaint::gabor::run_uv(md, u, F, begin, end, call, sc, values, var);
+                         for (size_t i = begin; i < end; ++i)
+                             values[i] = noisepaint::gabor::eval_uv(md, u + 2 * i, J + 4 * i, F ? F + 4 * i : nullptr,
+                                                                    call, sc, var ? var + i : nullptr, odd);
                      },
                      J != nullptr);
              },
@@ -165,10 +169,8 @@ void bind_gabor(nb::module_& m) {
                  const double* x = pts.data();
                  const double* F = fp ? fp->data() : nullptr;
                  return run(pts.shape(0), threads, want_var,
-                            [&](size_t i, uint64_t call, Scratch& sc, float* v, Scratch*) {
-                                return noisepaint::gabor::eval_solid(md, x + 3 * i, F ? F + 6 * i : nullptr,
-                                                                     call, sc, v);
-                            });
+                            [&](size_t begin, size_t end, uint64_t call, Scratch& sc, float* values, float* var,
+                                Scratch*) { noisepaint::gabor::run_solid(md, x, F, begin, end, call, sc, values, var); });
              },
              "points"_a, "footprints"_a.none(), "threads"_a.none(), "want_variance"_a)
         .def("surface",
@@ -179,10 +181,9 @@ void bind_gabor(nb::module_& m) {
                  const double* d = dirs ? dirs->data() : nullptr;
                  const double* F = fp ? fp->data() : nullptr;
                  return run(pts.shape(0), threads, want_var,
-                            [&](size_t i, uint64_t call, Scratch& sc, float* v, Scratch*) {
-                                return noisepaint::gabor::eval_surface(md, x + 3 * i, n + 3 * i,
-                                                                       d ? d + 3 * i : nullptr,
-                                                                       F ? F + 6 * i : nullptr, call, sc, v);
+                            [&](size_t begin, size_t end, uint64_t call, Scratch& sc, float* values, float* var,
+                                Scratch*) {
+                                noisepaint::gabor::run_surface(md, x, n, d, F, begin, end, call, sc, values, var);
                             });
              },
              "points"_a, "normals"_a, "directions"_a.none(), "footprints"_a.none(), "threads"_a.none(),
@@ -230,11 +231,15 @@ void bind_gabor(nb::module_& m) {
             const auto ref = noisepaint::reference::make_reference(int(dim), frequency, bandwidth, orientation,
                                                                    isotropic, impulses, seed);
             const double* x = pts.data();
-            nb::tuple res = run(pts.shape(0), threads, false, [&](size_t i, uint64_t, Scratch&, float*, Scratch*) {
-                const double* p = x + dim * i;
-                return static_cast<float>(dim == 2 ? noisepaint::reference::reference_gabor_2d(ref, p[0], p[1])
-                                                   : noisepaint::reference::reference_gabor_3d(ref, p[0], p[1], p[2]));
-            });
+            nb::tuple res = run(pts.shape(0), threads, false,
+                                [&](size_t begin, size_t end, uint64_t, Scratch&, float* values, float*, Scratch*) {
+                                    for (size_t i = begin; i < end; ++i) {
+                                        const double* p = x + dim * i;
+                                        values[i] = static_cast<float>(
+                                            dim == 2 ? noisepaint::reference::reference_gabor_2d(ref, p[0], p[1])
+                                                     : noisepaint::reference::reference_gabor_3d(ref, p[0], p[1], p[2]));
+                                    }
+                                });
             return nb::object(res[0]);
         },
         "points"_a, "frequency"_a, "bandwidth"_a, "orientation"_a, "isotropic"_a, "impulses"_a = 64.0,

@@ -9,6 +9,8 @@
 //   eval_surface(model, x, n, d, F, var)
 //                                    2D kernels in the tangent plane at x from a 3D impulse
 //                                    process; d is the direction field (or null: isotropic)
+//   run_uv, run_solid, run_surface   a run of samples (uv without J): the same values as
+//                                    eval_* one by one, faster (see stage_level)
 // Every result is normalised by the analytic variance of the unfiltered noise (window
 // included): zero mean, unit variance; values lie within about +-5 in practice. `var`, when
 // not null, receives the fraction of that variance the filter lets through (1 unfiltered).
@@ -323,68 +325,99 @@ struct Prepared {
 };
 
 // The inputs prepare_kernel depends on, as bits: neighbouring samples (texels of one
-// triangle, pixels of one plane, any unfiltered sweep) often repeat them exactly.
+// triangle, pixels of one plane, any unfiltered sweep) often repeat them exactly. The
+// footprint F first (it changes most), then "the rest" (the lobe, the frequency basis, the
+// normal, the grid level, the flags).
 template <int D>
 struct PrepareKey {
-    double v[2 * D * D + 2 * D + 3 * D + 8];
-    void set(double cell, int level, const double* A, const double* SG, const double* F, const Frequency<D>& fr,
-             bool want_var) {
-        int i = 0;
-        for (int k = 0; k < 2 * D; ++k) v[i++] = F ? F[k] : 0.0;  // first: what changes most
-        for (int k = 0; k < D * D; ++k) v[i++] = A[k];
-        for (int k = 0; k < D * D; ++k) v[i++] = SG[k];
-        for (int k = 0; k < 3 * D; ++k) v[i++] = fr.E[k];
-        for (int k = 0; k < 3; ++k) v[i++] = fr.n[k];
-        v[i++] = cell;
-        v[i++] = static_cast<double>(level);
-        v[i++] = flags(F, fr, want_var);
-        for (int k = 0; k < 2; ++k) v[i++] = fr.v0[k];
+    static constexpr int kF = 2 * D;                              // F's entries
+    static constexpr int kNormal = kF + 2 * D * D + 3 * D;       // where the normal is
+    double v[2 * D * D + 2 * D + 3 * D + 8] = {};
+    // set_f and set_rest write the key; they are apart because a run of samples whose rest is
+    // known to repeat (stage_level's rest_known) writes only F for a new set-up: every filtered
+    // sample of a perspective view has one, and writing the rest every time cost 6-9 ns a
+    // filtered sample, comparing it as much.
+    void set_f(const double* F) {
+        for (int k = 0; k < kF; ++k) v[k] = F ? F[k] : 0.0;
     }
-    // Compares the stored key with these inputs, in set()'s order, without writing them anywhere
+    void set_rest(double cell, int level, const double* A, const double* SG, const double* F, const Frequency<D>& fr,
+                  bool want_var) {
+        double* o = v + kF;
+        std::memcpy(o, A, sizeof(double) * D * D);
+        o += D * D;
+        std::memcpy(o, SG, sizeof(double) * D * D);
+        o += D * D;
+        std::memcpy(o, fr.E, sizeof(double) * 3 * D);
+        o += 3 * D;
+        std::memcpy(o, fr.n, sizeof(double) * 3);
+        o += 3;
+        o[0] = cell;
+        o[1] = static_cast<double>(level);
+        o[2] = flags(F, fr, want_var);
+        o[3] = fr.v0[0];
+        o[4] = fr.v0[1];
+    }
+    bool f_matches(const double* F) const {
+        for (int k = 0; k < kF; ++k)
+            if (!same(v[k], F ? F[k] : 0.0)) return false;
+        return true;
+    }
+    // Compares the stored key with these inputs, in its order, without writing them anywhere
     // first: a key built by scalar stores and compared at once with wide loads (memcmp) waits
     // on store forwarding, 10-20 ns a sample. Bits are compared. Returns 0 (different),
     // 1 (equal but for the normal) or 2 (equal).
     int match(double cell, int level, const double* A, const double* SG, const double* F, const Frequency<D>& fr,
               bool want_var) const {
-        int i = 0;
-        const auto same = [&](double x) NOISEPAINT_INLINE_LAMBDA {
-            uint64_t a, b;
-            std::memcpy(&a, &v[i++], sizeof a);
-            std::memcpy(&b, &x, sizeof b);
-            return a == b;
-        };
-        for (int k = 0; k < 2 * D; ++k)
-            if (!same(F ? F[k] : 0.0)) return 0;
+        return f_matches(F) ? rest_match(cell, level, A, SG, F, fr, want_var) : 0;
+    }
+    // match() for all but F.
+    int rest_match(double cell, int level, const double* A, const double* SG, const double* F, const Frequency<D>& fr,
+                   bool want_var) const {
+        const double* o = v + kF;
         for (int k = 0; k < D * D; ++k)
-            if (!same(A[k])) return 0;
+            if (!same(*o++, A[k])) return 0;
         for (int k = 0; k < D * D; ++k)
-            if (!same(SG[k])) return 0;
+            if (!same(*o++, SG[k])) return 0;
         for (int k = 0; k < 3 * D; ++k)
-            if (!same(fr.E[k])) return 0;
+            if (!same(*o++, fr.E[k])) return 0;
         bool normal = true;
-        for (int k = 0; k < 3; ++k) normal = same(fr.n[k]) && normal;
-        if (!same(cell) || !same(static_cast<double>(level)) || !same(flags(F, fr, want_var))) return 0;
-        for (int k = 0; k < 2; ++k)
-            if (!same(fr.v0[k])) return 0;
+        for (int k = 0; k < 3; ++k) normal = same(*o++, fr.n[k]) && normal;
+        if (!same(o[0], cell) || !same(o[1], static_cast<double>(level)) || !same(o[2], flags(F, fr, want_var)))
+            return 0;
+        if (!same(o[3], fr.v0[0]) || !same(o[4], fr.v0[1])) return 0;
         return normal ? 2 : 1;
+    }
+    static bool same(double a, double b) {
+        uint64_t x, y;
+        std::memcpy(&x, &a, sizeof x);
+        std::memcpy(&y, &b, sizeof y);
+        return x == y;
     }
     static double flags(const double* F, const Frequency<D>& fr, bool want_var) {
         return static_cast<double>((F ? 1 : 0) | (fr.var ? 2 : 0) | (fr.project ? 4 : 0) | (want_var ? 8 : 0) |
                                    (fr.plain ? 16 : 0));
     }
-    static constexpr int kNormal = 2 * D + 2 * D * D + 3 * D;  // where set() writes the normal
     void set_normal(const double* n) {
         for (int k = 0; k < 3; ++k) v[kNormal + k] = n[k];
     }
 };
 
+// The last set-ups of one scratch, in two slots: a sample's set-up is staged while the
+// previous sample, whose set-up may be the other slot's, still waits for its sum (stage_level).
 template <int D>
 struct PrepareMemo {
+    struct Slot {
+        PrepareKey<D> key;
+        Prepared<D> prepared;
+        uint64_t generation = 0;  // of this set-up: what was derived from another one is stale
+        uint64_t rest = 0;        // the key's rest is the current one while this is rest_stamp
+    };
     bool valid = false;
     uint64_t call = 0;
-    uint64_t generation = 0;  // counts set-ups: what was derived from the last one is stale
-    PrepareKey<D> key;
-    Prepared<D> prepared;
+    uint64_t generation = 0;  // counts set-ups
+    uint64_t rest_stamp = 0;  // changes whenever the key's rest may have (the last slot always has it)
+    int last = 0;             // the slot of the last sample staged
+    Slot slot[2];
 };
 
 // Impulses gathered for one sample: positions relative to the home cell in cell units.
@@ -1577,37 +1610,98 @@ inline void prepare_kernel(const Model& model, const GenSpec& spec, double cell,
     finish_setup<D>(spec, cell, inv_cell, level, fr, flt, e_aligned, out);
 }
 
-// Evaluate one level: the kernel (memoised from the previous sample when its inputs repeat),
-// the impulses, the sum. Returns the value before the level's density normalisation.
+// One level of a sample in two steps. stage_level: the kernel's set-up, memoised from the
+// previous sample when its inputs repeat; returns the memo slot holding it, plus 2 when the
+// slot's set-up is shared but for the normal and the variance must come from the sample's
+// normal. finish_level: the impulses and the sum (the value before the level's density
+// normalisation). Between the two the next sample may be staged: a new set-up goes to the
+// memo's other slot and leaves this one alone, and what samples sharing a set-up differ in
+// (position, normal) is given to finish_level. Run in the order stage(i + 1), finish(i)
+// (run_stages), the set-up's chain of dependent double operations (the footprint algebra,
+// the inverse's division, the square roots) executes while the previous sample's inner loop
+// does instead of holding up its own sample's. Either order gives the same values: the memo
+// only skips work.
+// rest_known: the caller knows that all inputs but F equal those of the previous sample it
+// staged on this scratch in this call (a run of uv or solid samples, a surface run whose frame
+// repeats); the key's rest is then neither compared nor written. Comparing it had cost each
+// memo hit 15 ns in 2D and 30 ns in 3D. Both together, standalone, same run, 1024^2 grid:
+// unfiltered uv 103 -> 87 ms, solid 201 -> 171 ms; filtered uv 125 -> 117 ms, solid
+// 251 -> 232 ms.
+template <int D>
+NOISEPAINT_INLINE int stage_level(const Model& model, const GenSpec& spec, double cell, int level, const double* A,
+                                  const double* SG, const double* F, const Frequency<D>& fr, uint64_t call,
+                                  Scratch& sc, bool want_var, bool rest_known = false) {
+    auto& memo = sc.memo<D>();
+    auto& last = memo.slot[memo.last];
+    const bool live = memo.valid && memo.call == call;
+    rest_known = rest_known && live;
+    int match = 0;
+    if (rest_known)
+        match = last.key.f_matches(F) ? 2 : 0;
+    else if (live)
+        match = last.key.match(cell, level, A, SG, F, fr, want_var);
+    if (match >= 1 && !last.prepared.normal_dependent) {
+        // the same set-up but for the normal, which it uses only as st.n (set by finish_level):
+        // exactly what prepare_kernel would produce (texels of one triangle with interpolated
+        // normals); the surviving variance, as prepare_kernel computes it, from the normal
+        if (match == 1) {
+            last.key.set_normal(fr.n);
+            last.rest = ++memo.rest_stamp;
+        }
+        return memo.last | (want_var ? 2 : 0);
+    }
+    if (match == 2) return memo.last;
+    memo.last ^= 1;
+    auto& next = memo.slot[memo.last];
+    prepare_kernel<D>(model, spec, cell, level, A, SG, F, fr, want_var, next.prepared);
+    next.generation = ++memo.generation;
+    next.key.set_f(F);
+    if (!rest_known) ++memo.rest_stamp;  // the rest may be new
+    if (next.rest != memo.rest_stamp) {
+        next.key.set_rest(cell, level, A, SG, F, fr, want_var);
+        next.rest = memo.rest_stamp;
+    }
+    memo.valid = true;
+    memo.call = call;
+    return memo.last;
+}
+
+// x: the sample; n: its unit normal when the kernel is projected (st.project), else null.
+template <int D>
+NOISEPAINT_INLINE float finish_level(const Model& model, const Grid& g, int staged, const double* x,
+                                     const double* n, uint64_t call, Scratch& sc, float* var_out) {
+    auto& slot = sc.memo<D>().slot[staged & 1];
+    Prepared<D>& P = slot.prepared;
+    if (var_out)
+        *var_out = staged & 2 ? static_cast<float>(projected_surviving<D>(P.QE, P.alpha, n)) : P.surviving;
+    if (P.zero) return 0.0f;
+    for (int k = 0; k < D; ++k) P.st.x[k] = x[k];
+    if (n)
+        for (int k = 0; k < 3; ++k) P.st.n[k] = static_cast<float>(n[k]);
+    float frac[3] = {0, 0, 0};
+    gather<D>(model, g, P.st, call, sc, frac);
+    return P.amp * accumulate_dispatch<D>(P.st, sc, frac, slot.generation);
+}
+
 template <int D>
 inline float eval_level(const Model& model, const Grid& g, const GenSpec& spec, const double* x,
                         double cell, int level, const double* A, const double* SG, const double* F,
                         const Frequency<D>& fr, uint64_t call, Scratch& sc, float* var_out) {
-    auto& memo = sc.memo<D>();
-    const bool want_var = var_out != nullptr;
-    const int match = memo.valid && memo.call == call ? memo.key.match(cell, level, A, SG, F, fr, want_var) : 0;
-    if (match >= 1 && !memo.prepared.normal_dependent) {
-        // the same set-up but for the normal, which it uses only as st.n: exactly what
-        // prepare_kernel would produce (texels of one triangle with interpolated normals)
-        for (int k = 0; k < 3; ++k) memo.prepared.st.n[k] = static_cast<float>(fr.n[k]);
-        if (var_out)  // as prepare_kernel computes it
-            memo.prepared.surviving =
-                static_cast<float>(projected_surviving<D>(memo.prepared.QE, memo.prepared.alpha, fr.n));
-        memo.key.set_normal(fr.n);
-    } else if (match != 2) {
-        prepare_kernel<D>(model, spec, cell, level, A, SG, F, fr, want_var, memo.prepared);
-        ++memo.generation;
-        memo.valid = true;
-        memo.call = call;
-        memo.key.set(cell, level, A, SG, F, fr, want_var);
+    const int staged = stage_level<D>(model, spec, cell, level, A, SG, F, fr, call, sc, var_out != nullptr);
+    return finish_level<D>(model, g, staged, x, fr.project ? fr.n : nullptr, call, sc, var_out);
+}
+
+// Samples [begin, end): stage(i) -> int (a stage_level result, or < 0: no sum needed) for
+// sample i + 1 before finish(i, staged) for sample i.
+template <class Stage, class Finish>
+NOISEPAINT_INLINE void run_stages(size_t begin, size_t end, Stage&& stage, Finish&& finish) {
+    if (begin >= end) return;
+    int cur = stage(begin);
+    for (size_t i = begin; i < end; ++i) {
+        const int next = i + 1 < end ? stage(i + 1) : -1;
+        finish(i, cur);
+        cur = next;
     }
-    Prepared<D>& P = memo.prepared;
-    if (var_out) *var_out = P.surviving;
-    if (P.zero) return 0.0f;
-    for (int k = 0; k < D; ++k) P.st.x[k] = x[k];
-    float frac[3] = {0, 0, 0};
-    gather<D>(model, g, P.st, call, sc, frac);
-    return P.amp * accumulate_dispatch<D>(P.st, sc, frac, memo.generation);
 }
 
 // --- domains -------------------------------------------------------------------------------
@@ -1617,17 +1711,33 @@ inline float eval_level(const Model& model, const Grid& g, const GenSpec& spec, 
 // sums two levels; in a scratch each, both keep their gathered impulses, set-up memo and derived
 // terms from one sample to the next (sharing one, they evicted each other's on every sample:
 // 13-16x the cost of plain uv). The scratches only skip work: values are the same either way.
+
+// uv without a Jacobian, the first step: -1 for a non-finite sample.
+// rest_known: a later sample of a run (stage_level).
+NOISEPAINT_INLINE int stage_uv(const Model& model, const double* uv, const double* F, uint64_t call, Scratch& sc,
+                               bool want_var, bool rest_known = false) {
+    if (!std::isfinite(uv[0]) || !std::isfinite(uv[1])) return -1;
+    return stage_level<2>(model, model.spec_angle, model.g2.cell, 0, model.A2, model.SG2, F, model.fr_uv, call, sc,
+                          want_var, rest_known);
+}
+
+NOISEPAINT_INLINE float finish_uv(const Model& model, int staged, const double* uv, uint64_t call, Scratch& sc,
+                                  float* var_out) {
+    if (staged < 0) {
+        if (var_out) *var_out = NAN;
+        return NAN;
+    }
+    return static_cast<float>(model.g2.norm) * finish_level<2>(model, model.g2, staged, uv, nullptr, call, sc, var_out);
+}
+
 inline float eval_uv(const Model& model, const double* uv, const double* J, const double* F,
                      uint64_t call, Scratch& sc, float* var_out, Scratch* sc_odd = nullptr) {
+    if (!J) return finish_uv(model, stage_uv(model, uv, F, call, sc, var_out != nullptr), uv, call, sc, var_out);
     if (!std::isfinite(uv[0]) || !std::isfinite(uv[1])) {
         if (var_out) *var_out = NAN;
         return NAN;
     }
     const Grid& g = model.g2;
-    if (!J) {
-        return static_cast<float>(g.norm) * eval_level<2>(model, g, model.spec_angle, uv, g.cell, 0, model.A2,
-                                                          model.SG2, F, model.fr_uv, call, sc, var_out);
-    }
     double Jm[4];
     bool finite = true;
     for (int k = 0; k < 4; ++k) {
@@ -1690,78 +1800,144 @@ inline bool finite3(const double* v) {
 }
 
 // solid: F row-major 3x2 (d x_i / d pixel_j) or null.
-inline float eval_solid(const Model& model, const double* x, const double* F, uint64_t call,
-                        Scratch& sc, float* var_out) {
-    if (!finite3(x)) {
-        if (var_out) *var_out = NAN;
-        return NAN;
-    }
-    const Grid& g = model.g3;
-    return static_cast<float>(g.norm) * eval_level<3>(model, g, model.spec_solid, x, g.cell, 0, model.A3, model.SG3,
-                                                      F, model.fr_solid, call, sc, var_out);
+NOISEPAINT_INLINE int stage_solid(const Model& model, const double* x, const double* F, uint64_t call, Scratch& sc,
+                                  bool want_var, bool rest_known = false) {
+    if (!finite3(x)) return -1;
+    return stage_level<3>(model, model.spec_solid, model.g3.cell, 0, model.A3, model.SG3, F, model.fr_solid, call, sc,
+                          want_var, rest_known);
 }
 
-// surface: n a nonzero normal; d a direction (not parallel to n) or null (isotropic).
-inline float eval_surface(const Model& model, const double* x, const double* n, const double* d,
-                          const double* F, uint64_t call, Scratch& sc, float* var_out) {
-    if (!finite3(x) || !finite3(n) || (d && !finite3(d))) {
+NOISEPAINT_INLINE float finish_solid(const Model& model, int staged, const double* x, uint64_t call, Scratch& sc,
+                                     float* var_out) {
+    if (staged < 0) {
         if (var_out) *var_out = NAN;
         return NAN;
     }
-    const double* A = model.A3;
-    const double* SG = model.SG3;
+    return static_cast<float>(model.g3.norm) * finish_level<3>(model, model.g3, staged, x, nullptr, call, sc, var_out);
+}
+
+inline float eval_solid(const Model& model, const double* x, const double* F, uint64_t call,
+                        Scratch& sc, float* var_out) {
+    return finish_solid(model, stage_solid(model, x, F, call, sc, var_out != nullptr), x, call, sc, var_out);
+}
+
+// surface: n a nonzero normal; d a direction (not parallel to n) or null (isotropic: the
+// kernels are projected, and the sum needs the unit normal).
+NOISEPAINT_INLINE void unit_normal(const double* n, double* nn) {
+    const double nl = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    for (int k = 0; k < 3; ++k) nn[k] = n[k] / nl;
+}
+
+// in_run: a later sample of a run; with the frame repeating, the set-up's rest is known to.
+NOISEPAINT_INLINE int stage_surface(const Model& model, const double* x, const double* n, const double* d,
+                                    const double* F, uint64_t call, Scratch& sc, bool want_var, bool in_run = false) {
+    if (!finite3(x) || !finite3(n) || (d && !finite3(d))) return -1;
     // the tangent frame, reused while normal and direction repeat (a plane, a flat region)
     auto& fm = sc.frame;
-    if (fm.matches(n, d, call)) {
-        if (fm.degenerate) {
-            if (var_out) *var_out = NAN;
-            return NAN;
+    const bool same_frame = fm.matches(n, d, call);
+    if (!same_frame) {
+        fm.set(n, d, call);
+        fm.valid = true;
+        fm.degenerate = false;
+        double nn[3];
+        unit_normal(n, nn);
+        Frequency<3>& fr = fm.fr;
+        fr = Frequency<3>();
+        for (int k = 0; k < 3; ++k) fr.n[k] = nn[k];
+        GenSpec& spec = fm.spec;
+        if (d) {
+            const double dn = d[0] * nn[0] + d[1] * nn[1] + d[2] * nn[2];
+            double t[3] = {d[0] - dn * nn[0], d[1] - dn * nn[1], d[2] - dn * nn[2]};
+            const double tl = std::sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]);
+            const double dl = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+            if (!(tl > 1e-12 * dl)) {  // no tangential part: no direction (Python names the sample)
+                fm.degenerate = true;
+            } else {
+                for (int k = 0; k < 3; ++k) t[k] /= tl;
+                const double b[3] = {nn[1] * t[2] - nn[2] * t[1], nn[2] * t[0] - nn[0] * t[2],
+                                     nn[0] * t[1] - nn[1] * t[0]};
+                const double c = model.cos_o, s = model.sin_o;
+                for (int k = 0; k < 3; ++k) {
+                    fr.E[k * 3 + 0] = c * t[k] + s * b[k];
+                    fr.E[k * 3 + 1] = -s * t[k] + c * b[k];
+                    fr.E[k * 3 + 2] = 0.0;
+                }
+                fr.var = model.p.isotropy > 0.0;
+                spec = model.spec_angle;
+            }
+        } else {
+            for (int k = 0; k < 9; ++k) fr.E[k] = (k % 4 == 0) ? 1.0 : 0.0;
+            fr.var = true;
+            fr.project = true;
+            fr.plain = true;
+            spec = model.spec_surface_iso;
         }
-        const Grid& g = model.g3;
-        return static_cast<float>(fm.fr.project ? g.norm / std::sqrt(kProjectedVariance) : g.norm) *
-               eval_level<3>(model, g, fm.spec, x, g.cell, 0, A, SG, F, fm.fr, call, sc, var_out);
     }
-    fm.set(n, d, call);
-    fm.valid = true;
-    fm.degenerate = false;
-    const double nl = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-    const double nn[3] = {n[0] / nl, n[1] / nl, n[2] / nl};
-    Frequency<3>& fr = fm.fr;
-    fr = Frequency<3>();
-    for (int k = 0; k < 3; ++k) fr.n[k] = nn[k];
-    GenSpec& spec = fm.spec;
-    if (d) {
-        const double dn = d[0] * nn[0] + d[1] * nn[1] + d[2] * nn[2];
-        double t[3] = {d[0] - dn * nn[0], d[1] - dn * nn[1], d[2] - dn * nn[2]};
-        const double tl = std::sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]);
-        const double dl = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-        if (!(tl > 1e-12 * dl)) {  // no tangential part: no direction (Python names the sample)
-            fm.degenerate = true;
-            if (var_out) *var_out = NAN;
-            return NAN;
-        }
-        for (int k = 0; k < 3; ++k) t[k] /= tl;
-        const double b[3] = {nn[1] * t[2] - nn[2] * t[1], nn[2] * t[0] - nn[0] * t[2],
-                             nn[0] * t[1] - nn[1] * t[0]};
-        const double c = model.cos_o, s = model.sin_o;
-        for (int k = 0; k < 3; ++k) {
-            fr.E[k * 3 + 0] = c * t[k] + s * b[k];
-            fr.E[k * 3 + 1] = -s * t[k] + c * b[k];
-            fr.E[k * 3 + 2] = 0.0;
-        }
-        fr.var = model.p.isotropy > 0.0;
-        spec = model.spec_angle;
-    } else {
-        for (int k = 0; k < 9; ++k) fr.E[k] = (k % 4 == 0) ? 1.0 : 0.0;
-        fr.var = true;
-        fr.project = true;
-        fr.plain = true;
-        spec = model.spec_surface_iso;
+    if (fm.degenerate) return -1;
+    return stage_level<3>(model, fm.spec, model.g3.cell, 0, model.A3, model.SG3, F, fm.fr, call, sc, want_var,
+                          in_run && same_frame);
+}
+
+// d: as given to stage_surface (isotropic kernels are projected exactly when it is null).
+NOISEPAINT_INLINE float finish_surface(const Model& model, int staged, const double* x, const double* n,
+                                       const double* d, uint64_t call, Scratch& sc, float* var_out) {
+    if (staged < 0) {
+        if (var_out) *var_out = NAN;
+        return NAN;
     }
     const Grid& g = model.g3;
-    const double norm = fr.project ? g.norm / std::sqrt(kProjectedVariance) : g.norm;
-    return static_cast<float>(norm) *
-           eval_level<3>(model, g, spec, x, g.cell, 0, A, SG, F, fr, call, sc, var_out);
+    if (d) return static_cast<float>(g.norm) * finish_level<3>(model, g, staged, x, nullptr, call, sc, var_out);
+    double nn[3];
+    unit_normal(n, nn);  // as stage_surface computes it
+    return static_cast<float>(g.norm / std::sqrt(kProjectedVariance)) *
+           finish_level<3>(model, g, staged, x, nn, call, sc, var_out);
+}
+
+inline float eval_surface(const Model& model, const double* x, const double* n, const double* d,
+                          const double* F, uint64_t call, Scratch& sc, float* var_out) {
+    return finish_surface(model, stage_surface(model, x, n, d, F, call, sc, var_out != nullptr), x, n, d, call, sc,
+                          var_out);
+}
+
+// Runs of samples [begin, end) of the single-level domains: the same values as eval_* one by
+// one, each sample's set-up staged before the previous sample's sum (see stage_level).
+// Arrays as for eval_*, indexed by sample (F, d: null or per sample); var: null or per sample.
+inline void run_uv(const Model& model, const double* uv, const double* F, size_t begin, size_t end, uint64_t call,
+                   Scratch& sc, float* values, float* var) {
+    run_stages(
+        begin, end,
+        [&](size_t i) NOISEPAINT_INLINE_LAMBDA {
+            return stage_uv(model, uv + 2 * i, F ? F + 4 * i : nullptr, call, sc, var != nullptr, i > begin);
+        },
+        [&](size_t i, int staged) NOISEPAINT_INLINE_LAMBDA {
+            values[i] = finish_uv(model, staged, uv + 2 * i, call, sc, var ? var + i : nullptr);
+        });
+}
+
+inline void run_solid(const Model& model, const double* x, const double* F, size_t begin, size_t end, uint64_t call,
+                      Scratch& sc, float* values, float* var) {
+    run_stages(
+        begin, end,
+        [&](size_t i) NOISEPAINT_INLINE_LAMBDA {
+            return stage_solid(model, x + 3 * i, F ? F + 6 * i : nullptr, call, sc, var != nullptr, i > begin);
+        },
+        [&](size_t i, int staged) NOISEPAINT_INLINE_LAMBDA {
+            values[i] = finish_solid(model, staged, x + 3 * i, call, sc, var ? var + i : nullptr);
+        });
+}
+
+inline void run_surface(const Model& model, const double* x, const double* n, const double* d, const double* F,
+                        size_t begin, size_t end, uint64_t call, Scratch& sc, float* values, float* var) {
+    run_stages(
+        begin, end,
+        [&](size_t i) NOISEPAINT_INLINE_LAMBDA {
+            return stage_surface(model, x + 3 * i, n + 3 * i, d ? d + 3 * i : nullptr, F ? F + 6 * i : nullptr, call,
+                                 sc, var != nullptr, i > begin);
+        },
+        [&](size_t i, int staged) NOISEPAINT_INLINE_LAMBDA {
+            values[i] = finish_surface(model, staged, x + 3 * i, n + 3 * i, d ? d + 3 * i : nullptr, call, sc,
+                                       var ? var + i : nullptr);
+        });
 }
 
 }  // namespace noisepaint::gabor
