@@ -746,13 +746,13 @@ inline void gather(const Model& model, const Grid& g, const Setup<D>& st, uint64
     sc.cache_stats(static_cast<uint32_t>(nc), static_cast<uint32_t>(hits));
 }
 
-// For filtered kernels with per-impulse orientations (see accumulate), pass 1: offsets from
+// For filtered 3D kernels and those with per-impulse orientations (see accumulate), pass 1: offsets from
 // the sample and the envelope's quadratic form for every gathered impulse, keeping only those
 // inside the kernel's support (typically 45 % of the gathered ones in 2D, 25 % in 3D), packed
 // and padded with zero weights to a multiple of kLanes. Returns the padded count. Which
 // impulses are kept, and in which order, depends only on the sample.
-// Src: the per-impulse values packed along: 2 (the orientation uniforms) or 3 (directions),
-// read from s0..s2 and packed into in_a[0..Src-1].
+// Src: the per-impulse values packed along: 0 (none: aligned kernels), 2 (the orientation
+// uniforms) or 3 (directions), read from s0..s2 and packed into in_a[0..Src-1].
 template <int D, int Src>
 inline int select_inside(const Setup<D>& st, Scratch& sc, const float* frac, const float* s0, const float* s1,
                          const float* s2) {
@@ -806,8 +806,10 @@ inline int select_inside(const Setup<D>& st, Scratch& sc, const float* frac, con
         _mm512_storeu_ps(cq + m, _mm512_maskz_compress_ps(keep, q));
         _mm512_storeu_ps(cw + m, _mm512_maskz_compress_ps(keep, _mm512_loadu_ps(sc.w.data() + base)));
         _mm512_storeu_ps(cph + m, _mm512_maskz_compress_ps(keep, _mm512_loadu_ps(sc.ph.data() + base)));
-        _mm512_storeu_ps(ca0 + m, _mm512_maskz_compress_ps(keep, _mm512_loadu_ps(a0 + base)));
-        _mm512_storeu_ps(ca1 + m, _mm512_maskz_compress_ps(keep, _mm512_loadu_ps(a1 + base)));
+        if constexpr (Src >= 2) {
+            _mm512_storeu_ps(ca0 + m, _mm512_maskz_compress_ps(keep, _mm512_loadu_ps(a0 + base)));
+            _mm512_storeu_ps(ca1 + m, _mm512_maskz_compress_ps(keep, _mm512_loadu_ps(a1 + base)));
+        }
         if constexpr (D == 3 && Src == 3)
             _mm512_storeu_ps(ca2 + m, _mm512_maskz_compress_ps(keep, _mm512_loadu_ps(a2 + base)));
         m += __builtin_popcount(static_cast<unsigned>(keep));
@@ -824,8 +826,10 @@ inline int select_inside(const Setup<D>& st, Scratch& sc, const float* frac, con
         }
         cd0[m] = dx; cd1[m] = dy; cd2[m] = dz; cq[m] = q;
         cw[m] = sc.w[i]; cph[m] = sc.ph[i];
-        ca0[m] = a0[i];
-        ca1[m] = a1[i];
+        if constexpr (Src >= 2) {
+            ca0[m] = a0[i];
+            ca1[m] = a1[i];
+        }
         if constexpr (Src == 3) ca2[m] = a2[i];
         m += q < kQMaxF ? 1 : 0;
     }
@@ -1100,8 +1104,28 @@ inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint
                 lane[l] += oriented_filtered_term<D, Project>(st, d0[i], d1[i], D == 3 ? d2[i] : 0.0f, qq[i],
                                                      w[i], ph[i], a0[i], a1[i], a2[i]);
             }
+    } else if constexpr (HasQ && D == 3) {
+        // Aligned, filtered 3D kernels: a quarter of the gathered impulses lie inside the
+        // support; the terms of those only, packed first (filtered solid 230 -> 216 ms, surface
+        // 240 -> 228 ms, standalone; in 2D, with half inside, packing cost 6 %: the direct pass
+        // below)
+        const int n = select_inside<D, 0>(st, sc, frac, nullptr, nullptr, nullptr);
+        const float m0 = st.m[0], m1 = st.m[1], m2 = st.m[2], e_half = st.e_half;
+        const float* __restrict d0 = sc.in_d[0].data();
+        const float* __restrict d1 = sc.in_d[1].data();
+        const float* __restrict d2 = sc.in_d[2].data();
+        const float* __restrict qq = sc.in_q.data();
+        const float* __restrict w = sc.in_w.data();
+        const float* __restrict ph = sc.in_ph.data();
+        for (int base = 0; base < n; base += kLanes)
+#pragma omp simd
+            for (int l = 0; l < kLanes; ++l) {
+                const int i = base + l;
+                const float t = m0 * d0[i] + m1 * d1[i] + m2 * d2[i] + ph[i];
+                lane[l] += w[i] * window_envelope_exp(qq[i], e_half) * cos2pi(t);
+            }
     } else if constexpr (HasQ) {
-        // Aligned, filtered kernels: the footprint, and so M and m, usually changes from sample
+        // Aligned, filtered 2D kernels: the footprint, and so M and m, usually changes from sample
         // to sample; one direct pass (in cell units) is cheaper than the expansion below.
         const float cell = static_cast<float>(st.cell);
         const float f0 = frac[0], f1 = frac[1], f2 = D == 3 ? frac[2] : 0.0f;
