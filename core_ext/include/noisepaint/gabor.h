@@ -1745,13 +1745,22 @@ NOISEPAINT_INLINE int stage_uv(const Model& model, const double* uv, const doubl
                           want_var, rest_known);
 }
 
-NOISEPAINT_INLINE float finish_uv(const Model& model, int staged, const double* uv, uint64_t call, Scratch& sc,
-                                  float* var_out) {
+// The second step of a single-level sample (uv without Jacobian, solid, surface): NaN when its
+// stage found nothing to sum (staged < 0), else the level's sum times its normalisation.
+template <int D>
+NOISEPAINT_INLINE float finish_sample(const Model& model, double norm, int staged, const double* x, const double* n,
+                                      uint64_t call, Scratch& sc, float* var_out) {
     if (staged < 0) {
         if (var_out) *var_out = NAN;
         return NAN;
     }
-    return static_cast<float>(model.g2.norm) * finish_level<2>(model, model.g2, staged, uv, nullptr, call, sc, var_out);
+    const Grid& g = D == 2 ? model.g2 : model.g3;
+    return static_cast<float>(norm) * finish_level<D>(model, g, staged, x, n, call, sc, var_out);
+}
+
+NOISEPAINT_INLINE float finish_uv(const Model& model, int staged, const double* uv, uint64_t call, Scratch& sc,
+                                  float* var_out) {
+    return finish_sample<2>(model, model.g2.norm, staged, uv, nullptr, call, sc, var_out);
 }
 
 inline float eval_uv(const Model& model, const double* uv, const double* J, const double* F,
@@ -1833,11 +1842,7 @@ NOISEPAINT_INLINE int stage_solid(const Model& model, const double* x, const dou
 
 NOISEPAINT_INLINE float finish_solid(const Model& model, int staged, const double* x, uint64_t call, Scratch& sc,
                                      float* var_out) {
-    if (staged < 0) {
-        if (var_out) *var_out = NAN;
-        return NAN;
-    }
-    return static_cast<float>(model.g3.norm) * finish_level<3>(model, model.g3, staged, x, nullptr, call, sc, var_out);
+    return finish_sample<3>(model, model.g3.norm, staged, x, nullptr, call, sc, var_out);
 }
 
 inline float eval_solid(const Model& model, const double* x, const double* F, uint64_t call,
@@ -1905,16 +1910,11 @@ NOISEPAINT_INLINE int stage_surface(const Model& model, const double* x, const d
 // d: as given to stage_surface (isotropic kernels are projected exactly when it is null).
 NOISEPAINT_INLINE float finish_surface(const Model& model, int staged, const double* x, const double* n,
                                        const double* d, uint64_t call, Scratch& sc, float* var_out) {
-    if (staged < 0) {
-        if (var_out) *var_out = NAN;
-        return NAN;
-    }
     const Grid& g = model.g3;
-    if (d) return static_cast<float>(g.norm) * finish_level<3>(model, g, staged, x, nullptr, call, sc, var_out);
+    if (d || staged < 0) return finish_sample<3>(model, g.norm, staged, x, nullptr, call, sc, var_out);
     double nn[3];
     unit_normal(n, nn);  // as stage_surface computes it
-    return static_cast<float>(g.norm / std::sqrt(kProjectedVariance)) *
-           finish_level<3>(model, g, staged, x, nn, call, sc, var_out);
+    return finish_sample<3>(model, g.norm / std::sqrt(kProjectedVariance), staged, x, nn, call, sc, var_out);
 }
 
 inline float eval_surface(const Model& model, const double* x, const double* n, const double* d,
@@ -1926,28 +1926,34 @@ inline float eval_surface(const Model& model, const double* x, const double* n, 
 // Runs of samples [begin, end) of the single-level domains: the same values as eval_* one by
 // one, each sample's set-up staged before the previous sample's sum (see stage_level).
 // Arrays as for eval_*, indexed by sample (F, d: null or per sample); var: null or per sample.
-inline void run_uv(const Model& model, const double* uv, const double* F, size_t begin, size_t end, uint64_t call,
-                   Scratch& sc, float* values, float* var) {
+// uv without Jacobian (D = 2) and solid (D = 3): points x, footprints F.
+template <int D>
+inline void run_points(const Model& model, const double* x, const double* F, size_t begin, size_t end, uint64_t call,
+                       Scratch& sc, float* values, float* var) {
+    constexpr int kF = 2 * D;  // footprint entries
     run_stages(
         begin, end,
         [&](size_t i) NOISEPAINT_INLINE_LAMBDA {
-            return stage_uv(model, uv + 2 * i, F ? F + 4 * i : nullptr, call, sc, var != nullptr, i > begin);
+            const double* Fi = F ? F + kF * i : nullptr;
+            if constexpr (D == 2)
+                return stage_uv(model, x + 2 * i, Fi, call, sc, var != nullptr, i > begin);
+            else
+                return stage_solid(model, x + 3 * i, Fi, call, sc, var != nullptr, i > begin);
         },
         [&](size_t i, int staged) NOISEPAINT_INLINE_LAMBDA {
-            values[i] = finish_uv(model, staged, uv + 2 * i, call, sc, var ? var + i : nullptr);
+            values[i] = finish_sample<D>(model, D == 2 ? model.g2.norm : model.g3.norm, staged, x + D * i, nullptr,
+                                         call, sc, var ? var + i : nullptr);
         });
+}
+
+inline void run_uv(const Model& model, const double* uv, const double* F, size_t begin, size_t end, uint64_t call,
+                   Scratch& sc, float* values, float* var) {
+    run_points<2>(model, uv, F, begin, end, call, sc, values, var);
 }
 
 inline void run_solid(const Model& model, const double* x, const double* F, size_t begin, size_t end, uint64_t call,
                       Scratch& sc, float* values, float* var) {
-    run_stages(
-        begin, end,
-        [&](size_t i) NOISEPAINT_INLINE_LAMBDA {
-            return stage_solid(model, x + 3 * i, F ? F + 6 * i : nullptr, call, sc, var != nullptr, i > begin);
-        },
-        [&](size_t i, int staged) NOISEPAINT_INLINE_LAMBDA {
-            values[i] = finish_solid(model, staged, x + 3 * i, call, sc, var ? var + i : nullptr);
-        });
+    run_points<3>(model, x, F, begin, end, call, sc, values, var);
 }
 
 inline void run_surface(const Model& model, const double* x, const double* n, const double* d, const double* F,
