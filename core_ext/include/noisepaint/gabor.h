@@ -1470,37 +1470,113 @@ NOISEPAINT_INLINE void finish_setup(const GenSpec& spec, double cell, double inv
 // path's intermediate arrays and branches (callgrind: 25 instructions fewer a sample on filtered
 // isotropic uv, 52 on aligned). Returns false, having decided nothing, when the generic path
 // must handle the sample.
+// prepare_filtered_fast for aligned uv kernels, the commonest filtered case (previews and
+// bakes of uv noise): the same expressions on named scalars, without arrays or loops
+// (standalone, filtered aligned uv 118 -> 107 ms; the checks as in prepare_filtered_fast).
+NOISEPAINT_INLINE bool prepare_aligned_2d(const Model& model, const GenSpec& spec, double cell, int level,
+                                          const double* A, const double* SG, const double* F, const Frequency<2>& fr,
+                                          bool want_var, Prepared<2>& out) {
+    const double sigma = model.p.filter_sigma;
+    const double c = 4.0 * kPi * kPi * sigma * sigma * 1.0;
+    const double i00 = F[0] * F[0] + F[1] * F[1], i01 = F[0] * F[2] + F[1] * F[3], i11 = F[2] * F[2] + F[3] * F[3];
+    if (!(c > 0.0) || (i00 == 0.0 && i11 == 0.0)) return false;
+    const double p00 = A[0] + c * i00, p01 = A[1] + c * i01, p10 = A[2] + c * i01, p11 = A[3] + c * i11;
+    const double detP = p00 * p11 - p01 * p10;
+    const double inv = 1.0 / detP;
+    const double q00 = p11 * inv, q01 = -p01 * inv, q10 = -p10 * inv, q11 = p00 * inv;  // P^-1
+    const double alpha = 1.0 / std::sqrt((SG[0] * SG[3] - SG[1] * SG[2]) * detP);
+    Setup<2>& st = out.st;
+    const double inv_cell = 1.0 / cell;
+    st.ext[0] = std::sqrt(kExtent2 * p00);
+    st.ext[1] = std::sqrt(kExtent2 * p11);
+    const double cells = (2.0 * st.ext[0] * inv_cell + 1.0) * (2.0 * st.ext[1] * inv_cell + 1.0);
+    if (!(cells <= 1024.0) || !(alpha >= 1e-10)) return false;
+    double mu[2], Amu[2];
+    aligned_frequency<2>(fr, A, mu, Amu);
+    const double F0 = model.p.frequency;
+    const double m0 = q00 * Amu[0] + q01 * Amu[1], m1 = q10 * Amu[0] + q11 * Amu[1];
+    st.m[0] = static_cast<float>(F0 * m0);
+    st.m[1] = static_cast<float>(F0 * m1);
+    const double e_aligned = F0 * F0 * std::max(Amu[0] * (mu[0] - m0) + Amu[1] * (mu[1] - m1), 0.0);
+    constexpr double k2 = 2.0 * kPi * kPi;
+    st.M[0] = static_cast<float>(k2 * q00);
+    st.M[1] = static_cast<float>(k2 * q01);
+    st.M[2] = static_cast<float>(k2 * q10);
+    st.M[3] = static_cast<float>(k2 * q11);
+    st.spec = spec;
+    st.cell = cell;
+    st.inv_cell = inv_cell;
+    st.level = level;
+    for (int k = 0; k < 3; ++k) st.n[k] = static_cast<float>(fr.n[k]);
+    st.var = false;
+    st.project = false;
+    st.hasQ = true;
+    st.e_half = static_cast<float>(0.5 * e_aligned);
+    out.zero = false;
+    out.alpha = alpha;
+    out.amp = static_cast<float>(alpha);
+    out.normal_dependent = true;
+    out.surviving = static_cast<float>(want_var ? alpha * std::exp(-e_aligned) : 1.0);
+    return true;
+}
+
 template <int D>
 NOISEPAINT_INLINE bool prepare_filtered_fast(const Model& model, const GenSpec& spec, double cell, int level,
                                              const double* A, const double* SG, const double* F,
                                              const Frequency<D>& fr, bool want_var, Prepared<D>& out) {
-    Filter<D> flt;
-    make_filter<D, false>(A, SG, F, model.p.filter_sigma, 1.0, flt);
-    if (!flt.filtered) return false;
-    const double* Pinv = flt.Pinv;
-    const double alpha = flt.alpha;
+    if constexpr (D == 2)
+        if (!fr.var) return prepare_aligned_2d(model, spec, cell, level, A, SG, F, fr, want_var, out);
+    // make_filter's algebra, with its checks folded into the result's: a footprint that is
+    // zero (all of P's diagonal increments zero) or not finite (then neither are the support
+    // box and alpha, which fail the size test below) goes to the generic path. Testing each
+    // entry first cost 5 ns a sample.
+    const double sigma = model.p.filter_sigma;
+    const double c = 4.0 * kPi * kPi * sigma * sigma * 1.0;
+    if (!(c > 0.0)) return false;
+    double P[D * D], Pinv[D * D];
+    bool zero = true;
+    for (int i = 0; i < D; ++i)
+        for (int j = 0; j < D; ++j) {
+            const double inc = F[i * 2] * F[j * 2] + F[i * 2 + 1] * F[j * 2 + 1];
+            if (i == j) zero = zero && inc == 0.0;
+            P[i * D + j] = A[i * D + j] + c * inc;
+        }
+    if (zero) return false;
+    const double detP = inverse_sym<D>(P, Pinv);
+    const double detSG = D == 2 ? SG[0] * SG[3] - SG[1] * SG[2]
+                                : SG[0] * (SG[4] * SG[8] - SG[5] * SG[7]) - SG[1] * (SG[3] * SG[8] - SG[5] * SG[6]) +
+                                      SG[2] * (SG[3] * SG[7] - SG[4] * SG[6]);
+    const double alpha = 1.0 / std::sqrt(detSG * detP);
     Setup<D>& st = out.st;
     const double inv_cell = 1.0 / cell;
     double cells = 1.0;
     for (int k = 0; k < D; ++k) {
-        st.ext[k] = flt.ext[k];
+        st.ext[k] = std::sqrt(kExtent2 * P[k * D + k]);
         cells *= 2.0 * st.ext[k] * inv_cell + 1.0;
     }
-    if (cells > (D == 2 ? 1024.0 : 4096.0) || alpha < 1e-10) return false;  // see prepare_kernel
+    // see prepare_kernel; written to fail on NaN too
+    if (!(cells <= (D == 2 ? 1024.0 : 4096.0)) || !(alpha >= 1e-10)) return false;
     const double F0 = model.p.frequency;
     double surviving = 1.0, e_aligned = 0.0;
     if (fr.var) {  // fr.plain: A = a I, E = I
         const double a = A[0];
+        double QE[9];
         for (int i = 0; i < 3; ++i)
             for (int j = 0; j < 3; ++j) {
                 const bool in = i < D && j < D;
                 const double pij = in ? Pinv[i * D + j] : 0.0;
                 const double qe = in ? F0 * F0 * ((i == j ? a : 0.0) - a * a * pij) : 0.0;
-                out.QE[i * 3 + j] = qe;
+                QE[i * 3 + j] = qe;
                 st.QE[i * 3 + j] = static_cast<float>(qe);
                 if (i < D) st.LE[i * 3 + j] = static_cast<float>(F0 * (in ? a * pij : 0.0));
             }
-        if (want_var) surviving = surviving_variance<D>(flt, out.QE, 0.0, fr, spec);
+        std::memcpy(out.QE, QE, sizeof QE);
+        if (want_var) {
+            Filter<D> flt;  // what surviving_variance reads of it
+            flt.filtered = true;
+            flt.alpha = alpha;
+            surviving = surviving_variance<D>(flt, QE, 0.0, fr, spec);
+        }
     } else {  // the one frequency mu = E v0: m = F0 Pinv (A mu), e = F0^2 (mu.(A mu) - (A mu).Pinv (A mu))
         double mu[D], Amu[D];
         aligned_frequency<D>(fr, A, mu, Amu);
@@ -1512,10 +1588,21 @@ NOISEPAINT_INLINE bool prepare_filtered_fast(const Model& model, const GenSpec& 
             e += Amu[i] * (mu[i] - acc);
         }
         e_aligned = F0 * F0 * std::max(e, 0.0);
-        for (int k = 0; k < 9; ++k) out.QE[k] = 0.0;
         if (want_var) surviving = alpha * std::exp(-e_aligned);  // surviving_variance, aligned
     }
-    finish_setup<D>(spec, cell, inv_cell, level, fr, flt, e_aligned, out);
+    st.spec = spec;
+    st.cell = cell;
+    st.inv_cell = inv_cell;
+    st.level = level;
+    for (int k = 0; k < D * D; ++k) st.M[k] = static_cast<float>(2.0 * kPi * kPi * Pinv[k]);
+    for (int k = 0; k < 3; ++k) st.n[k] = static_cast<float>(fr.n[k]);
+    st.var = fr.var;
+    st.project = fr.project;
+    st.hasQ = true;
+    st.e_half = static_cast<float>(0.5 * e_aligned);
+    out.zero = false;
+    out.alpha = alpha;
+    out.amp = static_cast<float>(alpha);
     out.normal_dependent = !fr.project;
     out.surviving = static_cast<float>(surviving);
     return true;
