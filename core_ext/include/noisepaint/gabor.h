@@ -1445,34 +1445,29 @@ NOISEPAINT_INLINE void aligned_frequency(const Frequency<D>& fr, const double* A
 // uv 139 -> 125 ms, standalone, same run).
 template <int D>
 NOISEPAINT_INLINE void finish_setup(const GenSpec& spec, double cell, double inv_cell, int level,
-                                    const Frequency<D>& fr, const Filter<D>& flt, double e_aligned,
-                                    Prepared<D>& out) {
+                                    const Frequency<D>& fr, const double* Pinv, double alpha, bool filtered,
+                                    double e_aligned, Prepared<D>& out) {
     Setup<D>& st = out.st;
     st.spec = spec;
     st.cell = cell;
     st.inv_cell = inv_cell;
     st.level = level;
-    for (int k = 0; k < D * D; ++k) st.M[k] = static_cast<float>(2.0 * kPi * kPi * flt.Pinv[k]);
+    for (int k = 0; k < D * D; ++k) st.M[k] = static_cast<float>(2.0 * kPi * kPi * Pinv[k]);
     for (int k = 0; k < 3; ++k) st.n[k] = static_cast<float>(fr.n[k]);
     st.var = fr.var;
     st.project = fr.project;
-    st.hasQ = flt.filtered;
+    st.hasQ = filtered;
     out.zero = false;
-    out.alpha = flt.alpha;
+    out.alpha = alpha;
     st.e_half = static_cast<float>(0.5 * e_aligned);
-    out.amp = static_cast<float>(flt.alpha);
+    out.amp = static_cast<float>(alpha);
 }
 
-// prepare_kernel's common cases written out: a footprint that filters and stays of moderate
-// size, and either kernels aligned along one frequency (any lobe) or per-impulse orientations
-// with an isotropic lobe and E = I (fr.plain). The same filter and expressions as the generic
-// path (values are bit-identical to it), written straight to the outputs without the generic
-// path's intermediate arrays and branches (callgrind: 25 instructions fewer a sample on filtered
-// isotropic uv, 52 on aligned). Returns false, having decided nothing, when the generic path
-// must handle the sample.
 // prepare_filtered_fast for aligned uv kernels, the commonest filtered case (previews and
-// bakes of uv noise): the same expressions on named scalars, without arrays or loops
-// (standalone, filtered aligned uv 118 -> 107 ms; the checks as in prepare_filtered_fast).
+// bakes of uv noise): the same expressions on named scalars, without make_filter's arrays and
+// loops, and its footprint checks folded into the results: a zero footprint has no diagonal
+// increment, a non-finite one fails the size test (written to fail on NaN); either goes to the
+// generic path, which tests them itself (standalone, filtered aligned uv 118.6 -> 112.6 ms).
 NOISEPAINT_INLINE bool prepare_aligned_2d(const Model& model, const GenSpec& spec, double cell, int level,
                                           const double* A, const double* SG, const double* F, const Frequency<2>& fr,
                                           bool want_var, Prepared<2>& out) {
@@ -1498,85 +1493,53 @@ NOISEPAINT_INLINE bool prepare_aligned_2d(const Model& model, const GenSpec& spe
     st.m[0] = static_cast<float>(F0 * m0);
     st.m[1] = static_cast<float>(F0 * m1);
     const double e_aligned = F0 * F0 * std::max(Amu[0] * (mu[0] - m0) + Amu[1] * (mu[1] - m1), 0.0);
-    constexpr double k2 = 2.0 * kPi * kPi;
-    st.M[0] = static_cast<float>(k2 * q00);
-    st.M[1] = static_cast<float>(k2 * q01);
-    st.M[2] = static_cast<float>(k2 * q10);
-    st.M[3] = static_cast<float>(k2 * q11);
-    st.spec = spec;
-    st.cell = cell;
-    st.inv_cell = inv_cell;
-    st.level = level;
-    for (int k = 0; k < 3; ++k) st.n[k] = static_cast<float>(fr.n[k]);
-    st.var = false;
-    st.project = false;
-    st.hasQ = true;
-    st.e_half = static_cast<float>(0.5 * e_aligned);
-    out.zero = false;
-    out.alpha = alpha;
-    out.amp = static_cast<float>(alpha);
+    const double Pinv[4] = {q00, q01, q10, q11};
+    finish_setup<2>(spec, cell, inv_cell, level, fr, Pinv, alpha, true, e_aligned, out);
     out.normal_dependent = true;
     out.surviving = static_cast<float>(want_var ? alpha * std::exp(-e_aligned) : 1.0);
     return true;
 }
 
+// prepare_kernel's common cases written out: a footprint that filters and stays of moderate
+// size, and either kernels aligned along one frequency (any lobe) or per-impulse orientations
+// with an isotropic lobe and E = I (fr.plain). The same filter and expressions as the generic
+// path (values are bit-identical to it), written straight to the outputs without the generic
+// path's intermediate arrays and branches (callgrind: 25 instructions fewer a sample on filtered
+// isotropic uv, 52 on aligned). Returns false, having decided nothing, when the generic path
+// must handle the sample.
 template <int D>
 NOISEPAINT_INLINE bool prepare_filtered_fast(const Model& model, const GenSpec& spec, double cell, int level,
                                              const double* A, const double* SG, const double* F,
                                              const Frequency<D>& fr, bool want_var, Prepared<D>& out) {
     if constexpr (D == 2)
         if (!fr.var) return prepare_aligned_2d(model, spec, cell, level, A, SG, F, fr, want_var, out);
-    // make_filter's algebra, with its checks folded into the result's: a footprint that is
-    // zero (all of P's diagonal increments zero) or not finite (then neither are the support
-    // box and alpha, which fail the size test below) goes to the generic path. Testing each
-    // entry first cost 5 ns a sample.
-    const double sigma = model.p.filter_sigma;
-    const double c = 4.0 * kPi * kPi * sigma * sigma * 1.0;
-    if (!(c > 0.0)) return false;
-    double P[D * D], Pinv[D * D];
-    bool zero = true;
-    for (int i = 0; i < D; ++i)
-        for (int j = 0; j < D; ++j) {
-            const double inc = F[i * 2] * F[j * 2] + F[i * 2 + 1] * F[j * 2 + 1];
-            if (i == j) zero = zero && inc == 0.0;
-            P[i * D + j] = A[i * D + j] + c * inc;
-        }
-    if (zero) return false;
-    const double detP = inverse_sym<D>(P, Pinv);
-    const double detSG = D == 2 ? SG[0] * SG[3] - SG[1] * SG[2]
-                                : SG[0] * (SG[4] * SG[8] - SG[5] * SG[7]) - SG[1] * (SG[3] * SG[8] - SG[5] * SG[6]) +
-                                      SG[2] * (SG[3] * SG[7] - SG[4] * SG[6]);
-    const double alpha = 1.0 / std::sqrt(detSG * detP);
+    Filter<D> flt;
+    make_filter<D, false>(A, SG, F, model.p.filter_sigma, 1.0, flt);
+    if (!flt.filtered) return false;
+    const double* Pinv = flt.Pinv;
+    const double alpha = flt.alpha;
     Setup<D>& st = out.st;
     const double inv_cell = 1.0 / cell;
     double cells = 1.0;
     for (int k = 0; k < D; ++k) {
-        st.ext[k] = std::sqrt(kExtent2 * P[k * D + k]);
+        st.ext[k] = flt.ext[k];
         cells *= 2.0 * st.ext[k] * inv_cell + 1.0;
     }
-    // see prepare_kernel; written to fail on NaN too
-    if (!(cells <= (D == 2 ? 1024.0 : 4096.0)) || !(alpha >= 1e-10)) return false;
+    if (cells > (D == 2 ? 1024.0 : 4096.0) || alpha < 1e-10) return false;  // see prepare_kernel
     const double F0 = model.p.frequency;
     double surviving = 1.0, e_aligned = 0.0;
     if (fr.var) {  // fr.plain: A = a I, E = I
         const double a = A[0];
-        double QE[9];
         for (int i = 0; i < 3; ++i)
             for (int j = 0; j < 3; ++j) {
                 const bool in = i < D && j < D;
                 const double pij = in ? Pinv[i * D + j] : 0.0;
                 const double qe = in ? F0 * F0 * ((i == j ? a : 0.0) - a * a * pij) : 0.0;
-                QE[i * 3 + j] = qe;
+                out.QE[i * 3 + j] = qe;
                 st.QE[i * 3 + j] = static_cast<float>(qe);
                 if (i < D) st.LE[i * 3 + j] = static_cast<float>(F0 * (in ? a * pij : 0.0));
             }
-        std::memcpy(out.QE, QE, sizeof QE);
-        if (want_var) {
-            Filter<D> flt;  // what surviving_variance reads of it
-            flt.filtered = true;
-            flt.alpha = alpha;
-            surviving = surviving_variance<D>(flt, QE, 0.0, fr, spec);
-        }
+        if (want_var) surviving = surviving_variance<D>(flt, out.QE, 0.0, fr, spec);
     } else {  // the one frequency mu = E v0: m = F0 Pinv (A mu), e = F0^2 (mu.(A mu) - (A mu).Pinv (A mu))
         double mu[D], Amu[D];
         aligned_frequency<D>(fr, A, mu, Amu);
@@ -1588,21 +1551,10 @@ NOISEPAINT_INLINE bool prepare_filtered_fast(const Model& model, const GenSpec& 
             e += Amu[i] * (mu[i] - acc);
         }
         e_aligned = F0 * F0 * std::max(e, 0.0);
+        for (int k = 0; k < 9; ++k) out.QE[k] = 0.0;
         if (want_var) surviving = alpha * std::exp(-e_aligned);  // surviving_variance, aligned
     }
-    st.spec = spec;
-    st.cell = cell;
-    st.inv_cell = inv_cell;
-    st.level = level;
-    for (int k = 0; k < D * D; ++k) st.M[k] = static_cast<float>(2.0 * kPi * kPi * Pinv[k]);
-    for (int k = 0; k < 3; ++k) st.n[k] = static_cast<float>(fr.n[k]);
-    st.var = fr.var;
-    st.project = fr.project;
-    st.hasQ = true;
-    st.e_half = static_cast<float>(0.5 * e_aligned);
-    out.zero = false;
-    out.alpha = alpha;
-    out.amp = static_cast<float>(alpha);
+    finish_setup<D>(spec, cell, inv_cell, level, fr, flt.Pinv, flt.alpha, flt.filtered, e_aligned, out);
     out.normal_dependent = !fr.project;
     out.surviving = static_cast<float>(surviving);
     return true;
@@ -1718,7 +1670,7 @@ inline void prepare_kernel(const Model& model, const GenSpec& spec, double cell,
     } else {
         for (int k = 0; k < D; ++k) st.m[k] = static_cast<float>(mf[k]);
     }
-    finish_setup<D>(spec, cell, inv_cell, level, fr, flt, e_aligned, out);
+    finish_setup<D>(spec, cell, inv_cell, level, fr, flt.Pinv, flt.alpha, flt.filtered, e_aligned, out);
 }
 
 // One level of a sample in two steps. stage_level: the kernel's set-up, memoised from the
