@@ -324,6 +324,15 @@ struct Prepared {
     double alpha = 1.0;
 };
 
+// Bitwise equality of two doubles (the memos compare their keys so: -0 and 0 differ, a NaN
+// equals itself).
+NOISEPAINT_INLINE bool same_bits(double a, double b) {
+    uint64_t x, y;
+    std::memcpy(&x, &a, sizeof x);
+    std::memcpy(&y, &b, sizeof y);
+    return x == y;
+}
+
 // The inputs prepare_kernel depends on, as bits: neighbouring samples (texels of one
 // triangle, pixels of one plane, any unfiltered sweep) often repeat them exactly. The
 // footprint F first (it changes most), then "the rest" (the lobe, the frequency basis, the
@@ -359,7 +368,7 @@ struct PrepareKey {
     }
     bool f_matches(const double* F) const {
         for (int k = 0; k < kF; ++k)
-            if (!same(v[k], F ? F[k] : 0.0)) return false;
+            if (!same_bits(v[k], F ? F[k] : 0.0)) return false;
         return true;
     }
     // Compares the stored key with these inputs, in its order, without writing them anywhere
@@ -375,23 +384,18 @@ struct PrepareKey {
                    bool want_var) const {
         const double* o = v + kF;
         for (int k = 0; k < D * D; ++k)
-            if (!same(*o++, A[k])) return 0;
+            if (!same_bits(*o++, A[k])) return 0;
         for (int k = 0; k < D * D; ++k)
-            if (!same(*o++, SG[k])) return 0;
+            if (!same_bits(*o++, SG[k])) return 0;
         for (int k = 0; k < 3 * D; ++k)
-            if (!same(*o++, fr.E[k])) return 0;
+            if (!same_bits(*o++, fr.E[k])) return 0;
         bool normal = true;
-        for (int k = 0; k < 3; ++k) normal = same(*o++, fr.n[k]) && normal;
-        if (!same(o[0], cell) || !same(o[1], static_cast<double>(level)) || !same(o[2], flags(F, fr, want_var)))
+        for (int k = 0; k < 3; ++k) normal = same_bits(*o++, fr.n[k]) && normal;
+        if (!same_bits(o[0], cell) || !same_bits(o[1], static_cast<double>(level)) ||
+            !same_bits(o[2], flags(F, fr, want_var)))
             return 0;
-        if (!same(o[3], fr.v0[0]) || !same(o[4], fr.v0[1])) return 0;
+        if (!same_bits(o[3], fr.v0[0]) || !same_bits(o[4], fr.v0[1])) return 0;
         return normal ? 2 : 1;
-    }
-    static bool same(double a, double b) {
-        uint64_t x, y;
-        std::memcpy(&x, &a, sizeof x);
-        std::memcpy(&y, &b, sizeof y);
-        return x == y;
     }
     static double flags(const double* F, const Frequency<D>& fr, bool want_var) {
         return static_cast<double>((F ? 1 : 0) | (fr.var ? 2 : 0) | (fr.project ? 4 : 0) | (want_var ? 8 : 0) |
@@ -462,14 +466,9 @@ struct alignas(64) Scratch {
         // compared bit for bit, in place (a key built first and memcmp'd waits on store
         // forwarding; see PrepareKey::match)
         bool matches(const double* n, const double* d, uint64_t c) const {
-            const auto same = [](double a, double b) NOISEPAINT_INLINE_LAMBDA {
-                uint64_t x, y;
-                std::memcpy(&x, &a, sizeof x);
-                std::memcpy(&y, &b, sizeof y);
-                return x == y;
-            };
-            bool eq = valid && call == c && same(key[6], d ? 1.0 : 0.0);
-            for (int k = 0; k < 3; ++k) eq = eq && same(key[k], n[k]) && same(key[3 + k], d ? d[k] : 0.0);
+            bool eq = valid && call == c && same_bits(key[6], d ? 1.0 : 0.0);
+            for (int k = 0; k < 3; ++k)
+                eq = eq && same_bits(key[k], n[k]) && same_bits(key[3 + k], d ? d[k] : 0.0);
             return eq;
         }
     } frame;
