@@ -119,6 +119,32 @@ def test_degenerate_footprints_fall_back_to_unfiltered():
     assert np.isfinite(v).all()
 
 
+@pytest.mark.parametrize("isotropy", [0.0, 0.5, 1.0])
+def test_degenerate_uv_footprints_fall_back_to_unfiltered(isotropy):
+    """uv kernels have their own straight set-ups (aligned; isotropic lobe), which fold the
+    footprint checks into their results: a zero, NaN or infinite footprint, or one with a single
+    such entry, must still give exactly the unfiltered value, and a sound one next to it its own."""
+    rng = np.random.default_rng(1)
+    noise = nzp.GaborNoise(frequency=5.0, isotropy=isotropy)
+    uv = rng.random((300, 2)) * 4
+    unf = noise.uv(uv)
+    sound = np.array([[0.02, 0.005], [-0.004, 0.03]])
+    for bad in (0.0, np.nan, np.inf):
+        for entry in (None, (0, 0), (0, 1), (1, 0), (1, 1)):
+            fp = np.tile(sound, (300, 1, 1))
+            if entry is None:
+                fp[::2] = bad
+            else:
+                fp[::2, entry[0], entry[1]] = bad
+            if bad == 0.0 and entry is not None:
+                continue  # one zero entry leaves a footprint that still filters
+            v = noise.uv(uv, footprints=fp)
+            np.testing.assert_array_equal(v[::2], unf[::2])
+            filtered = noise.uv(uv[1::2], footprints=fp[1::2])
+            np.testing.assert_array_equal(v[1::2], filtered)
+            assert np.abs(filtered - unf[1::2]).max() > 1e-3
+
+
 @pytest.fixture(scope="module")
 def camera():
     cam = PlaneCamera(64, 48, fov_deg=50.0, height=1.0, pitch=0.2)  # the horizon is in view

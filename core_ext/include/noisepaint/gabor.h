@@ -1499,19 +1499,73 @@ NOISEPAINT_INLINE bool prepare_aligned_2d(const Model& model, const GenSpec& spe
     return true;
 }
 
+// prepare_filtered_fast for 2D kernels with per-impulse orientations, an isotropic lobe
+// (A = a I) and E = I (fr.plain: isotropic uv without Jacobian), written out as
+// prepare_aligned_2d is: the same expressions as the generic path on named scalars, with
+// the footprint checks folded into the results (a zero footprint has no diagonal increment,
+// a non-finite one fails the size test). L = a P^-1 and Q = a I - a^2 P^-1 need no products.
+NOISEPAINT_INLINE bool prepare_plain_2d(const Model& model, const GenSpec& spec, double cell, int level,
+                                        const double* A, const double* SG, const double* F, const Frequency<2>& fr,
+                                        bool want_var, Prepared<2>& out) {
+    const double sigma = model.p.filter_sigma;
+    const double c = 4.0 * kPi * kPi * sigma * sigma * 1.0;
+    const double i00 = F[0] * F[0] + F[1] * F[1], i01 = F[0] * F[2] + F[1] * F[3], i11 = F[2] * F[2] + F[3] * F[3];
+    if (!(c > 0.0) || (i00 == 0.0 && i11 == 0.0)) return false;
+    const double p00 = A[0] + c * i00, p01 = A[1] + c * i01, p10 = A[2] + c * i01, p11 = A[3] + c * i11;
+    const double detP = p00 * p11 - p01 * p10;
+    const double inv = 1.0 / detP;
+    const double q00 = p11 * inv, q01 = -p01 * inv, q10 = -p10 * inv, q11 = p00 * inv;  // P^-1
+    const double alpha = 1.0 / std::sqrt((SG[0] * SG[3] - SG[1] * SG[2]) * detP);
+    Setup<2>& st = out.st;
+    const double inv_cell = 1.0 / cell;
+    st.ext[0] = std::sqrt(kExtent2 * p00);
+    st.ext[1] = std::sqrt(kExtent2 * p11);
+    const double cells = (2.0 * st.ext[0] * inv_cell + 1.0) * (2.0 * st.ext[1] * inv_cell + 1.0);
+    if (!(cells <= 1024.0) || !(alpha >= 1e-10)) return false;
+    const double F0 = model.p.frequency, a = A[0];
+    const double qe00 = F0 * F0 * (a - a * a * q00), qe01 = F0 * F0 * (0.0 - a * a * q01);
+    const double qe10 = F0 * F0 * (0.0 - a * a * q10), qe11 = F0 * F0 * (a - a * a * q11);
+    // only the entries the 2D inner loop reads (accumulate_oriented_2d): no 2D kernel reads
+    // the others, and out.QE serves projected 3D kernels alone (writing all of them cost 4 % of
+    // a filtered isotropic uv sample: 123.4 -> 118.8 ms standalone, same run)
+    st.QE[0] = static_cast<float>(qe00);
+    st.QE[1] = static_cast<float>(qe01);
+    st.QE[4] = static_cast<float>(qe11);
+    st.LE[0] = static_cast<float>(F0 * (a * q00));
+    st.LE[1] = static_cast<float>(F0 * (a * q01));
+    st.LE[3] = static_cast<float>(F0 * (a * q10));
+    st.LE[4] = static_cast<float>(F0 * (a * q11));
+    const double Pinv[4] = {q00, q01, q10, q11};
+    finish_setup<2>(spec, cell, inv_cell, level, fr, Pinv, alpha, true, 0.0, out);
+    out.normal_dependent = !fr.project;
+    double surviving = 1.0;
+    if (want_var) {
+        Filter<2> flt;
+        flt.filtered = true;
+        flt.alpha = alpha;
+        const double QE[9] = {qe00, qe01, 0.0, qe10, qe11, 0.0, 0.0, 0.0, 0.0};
+        surviving = surviving_variance<2>(flt, QE, 0.0, fr, spec);
+    }
+    out.surviving = static_cast<float>(surviving);
+    return true;
+}
+
 // prepare_kernel's common cases written out: a footprint that filters and stays of moderate
 // size, and either kernels aligned along one frequency (any lobe) or per-impulse orientations
 // with an isotropic lobe and E = I (fr.plain). The same filter and expressions as the generic
 // path (values are bit-identical to it), written straight to the outputs without the generic
 // path's intermediate arrays and branches (callgrind: 25 instructions fewer a sample on filtered
 // isotropic uv, 52 on aligned). Returns false, having decided nothing, when the generic path
-// must handle the sample.
+// must handle the sample. 2D kernels take the scalar versions above (prepare_aligned_2d,
+// prepare_plain_2d); the D-generic body below serves the 3D ones.
 template <int D>
 NOISEPAINT_INLINE bool prepare_filtered_fast(const Model& model, const GenSpec& spec, double cell, int level,
                                              const double* A, const double* SG, const double* F,
                                              const Frequency<D>& fr, bool want_var, Prepared<D>& out) {
-    if constexpr (D == 2)
+    if constexpr (D == 2) {
         if (!fr.var) return prepare_aligned_2d(model, spec, cell, level, A, SG, F, fr, want_var, out);
+        return prepare_plain_2d(model, spec, cell, level, A, SG, F, fr, want_var, out);
+    }
     Filter<D> flt;
     make_filter<D, false>(A, SG, F, model.p.filter_sigma, 1.0, flt);
     if (!flt.filtered) return false;
@@ -1715,7 +1769,17 @@ NOISEPAINT_INLINE int stage_level(const Model& model, const GenSpec& spec, doubl
     if (match == 2) return memo.last;
     memo.last ^= 1;
     auto& next = memo.slot[memo.last];
-    prepare_kernel<D>(model, spec, cell, level, A, SG, F, fr, want_var, next.prepared);
+    // 2D kernels with an isotropic lobe and E = I (uv without Jacobian at orientation 0) call
+    // their straight set-ups here, inlined into the run, and prepare_kernel (out of line) only
+    // when those decline: no call, no spills of the run's registers around it (filtered
+    // isotropic uv 131.7 -> 123.6 ms, aligned 115.7 -> 112.9, standalone, best of 8 each, same
+    // run). In 3D the same measured slower (solid 250 -> 260 ms): the call stays.
+    if constexpr (D == 2) {
+        if (!(F && fr.plain && prepare_filtered_fast<D>(model, spec, cell, level, A, SG, F, fr, want_var, next.prepared)))
+            prepare_kernel<D>(model, spec, cell, level, A, SG, F, fr, want_var, next.prepared);
+    } else {
+        prepare_kernel<D>(model, spec, cell, level, A, SG, F, fr, want_var, next.prepared);
+    }
     next.generation = ++memo.generation;
     next.key.set_f(F);
     if (!rest_known) ++memo.rest_stamp;  // the rest may be new
