@@ -133,6 +133,17 @@ def test_bit_identical_for_any_threads_batch_and_order():
         np.testing.assert_array_equal(half, ref, err_msg=name)
 
 
+def test_the_benchmarks_scaling_probe_does_the_same_work_on_any_threads():
+    """bench_gabor sets each row's 2-thread ratio beside _core.scaling_probe's: its samples must
+    be the same work whatever the threads (values depend on the sample alone, and differ)."""
+    from noisepaint import _core
+
+    one = _core.scaling_probe(5000, 1)
+    assert one.shape == (5000,) and np.isfinite(one).all() and np.ptp(one) > 0
+    np.testing.assert_array_equal(_core.scaling_probe(5000, 2), one)
+    np.testing.assert_array_equal(_core.scaling_probe(3000, 3), one[:3000])
+
+
 def test_a_run_of_samples_equals_its_samples_one_by_one():
     # Within a call each sample's set-up is staged before the previous one's sum, and memo
     # hits skip comparing what a run keeps constant; a one-sample call does neither. Samples

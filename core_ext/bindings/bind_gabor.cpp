@@ -117,6 +117,27 @@ nb::tuple run(size_t n, std::optional<int> threads, bool want_var, Chunk&& chunk
     return nb::make_tuple(out_values, nb::none());
 }
 
+// The work of one sample of scaling_probe: 8 x 16 independent multiply-adds, 32 rounds, on
+// values that stay in registers (no memory traffic, nothing shared between threads): what one
+// core can do, to set a 2-thread ratio beside.
+float probe_sample(size_t i) {
+    float a[8][16];
+    for (int k = 0; k < 8; ++k)
+        for (int l = 0; l < 16; ++l) a[k][l] = static_cast<float>(i & 1023) * 1e-6f + 1e-3f * (k * 16 + l);
+    for (int round = 0; round < 32; ++round)
+#pragma GCC unroll 8
+        for (int k = 0; k < 8; ++k)
+#pragma omp simd
+            for (int l = 0; l < 16; ++l) a[k][l] = a[k][l] * 0.999f + 1e-3f;
+#pragma GCC unroll 8
+    for (int k = 1; k < 8; ++k)
+#pragma omp simd
+        for (int l = 0; l < 16; ++l) a[0][l] += a[k][l];
+    float sum = 0.0f;
+    for (int l = 0; l < 16; ++l) sum += a[0][l];
+    return sum;
+}
+
 }  // namespace
 
 void bind_gabor(nb::module_& m) {
@@ -245,4 +266,18 @@ void bind_gabor(nb::module_& m) {
         "points"_a, "frequency"_a, "bandwidth"_a, "orientation"_a, "isotropic"_a, "impulses"_a = 64.0,
         "seed"_a = 0, "threads"_a.none() = nb::none(),
         "The plain Lagae et al. 2009 algorithm (Poisson process, 3^d cells, libm): the benchmark baseline.");
+
+    m.def(
+        "scaling_probe",
+        [](size_t samples, std::optional<int> threads) {
+            nb::tuple res = run(samples, threads, false,
+                                [&](size_t begin, size_t end, uint64_t, Scratch&, float* values, float*, Scratch*) {
+                                    for (size_t i = begin; i < end; ++i) values[i] = probe_sample(i);
+                                });
+            return nb::object(res[0]);
+        },
+        "samples"_a, "threads"_a.none() = nb::none(),
+        "Pure arithmetic per 'sample' (register-resident multiply-adds, no memory traffic) through the same "
+        "threads, chunks and output as the noise calls: the benchmark's measure of how far this machine "
+        "scales from 1 to 2 threads at that moment.");
 }
