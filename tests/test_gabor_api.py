@@ -186,3 +186,7 @@ def test_coordinates_beyond_double_precision_are_rejected():
     with pytest.raises(ValueError, match="uv reach"):
         noise.uv(np.array([[0.0, -5e11]]))
     assert np.isfinite(noise.solid(np.array([[1e9, 0.0, 0.0]]))).all()  # 8e9 periods: fine
+    # NaN samples neither hide a huge coordinate nor count as one
+    with pytest.raises(ValueError, match="uv reach"):
+        noise.uv(np.array([[np.nan, 0.0], [0.0, -5e11]]))
+    assert np.isnan(noise.uv(np.array([[np.nan, np.nan], [np.nan, 0.0]]))).all()
