@@ -1462,14 +1462,17 @@ NOISEPAINT_INLINE void finish_setup(const GenSpec& spec, double cell, double inv
     out.amp = static_cast<float>(alpha);
 }
 
-// prepare_filtered_fast for aligned uv kernels, the commonest filtered case (previews and
-// bakes of uv noise): the same expressions on named scalars, without make_filter's arrays and
-// loops, and its footprint checks folded into the results: a zero footprint has no diagonal
-// increment, a non-finite one fails the size test (written to fail on NaN); either goes to the
-// generic path, which tests them itself (standalone, filtered aligned uv 118.6 -> 112.6 ms).
-NOISEPAINT_INLINE bool prepare_aligned_2d(const Model& model, const GenSpec& spec, double cell, int level,
-                                          const double* A, const double* SG, const double* F, const Frequency<2>& fr,
-                                          bool want_var, Prepared<2>& out) {
+// The footprint algebra of the 2D straight set-ups below, on named scalars: P = A + c F F^T,
+// its inverse, the amplitude alpha, the support's half-extents (to st.ext) and inv_cell.
+// The footprint checks are folded into the results: a zero footprint has no diagonal increment,
+// a non-finite one fails the size test (written to fail on NaN). Returns false, for the generic
+// path, which tests them itself, when the footprint is zero, non-finite or huge.
+struct Filter2 {
+    double q00, q01, q10, q11;  // P^-1
+    double alpha, inv_cell;
+};
+NOISEPAINT_INLINE bool filter_2d(const Model& model, double cell, const double* A, const double* SG, const double* F,
+                                 Setup<2>& st, Filter2& flt) {
     const double sigma = model.p.filter_sigma;
     const double c = 4.0 * kPi * kPi * sigma * sigma * 1.0;
     const double i00 = F[0] * F[0] + F[1] * F[1], i01 = F[0] * F[2] + F[1] * F[3], i11 = F[2] * F[2] + F[3] * F[3];
@@ -1477,74 +1480,73 @@ NOISEPAINT_INLINE bool prepare_aligned_2d(const Model& model, const GenSpec& spe
     const double p00 = A[0] + c * i00, p01 = A[1] + c * i01, p10 = A[2] + c * i01, p11 = A[3] + c * i11;
     const double detP = p00 * p11 - p01 * p10;
     const double inv = 1.0 / detP;
-    const double q00 = p11 * inv, q01 = -p01 * inv, q10 = -p10 * inv, q11 = p00 * inv;  // P^-1
-    const double alpha = 1.0 / std::sqrt((SG[0] * SG[3] - SG[1] * SG[2]) * detP);
-    Setup<2>& st = out.st;
-    const double inv_cell = 1.0 / cell;
+    flt.q00 = p11 * inv;
+    flt.q01 = -p01 * inv;
+    flt.q10 = -p10 * inv;
+    flt.q11 = p00 * inv;
+    flt.alpha = 1.0 / std::sqrt((SG[0] * SG[3] - SG[1] * SG[2]) * detP);
+    flt.inv_cell = 1.0 / cell;
     st.ext[0] = std::sqrt(kExtent2 * p00);
     st.ext[1] = std::sqrt(kExtent2 * p11);
-    const double cells = (2.0 * st.ext[0] * inv_cell + 1.0) * (2.0 * st.ext[1] * inv_cell + 1.0);
-    if (!(cells <= 1024.0) || !(alpha >= 1e-10)) return false;
+    const double cells = (2.0 * st.ext[0] * flt.inv_cell + 1.0) * (2.0 * st.ext[1] * flt.inv_cell + 1.0);
+    return cells <= 1024.0 && flt.alpha >= 1e-10;
+}
+
+// prepare_filtered_fast for aligned uv kernels, the commonest filtered case (previews and
+// bakes of uv noise): the same expressions on named scalars (filter_2d), without make_filter's
+// arrays and loops (standalone, filtered aligned uv 118.6 -> 112.6 ms).
+NOISEPAINT_INLINE bool prepare_aligned_2d(const Model& model, const GenSpec& spec, double cell, int level,
+                                          const double* A, const double* SG, const double* F, const Frequency<2>& fr,
+                                          bool want_var, Prepared<2>& out) {
+    Setup<2>& st = out.st;
+    Filter2 flt;
+    if (!filter_2d(model, cell, A, SG, F, st, flt)) return false;
     double mu[2], Amu[2];
     aligned_frequency<2>(fr, A, mu, Amu);
     const double F0 = model.p.frequency;
-    const double m0 = q00 * Amu[0] + q01 * Amu[1], m1 = q10 * Amu[0] + q11 * Amu[1];
+    const double m0 = flt.q00 * Amu[0] + flt.q01 * Amu[1], m1 = flt.q10 * Amu[0] + flt.q11 * Amu[1];
     st.m[0] = static_cast<float>(F0 * m0);
     st.m[1] = static_cast<float>(F0 * m1);
     const double e_aligned = F0 * F0 * std::max(Amu[0] * (mu[0] - m0) + Amu[1] * (mu[1] - m1), 0.0);
-    const double Pinv[4] = {q00, q01, q10, q11};
-    finish_setup<2>(spec, cell, inv_cell, level, fr, Pinv, alpha, true, e_aligned, out);
+    const double Pinv[4] = {flt.q00, flt.q01, flt.q10, flt.q11};
+    finish_setup<2>(spec, cell, flt.inv_cell, level, fr, Pinv, flt.alpha, true, e_aligned, out);
     out.normal_dependent = true;
-    out.surviving = static_cast<float>(want_var ? alpha * std::exp(-e_aligned) : 1.0);
+    out.surviving = static_cast<float>(want_var ? flt.alpha * std::exp(-e_aligned) : 1.0);
     return true;
 }
 
 // prepare_filtered_fast for 2D kernels with per-impulse orientations, an isotropic lobe
 // (A = a I) and E = I (fr.plain: isotropic uv without Jacobian), written out as
-// prepare_aligned_2d is: the same expressions as the generic path on named scalars, with
-// the footprint checks folded into the results (a zero footprint has no diagonal increment,
-// a non-finite one fails the size test). L = a P^-1 and Q = a I - a^2 P^-1 need no products.
+// prepare_aligned_2d is (filter_2d). L = a P^-1 and Q = a I - a^2 P^-1 need no products.
 NOISEPAINT_INLINE bool prepare_plain_2d(const Model& model, const GenSpec& spec, double cell, int level,
                                         const double* A, const double* SG, const double* F, const Frequency<2>& fr,
                                         bool want_var, Prepared<2>& out) {
-    const double sigma = model.p.filter_sigma;
-    const double c = 4.0 * kPi * kPi * sigma * sigma * 1.0;
-    const double i00 = F[0] * F[0] + F[1] * F[1], i01 = F[0] * F[2] + F[1] * F[3], i11 = F[2] * F[2] + F[3] * F[3];
-    if (!(c > 0.0) || (i00 == 0.0 && i11 == 0.0)) return false;
-    const double p00 = A[0] + c * i00, p01 = A[1] + c * i01, p10 = A[2] + c * i01, p11 = A[3] + c * i11;
-    const double detP = p00 * p11 - p01 * p10;
-    const double inv = 1.0 / detP;
-    const double q00 = p11 * inv, q01 = -p01 * inv, q10 = -p10 * inv, q11 = p00 * inv;  // P^-1
-    const double alpha = 1.0 / std::sqrt((SG[0] * SG[3] - SG[1] * SG[2]) * detP);
     Setup<2>& st = out.st;
-    const double inv_cell = 1.0 / cell;
-    st.ext[0] = std::sqrt(kExtent2 * p00);
-    st.ext[1] = std::sqrt(kExtent2 * p11);
-    const double cells = (2.0 * st.ext[0] * inv_cell + 1.0) * (2.0 * st.ext[1] * inv_cell + 1.0);
-    if (!(cells <= 1024.0) || !(alpha >= 1e-10)) return false;
+    Filter2 flt;
+    if (!filter_2d(model, cell, A, SG, F, st, flt)) return false;
     const double F0 = model.p.frequency, a = A[0];
-    const double qe00 = F0 * F0 * (a - a * a * q00), qe01 = F0 * F0 * (0.0 - a * a * q01);
-    const double qe10 = F0 * F0 * (0.0 - a * a * q10), qe11 = F0 * F0 * (a - a * a * q11);
+    const double qe00 = F0 * F0 * (a - a * a * flt.q00), qe01 = F0 * F0 * (0.0 - a * a * flt.q01);
+    const double qe10 = F0 * F0 * (0.0 - a * a * flt.q10), qe11 = F0 * F0 * (a - a * a * flt.q11);
     // only the entries the 2D inner loop reads (accumulate_oriented_2d): no 2D kernel reads
     // the others, and out.QE serves projected 3D kernels alone (writing all of them cost 4 % of
     // a filtered isotropic uv sample: 123.4 -> 118.8 ms standalone, same run)
     st.QE[0] = static_cast<float>(qe00);
     st.QE[1] = static_cast<float>(qe01);
     st.QE[4] = static_cast<float>(qe11);
-    st.LE[0] = static_cast<float>(F0 * (a * q00));
-    st.LE[1] = static_cast<float>(F0 * (a * q01));
-    st.LE[3] = static_cast<float>(F0 * (a * q10));
-    st.LE[4] = static_cast<float>(F0 * (a * q11));
-    const double Pinv[4] = {q00, q01, q10, q11};
-    finish_setup<2>(spec, cell, inv_cell, level, fr, Pinv, alpha, true, 0.0, out);
+    st.LE[0] = static_cast<float>(F0 * (a * flt.q00));
+    st.LE[1] = static_cast<float>(F0 * (a * flt.q01));
+    st.LE[3] = static_cast<float>(F0 * (a * flt.q10));
+    st.LE[4] = static_cast<float>(F0 * (a * flt.q11));
+    const double Pinv[4] = {flt.q00, flt.q01, flt.q10, flt.q11};
+    finish_setup<2>(spec, cell, flt.inv_cell, level, fr, Pinv, flt.alpha, true, 0.0, out);
     out.normal_dependent = !fr.project;
     double surviving = 1.0;
     if (want_var) {
-        Filter<2> flt;
-        flt.filtered = true;
-        flt.alpha = alpha;
+        Filter<2> vf;  // what surviving_variance reads of a filter
+        vf.filtered = true;
+        vf.alpha = flt.alpha;
         const double QE[9] = {qe00, qe01, 0.0, qe10, qe11, 0.0, 0.0, 0.0, 0.0};
-        surviving = surviving_variance<2>(flt, QE, 0.0, fr, spec);
+        surviving = surviving_variance<2>(vf, QE, 0.0, fr, spec);
     }
     out.surviving = static_cast<float>(surviving);
     return true;
