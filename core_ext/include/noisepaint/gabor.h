@@ -1771,13 +1771,14 @@ NOISEPAINT_INLINE int stage_level(const Model& model, const GenSpec& spec, doubl
     if (match == 2) return memo.last;
     memo.last ^= 1;
     auto& next = memo.slot[memo.last];
-    // 2D kernels with an isotropic lobe and E = I (uv without Jacobian at orientation 0) call
-    // their straight set-ups here, inlined into the run, and prepare_kernel (out of line) only
-    // when those decline: no call, no spills of the run's registers around it (filtered
-    // isotropic uv 131.7 -> 123.6 ms, aligned 115.7 -> 112.9, standalone, best of 8 each, same
-    // run). In 3D the same measured slower (solid 250 -> 260 ms): the call stays.
+    // 2D kernels that have a straight set-up (aligned ones; per-impulse orientations with an
+    // isotropic lobe and E = I: uv without Jacobian at orientation 0) call it here, inlined into
+    // the run, and prepare_kernel (out of line) only when it declines: no call, no spills of the
+    // run's registers around it (filtered isotropic uv 131.7 -> 123.6 ms, aligned 115.7 ->
+    // 112.9, aligned at orientation 0.5 116.5 -> 112.2; standalone, best of 6-8 each, same run).
+    // In 3D the same measured slower (solid 250 -> 260 ms): the call stays.
     if constexpr (D == 2) {
-        if (!(F && fr.plain && prepare_filtered_fast<D>(model, spec, cell, level, A, SG, F, fr, want_var, next.prepared)))
+        if (!(F && (!fr.var || fr.plain) && prepare_filtered_fast<D>(model, spec, cell, level, A, SG, F, fr, want_var, next.prepared)))
             prepare_kernel<D>(model, spec, cell, level, A, SG, F, fr, want_var, next.prepared);
     } else {
         prepare_kernel<D>(model, spec, cell, level, A, SG, F, fr, want_var, next.prepared);
