@@ -119,13 +119,14 @@ def test_degenerate_footprints_fall_back_to_unfiltered():
     assert np.isfinite(v).all()
 
 
-@pytest.mark.parametrize("isotropy", [0.0, 0.5, 1.0])
-def test_degenerate_uv_footprints_fall_back_to_unfiltered(isotropy):
-    """uv kernels have their own straight set-ups (aligned; isotropic lobe), which fold the
-    footprint checks into their results: a zero, NaN or infinite footprint, or one with a single
-    such entry, must still give exactly the unfiltered value, and a sound one next to it its own."""
+@pytest.mark.parametrize("isotropy, orientation", [(0.0, 0.0), (0.0, 0.7), (0.5, 0.0), (1.0, 0.0)])
+def test_degenerate_uv_footprints_fall_back_to_unfiltered(isotropy, orientation):
+    """uv kernels have their own straight set-ups (aligned at any orientation; isotropic lobe),
+    which fold the footprint checks into their results: a zero, NaN or infinite footprint, or one
+    with a single such entry, must still give exactly the unfiltered value, and a sound one next
+    to it its own."""
     rng = np.random.default_rng(1)
-    noise = nzp.GaborNoise(frequency=5.0, isotropy=isotropy)
+    noise = nzp.GaborNoise(frequency=5.0, isotropy=isotropy, orientation=orientation)
     uv = rng.random((300, 2)) * 4
     unf = noise.uv(uv)
     sound = np.array([[0.02, 0.005], [-0.004, 0.03]])
