@@ -1558,12 +1558,14 @@ NOISEPAINT_INLINE bool prepare_plain_2d(const Model& model, const GenSpec& spec,
 // path (values are bit-identical to it), written straight to the outputs without the generic
 // path's intermediate arrays and branches (callgrind: 25 instructions fewer a sample on filtered
 // isotropic uv, 52 on aligned). Returns false, having decided nothing, when the generic path
-// must handle the sample. 2D kernels take the scalar versions above (prepare_aligned_2d,
+// must handle the sample (no footprint, other kinds of kernel, or a footprint they cannot
+// take). 2D kernels take the scalar versions above (prepare_aligned_2d,
 // prepare_plain_2d); the D-generic body below serves the 3D ones.
 template <int D>
 NOISEPAINT_INLINE bool prepare_filtered_fast(const Model& model, const GenSpec& spec, double cell, int level,
                                              const double* A, const double* SG, const double* F,
                                              const Frequency<D>& fr, bool want_var, Prepared<D>& out) {
+    if (!F || (fr.var && !fr.plain)) return false;
     if constexpr (D == 2) {
         if (!fr.var) return prepare_aligned_2d(model, spec, cell, level, A, SG, F, fr, want_var, out);
         return prepare_plain_2d(model, spec, cell, level, A, SG, F, fr, want_var, out);
@@ -1619,8 +1621,7 @@ template <int D>
 inline void prepare_kernel(const Model& model, const GenSpec& spec, double cell, int level, const double* A,
                            const double* SG, const double* F, const Frequency<D>& fr, bool want_var,
                            Prepared<D>& out) {
-    if (F && (!fr.var || fr.plain) && prepare_filtered_fast<D>(model, spec, cell, level, A, SG, F, fr, want_var, out))
-        return;
+    if (prepare_filtered_fast<D>(model, spec, cell, level, A, SG, F, fr, want_var, out)) return;
     const double sigma = model.p.filter_sigma;
     const double F0 = model.p.frequency;
     Setup<D>& st = out.st;
@@ -1778,7 +1779,7 @@ NOISEPAINT_INLINE int stage_level(const Model& model, const GenSpec& spec, doubl
     // 112.9, aligned at orientation 0.5 116.5 -> 112.2; standalone, best of 6-8 each, same run).
     // In 3D the same measured slower (solid 250 -> 260 ms): the call stays.
     if constexpr (D == 2) {
-        if (!(F && (!fr.var || fr.plain) && prepare_filtered_fast<D>(model, spec, cell, level, A, SG, F, fr, want_var, next.prepared)))
+        if (!prepare_filtered_fast<D>(model, spec, cell, level, A, SG, F, fr, want_var, next.prepared))
             prepare_kernel<D>(model, spec, cell, level, A, SG, F, fr, want_var, next.prepared);
     } else {
         prepare_kernel<D>(model, spec, cell, level, A, SG, F, fr, want_var, next.prepared);
