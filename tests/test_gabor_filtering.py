@@ -119,6 +119,40 @@ def test_degenerate_footprints_fall_back_to_unfiltered():
     assert np.isfinite(v).all()
 
 
+@pytest.mark.parametrize("filtered", [False, True])
+@pytest.mark.parametrize("domain, isotropy", [("solid", 0.0), ("solid", 1.0), ("surface", 0.0), ("surface", 1.0),
+                                              ("projected", 1.0)])
+def test_candidates_give_the_sum_over_every_gathered_impulse(domain, isotropy, filtered):
+    """3D sums run over the candidates of the sample's sub-cube of its home cell: the gathered
+    impulses closer to it than a bound on the support's radius. The model's exhaustive mode
+    (tests only) sums over every gathered impulse instead, outside the support adding zero:
+    the two agree to float rounding unless a candidate set misses an impulse inside the
+    support. Random points; runs of close samples that share their candidates; footprints
+    from tiny to several kernel widths (large supports, and the shrunk filter of huge ones)."""
+    rng = np.random.default_rng(3)
+    noise = nzp.GaborNoise(frequency=5.0, isotropy=isotropy)
+    params = noise._params
+    params.exhaustive = True
+    exhaustive = nzp.GaborNoise(frequency=5.0, isotropy=isotropy)
+    exhaustive._model = nzp._core.GaborModel(params)
+    line = np.linspace(0.0, 2.0, 1500)[:, None] * np.array([1.0, 0.31, 0.17]) + 0.05
+    pts = np.concatenate([rng.random((1500, 3)) * 6.0, line])
+    fp = None
+    if filtered:
+        sizes = np.exp(rng.uniform(np.log(1e-4), np.log(3.0), len(pts)))
+        fp = np.stack([_footprints(rng, 1, 3, s, 3.0)[0] for s in sizes])
+    normals = rng.normal(size=pts.shape)
+    directions = np.cross(normals, rng.normal(size=pts.shape))
+    values = []
+    for model in (noise, exhaustive):
+        if domain == "solid":
+            values.append(model.solid(pts, footprints=fp))
+        else:
+            values.append(model.surface(pts, normals, None if domain == "projected" else directions, footprints=fp))
+    assert values[1].std() > 0.3
+    assert np.abs(values[0] - values[1]).max() < 2e-5
+
+
 @pytest.mark.parametrize("isotropy, orientation", [(0.0, 0.0), (0.0, 0.7), (0.5, 0.0), (1.0, 0.0)])
 def test_degenerate_uv_footprints_fall_back_to_unfiltered(isotropy, orientation):
     """uv kernels have their own straight set-ups (aligned at any orientation; isotropic lobe),

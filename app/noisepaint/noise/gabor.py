@@ -114,6 +114,7 @@ class GaborNoise:
         p.process = PROCESSES[process]
         p.seed = self.seed
         p.filter_sigma = self.filter_width
+        self._params = p  # the raw parameters (the tests build variants of the model from them)
         self._model = _core.GaborModel(p)
 
     # -- derived constants ---------------------------------------------------------------

@@ -31,6 +31,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 #include <type_traits>
 #include <utility>
 #include <vector>
@@ -62,6 +63,7 @@ struct Params {
     int process = 0;                  // Process
     uint64_t seed = 0;
     double filter_sigma = 0.5;        // Gaussian pixel filter std dev, in footprint units
+    bool exhaustive = false;          // tests only: 3D sums over every gathered impulse (no candidates)
 };
 
 struct Grid {
@@ -235,6 +237,7 @@ struct Setup {
     float e_half = 0.0f;     // aligned, filtered: the amplitude's exp(-e/2), folded into the envelope's exp
     float LE[D * 3] = {};    // var: m_i = LE v_i
     float QE[9] = {};        // var: amplitude exp(-1/2 v^T QE v)
+    float r2 = 0.0f;         // 3D: a bound on the support's squared radius, in cells^2 (support_r2)
     GenSpec spec;       // how impulse orientations are drawn
 };
 
@@ -502,27 +505,27 @@ struct alignas(64) Scratch {
     int level = 0;
     bool valid = false;
 
-    // aligned kernels: the per-impulse parts of q and of the phase, for the gathered set and
-    // the kernel set-up they were computed from (see accumulate)
-    std::vector<float> ex_g[3], ex_c, ex_tau, ex_m[3], ex_s;  // ex_s: projected weights (isotropic surface)
+    // unfiltered 2D kernels: the per-impulse parts of q and of the phase, for the gathered set
+    // and the kernel set-up they were computed from (see accumulate)
+    std::vector<float> ex_g[2], ex_c, ex_tau, ex_m[2];
     uint64_t ex_gathered = 0, ex_setup = 0;
     int ex_dim = 0;
-    // kernels with per-impulse orientations (packed form): every gathered impulse's direction,
-    // for the gathered set they were computed from (isotropic surface directions unprojected)
+    // filtered 2D kernels with per-impulse orientations: every gathered impulse's direction,
+    // for the gathered set they were computed from
     std::vector<float> dir[3];
-    std::vector<float> dir2[2];  // 2D: cos 2t and sin 2t of the direction (cos t, sin t)
-    uint64_t dir_gathered = 0, seen_gathered = 0;
+    std::vector<float> dir2[2];  // cos 2t and sin 2t of the direction (cos t, sin t)
+    uint64_t dir_gathered = 0;
     int dir_dim = 0;
-    bool dir_project = false;
-    std::vector<float> pk[3];  // directions of the packed impulses (swapped into in_a)
-    void reserve_packed_dirs(size_t count) {
-        for (auto& vec : pk)
-            if (vec.size() < count) vec.resize(count + count / 2);
-    }
-    // the impulses inside the support, packed for the second pass of the inner loop
-    std::vector<float> in_d[3], in_q, in_w, in_ph, in_a[3];
-    void reserve_inside(size_t count) {  // each checked: in_a trades places with pk
-        for (auto* vec : {&in_d[0], &in_d[1], &in_d[2], &in_q, &in_w, &in_ph, &in_a[0], &in_a[1], &in_a[2]})
+    // 3D kernels: the gathered impulses that can lie inside the support of a sample in one
+    // sub-cube of the home cell (candidates), with their directions where the kernel has
+    // per-impulse ones
+    std::vector<float> cd_p[3], cd_w, cd_ph, cd_u[2], cd_a[3];
+    uint64_t cd_gathered = 0;
+    int cd_sub = -1, cd_n = 0;
+    uint32_t cd_r2 = 0;
+    bool cd_dirs = false;
+    void reserve_candidates(size_t count) {
+        for (auto* vec : {&cd_p[0], &cd_p[1], &cd_p[2], &cd_w, &cd_ph, &cd_u[0], &cd_u[1], &cd_a[0], &cd_a[1], &cd_a[2]})
             if (vec->size() < count) vec->resize(count + count / 2);
     }
     // room for count impulses, padded with zero-weight ones to a multiple of kLanes
@@ -745,113 +748,6 @@ inline void gather(const Model& model, const Grid& g, const Setup<D>& st, uint64
     sc.cache_stats(static_cast<uint32_t>(nc), static_cast<uint32_t>(hits));
 }
 
-// For filtered 3D kernels and those with per-impulse orientations (see accumulate), pass 1: offsets from
-// the sample and the envelope's quadratic form for every gathered impulse, keeping only those
-// inside the kernel's support (typically 45 % of the gathered ones in 2D, 25 % in 3D), packed
-// and padded with zero weights to a multiple of kLanes. Returns the padded count. Which
-// impulses are kept, and in which order, depends only on the sample.
-// Src: the per-impulse values packed along: 0 (none: aligned kernels), 2 (the orientation
-// uniforms) or 3 (directions), read from s0..s2 and packed into in_a[0..Src-1].
-template <int D, int Src>
-inline int select_inside(const Setup<D>& st, Scratch& sc, const float* frac, const float* s0, const float* s1,
-                         const float* s2) {
-    const float cell = static_cast<float>(st.cell);
-    const int n = static_cast<int>(sc.n);  // a multiple of kLanes
-    sc.reserve_inside(static_cast<size_t>(n) + kLanes);
-    const float* __restrict p0 = sc.pos[0].data();
-    const float* __restrict p1 = sc.pos[1].data();
-    const float* __restrict p2 = sc.pos[2].data();
-    float* __restrict cd0 = sc.in_d[0].data();
-    float* __restrict cd1 = sc.in_d[1].data();
-    float* __restrict cd2 = sc.in_d[2].data();
-    float* __restrict cq = sc.in_q.data();
-    float* __restrict cw = sc.in_w.data();
-    float* __restrict cph = sc.in_ph.data();
-    float* __restrict ca0 = sc.in_a[0].data();
-    float* __restrict ca1 = sc.in_a[1].data();
-    float* __restrict ca2 = sc.in_a[2].data();
-    const float* __restrict a0 = s0;
-    const float* __restrict a1 = s1;
-    const float* __restrict a2 = s2;
-    const float f0 = frac[0], f1 = frac[1], f2 = D == 3 ? frac[2] : 0.0f;
-    float M[9] = {0};
-    for (int k = 0; k < D * D; ++k) M[k] = st.M[k];
-    int m = 0;
-#if defined(__AVX512F__)
-    const __m512 vf0 = _mm512_set1_ps(f0), vf1 = _mm512_set1_ps(f1), vf2 = _mm512_set1_ps(f2);
-    const __m512 vcell = _mm512_set1_ps(cell), vmax = _mm512_set1_ps(kQMaxF);
-    const __m512 m0 = _mm512_set1_ps(M[0]), m1 = _mm512_set1_ps(2.0f * M[1]);
-    const __m512 m3 = _mm512_set1_ps(D == 2 ? M[3] : M[4]);
-    const __m512 m2 = _mm512_set1_ps(2.0f * M[2]), m5 = _mm512_set1_ps(2.0f * M[5]), m8 = _mm512_set1_ps(M[8]);
-    for (int base = 0; base < n; base += 16) {
-        const __m512 dx = _mm512_mul_ps(_mm512_sub_ps(vf0, _mm512_loadu_ps(p0 + base)), vcell);
-        const __m512 dy = _mm512_mul_ps(_mm512_sub_ps(vf1, _mm512_loadu_ps(p1 + base)), vcell);
-        __m512 q = _mm512_mul_ps(_mm512_mul_ps(m0, dx), dx);
-        q = _mm512_fmadd_ps(_mm512_mul_ps(m1, dx), dy, q);
-        q = _mm512_fmadd_ps(_mm512_mul_ps(m3, dy), dy, q);
-        __m512 dz = _mm512_setzero_ps();
-        if constexpr (D == 3) {
-            dz = _mm512_mul_ps(_mm512_sub_ps(vf2, _mm512_loadu_ps(p2 + base)), vcell);
-            q = _mm512_fmadd_ps(_mm512_mul_ps(m2, dx), dz, q);
-            q = _mm512_fmadd_ps(_mm512_mul_ps(m5, dy), dz, q);
-            q = _mm512_fmadd_ps(_mm512_mul_ps(m8, dz), dz, q);
-        }
-        const __mmask16 keep = _mm512_cmp_ps_mask(q, vmax, _CMP_LT_OQ);
-        // compress in registers, then store whole vectors (a compressing store to memory is
-        // microcoded and slow on Intel cores); the buffers have kLanes of slack
-        _mm512_storeu_ps(cd0 + m, _mm512_maskz_compress_ps(keep, dx));
-        _mm512_storeu_ps(cd1 + m, _mm512_maskz_compress_ps(keep, dy));
-        if constexpr (D == 3) _mm512_storeu_ps(cd2 + m, _mm512_maskz_compress_ps(keep, dz));
-        _mm512_storeu_ps(cq + m, _mm512_maskz_compress_ps(keep, q));
-        _mm512_storeu_ps(cw + m, _mm512_maskz_compress_ps(keep, _mm512_loadu_ps(sc.w.data() + base)));
-        _mm512_storeu_ps(cph + m, _mm512_maskz_compress_ps(keep, _mm512_loadu_ps(sc.ph.data() + base)));
-        if constexpr (Src >= 2) {
-            _mm512_storeu_ps(ca0 + m, _mm512_maskz_compress_ps(keep, _mm512_loadu_ps(a0 + base)));
-            _mm512_storeu_ps(ca1 + m, _mm512_maskz_compress_ps(keep, _mm512_loadu_ps(a1 + base)));
-        }
-        if constexpr (D == 3 && Src == 3)
-            _mm512_storeu_ps(ca2 + m, _mm512_maskz_compress_ps(keep, _mm512_loadu_ps(a2 + base)));
-        m += __builtin_popcount(static_cast<unsigned>(keep));
-    }
-#else
-    for (int i = 0; i < n; ++i) {  // branch-free: always store, advance when inside
-        const float dx = (f0 - p0[i]) * cell;
-        const float dy = (f1 - p1[i]) * cell;
-        float q = M[0] * dx * dx + 2.0f * M[1] * dx * dy + (D == 2 ? M[3] : M[4]) * dy * dy;
-        float dz = 0.0f;
-        if constexpr (D == 3) {
-            dz = (f2 - p2[i]) * cell;
-            q += 2.0f * M[2] * dx * dz + 2.0f * M[5] * dy * dz + M[8] * dz * dz;
-        }
-        cd0[m] = dx; cd1[m] = dy; cd2[m] = dz; cq[m] = q;
-        cw[m] = sc.w[i]; cph[m] = sc.ph[i];
-        if constexpr (Src >= 2) {
-            ca0[m] = a0[i];
-            ca1[m] = a1[i];
-        }
-        if constexpr (Src == 3) ca2[m] = a2[i];
-        m += q < kQMaxF ? 1 : 0;
-    }
-#endif
-    const int padded = (m + kLanes - 1) / kLanes * kLanes;
-#if defined(__AVX512F__)
-    // the padding as one vector per array (the buffers have kLanes of slack past m): scalar
-    // stores here cost 8 % of this pass
-    {
-        const __m512 zero = _mm512_setzero_ps(), a0_pad = _mm512_set1_ps(Src == 3 ? 1.0f : 0.0f);
-        for (float* dst : {cd0, cd1, cd2, cq, cw, cph, ca1, ca2}) _mm512_storeu_ps(dst + m, zero);
-        _mm512_storeu_ps(ca0 + m, a0_pad);
-    }
-#else
-    for (int i = m; i < padded; ++i) {
-        cd0[i] = cd1[i] = cd2[i] = cq[i] = cw[i] = cph[i] = 0.0f;
-        ca0[i] = Src == 3 ? 1.0f : 0.0f;
-        ca1[i] = ca2[i] = 0.0f;
-    }
-#endif
-    return padded;
-}
-
 // The kLanes partial sums added as a fixed tree (unrolled: a loop here costs 8 % of a sample).
 NOISEPAINT_INLINE float lane_sum(float* lane) {
     static_assert(kLanes == 16, "lane_sum adds 16 partial sums");
@@ -959,60 +855,107 @@ inline __attribute__((noinline)) void directions_of(const Terms& terms, const fl
         run(std::false_type{});
 }
 
-// The impulses inside the support of a filtered kernel with per-impulse orientations, packed
-// with their directions (pass 1 of accumulate). A sample that finds the gathered set of the
-// sample before it computes the directions of the whole set once and keeps them; a sample on
-// a new set (random points) computes only its packed impulses' directions. Either way by
-// directions_of: the same bits.
-template <int D, bool Project>
-inline int pack_oriented(const Setup<D>& st, Scratch& sc, const float* frac) {
-    const int n = static_cast<int>(sc.n);
-    // directions do not depend on the normal (projected where used): keyed by the set alone
-    const auto same_key = [&](uint64_t gathered) {
-        return gathered == sc.gathered && sc.dir_dim == D && sc.dir_project == Project;
-    };
-    bool cached = same_key(sc.dir_gathered) && sc.dir[0].size() >= static_cast<size_t>(n);
-    if (!cached && same_key(sc.seen_gathered)) {  // the second sample on this set
-        for (auto& vec : sc.dir)
-            if (vec.size() < static_cast<size_t>(n)) vec.resize(static_cast<size_t>(n) + n / 2);
-        directions_of(Terms(st), sc.v[0].data(), sc.v[1].data(), sc.dir[0].data(), sc.dir[1].data(),
-                      sc.dir[2].data(), n);
-        sc.dir_gathered = sc.gathered;
-        cached = true;
-    }
-    sc.seen_gathered = sc.gathered;
-    sc.dir_dim = D;
-    sc.dir_project = Project;
-    if (cached) return select_inside<D, 3>(st, sc, frac, sc.dir[0].data(), sc.dir[1].data(), sc.dir[2].data());
-    const int m = select_inside<D, 2>(st, sc, frac, sc.v[0].data(), sc.v[1].data(), nullptr);
-    // the packed uniforms sit in in_a[0], in_a[1]: their directions go to pk, which then
-    // trades places with in_a
-    sc.reserve_packed_dirs(static_cast<size_t>(m) + kLanes);
-    directions_of(Terms(st), sc.in_a[0].data(), sc.in_a[1].data(), sc.pk[0].data(), sc.pk[1].data(), sc.pk[2].data(),
-                  m);
-    for (int k = 0; k < 3; ++k) std::swap(sc.in_a[k], sc.pk[k]);
-    return m;
-}
+// 3D kernels with a bounded support: filtered ones, and those with per-impulse orientations
+// (isotropic surface, filtered or not). Of the ~125 impulses gathered from the home cell's box
+// only ~31 lie inside one sample's support (a ball of ~1.95 cells). Testing every gathered
+// impulse for every sample and packing the inside ones cost more than the terms it saved (two
+// thirds of the filtered time went to it). Instead the sample's home cell is cut into
+// kSubCells^3 sub-cubes, and the candidates of a sub-cube are the gathered impulses closer to
+// it than r (st.r2: a bound on the radius of the support, rounded up to a few bits): every
+// impulse inside the support of any sample in the sub-cube with a support no larger. Coherent
+// samples share them (about 7 in a row of a 1024^2 grid); the sum runs over the ~42
+// candidates, impulses outside the sample's own support adding an exact zero.
+// Which impulses are candidates, and in which order, depends only on the gathered set, the
+// sub-cube and r2, all functions of the sample: so the value does, whichever sample built them.
+constexpr int kSubCells = 4;
 
-// One filtered impulse with its own orientation (unit direction a): weight * envelope *
-// carrier, with the filtered frequency and amplitude of that direction.
-template <int D, bool Project>
-NOISEPAINT_INLINE float oriented_filtered_term(const Setup<D>& st, float dx, float dy, float dz, float q, float w,
-                                               float ph, float a0, float a1, float a2) {
-    if constexpr (Project) w *= projected_weight(st.n, a0, a1, a2);
-    const float* LE = st.LE;
-    const float* QE = st.QE;
-    float t, e;
-    if constexpr (D == 2) {  // uv: directions are angles in the plane, a2 = 0
-        t = (LE[0] * a0 + LE[1] * a1) * dx + (LE[3] * a0 + LE[4] * a1) * dy + ph;
-        e = QE[0] * a0 * a0 + QE[4] * a1 * a1 + 2.0f * QE[1] * a0 * a1;
-    } else {
-        t = (LE[0] * a0 + LE[1] * a1 + LE[2] * a2) * dx + (LE[3] * a0 + LE[4] * a1 + LE[5] * a2) * dy +
-            (LE[6] * a0 + LE[7] * a1 + LE[8] * a2) * dz + ph;
-        e = QE[0] * a0 * a0 + QE[4] * a1 * a1 + QE[8] * a2 * a2 +
-            2.0f * (QE[1] * a0 * a1 + QE[2] * a0 * a2 + QE[5] * a1 * a2);
+// The candidates of the sample's sub-cube (see kSubCells), built unless the scratch holds them,
+// padded with zero-weight impulses to a multiple of kLanes; Dirs: with the impulses'
+// directions (directions_of on the candidates' uniforms: the same bits as on the whole set).
+// Returns the padded count.
+template <int D, bool Dirs>
+inline int candidates(const Setup<D>& st, Scratch& sc, const float* frac) {
+    static_assert(D == 3, "candidates serve 3D kernels");
+    int sub = 0;
+    float lo[3];
+    for (int k = 0; k < 3; ++k) {
+        const int c = std::min(kSubCells - 1, static_cast<int>(frac[k] * kSubCells));
+        sub = sub * kSubCells + c;
+        lo[k] = static_cast<float>(c) * (1.0f / kSubCells);
     }
-    return w * window_envelope_exp(q, 0.5f * e) * cos2pi(t);  // the envelope times exp(-e/2)
+    uint32_t r2bits;
+    std::memcpy(&r2bits, &st.r2, sizeof r2bits);
+    if (sc.cd_gathered == sc.gathered && sc.cd_sub == sub && sc.cd_r2 == r2bits && sc.cd_dirs == Dirs)
+        return sc.cd_n;
+    const int n = static_cast<int>(sc.n);  // a multiple of kLanes
+    sc.reserve_candidates(static_cast<size_t>(n) + kLanes);
+    const float* __restrict p0 = sc.pos[0].data();
+    const float* __restrict p1 = sc.pos[1].data();
+    const float* __restrict p2 = sc.pos[2].data();
+    const float* __restrict w = sc.w.data();
+    const float* __restrict ph = sc.ph.data();
+    const float* __restrict u0 = sc.v[0].data();
+    const float* __restrict u1 = sc.v[1].data();
+    float* __restrict c0 = sc.cd_p[0].data();
+    float* __restrict c1 = sc.cd_p[1].data();
+    float* __restrict c2 = sc.cd_p[2].data();
+    float* __restrict cw = sc.cd_w.data();
+    float* __restrict cph = sc.cd_ph.data();
+    float* __restrict cu0 = sc.cd_u[0].data();
+    float* __restrict cu1 = sc.cd_u[1].data();
+    const float l0 = lo[0], l1 = lo[1], l2 = lo[2], side = 1.0f / kSubCells, r2 = st.r2;
+    const float h0 = l0 + side, h1 = l1 + side, h2 = l2 + side;
+    int m = 0;
+#if defined(__AVX512F__)
+    const __m512 zero = _mm512_setzero_ps(), vr2 = _mm512_set1_ps(r2);
+    // the distance to the sub-cube along an axis: max(lo - p, p - hi, 0)
+    const auto gap = [&](__m512 p, float l, float h) NOISEPAINT_INLINE_LAMBDA {
+        const __m512 out = _mm512_max_ps(_mm512_sub_ps(_mm512_set1_ps(l), p), _mm512_sub_ps(p, _mm512_set1_ps(h)));
+        return _mm512_max_ps(out, zero);
+    };
+    for (int base = 0; base < n; base += 16) {
+        const __m512 x0 = _mm512_loadu_ps(p0 + base), x1 = _mm512_loadu_ps(p1 + base),
+                     x2 = _mm512_loadu_ps(p2 + base);
+        const __m512 g0 = gap(x0, l0, h0), g1 = gap(x1, l1, h1), g2 = gap(x2, l2, h2);
+        const __m512 d2 = _mm512_fmadd_ps(g2, g2, _mm512_fmadd_ps(g1, g1, _mm512_mul_ps(g0, g0)));
+        const __mmask16 keep = _mm512_cmp_ps_mask(d2, vr2, _CMP_LT_OQ);
+        // compress in registers, then store whole vectors (a compressing store to memory is
+        // microcoded and slow on Intel cores); the buffers have kLanes of slack
+        _mm512_storeu_ps(c0 + m, _mm512_maskz_compress_ps(keep, x0));
+        _mm512_storeu_ps(c1 + m, _mm512_maskz_compress_ps(keep, x1));
+        _mm512_storeu_ps(c2 + m, _mm512_maskz_compress_ps(keep, x2));
+        _mm512_storeu_ps(cw + m, _mm512_maskz_compress_ps(keep, _mm512_loadu_ps(w + base)));
+        _mm512_storeu_ps(cph + m, _mm512_maskz_compress_ps(keep, _mm512_loadu_ps(ph + base)));
+        if constexpr (Dirs) {
+            _mm512_storeu_ps(cu0 + m, _mm512_maskz_compress_ps(keep, _mm512_loadu_ps(u0 + base)));
+            _mm512_storeu_ps(cu1 + m, _mm512_maskz_compress_ps(keep, _mm512_loadu_ps(u1 + base)));
+        }
+        m += __builtin_popcount(static_cast<unsigned>(keep));
+    }
+    // the padding as one vector per array (the buffers have kLanes of slack past m)
+    for (float* dst : {c0, c1, c2, cw, cph, cu0, cu1}) _mm512_storeu_ps(dst + m, zero);
+#else
+    for (int i = 0; i < n; ++i) {  // branch-free: always store, advance when kept
+        const float g0 = std::max(std::max(l0 - p0[i], p0[i] - h0), 0.0f);
+        const float g1 = std::max(std::max(l1 - p1[i], p1[i] - h1), 0.0f);
+        const float g2 = std::max(std::max(l2 - p2[i], p2[i] - h2), 0.0f);
+        const float d2 = g2 * g2 + (g1 * g1 + g0 * g0);
+        c0[m] = p0[i]; c1[m] = p1[i]; c2[m] = p2[i];
+        cw[m] = w[i]; cph[m] = ph[i];
+        cu0[m] = u0[i]; cu1[m] = u1[i];
+        m += d2 < r2 ? 1 : 0;
+    }
+    for (int i = m; i < m + kLanes; ++i) c0[i] = c1[i] = c2[i] = cw[i] = cph[i] = cu0[i] = cu1[i] = 0.0f;
+#endif
+    const int padded = (m + kLanes - 1) / kLanes * kLanes;
+    if constexpr (Dirs)
+        directions_of(Terms(st), cu0, cu1, sc.cd_a[0].data(), sc.cd_a[1].data(), sc.cd_a[2].data(), padded);
+    sc.cd_gathered = sc.gathered;
+    sc.cd_sub = sub;
+    sc.cd_r2 = r2bits;
+    sc.cd_dirs = Dirs;
+    sc.cd_n = padded;
+    return padded;
 }
 
 // Filtered 2D kernels with per-impulse orientations (uv): one direct pass over every gathered
@@ -1042,9 +985,7 @@ inline float accumulate_oriented_2d(const Setup<D>& st, Scratch& sc, const float
         }
         sc.dir_gathered = sc.gathered;
         sc.dir_dim = 2;
-        sc.dir_project = false;
     }
-    sc.seen_gathered = sc.gathered;
     // in cell units: q = d^T (cell^2 M) d, phase (cell LE a) . d, d = frac - p
     const float cell = static_cast<float>(st.cell);
     const float M0 = st.M[0] * cell * cell, M1 = 2.0f * st.M[1] * cell * cell, M3 = st.M[3] * cell * cell;
@@ -1082,61 +1023,70 @@ inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint
     float lane[kLanes] = {0};
     if constexpr (Var && HasQ && D == 2) {
         return accumulate_oriented_2d<D>(st, sc, frac);
-    } else if constexpr (Var && HasQ) {
-        // Filtered 3D kernels with per-impulse orientations (and unfiltered isotropic surface
-        // kernels, see accumulate_dispatch): the term is expensive, so the impulses' directions
-        // are kept with the gathered set and the impulses inside the support are packed first.
-        const int n = pack_oriented<D, Project>(st, sc, frac);
-        const float* __restrict d0 = sc.in_d[0].data();
-        const float* __restrict d1 = sc.in_d[1].data();
-        const float* __restrict d2 = sc.in_d[2].data();
-        const float* __restrict qq = sc.in_q.data();
-        const float* __restrict w = sc.in_w.data();
-        const float* __restrict ph = sc.in_ph.data();
-        const float* __restrict a0 = sc.in_a[0].data();
-        const float* __restrict a1 = sc.in_a[1].data();
-        const float* __restrict a2 = sc.in_a[2].data();
-        for (int base = 0; base < n; base += kLanes)
-#pragma omp simd
-            for (int l = 0; l < kLanes; ++l) {
-                const int i = base + l;
-                lane[l] += oriented_filtered_term<D, Project>(st, d0[i], d1[i], D == 3 ? d2[i] : 0.0f, qq[i],
-                                                     w[i], ph[i], a0[i], a1[i], a2[i]);
+    } else if constexpr (D == 3) {
+        // 3D kernels, filtered or not: one pass over the candidates of the sample's sub-cube
+        // (see kSubCells), in cell units (d = frac - p, q = d^T (cell^2 M) d, phase
+        // (cell m) . d + ph). Against the expanded form below over every gathered impulse,
+        // unfiltered solid 170 -> 145 ms aligned, 178 -> 158 ms isotropic (standalone, 1024^2
+        // grid, same run); filtered kernels had packed the impulses inside their own support
+        // first (solid 258 -> 210 ms isotropic, 228 -> 195 ms aligned).
+        const int n = candidates<D, Var>(st, sc, frac);
+        const float cell = static_cast<float>(st.cell), c2 = cell * cell;
+        const float M0 = st.M[0] * c2, M1 = 2.0f * st.M[1] * c2, M2 = 2.0f * st.M[2] * c2;
+        const float M4 = st.M[4] * c2, M5 = 2.0f * st.M[5] * c2, M8 = st.M[8] * c2;
+        const float f0 = frac[0], f1 = frac[1], f2 = frac[2];
+        const float* __restrict p0 = sc.cd_p[0].data();
+        const float* __restrict p1 = sc.cd_p[1].data();
+        const float* __restrict p2 = sc.cd_p[2].data();
+        const float* __restrict w = sc.cd_w.data();
+        const float* __restrict ph = sc.cd_ph.data();
+        if constexpr (Var) {
+            float L[9], E[9];
+            for (int k = 0; k < 9; ++k) {
+                L[k] = st.LE[k] * cell;
+                E[k] = st.QE[k];
             }
-    } else if constexpr (HasQ && D == 3) {
-        // Aligned, filtered 3D kernels: a quarter of the gathered impulses lie inside the
-        // support; the terms of those only, packed first (filtered solid 230 -> 216 ms, surface
-        // 240 -> 228 ms, standalone; in 2D, with half inside, packing cost 6 %: the direct pass
-        // below)
-        const int n = select_inside<D, 0>(st, sc, frac, nullptr, nullptr, nullptr);
-        const float m0 = st.m[0], m1 = st.m[1], m2 = st.m[2], e_half = st.e_half;
-        const float* __restrict d0 = sc.in_d[0].data();
-        const float* __restrict d1 = sc.in_d[1].data();
-        const float* __restrict d2 = sc.in_d[2].data();
-        const float* __restrict qq = sc.in_q.data();
-        const float* __restrict w = sc.in_w.data();
-        const float* __restrict ph = sc.in_ph.data();
-        for (int base = 0; base < n; base += kLanes)
+            const float* __restrict a0 = sc.cd_a[0].data();
+            const float* __restrict a1 = sc.cd_a[1].data();
+            const float* __restrict a2 = sc.cd_a[2].data();
+            for (int base = 0; base < n; base += kLanes)
 #pragma omp simd
-            for (int l = 0; l < kLanes; ++l) {
-                const int i = base + l;
-                const float t = m0 * d0[i] + m1 * d1[i] + m2 * d2[i] + ph[i];
-                lane[l] += w[i] * window_envelope_exp(qq[i], e_half) * cos2pi(t);
-            }
+                for (int l = 0; l < kLanes; ++l) {
+                    const int i = base + l;
+                    const float dx = f0 - p0[i], dy = f1 - p1[i], dz = f2 - p2[i];
+                    const float q = (M0 * dx + M1 * dy + M2 * dz) * dx + (M4 * dy + M5 * dz) * dy + M8 * dz * dz;
+                    float b0 = a0[i], b1 = a1[i], b2 = a2[i], wi = w[i];
+                    if constexpr (Project) wi *= projected_weight(st.n, b0, b1, b2);
+                    const float t = (L[0] * b0 + L[1] * b1 + L[2] * b2) * dx + (L[3] * b0 + L[4] * b1 + L[5] * b2) * dy +
+                                    (L[6] * b0 + L[7] * b1 + L[8] * b2) * dz + ph[i];
+                    float e = 0.0f;  // unfiltered: QE = 0
+                    if constexpr (HasQ)
+                        e = E[0] * b0 * b0 + E[4] * b1 * b1 + E[8] * b2 * b2 +
+                            2.0f * (E[1] * b0 * b1 + E[2] * b0 * b2 + E[5] * b1 * b2);
+                    lane[l] += wi * window_envelope_exp(q, 0.5f * e) * cos2pi(t);  // envelope times exp(-e/2)
+                }
+        } else {
+            const float m0 = st.m[0] * cell, m1 = st.m[1] * cell, m2 = st.m[2] * cell, e_half = st.e_half;
+            for (int base = 0; base < n; base += kLanes)
+#pragma omp simd
+                for (int l = 0; l < kLanes; ++l) {
+                    const int i = base + l;
+                    const float dx = f0 - p0[i], dy = f1 - p1[i], dz = f2 - p2[i];
+                    const float q = (M0 * dx + M1 * dy + M2 * dz) * dx + (M4 * dy + M5 * dz) * dy + M8 * dz * dz;
+                    const float t = m0 * dx + m1 * dy + m2 * dz + ph[i];
+                    lane[l] += w[i] * window_envelope_exp(q, e_half) * cos2pi(t);
+                }
+        }
     } else if constexpr (HasQ) {
         // Aligned, filtered 2D kernels: the footprint, and so M and m, usually changes from sample
         // to sample; one direct pass (in cell units) is cheaper than the expansion below.
         const float cell = static_cast<float>(st.cell);
-        const float f0 = frac[0], f1 = frac[1], f2 = D == 3 ? frac[2] : 0.0f;
-        float Mc[9] = {0}, mc[3] = {0};
-        for (int k = 0; k < D * D; ++k) Mc[k] = st.M[k] * cell * cell;
-        for (int k = 0; k < D; ++k) mc[k] = st.m[k] * cell;
-        const float m01 = 2.0f * Mc[1], m02 = 2.0f * Mc[2], m12 = 2.0f * Mc[5];
-        const float e_half = st.e_half;
+        const float f0 = frac[0], f1 = frac[1];
+        const float M0 = st.M[0] * cell * cell, M1 = 2.0f * st.M[1] * cell * cell, M3 = st.M[3] * cell * cell;
+        const float m0 = st.m[0] * cell, m1 = st.m[1] * cell, e_half = st.e_half;
         const int n = static_cast<int>(sc.n);
         const float* __restrict p0 = sc.pos[0].data();
         const float* __restrict p1 = sc.pos[1].data();
-        const float* __restrict p2 = sc.pos[2].data();
         const float* __restrict w = sc.w.data();
         const float* __restrict ph = sc.ph.data();
         for (int base = 0; base < n; base += kLanes)
@@ -1144,120 +1094,81 @@ inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint
             for (int l = 0; l < kLanes; ++l) {
                 const int i = base + l;
                 const float dx = f0 - p0[i], dy = f1 - p1[i];
-                float q, t;
-                if constexpr (D == 2) {
-                    q = (Mc[0] * dx + m01 * dy) * dx + Mc[3] * dy * dy;
-                    t = mc[0] * dx + mc[1] * dy + ph[i];
-                } else {
-                    const float dz = f2 - p2[i];
-                    q = (Mc[0] * dx + m01 * dy + m02 * dz) * dx + (Mc[4] * dy + m12 * dz) * dy + Mc[8] * dz * dz;
-                    t = mc[0] * dx + mc[1] * dy + mc[2] * dz + ph[i];
-                }
+                const float q = (M0 * dx + M1 * dy) * dx + M3 * dy * dy;
+                const float t = m0 * dx + m1 * dy + ph[i];
                 lane[l] += w[i] * window_envelope_exp(q, e_half) * cos2pi(t);
             }
     } else {
-        // Unfiltered kernels: with p_i the impulse and f the sample in cell units, M' = cell^2 M,
+        // Unfiltered 2D kernels: with p_i the impulse and f the sample in cell units, M' = cell^2 M,
         // m'_i = cell m_i, expand q = f'M'f - 2 f.(M'p_i) + p_i'M'p_i and the phase
         // m'_i.(f - p_i) + ph_i = m'_i.f + tau_i. The per-impulse parts (and, when orientations
         // vary, the impulse's frequency) depend only on the gathered set and the kernel set-up,
         // which coherent samples share: computed once for them, the loop keeps a few operations
         // per impulse. Always this form, so values do not depend on whether they were reused.
+        // (In 3D the candidates' direct pass above is faster.)
+        static_assert(D == 2 && !Project, "the expanded form serves unprojected 2D kernels");
         const int n = static_cast<int>(sc.n);  // a multiple of kLanes, padded with zero weights
         const float cell = static_cast<float>(st.cell);
-        float Mc[9] = {0}, mc[3] = {0};
-        for (int k = 0; k < D * D; ++k) Mc[k] = st.M[k] * cell * cell;
-        for (int k = 0; k < D; ++k) mc[k] = st.m[k] * cell;
+        const float M0 = st.M[0] * cell * cell, M1 = st.M[1] * cell * cell, M2 = st.M[2] * cell * cell,
+                    M3 = st.M[3] * cell * cell;
         if (sc.ex_gathered != sc.gathered || sc.ex_setup != setup_generation || sc.ex_dim != D ||
             sc.ex_c.size() < static_cast<size_t>(n)) {
             const Terms T(st);
-            for (auto* vec : {&sc.ex_g[0], &sc.ex_g[1], &sc.ex_g[2], &sc.ex_c, &sc.ex_tau, &sc.ex_m[0], &sc.ex_m[1],
-                              &sc.ex_m[2]})
+            for (auto* vec : {&sc.ex_g[0], &sc.ex_g[1], &sc.ex_c, &sc.ex_tau, &sc.ex_m[0], &sc.ex_m[1]})
                 if (vec->size() < static_cast<size_t>(n)) vec->resize(static_cast<size_t>(n) + n / 2);
             const float* __restrict p0 = sc.pos[0].data();
             const float* __restrict p1 = sc.pos[1].data();
-            const float* __restrict p2 = sc.pos[2].data();
             const float* __restrict ph = sc.ph.data();
             const float* __restrict u0 = sc.v[0].data();
             const float* __restrict u1 = sc.v[1].data();
             float* __restrict g0 = sc.ex_g[0].data();
             float* __restrict g1 = sc.ex_g[1].data();
-            float* __restrict g2 = sc.ex_g[2].data();
             float* __restrict cc = sc.ex_c.data();
             float* __restrict tau = sc.ex_tau.data();
             float* __restrict e0 = sc.ex_m[0].data();
             float* __restrict e1 = sc.ex_m[1].data();
-            float* __restrict e2 = sc.ex_m[2].data();
-            if (Project && sc.ex_s.size() < static_cast<size_t>(n)) sc.ex_s.resize(static_cast<size_t>(n) + n / 2);
-            float* __restrict sw = sc.ex_s.data();
+            const float mc0 = st.m[0] * cell, mc1 = st.m[1] * cell;
 #pragma omp simd
             for (int i = 0; i < n; ++i) {
-                const float a = p0[i], b = p1[i], c = D == 3 ? p2[i] : 0.0f;
-                float x0, x1, x2 = 0.0f;
-                if constexpr (D == 2) {
-                    x0 = Mc[0] * a + Mc[1] * b;
-                    x1 = Mc[2] * a + Mc[3] * b;
-                } else {
-                    x0 = Mc[0] * a + Mc[1] * b + Mc[2] * c;
-                    x1 = Mc[3] * a + Mc[4] * b + Mc[5] * c;
-                    x2 = Mc[6] * a + Mc[7] * b + Mc[8] * c;
-                }
+                const float a = p0[i], b = p1[i];
+                const float x0 = M0 * a + M1 * b, x1 = M2 * a + M3 * b;
                 g0[i] = -2.0f * x0;
                 g1[i] = -2.0f * x1;
-                g2[i] = -2.0f * x2;
-                cc[i] = a * x0 + b * x1 + c * x2;
-                float m0 = mc[0], m1 = mc[1], m2 = D == 3 ? mc[2] : 0.0f;
+                cc[i] = a * x0 + b * x1;
+                float m0 = mc0, m1 = mc1;
                 if constexpr (Var) {
                     float d0, d1, d2;
                     impulse_direction(T, u0[i], u1[i], d0, d1, d2);
-                    if constexpr (Project) sw[i] = projected_weight(T.n, d0, d1, d2);
                     const float* LE = T.LE;
                     m0 = cell * (LE[0] * d0 + LE[1] * d1 + LE[2] * d2);
                     m1 = cell * (LE[3] * d0 + LE[4] * d1 + LE[5] * d2);
-                    m2 = D == 3 ? cell * (LE[6] * d0 + LE[7] * d1 + LE[8] * d2) : 0.0f;
                 }
                 e0[i] = m0;
                 e1[i] = m1;
-                e2[i] = m2;
-                float t = ph[i] - (m0 * a + m1 * b + m2 * c);
+                float t = ph[i] - (m0 * a + m1 * b);
                 tau[i] = t - std::nearbyint(t);  // keep the phase small: full float precision
             }
             sc.ex_gathered = sc.gathered;
             sc.ex_setup = setup_generation;
             sc.ex_dim = D;
         }
-        const float f0 = frac[0], f1 = frac[1], f2 = D == 3 ? frac[2] : 0.0f;
-        float fMf;
-        if constexpr (D == 2) {
-            fMf = Mc[0] * f0 * f0 + 2.0f * Mc[1] * f0 * f1 + Mc[3] * f1 * f1;
-        } else {
-            fMf = Mc[0] * f0 * f0 + Mc[4] * f1 * f1 + Mc[8] * f2 * f2 +
-                  2.0f * (Mc[1] * f0 * f1 + Mc[2] * f0 * f2 + Mc[5] * f1 * f2);
-        }
+        const float f0 = frac[0], f1 = frac[1];
+        const float fMf = M0 * f0 * f0 + 2.0f * M1 * f0 * f1 + M3 * f1 * f1;
         const float* __restrict g0 = sc.ex_g[0].data();
         const float* __restrict g1 = sc.ex_g[1].data();
-        const float* __restrict g2 = sc.ex_g[2].data();
         const float* __restrict cc = sc.ex_c.data();
         const float* __restrict tau = sc.ex_tau.data();
         const float* __restrict e0 = sc.ex_m[0].data();
         const float* __restrict e1 = sc.ex_m[1].data();
-        const float* __restrict e2 = sc.ex_m[2].data();
         const float* __restrict w = sc.w.data();
-        const float* __restrict sw = Project ? sc.ex_s.data() : nullptr;
         for (int base = 0; base < n; base += kLanes)
 #pragma omp simd
             for (int l = 0; l < kLanes; ++l) {
                 const int i = base + l;
                 float q = fMf + cc[i] + f0 * g0[i] + f1 * g1[i];
-                float t = tau[i] + f0 * e0[i] + f1 * e1[i];
-                if constexpr (D == 3) {
-                    q += f2 * g2[i];
-                    t += f2 * e2[i];
-                }
+                const float t = tau[i] + f0 * e0[i] + f1 * e1[i];
                 q = std::max(q, 0.0f);  // rounding can dip just below zero at the centre
-                if constexpr (Project)
-                    lane[l] += w[i] * sw[i] * window_envelope(q) * cos2pi(t);
-                else
-                    lane[l] += w[i] * window_envelope(q) * cos2pi(t);
+                lane[l] += w[i] * window_envelope(q) * cos2pi(t);
             }
     }
     return lane_sum(lane);
@@ -1269,10 +1180,11 @@ inline float accumulate_dispatch(const Setup<D>& st, Scratch& sc, const float* f
         if (st.hasQ) return accumulate<D, false, false, true>(st, sc, frac, setup_generation);
         return accumulate<D, false, false, false>(st, sc, frac, setup_generation);
     }
-    // Isotropic surface kernels, filtered or not: the packed form, whose set-up does not change
-    // with the normal. (The expanded unfiltered form pays off only while the set-up repeats,
-    // which on a curved surface, with its normal turning from sample to sample, it never does.)
-    if (st.project) return accumulate<D, true, true, true>(st, sc, frac, setup_generation);
+    // isotropic surface kernels: their directions projected to the tangent plane where used (3D only)
+    if constexpr (D == 3)
+        if (st.project)
+            return st.hasQ ? accumulate<D, true, true, true>(st, sc, frac, setup_generation)
+                           : accumulate<D, true, true, false>(st, sc, frac, setup_generation);
     if (st.hasQ) return accumulate<D, true, false, true>(st, sc, frac, setup_generation);
     return accumulate<D, true, false, false>(st, sc, frac, setup_generation);
 }
@@ -1289,6 +1201,33 @@ struct Filter {
 // Half-extent of the support along axis k of a kernel whose frequency precision is P:
 // the envelope q = 2 pi^2 d^T P^-1 d reaches kQMax at d_k = sqrt(kQMax P_kk / (2 pi^2)).
 constexpr double kExtent2 = kQMax / (2.0 * kPi * kPi);
+
+// A bound on the squared radius of the support whose precision is P (the envelope reaches
+// kQMax at d with d^T P^-1 d = kExtent2, so |d|^2 <= kExtent2 lambda_max(P)), in cells^2, with
+// lambda_max bounded by the largest absolute row sum, and rounded up to 4 mantissa bits so that
+// samples with nearly equal supports share their candidates.
+template <int D>
+NOISEPAINT_INLINE float support_r2(const double* P, double inv_cell) {
+    double lmax = 0.0;
+    for (int i = 0; i < D; ++i) {
+        double row = 0.0;
+        for (int j = 0; j < D; ++j) row += std::fabs(P[i * D + j]);
+        lmax = std::max(lmax, row);
+    }
+    const float r2 = static_cast<float>(1.001 * kExtent2 * lmax * inv_cell * inv_cell);
+    uint32_t bits;
+    std::memcpy(&bits, &r2, sizeof bits);
+    bits = (bits + 0x7ffffu) & ~0x7ffffu;
+    float out;
+    std::memcpy(&out, &bits, sizeof out);
+    return out;
+}
+
+// st.r2 of a 3D set-up: the bound above, or, for the tests' exhaustive sums, a radius no
+// impulse lies beyond (every gathered impulse is then a candidate).
+NOISEPAINT_INLINE float candidate_r2(const Model& model, const double* P, double inv_cell) {
+    return model.p.exhaustive ? std::numeric_limits<float>::infinity() : support_r2<3>(P, inv_cell);
+}
 
 // A: inverse frequency covariance of the unfiltered lobe, SG its inverse (the covariance).
 // F: D x 2 footprint or null. shrink < 1 weakens the filter (prepare_kernel bounds the work of
@@ -1583,6 +1522,7 @@ NOISEPAINT_INLINE bool prepare_filtered_fast(const Model& model, const GenSpec& 
         cells *= 2.0 * st.ext[k] * inv_cell + 1.0;
     }
     if (cells > (D == 2 ? 1024.0 : 4096.0) || alpha < 1e-10) return false;  // see prepare_kernel
+    if constexpr (D == 3) st.r2 = candidate_r2(model, flt.P, inv_cell);
     const double F0 = model.p.frequency;
     double surviving = 1.0, e_aligned = 0.0;
     if (fr.var) {  // fr.plain: A = a I, E = I
@@ -1720,6 +1660,7 @@ inline void prepare_kernel(const Model& model, const GenSpec& spec, double cell,
     }
     out.surviving = static_cast<float>(surviving);
     for (int k = 0; k < 9; ++k) out.QE[k] = QE[k];
+    if constexpr (D == 3) st.r2 = candidate_r2(model, flt.P, inv_cell);
     if (fr.var) {
         for (int k = 0; k < D * 3; ++k) st.LE[k] = static_cast<float>(F0 * LE[k]);
         for (int k = 0; k < 9; ++k) st.QE[k] = static_cast<float>(QE[k]);
