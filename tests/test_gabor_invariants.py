@@ -145,8 +145,9 @@ def test_the_benchmarks_scaling_probe_does_the_same_work_on_any_threads():
 
 
 def test_a_run_of_samples_equals_its_samples_one_by_one():
-    # Within a call each sample's set-up is staged before the previous one's sum, and memo
-    # hits skip comparing what a run keeps constant; a one-sample call does neither. Samples
+    # Within a call each sample's set-up is staged before the previous one's sum (filtered
+    # solid: computed with seven others in vector lanes), and memo hits skip comparing what a
+    # run keeps constant; a one-sample call does neither. Samples
     # in pairs sharing a footprint (memo hits) and normals turning from sample to sample (set-ups
     # shared but for the normal), with the surviving variance, which that sharing recomputes.
     rng = np.random.default_rng(21)
@@ -156,11 +157,18 @@ def test_a_run_of_samples_equals_its_samples_one_by_one():
     normals = np.c_[0.3 * np.sin(np.arange(n) * 0.1), 0.2 * np.cos(np.arange(n) * 0.07), np.ones(n)]
     dirs = np.tile([1.0, 0.3, 0.0], (n, 1))
     pts[7] = np.nan  # a non-finite sample inside the run
+    # footprints the fast set-ups decline, between ones they take: zero (unfiltered), huge
+    # (filtered to the mean, or a shrunk filter), and a repeat of the footprint before them
+    fp[20] = 0.0
+    fp[30:32] = 50.0 * np.eye(3, 2)
+    fp[41] = 2.0 * np.eye(3, 2)
+    fp[42] = fp[29]
     aligned = nzp.GaborNoise(isotropy=0.0, frequency=6.0)
     iso = nzp.GaborNoise(isotropy=1.0, frequency=6.0)
     calls = {
         "uv": lambda s: iso.uv(pts[s, :2], footprints=fp[s, :2], return_variance=True, threads=1),
         "solid": lambda s: aligned.solid(pts[s], footprints=fp[s], return_variance=True, threads=1),
+        "solid isotropic": lambda s: iso.solid(pts[s], footprints=fp[s], return_variance=True, threads=1),
         "surface aligned": lambda s: aligned.surface(pts[s], normals[s], dirs[s], footprints=fp[s],
                                                      return_variance=True, threads=1),
         "surface isotropic": lambda s: iso.surface(pts[s], normals[s], footprints=fp[s], return_variance=True,

@@ -427,6 +427,17 @@ struct PrepareMemo {
     Slot slot[2];
 };
 
+// Filtered 3D set-ups of kSetupLanes samples computed together in vector lanes
+// (filter_lanes_3d; see run_solid_lanes): their footprints in, per lane what the set-up needs.
+constexpr int kSetupLanes = 8;
+struct alignas(64) SetupLanes3 {
+    double F[6][kSetupLanes];
+    double S[6][kSetupLanes];  // F B^-1 F^T, upper triangle (00 01 02 11 12 22)
+    double ext[3][kSetupLanes], alpha[kSetupLanes], e[kSetupLanes];
+    float M[6][kSetupLanes], LE[6][kSetupLanes], QE[6][kSetupLanes], m[3][kSetupLanes], r2[kSetupLanes];
+    int ok[kSetupLanes];
+};
+
 // Impulses gathered for one sample: positions relative to the home cell in cell units.
 // One per worker; cache-line aligned so that two workers' scratches never share a line (the
 // memo at its end is written for every sample).
@@ -452,6 +463,7 @@ struct alignas(64) Scratch {
     CellCache cache;
     PrepareMemo<2> memo2;
     PrepareMemo<3> memo3;
+    SetupLanes3 lanes3;
     struct Frame {  // eval_surface's last tangent frame
         bool valid = false, degenerate = false;
         uint64_t call = 0;  // the frame depends on the model too: kept within one call
@@ -1202,6 +1214,17 @@ struct Filter {
 // the envelope q = 2 pi^2 d^T P^-1 d reaches kQMax at d_k = sqrt(kQMax P_kk / (2 pi^2)).
 constexpr double kExtent2 = kQMax / (2.0 * kPi * kPi);
 
+// r2 rounded up to 4 mantissa bits, so that samples with nearly equal supports share their
+// candidates.
+NOISEPAINT_INLINE float round_r2(float r2) {
+    uint32_t bits;
+    std::memcpy(&bits, &r2, sizeof bits);
+    bits = (bits + 0x7ffffu) & ~0x7ffffu;
+    float out;
+    std::memcpy(&out, &bits, sizeof out);
+    return out;
+}
+
 // A bound on the squared radius of the support whose precision is P (the envelope reaches
 // kQMax at d with d^T P^-1 d = kExtent2, so |d|^2 <= kExtent2 lambda_max(P)), in cells^2, with
 // lambda_max bounded by the largest absolute row sum, and rounded up to 4 mantissa bits so that
@@ -1214,13 +1237,7 @@ NOISEPAINT_INLINE float support_r2(const double* P, double inv_cell) {
         for (int j = 0; j < D; ++j) row += std::fabs(P[i * D + j]);
         lmax = std::max(lmax, row);
     }
-    const float r2 = static_cast<float>(1.001 * kExtent2 * lmax * inv_cell * inv_cell);
-    uint32_t bits;
-    std::memcpy(&bits, &r2, sizeof bits);
-    bits = (bits + 0x7ffffu) & ~0x7ffffu;
-    float out;
-    std::memcpy(&out, &bits, sizeof out);
-    return out;
+    return round_r2(static_cast<float>(1.001 * kExtent2 * lmax * inv_cell * inv_cell));
 }
 
 // st.r2 of a 3D set-up: the bound above, or, for the tests' exhaustive sums, a radius no
@@ -1670,6 +1687,125 @@ inline void prepare_kernel(const Model& model, const GenSpec& spec, double cell,
     finish_setup<D>(spec, cell, inv_cell, level, fr, flt.Pinv, flt.alpha, flt.filtered, e_aligned, out);
 }
 
+// Filtered 3D set-ups in vector lanes. The 3D lobe is isotropic (A = a I, model.A3), so with
+// c = 4 pi^2 sigma^2 and the footprint F (3 x 2), P = a I + c F F^T is a rank-2 update of a I
+// and everything follows from the 2 x 2 matrix B = I + (c / a) F^T F:
+//   P^-1 = (I - (c / a) S) / a with S = F B^-1 F^T,  det P = a^3 det B,  alpha = 1 / sqrt(det B);
+//   the filtered frequency maps L = a P^-1 = I - (c / a) S and Q = a I - a^2 P^-1 = c S
+//   (per-impulse orientations, E = I); for aligned kernels along mu, m = F0 (mu - (c / a) S mu)
+//   and e = F0^2 c mu^T S mu;
+//   lambda_max(P) = a + c lambda_max(F^T F) <= a + c (max(g00, g11) + |g01|) for the candidates.
+// One loop over the lanes, vectorised (8 doubles): a set-up costs 12-17 ns instead of 29-34 ns
+// one at a time (isolated), and no 3 x 3 inverse. Every lane is computed alike whatever the
+// others hold, and every filtered solid sample that the lanes accept takes them, so values do
+// not depend on how samples are grouped. ok: the footprint filters (non-zero), is finite and
+// of moderate size (the checks written to fail on NaN); otherwise the generic prepare_kernel
+// decides (zero or non-finite footprints, huge ones).
+template <bool Var>
+__attribute__((noinline)) void filter_lanes_3d(const Model& model, const double* mu, SetupLanes3& o) {
+    const double c = 4.0 * kPi * kPi * model.p.filter_sigma * model.p.filter_sigma;
+    const double a = model.A3[0], inv_a = model.SG3[0], u = c * inv_a, inv_cell = 1.0 / model.g3.cell;
+    const double F0 = model.p.frequency, m2 = 2.0 * kPi * kPi * inv_a, q = F0 * F0 * c, ex = kExtent2;
+    const double r2_scale = 1.001 * kExtent2 * inv_cell * inv_cell;
+    const int positive = c > 0.0;
+#pragma omp simd
+    for (int l = 0; l < kSetupLanes; ++l) {
+        const double f0 = o.F[0][l], f1 = o.F[1][l], f2 = o.F[2][l], f3 = o.F[3][l], f4 = o.F[4][l], f5 = o.F[5][l];
+        const double g00 = f0 * f0 + f2 * f2 + f4 * f4, g01 = f0 * f1 + f2 * f3 + f4 * f5;
+        const double g11 = f1 * f1 + f3 * f3 + f5 * f5;
+        const double b00 = 1.0 + u * g00, b01 = u * g01, b11 = 1.0 + u * g11;
+        const double detB = b00 * b11 - b01 * b01;
+        const double alpha = 1.0 / std::sqrt(detB);
+        const double e0 = std::sqrt(ex * (a + c * (f0 * f0 + f1 * f1)));
+        const double e1 = std::sqrt(ex * (a + c * (f2 * f2 + f3 * f3)));
+        const double e2 = std::sqrt(ex * (a + c * (f4 * f4 + f5 * f5)));
+        const double cells = (2.0 * e0 * inv_cell + 1.0) * (2.0 * e1 * inv_cell + 1.0) * (2.0 * e2 * inv_cell + 1.0);
+        o.ok[l] = positive & static_cast<int>(g00 != 0.0 || g11 != 0.0) & static_cast<int>(cells <= 4096.0) &
+                  static_cast<int>(alpha >= 1e-10);
+        o.ext[0][l] = e0;
+        o.ext[1][l] = e1;
+        o.ext[2][l] = e2;
+        o.alpha[l] = alpha;
+        o.r2[l] = static_cast<float>(r2_scale * (a + c * (std::max(g00, g11) + std::fabs(g01))));
+        const double inv_det = alpha * alpha;
+        const double k00 = (f0 * b11 - f1 * b01) * inv_det, k01 = (f1 * b00 - f0 * b01) * inv_det;
+        const double k10 = (f2 * b11 - f3 * b01) * inv_det, k11 = (f3 * b00 - f2 * b01) * inv_det;
+        const double k20 = (f4 * b11 - f5 * b01) * inv_det, k21 = (f5 * b00 - f4 * b01) * inv_det;
+        const double S[6] = {k00 * f0 + k01 * f1, k00 * f2 + k01 * f3, k00 * f4 + k01 * f5,
+                             k10 * f2 + k11 * f3, k10 * f4 + k11 * f5, k20 * f4 + k21 * f5};
+        const double diag[6] = {1, 0, 0, 1, 0, 1};
+        for (int k = 0; k < 6; ++k) {
+            o.S[k][l] = S[k];
+            o.M[k][l] = static_cast<float>(m2 * (diag[k] - u * S[k]));
+        }
+        if constexpr (Var) {
+            for (int k = 0; k < 6; ++k) {
+                o.LE[k][l] = static_cast<float>(F0 * (diag[k] - u * S[k]));
+                o.QE[k][l] = static_cast<float>(q * S[k]);
+            }
+        } else {
+            const double s0 = S[0] * mu[0] + S[1] * mu[1] + S[2] * mu[2];
+            const double s1 = S[1] * mu[0] + S[3] * mu[1] + S[4] * mu[2];
+            const double s2 = S[2] * mu[0] + S[4] * mu[1] + S[5] * mu[2];
+            o.m[0][l] = static_cast<float>(F0 * (mu[0] - u * s0));
+            o.m[1][l] = static_cast<float>(F0 * (mu[1] - u * s1));
+            o.m[2][l] = static_cast<float>(F0 * (mu[2] - u * s2));
+            o.e[l] = q * std::max(mu[0] * s0 + mu[1] * s1 + mu[2] * s2, 0.0);
+        }
+    }
+}
+
+// Lane l of filter_lanes_3d as a set-up, as prepare_kernel writes one.
+inline void unpack_lane_3d(const Model& model, const GenSpec& spec, const Frequency<3>& fr, bool want_var,
+                           const SetupLanes3& o, int l, Prepared<3>& out) {
+    static constexpr int sym[9] = {0, 1, 2, 1, 3, 4, 2, 4, 5};
+    Setup<3>& st = out.st;
+    st.spec = spec;
+    st.cell = model.g3.cell;
+    st.inv_cell = 1.0 / model.g3.cell;
+    st.level = 0;
+    for (int k = 0; k < 3; ++k) {
+        st.ext[k] = o.ext[k][l];
+        st.n[k] = static_cast<float>(fr.n[k]);
+    }
+    st.r2 = model.p.exhaustive ? std::numeric_limits<float>::infinity() : round_r2(o.r2[l]);
+    for (int k = 0; k < 9; ++k) st.M[k] = o.M[sym[k]][l];
+    const double alpha = o.alpha[l];
+    double surviving = 1.0, e_aligned = 0.0;
+    if (fr.var) {
+        for (int k = 0; k < 9; ++k) {
+            st.LE[k] = o.LE[sym[k]][l];
+            st.QE[k] = o.QE[sym[k]][l];
+        }
+        // out.QE serves the surviving variance, here and, for projected kernels, under a new
+        // normal (finish_level)
+        if (want_var || fr.project) {
+            const double q = model.p.frequency * model.p.frequency * 4.0 * kPi * kPi * model.p.filter_sigma *
+                             model.p.filter_sigma;
+            for (int k = 0; k < 9; ++k) out.QE[k] = q * o.S[sym[k]][l];
+        }
+        if (want_var) {
+            Filter<3> vf;  // what surviving_variance reads of a filter
+            vf.filtered = true;
+            vf.alpha = alpha;
+            surviving = surviving_variance<3>(vf, out.QE, 0.0, fr, spec);
+        }
+    } else {
+        for (int k = 0; k < 3; ++k) st.m[k] = o.m[k][l];
+        e_aligned = o.e[l];
+        if (want_var) surviving = alpha * std::exp(-e_aligned);  // surviving_variance, aligned
+    }
+    st.var = fr.var;
+    st.project = fr.project;
+    st.hasQ = true;
+    st.e_half = static_cast<float>(0.5 * e_aligned);
+    out.zero = false;
+    out.alpha = alpha;
+    out.amp = static_cast<float>(alpha);
+    out.normal_dependent = !fr.project;
+    out.surviving = static_cast<float>(surviving);
+}
+
 // One level of a sample in two steps. stage_level: the kernel's set-up, memoised from the
 // previous sample when its inputs repeat; returns the memo slot holding it, plus 2 when the
 // slot's set-up is shared but for the normal and the variance must come from the sample's
@@ -1892,9 +2028,14 @@ NOISEPAINT_INLINE float finish_solid(const Model& model, int staged, const doubl
     return finish_sample<3>(model, model.g3.norm, staged, x, nullptr, call, sc, var_out);
 }
 
+inline void run_solid(const Model& model, const double* x, const double* F, size_t begin, size_t end, uint64_t call,
+                      Scratch& sc, float* values, float* var);
+
 inline float eval_solid(const Model& model, const double* x, const double* F, uint64_t call,
                         Scratch& sc, float* var_out) {
-    return finish_solid(model, stage_solid(model, x, F, call, sc, var_out != nullptr), x, call, sc, var_out);
+    float value = 0.0f;  // a run of one: filtered set-ups are computed in lanes (run_solid_lanes)
+    run_solid(model, x, F, 0, 1, call, sc, &value, var_out);
+    return value;
 }
 
 // surface: n a nonzero normal; d a direction (not parallel to n) or null (isotropic: the
@@ -1998,9 +2139,73 @@ inline void run_uv(const Model& model, const double* uv, const double* F, size_t
     run_points<2>(model, uv, F, begin, end, call, sc, values, var);
 }
 
+// Filtered solid samples [begin, end): their set-ups kSetupLanes at a time in vector lanes
+// (filter_lanes_3d), then each sample's sum. A sample whose footprint repeats the last set-up's
+// bit for bit reuses it (texels of one triangle in a bake); one the lanes decline takes the
+// generic path (stage_solid). Same values as one by one: every lane is computed alike.
+inline void run_solid_lanes(const Model& model, const double* x, const double* F, size_t begin, size_t end,
+                            uint64_t call, Scratch& sc, float* values, float* var) {
+    const Frequency<3>& fr = model.fr_solid;
+    const bool want_var = var != nullptr;
+    SetupLanes3& L = sc.lanes3;
+    double mu[3], Amu[3];
+    aligned_frequency<3>(fr, model.A3, mu, Amu);
+    const auto same_f = [](const double* a, const double* b) NOISEPAINT_INLINE_LAMBDA {
+        bool eq = true;
+        for (int k = 0; k < 6; ++k) eq = eq && same_bits(a[k], b[k]);
+        return eq;
+    };
+    int last = -1;                  // the slot of the last set-up (a memo slot)
+    const double* last_f = nullptr;  // its footprint
+    for (size_t b = begin; b < end; b += kSetupLanes) {
+        const int n = static_cast<int>(std::min<size_t>(kSetupLanes, end - b));
+        bool repeats = last >= 0;
+        for (int j = 0; j < n && repeats; ++j) repeats = same_f(F + 6 * (b + j), last_f);
+        if (!repeats) {
+            for (int j = 0; j < kSetupLanes; ++j) {
+                const double* src = F + 6 * (b + std::min(j, n - 1));
+                for (int k = 0; k < 6; ++k) L.F[k][j] = src[k];
+            }
+            if (fr.var)
+                filter_lanes_3d<true>(model, mu, L);
+            else
+                filter_lanes_3d<false>(model, mu, L);
+        }
+        for (int j = 0; j < n; ++j) {
+            const size_t i = b + j;
+            const double* xi = x + 3 * i;
+            const double* Fi = F + 6 * i;
+            int staged = -1;
+            if (finite3(xi)) {
+                if (last >= 0 && same_f(Fi, last_f)) {
+                    staged = last;
+                } else if (L.ok[j]) {
+                    auto& memo = sc.memo3;
+                    memo.last ^= 1;
+                    auto& slot = memo.slot[memo.last];
+                    unpack_lane_3d(model, model.spec_solid, fr, want_var, L, j, slot.prepared);
+                    slot.generation = ++memo.generation;
+                    memo.valid = false;  // the slot's key does not describe it: stage_level must not match it
+                    staged = memo.last;
+                } else {
+                    staged = stage_solid(model, xi, Fi, call, sc, want_var);
+                }
+                if (staged >= 0) {
+                    last = staged & 1;
+                    last_f = Fi;
+                }
+            }
+            values[i] = finish_solid(model, staged, xi, call, sc, var ? var + i : nullptr);
+        }
+    }
+}
+
 inline void run_solid(const Model& model, const double* x, const double* F, size_t begin, size_t end, uint64_t call,
                       Scratch& sc, float* values, float* var) {
-    run_points<3>(model, x, F, begin, end, call, sc, values, var);
+    if (F)
+        run_solid_lanes(model, x, F, begin, end, call, sc, values, var);
+    else
+        run_points<3>(model, x, F, begin, end, call, sc, values, var);
 }
 
 inline void run_surface(const Model& model, const double* x, const double* n, const double* d, const double* F,
