@@ -238,6 +238,10 @@ struct Setup {
     float LE[D * 3] = {};    // var: m_i = LE v_i
     float QE[9] = {};        // var: amplitude exp(-1/2 v^T QE v)
     float r2 = 0.0f;         // 3D: a bound on the support's squared radius, in cells^2 (support_r2)
+    // 3D var kernels with an isotropic lobe a I and E = I (Frequency::plain): LE = f0 I - kappa QE,
+    // f0 = F0, kappa = 1 / (F0 a), so the inner loop needs only QE (see accumulate)
+    bool plain = false;
+    float f0 = 0.0f, kappa = 0.0f;
     GenSpec spec;       // how impulse orientations are drawn
 };
 
@@ -1030,7 +1034,7 @@ inline float accumulate_oriented_2d(const Setup<D>& st, Scratch& sc, const float
 // added as a fixed tree at the end: vectorised without reassociating anything, so results
 // are reproducible. With per-impulse orientations the term is expensive, and the impulses
 // inside the support are packed first (pass 1 above); otherwise one masked pass is cheaper.
-template <int D, bool Var, bool Project, bool HasQ>
+template <int D, bool Var, bool Project, bool HasQ, bool Plain = false>
 inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint64_t setup_generation) {
     float lane[kLanes] = {0};
     if constexpr (Var && HasQ && D == 2) {
@@ -1052,7 +1056,37 @@ inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint
         const float* __restrict p2 = sc.cd_p[2].data();
         const float* __restrict w = sc.cd_w.data();
         const float* __restrict ph = sc.cd_ph.data();
-        if constexpr (Var) {
+        if constexpr (Var && Plain) {
+            // LE = f0 I - kappa QE: with v = (QE / 2) b, the frequency (cell units) is
+            // cell (f0 b - 2 kappa v) and the amplitude's exponent e / 2 = b . v (symmetric QE:
+            // six entries)
+            const float fc = st.f0 * cell, kc = 2.0f * st.kappa * cell;
+            const float E0 = 0.5f * st.QE[0], E1 = 0.5f * st.QE[1], E2 = 0.5f * st.QE[2];
+            const float E4 = 0.5f * st.QE[4], E5 = 0.5f * st.QE[5], E8 = 0.5f * st.QE[8];
+            const float* __restrict a0 = sc.cd_a[0].data();
+            const float* __restrict a1 = sc.cd_a[1].data();
+            const float* __restrict a2 = sc.cd_a[2].data();
+            for (int base = 0; base < n; base += kLanes)
+#pragma omp simd
+                for (int l = 0; l < kLanes; ++l) {
+                    const int i = base + l;
+                    const float dx = f0 - p0[i], dy = f1 - p1[i], dz = f2 - p2[i];
+                    const float q = (M0 * dx + M1 * dy + M2 * dz) * dx + (M4 * dy + M5 * dz) * dy + M8 * dz * dz;
+                    float b0 = a0[i], b1 = a1[i], b2 = a2[i], wi = w[i];
+                    if constexpr (Project) wi *= projected_weight(st.n, b0, b1, b2);
+                    float t, half_e = 0.0f;
+                    if constexpr (HasQ) {
+                        const float v0 = E0 * b0 + E1 * b1 + E2 * b2;
+                        const float v1 = E1 * b0 + E4 * b1 + E5 * b2;
+                        const float v2 = E2 * b0 + E5 * b1 + E8 * b2;
+                        t = (fc * b0 - kc * v0) * dx + (fc * b1 - kc * v1) * dy + (fc * b2 - kc * v2) * dz + ph[i];
+                        half_e = b0 * v0 + b1 * v1 + b2 * v2;
+                    } else {  // unfiltered: QE = 0
+                        t = fc * (b0 * dx + b1 * dy + b2 * dz) + ph[i];
+                    }
+                    lane[l] += wi * window_envelope_exp(q, half_e) * cos2pi(t);  // envelope times exp(-e/2)
+                }
+        } else if constexpr (Var) {
             float L[9], E[9];
             for (int k = 0; k < 9; ++k) {
                 L[k] = st.LE[k] * cell;
@@ -1192,11 +1226,16 @@ inline float accumulate_dispatch(const Setup<D>& st, Scratch& sc, const float* f
         if (st.hasQ) return accumulate<D, false, false, true>(st, sc, frac, setup_generation);
         return accumulate<D, false, false, false>(st, sc, frac, setup_generation);
     }
-    // isotropic surface kernels: their directions projected to the tangent plane where used (3D only)
-    if constexpr (D == 3)
+    if constexpr (D == 3) {
+        // isotropic surface kernels: their directions projected to the tangent plane where
+        // used; they are plain (E = I)
         if (st.project)
-            return st.hasQ ? accumulate<D, true, true, true>(st, sc, frac, setup_generation)
-                           : accumulate<D, true, true, false>(st, sc, frac, setup_generation);
+            return st.hasQ ? accumulate<D, true, true, true, true>(st, sc, frac, setup_generation)
+                           : accumulate<D, true, true, false, true>(st, sc, frac, setup_generation);
+        if (st.plain)
+            return st.hasQ ? accumulate<D, true, false, true, true>(st, sc, frac, setup_generation)
+                           : accumulate<D, true, false, false, true>(st, sc, frac, setup_generation);
+    }
     if (st.hasQ) return accumulate<D, true, false, true>(st, sc, frac, setup_generation);
     return accumulate<D, true, false, false>(st, sc, frac, setup_generation);
 }
@@ -1418,6 +1457,13 @@ NOISEPAINT_INLINE void finish_setup(const GenSpec& spec, double cell, double inv
     out.amp = static_cast<float>(alpha);
 }
 
+// What the 3D inner loop needs of a plain var kernel (Setup::plain): LE = F0 I - QE / (F0 a).
+NOISEPAINT_INLINE void set_plain(Setup<3>& st, const Frequency<3>& fr, double F0, double a) {
+    st.plain = fr.var && fr.plain;
+    st.f0 = static_cast<float>(F0);
+    st.kappa = static_cast<float>(1.0 / (F0 * a));
+}
+
 // The footprint algebra of the 2D straight set-ups below, on named scalars: P = A + c F F^T,
 // its inverse, the amplitude alpha, the support's half-extents (to st.ext) and inv_cell.
 // The footprint checks are folded into the results: a zero footprint has no diagonal increment,
@@ -1569,6 +1615,7 @@ NOISEPAINT_INLINE bool prepare_filtered_fast(const Model& model, const GenSpec& 
         if (want_var) surviving = alpha * std::exp(-e_aligned);  // surviving_variance, aligned
     }
     finish_setup<D>(spec, cell, inv_cell, level, fr, flt.Pinv, flt.alpha, flt.filtered, e_aligned, out);
+    if constexpr (D == 3) set_plain(st, fr, F0, A[0]);
     out.normal_dependent = !fr.project;
     out.surviving = static_cast<float>(surviving);
     return true;
@@ -1685,6 +1732,7 @@ inline void prepare_kernel(const Model& model, const GenSpec& spec, double cell,
         for (int k = 0; k < D; ++k) st.m[k] = static_cast<float>(mf[k]);
     }
     finish_setup<D>(spec, cell, inv_cell, level, fr, flt.Pinv, flt.alpha, flt.filtered, e_aligned, out);
+    if constexpr (D == 3) set_plain(st, fr, F0, A[0]);
 }
 
 // Filtered 3D set-ups in vector lanes. The 3D lobe is isotropic (A = a I, model.A3), so with
@@ -1797,6 +1845,7 @@ inline void unpack_lane_3d(const Model& model, const GenSpec& spec, const Freque
     }
     st.var = fr.var;
     st.project = fr.project;
+    set_plain(st, fr, model.p.frequency, model.A3[0]);
     st.hasQ = true;
     st.e_half = static_cast<float>(0.5 * e_aligned);
     out.zero = false;
