@@ -436,6 +436,7 @@ struct PrepareMemo {
 constexpr int kSetupLanes = 8;
 struct alignas(64) SetupLanes3 {
     double F[6][kSetupLanes];
+    double mu[3][kSetupLanes];  // aligned kernels: the frequency direction E v0 (lanes of a surface differ)
     double S[6][kSetupLanes];  // F B^-1 F^T, upper triangle (00 01 02 11 12 22)
     double ext[3][kSetupLanes], alpha[kSetupLanes], e[kSetupLanes];
     float M[6][kSetupLanes], LE[6][kSetupLanes], QE[6][kSetupLanes], m[3][kSetupLanes], r2[kSetupLanes];
@@ -468,8 +469,16 @@ struct alignas(64) Scratch {
     PrepareMemo<2> memo2;
     PrepareMemo<3> memo3;
     SetupLanes3 lanes3;
+    struct LaneFrame {  // run_surface_lanes: each lane's frame
+        Frequency<3> fr;  // a copy where the frame changed; else see at
+        GenSpec spec;
+        uint64_t stamp;
+        int kind;  // -1: no value (non-finite, degenerate); 0: the lanes' set-up; 1: the generic one
+        int at;    // the lane holding this lane's frame
+    } lane_frames[kSetupLanes];
     struct Frame {  // eval_surface's last tangent frame
         bool valid = false, degenerate = false;
+        uint64_t stamp = 0;  // counts the frames computed
         uint64_t call = 0;  // the frame depends on the model too: kept within one call
         double key[7];      // n, d (zeros without one), 1 with a direction
         Frequency<3> fr;
@@ -1750,7 +1759,7 @@ inline void prepare_kernel(const Model& model, const GenSpec& spec, double cell,
 // of moderate size (the checks written to fail on NaN); otherwise the generic prepare_kernel
 // decides (zero or non-finite footprints, huge ones).
 template <bool Var>
-__attribute__((noinline)) void filter_lanes_3d(const Model& model, const double* mu, SetupLanes3& o) {
+__attribute__((noinline)) void filter_lanes_3d(const Model& model, SetupLanes3& o) {
     const double c = 4.0 * kPi * kPi * model.p.filter_sigma * model.p.filter_sigma;
     const double a = model.A3[0], inv_a = model.SG3[0], u = c * inv_a, inv_cell = 1.0 / model.g3.cell;
     const double F0 = model.p.frequency, m2 = 2.0 * kPi * kPi * inv_a, q = F0 * F0 * c, ex = kExtent2;
@@ -1792,13 +1801,14 @@ __attribute__((noinline)) void filter_lanes_3d(const Model& model, const double*
                 o.QE[k][l] = static_cast<float>(q * S[k]);
             }
         } else {
-            const double s0 = S[0] * mu[0] + S[1] * mu[1] + S[2] * mu[2];
-            const double s1 = S[1] * mu[0] + S[3] * mu[1] + S[4] * mu[2];
-            const double s2 = S[2] * mu[0] + S[4] * mu[1] + S[5] * mu[2];
-            o.m[0][l] = static_cast<float>(F0 * (mu[0] - u * s0));
-            o.m[1][l] = static_cast<float>(F0 * (mu[1] - u * s1));
-            o.m[2][l] = static_cast<float>(F0 * (mu[2] - u * s2));
-            o.e[l] = q * std::max(mu[0] * s0 + mu[1] * s1 + mu[2] * s2, 0.0);
+            const double u0 = o.mu[0][l], u1 = o.mu[1][l], u2 = o.mu[2][l];
+            const double s0 = S[0] * u0 + S[1] * u1 + S[2] * u2;
+            const double s1 = S[1] * u0 + S[3] * u1 + S[4] * u2;
+            const double s2 = S[2] * u0 + S[4] * u1 + S[5] * u2;
+            o.m[0][l] = static_cast<float>(F0 * (u0 - u * s0));
+            o.m[1][l] = static_cast<float>(F0 * (u1 - u * s1));
+            o.m[2][l] = static_cast<float>(F0 * (u2 - u * s2));
+            o.e[l] = q * std::max(u0 * s0 + u1 * s1 + u2 * s2, 0.0);
         }
     }
 }
@@ -2094,11 +2104,10 @@ NOISEPAINT_INLINE void unit_normal(const double* n, double* nn) {
     for (int k = 0; k < 3; ++k) nn[k] = n[k] / nl;
 }
 
-// in_run: a later sample of a run; with the frame repeating, the set-up's rest is known to.
-NOISEPAINT_INLINE int stage_surface(const Model& model, const double* x, const double* n, const double* d,
-                                    const double* F, uint64_t call, Scratch& sc, bool want_var, bool in_run = false) {
-    if (!finite3(x) || !finite3(n) || (d && !finite3(d))) return -1;
-    // the tangent frame, reused while normal and direction repeat (a plane, a flat region)
+// The tangent frame of a surface sample (n a nonzero normal, d a direction or null), memoised
+// in the scratch while normal and direction repeat (a plane, a flat region); returns whether it
+// repeated. fm.degenerate: d has no tangential part.
+NOISEPAINT_INLINE bool surface_frame(const Model& model, const double* n, const double* d, uint64_t call, Scratch& sc) {
     auto& fm = sc.frame;
     const bool same_frame = fm.matches(n, d, call);
     if (!same_frame) {
@@ -2138,7 +2147,17 @@ NOISEPAINT_INLINE int stage_surface(const Model& model, const double* x, const d
             fr.plain = true;
             spec = model.spec_surface_iso;
         }
+        ++fm.stamp;
     }
+    return same_frame;
+}
+
+// in_run: a later sample of a run; with the frame repeating, the set-up's rest is known to.
+NOISEPAINT_INLINE int stage_surface(const Model& model, const double* x, const double* n, const double* d,
+                                    const double* F, uint64_t call, Scratch& sc, bool want_var, bool in_run = false) {
+    if (!finite3(x) || !finite3(n) || (d && !finite3(d))) return -1;
+    const bool same_frame = surface_frame(model, n, d, call, sc);
+    const auto& fm = sc.frame;
     if (fm.degenerate) return -1;
     return stage_level<3>(model, fm.spec, model.g3.cell, 0, model.A3, model.SG3, F, fm.fr, call, sc, want_var,
                           in_run && same_frame);
@@ -2154,10 +2173,14 @@ NOISEPAINT_INLINE float finish_surface(const Model& model, int staged, const dou
     return finish_sample<3>(model, g.norm / std::sqrt(kProjectedVariance), staged, x, nn, call, sc, var_out);
 }
 
+inline void run_surface(const Model& model, const double* x, const double* n, const double* d, const double* F,
+                        size_t begin, size_t end, uint64_t call, Scratch& sc, float* values, float* var);
+
 inline float eval_surface(const Model& model, const double* x, const double* n, const double* d,
                           const double* F, uint64_t call, Scratch& sc, float* var_out) {
-    return finish_surface(model, stage_surface(model, x, n, d, F, call, sc, var_out != nullptr), x, n, d, call, sc,
-                          var_out);
+    float value = 0.0f;  // a run of one: filtered set-ups are computed in lanes (run_surface_lanes)
+    run_surface(model, x, n, d, F, 0, 1, call, sc, &value, var_out);
+    return value;
 }
 
 // Runs of samples [begin, end) of the single-level domains: the same values as eval_* one by
@@ -2188,6 +2211,19 @@ inline void run_uv(const Model& model, const double* uv, const double* F, size_t
     run_points<2>(model, uv, F, begin, end, call, sc, values, var);
 }
 
+// Lane j of the scratch's lanes as the set-up of a sample: into the memo's other slot, which
+// it returns (as stage_level would), the memo's key marked as not describing it.
+NOISEPAINT_INLINE int take_lane(const Model& model, const GenSpec& spec, const Frequency<3>& fr, bool want_var,
+                                Scratch& sc, int j) {
+    auto& memo = sc.memo3;
+    memo.last ^= 1;
+    auto& slot = memo.slot[memo.last];
+    unpack_lane_3d(model, spec, fr, want_var, sc.lanes3, j, slot.prepared);
+    slot.generation = ++memo.generation;
+    memo.valid = false;  // stage_level must not match this slot's key
+    return memo.last;
+}
+
 // Filtered solid samples [begin, end): their set-ups kSetupLanes at a time in vector lanes
 // (filter_lanes_3d), then each sample's sum. A sample whose footprint repeats the last set-up's
 // bit for bit reuses it (texels of one triangle in a bake); one the lanes decline takes the
@@ -2208,18 +2244,19 @@ inline void run_solid_lanes(const Model& model, const double* x, const double* F
     const double* last_f = nullptr;  // its footprint
     for (size_t b = begin; b < end; b += kSetupLanes) {
         const int n = static_cast<int>(std::min<size_t>(kSetupLanes, end - b));
-        bool repeats = last >= 0;
-        for (int j = 0; j < n && repeats; ++j) repeats = same_f(F + 6 * (b + j), last_f);
-        if (!repeats) {
+        bool computed = false;  // the lanes, computed when a sample first needs them
+        const auto compute = [&]() NOISEPAINT_INLINE_LAMBDA {
             for (int j = 0; j < kSetupLanes; ++j) {
                 const double* src = F + 6 * (b + std::min(j, n - 1));
                 for (int k = 0; k < 6; ++k) L.F[k][j] = src[k];
+                for (int k = 0; k < 3; ++k) L.mu[k][j] = mu[k];
             }
             if (fr.var)
-                filter_lanes_3d<true>(model, mu, L);
+                filter_lanes_3d<true>(model, L);
             else
-                filter_lanes_3d<false>(model, mu, L);
-        }
+                filter_lanes_3d<false>(model, L);
+            computed = true;
+        };
         for (int j = 0; j < n; ++j) {
             const size_t i = b + j;
             const double* xi = x + 3 * i;
@@ -2228,16 +2265,10 @@ inline void run_solid_lanes(const Model& model, const double* x, const double* F
             if (finite3(xi)) {
                 if (last >= 0 && same_f(Fi, last_f)) {
                     staged = last;
-                } else if (L.ok[j]) {
-                    auto& memo = sc.memo3;
-                    memo.last ^= 1;
-                    auto& slot = memo.slot[memo.last];
-                    unpack_lane_3d(model, model.spec_solid, fr, want_var, L, j, slot.prepared);
-                    slot.generation = ++memo.generation;
-                    memo.valid = false;  // the slot's key does not describe it: stage_level must not match it
-                    staged = memo.last;
                 } else {
-                    staged = stage_solid(model, xi, Fi, call, sc, want_var);
+                    if (!computed) compute();
+                    staged = L.ok[j] ? take_lane(model, model.spec_solid, fr, want_var, sc, j)
+                                     : stage_solid(model, xi, Fi, call, sc, want_var);
                 }
                 if (staged >= 0) {
                     last = staged & 1;
@@ -2257,8 +2288,113 @@ inline void run_solid(const Model& model, const double* x, const double* F, size
         run_points<3>(model, x, F, begin, end, call, sc, values, var);
 }
 
+// Filtered surface samples [begin, end) whose kernels the lanes take (aligned along a direction
+// field, or isotropic, projected), as run_solid_lanes: each sample's frame first (memoised while
+// normal and direction repeat), then the set-ups of kSetupLanes samples in vector lanes, then
+// each sample's sum. A sample reuses the last set-up when its footprint repeats bit for bit and,
+// for aligned kernels, its frame too (isotropic kernels use the normal only where the sum and
+// the variance read it).
+inline void run_surface_lanes(const Model& model, const double* x, const double* n, const double* d, const double* F,
+                              size_t begin, size_t end, uint64_t call, Scratch& sc, float* values, float* var) {
+    const bool want_var = var != nullptr;
+    SetupLanes3& L = sc.lanes3;
+    const auto same_f = [](const double* a, const double* b) NOISEPAINT_INLINE_LAMBDA {
+        bool eq = true;
+        for (int k = 0; k < 6; ++k) eq = eq && same_bits(a[k], b[k]);
+        return eq;
+    };
+    const bool projected = d == nullptr;
+    int last = -1;                  // the slot of the last set-up (a memo slot)
+    const double* last_f = nullptr;  // its footprint
+    uint64_t last_stamp = 0;         // its frame
+    for (size_t b = begin; b < end; b += kSetupLanes) {
+        const int cnt = static_cast<int>(std::min<size_t>(kSetupLanes, end - b));
+        for (int j = 0; j < cnt; ++j) {
+            const size_t i = b + j;
+            auto& lf = sc.lane_frames[j];
+            const double* di = d ? d + 3 * i : nullptr;
+            lf.kind = -1;
+            lf.at = j;
+            if (!finite3(x + 3 * i) || !finite3(n + 3 * i) || (di && !finite3(di))) continue;
+            surface_frame(model, n + 3 * i, di, call, sc);
+            const auto& fm = sc.frame;
+            if (fm.degenerate) continue;
+            lf.stamp = fm.stamp;
+            // the frame is copied only where it changed (a plane, a flat region: never)
+            for (int k = j - 1; k >= 0; --k)
+                if (sc.lane_frames[k].kind >= 0) {
+                    if (sc.lane_frames[k].stamp == fm.stamp) lf.at = sc.lane_frames[k].at;
+                    break;
+                }
+            if (lf.at == j) {
+                lf.fr = fm.fr;
+                lf.spec = fm.spec;
+            }
+            lf.kind = fm.fr.var && !fm.fr.plain ? 1 : 0;
+            if (lf.kind == 0) {
+                if (!projected) {  // aligned: the frequency direction E v0
+                    double Amu[3], mu[3];
+                    aligned_frequency<3>(fm.fr, model.A3, mu, Amu);
+                    for (int k = 0; k < 3; ++k) L.mu[k][j] = mu[k];
+                }
+            }
+        }
+        bool computed = false;  // the lanes, computed when a sample first needs them
+        const auto compute = [&]() NOISEPAINT_INLINE_LAMBDA {
+            int src = 0;  // lanes without an eligible sample repeat another lane's inputs
+            for (int j = 0; j < cnt; ++j)
+                if (sc.lane_frames[j].kind == 0) src = j;
+            for (int j = 0; j < kSetupLanes; ++j) {
+                const int from = j < cnt && sc.lane_frames[j].kind == 0 ? j : src;
+                for (int k = 0; k < 6; ++k) L.F[k][j] = F[6 * (b + from) + k];
+                for (int k = 0; k < 3; ++k) L.mu[k][j] = L.mu[k][from];
+            }
+            if (projected)
+                filter_lanes_3d<true>(model, L);
+            else
+                filter_lanes_3d<false>(model, L);
+            computed = true;
+        };
+        for (int j = 0; j < cnt; ++j) {
+            const size_t i = b + j;
+            const double* di = d ? d + 3 * i : nullptr;
+            const double* Fi = F + 6 * i;
+            const auto& lf = sc.lane_frames[j];
+            const auto& frame = sc.lane_frames[lf.at];
+            int staged = -1;
+            bool lanes = true;  // a set-up from the lanes (whose reuse under a new normal is exact)
+            if (lf.kind == 0 && last >= 0 && same_f(Fi, last_f) && (projected || lf.stamp == last_stamp)) {
+                staged = last | (projected && want_var ? 2 : 0);  // the variance from this normal
+            } else if (lf.kind == 0) {
+                if (!computed) compute();
+                if (L.ok[j]) {
+                    staged = take_lane(model, frame.spec, frame.fr, want_var, sc, j);
+                } else {
+                    lanes = false;
+                    staged = stage_surface(model, x + 3 * i, n + 3 * i, di, Fi, call, sc, want_var);
+                }
+            } else {
+                lanes = false;
+                if (lf.kind > 0) staged = stage_surface(model, x + 3 * i, n + 3 * i, di, Fi, call, sc, want_var);
+            }
+            if (staged >= 0 && lanes) {
+                last = staged & 1;
+                last_f = Fi;
+                last_stamp = lf.stamp;
+            } else if (staged >= 0) {
+                last = -1;  // a generic set-up (stage_surface reuses those itself)
+            }
+            values[i] = finish_surface(model, staged, x + 3 * i, n + 3 * i, di, call, sc, var ? var + i : nullptr);
+        }
+    }
+}
+
 inline void run_surface(const Model& model, const double* x, const double* n, const double* d, const double* F,
                         size_t begin, size_t end, uint64_t call, Scratch& sc, float* values, float* var) {
+    if (F && (d == nullptr || model.p.isotropy == 0.0)) {  // kernels the lanes take (see run_surface_lanes)
+        run_surface_lanes(model, x, n, d, F, begin, end, call, sc, values, var);
+        return;
+    }
     run_stages(
         begin, end,
         [&](size_t i) NOISEPAINT_INLINE_LAMBDA {
