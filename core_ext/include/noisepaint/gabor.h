@@ -432,7 +432,7 @@ struct PrepareMemo {
 };
 
 // Filtered 3D set-ups of kSetupLanes samples computed together in vector lanes
-// (filter_lanes_3d; see run_solid_lanes): their footprints in, per lane what the set-up needs.
+// (filter_lanes_3d; see run_points_lanes): their footprints in, per lane what the set-up needs.
 constexpr int kSetupLanes = 8;
 struct alignas(64) SetupLanes3 {
     double F[6][kSetupLanes];
@@ -440,6 +440,14 @@ struct alignas(64) SetupLanes3 {
     double S[6][kSetupLanes];  // F B^-1 F^T, upper triangle (00 01 02 11 12 22)
     double ext[3][kSetupLanes], alpha[kSetupLanes], e[kSetupLanes];
     float M[6][kSetupLanes], LE[6][kSetupLanes], QE[6][kSetupLanes], m[3][kSetupLanes], r2[kSetupLanes];
+    int ok[kSetupLanes];
+};
+// ... and of uv samples without a Jacobian (filter_lanes_2d)
+struct alignas(64) SetupLanes2 {
+    double F[4][kSetupLanes];
+    double Pinv[3][kSetupLanes];  // P^-1 (00 01 11)
+    double ext[2][kSetupLanes], alpha[kSetupLanes], e[kSetupLanes];
+    float M[3][kSetupLanes], LE[3][kSetupLanes], QE[3][kSetupLanes], m[2][kSetupLanes], r2[kSetupLanes];
     int ok[kSetupLanes];
 };
 
@@ -468,6 +476,7 @@ struct alignas(64) Scratch {
     CellCache cache;
     PrepareMemo<2> memo2;
     PrepareMemo<3> memo3;
+    SetupLanes2 lanes2;
     SetupLanes3 lanes3;
     struct LaneFrame {  // run_surface_lanes: each lane's frame
         Frequency<3> fr;  // a copy where the frame changed; else see at
@@ -1526,43 +1535,6 @@ NOISEPAINT_INLINE bool prepare_aligned_2d(const Model& model, const GenSpec& spe
     return true;
 }
 
-// prepare_filtered_fast for 2D kernels with per-impulse orientations, an isotropic lobe
-// (A = a I) and E = I (fr.plain: isotropic uv without Jacobian), written out as
-// prepare_aligned_2d is (filter_2d). L = a P^-1 and Q = a I - a^2 P^-1 need no products.
-NOISEPAINT_INLINE bool prepare_plain_2d(const Model& model, const GenSpec& spec, double cell, int level,
-                                        const double* A, const double* SG, const double* F, const Frequency<2>& fr,
-                                        bool want_var, Prepared<2>& out) {
-    Setup<2>& st = out.st;
-    Filter2 flt;
-    if (!filter_2d(model, cell, A, SG, F, st, flt)) return false;
-    const double F0 = model.p.frequency, a = A[0];
-    const double qe00 = F0 * F0 * (a - a * a * flt.q00), qe01 = F0 * F0 * (0.0 - a * a * flt.q01);
-    const double qe10 = F0 * F0 * (0.0 - a * a * flt.q10), qe11 = F0 * F0 * (a - a * a * flt.q11);
-    // only the entries the 2D inner loop reads (accumulate_oriented_2d): no 2D kernel reads
-    // the others, and out.QE serves projected 3D kernels alone (writing all of them cost 4 % of
-    // a filtered isotropic uv sample: 123.4 -> 118.8 ms standalone, same run)
-    st.QE[0] = static_cast<float>(qe00);
-    st.QE[1] = static_cast<float>(qe01);
-    st.QE[4] = static_cast<float>(qe11);
-    st.LE[0] = static_cast<float>(F0 * (a * flt.q00));
-    st.LE[1] = static_cast<float>(F0 * (a * flt.q01));
-    st.LE[3] = static_cast<float>(F0 * (a * flt.q10));
-    st.LE[4] = static_cast<float>(F0 * (a * flt.q11));
-    const double Pinv[4] = {flt.q00, flt.q01, flt.q10, flt.q11};
-    finish_setup<2>(spec, cell, flt.inv_cell, level, fr, Pinv, flt.alpha, true, 0.0, out);
-    out.normal_dependent = !fr.project;
-    double surviving = 1.0;
-    if (want_var) {
-        Filter<2> vf;  // what surviving_variance reads of a filter
-        vf.filtered = true;
-        vf.alpha = flt.alpha;
-        const double QE[9] = {qe00, qe01, 0.0, qe10, qe11, 0.0, 0.0, 0.0, 0.0};
-        surviving = surviving_variance<2>(vf, QE, 0.0, fr, spec);
-    }
-    out.surviving = static_cast<float>(surviving);
-    return true;
-}
-
 // prepare_kernel's common cases written out: a footprint that filters and stays of moderate
 // size, and either kernels aligned along one frequency (any lobe) or per-impulse orientations
 // with an isotropic lobe and E = I (fr.plain). The same filter and expressions as the generic
@@ -1570,16 +1542,19 @@ NOISEPAINT_INLINE bool prepare_plain_2d(const Model& model, const GenSpec& spec,
 // path's intermediate arrays and branches (callgrind: 25 instructions fewer a sample on filtered
 // isotropic uv, 52 on aligned). Returns false, having decided nothing, when the generic path
 // must handle the sample (no footprint, other kinds of kernel, or a footprint they cannot
-// take). 2D kernels take the scalar versions above (prepare_aligned_2d,
-// prepare_plain_2d); the D-generic body below serves the 3D ones.
+// take). Aligned 2D kernels take the scalar version above (prepare_aligned_2d); the D-generic
+// body below serves the 3D ones. (Filtered runs of uv without Jacobian, solid and surface
+// samples compute most set-ups in lanes instead: run_points_lanes, run_surface_lanes.)
 template <int D>
 NOISEPAINT_INLINE bool prepare_filtered_fast(const Model& model, const GenSpec& spec, double cell, int level,
                                              const double* A, const double* SG, const double* F,
                                              const Frequency<D>& fr, bool want_var, Prepared<D>& out) {
     if (!F || (fr.var && !fr.plain)) return false;
     if constexpr (D == 2) {
+        // (per-impulse orientations with E = I come from filter_lanes_2d in runs; a footprint the
+        // lanes decline goes to the generic path)
         if (!fr.var) return prepare_aligned_2d(model, spec, cell, level, A, SG, F, fr, want_var, out);
-        return prepare_plain_2d(model, spec, cell, level, A, SG, F, fr, want_var, out);
+        return false;
     }
     Filter<D> flt;
     make_filter<D, false>(A, SG, F, model.p.filter_sigma, 1.0, flt);
@@ -1908,10 +1883,9 @@ NOISEPAINT_INLINE int stage_level(const Model& model, const GenSpec& spec, doubl
     if (match == 2) return memo.last;
     memo.last ^= 1;
     auto& next = memo.slot[memo.last];
-    // 2D kernels that have a straight set-up (aligned ones; per-impulse orientations with an
-    // isotropic lobe and E = I: uv without Jacobian at orientation 0) call it here, inlined into
-    // the run, and prepare_kernel (out of line) only when it declines: no call, no spills of the
-    // run's registers around it (filtered isotropic uv 131.7 -> 123.6 ms, aligned 115.7 ->
+    // aligned 2D kernels (uv with a Jacobian: its levels) call their straight set-up here,
+    // inlined into the run, and prepare_kernel (out of line) only when it declines: no call, no
+    // spills of the run's registers around it (filtered isotropic uv 131.7 -> 123.6 ms, aligned 115.7 ->
     // 112.9, aligned at orientation 0.5 116.5 -> 112.2; standalone, best of 6-8 each, same run).
     // In 3D the same measured slower (solid 250 -> 260 ms): the call stays.
     if constexpr (D == 2) {
@@ -2005,9 +1979,16 @@ NOISEPAINT_INLINE float finish_uv(const Model& model, int staged, const double* 
     return finish_sample<2>(model, model.g2.norm, staged, uv, nullptr, call, sc, var_out);
 }
 
+inline void run_uv(const Model& model, const double* uv, const double* F, size_t begin, size_t end, uint64_t call,
+                   Scratch& sc, float* values, float* var);
+
 inline float eval_uv(const Model& model, const double* uv, const double* J, const double* F,
                      uint64_t call, Scratch& sc, float* var_out, Scratch* sc_odd = nullptr) {
-    if (!J) return finish_uv(model, stage_uv(model, uv, F, call, sc, var_out != nullptr), uv, call, sc, var_out);
+    if (!J) {  // a run of one: filtered set-ups are computed in lanes (run_points_lanes)
+        float value = 0.0f;
+        run_uv(model, uv, F, 0, 1, call, sc, &value, var_out);
+        return value;
+    }
     if (!std::isfinite(uv[0]) || !std::isfinite(uv[1])) {
         if (var_out) *var_out = NAN;
         return NAN;
@@ -2092,7 +2073,7 @@ inline void run_solid(const Model& model, const double* x, const double* F, size
 
 inline float eval_solid(const Model& model, const double* x, const double* F, uint64_t call,
                         Scratch& sc, float* var_out) {
-    float value = 0.0f;  // a run of one: filtered set-ups are computed in lanes (run_solid_lanes)
+    float value = 0.0f;  // a run of one: filtered set-ups are computed in lanes (run_points_lanes)
     run_solid(model, x, F, 0, 1, call, sc, &value, var_out);
     return value;
 }
@@ -2206,38 +2187,143 @@ inline void run_points(const Model& model, const double* x, const double* F, siz
         });
 }
 
-inline void run_uv(const Model& model, const double* uv, const double* F, size_t begin, size_t end, uint64_t call,
-                   Scratch& sc, float* values, float* var) {
-    run_points<2>(model, uv, F, begin, end, call, sc, values, var);
+// filter_lanes_3d's counterpart for uv without a Jacobian: the lobe a I (model.A2), P = a I + c F F^T,
+// the expressions of prepare_aligned_2d (aligned kernels) and, for per-impulse orientations with
+// E = I, L = a P^-1 and Q = a I - a^2 P^-1, in lanes. mu: the aligned kernels' frequency direction E v0.
+template <bool Var>
+__attribute__((noinline)) void filter_lanes_2d(const Model& model, const double* mu, SetupLanes2& o) {
+    const double c = 4.0 * kPi * kPi * model.p.filter_sigma * model.p.filter_sigma;
+    const double a = model.A2[0], detSG = model.SG2[0] * model.SG2[3], inv_cell = 1.0 / model.g2.cell;
+    const double F0 = model.p.frequency, m2 = 2.0 * kPi * kPi, ex = kExtent2;
+    const double r2_scale = 1.001 * kExtent2 * inv_cell * inv_cell, u0 = a * mu[0], u1 = a * mu[1];
+    const int positive = c > 0.0;
+#pragma omp simd
+    for (int l = 0; l < kSetupLanes; ++l) {
+        const double f0 = o.F[0][l], f1 = o.F[1][l], f2 = o.F[2][l], f3 = o.F[3][l];
+        const double i00 = f0 * f0 + f1 * f1, i01 = f0 * f2 + f1 * f3, i11 = f2 * f2 + f3 * f3;
+        const double p00 = a + c * i00, p01 = c * i01, p11 = a + c * i11;
+        const double detP = p00 * p11 - p01 * p01;
+        const double inv = 1.0 / detP;
+        const double q00 = p11 * inv, q01 = -p01 * inv, q11 = p00 * inv;
+        const double alpha = 1.0 / std::sqrt(detSG * detP);
+        const double e0 = std::sqrt(ex * p00), e1 = std::sqrt(ex * p11);
+        const double cells = (2.0 * e0 * inv_cell + 1.0) * (2.0 * e1 * inv_cell + 1.0);
+        o.ok[l] = positive & static_cast<int>(i00 != 0.0 || i11 != 0.0) & static_cast<int>(cells <= 1024.0) &
+                  static_cast<int>(alpha >= 1e-10);
+        o.ext[0][l] = e0;
+        o.ext[1][l] = e1;
+        o.alpha[l] = alpha;
+        o.r2[l] = static_cast<float>(r2_scale * std::max(p00 + std::fabs(p01), std::fabs(p01) + p11));
+        o.Pinv[0][l] = q00;
+        o.Pinv[1][l] = q01;
+        o.Pinv[2][l] = q11;
+        o.M[0][l] = static_cast<float>(m2 * q00);
+        o.M[1][l] = static_cast<float>(m2 * q01);
+        o.M[2][l] = static_cast<float>(m2 * q11);
+        if constexpr (Var) {
+            o.QE[0][l] = static_cast<float>(F0 * F0 * (a - a * a * q00));
+            o.QE[1][l] = static_cast<float>(F0 * F0 * (0.0 - a * a * q01));
+            o.QE[2][l] = static_cast<float>(F0 * F0 * (a - a * a * q11));
+            o.LE[0][l] = static_cast<float>(F0 * (a * q00));
+            o.LE[1][l] = static_cast<float>(F0 * (a * q01));
+            o.LE[2][l] = static_cast<float>(F0 * (a * q11));
+        } else {
+            const double m0 = q00 * u0 + q01 * u1, m1 = q01 * u0 + q11 * u1;
+            o.m[0][l] = static_cast<float>(F0 * m0);
+            o.m[1][l] = static_cast<float>(F0 * m1);
+            o.e[l] = F0 * F0 * std::max(u0 * (mu[0] - m0) + u1 * (mu[1] - m1), 0.0);
+        }
+    }
+}
+
+// Lane l of filter_lanes_2d as a set-up, as prepare_aligned_2d writes one.
+inline void unpack_lane_2d(const Model& model, const GenSpec& spec, const Frequency<2>& fr, bool want_var,
+                           const SetupLanes2& o, int l, Prepared<2>& out) {
+    Setup<2>& st = out.st;
+    st.spec = spec;
+    st.cell = model.g2.cell;
+    st.inv_cell = 1.0 / model.g2.cell;
+    st.level = 0;
+    st.ext[0] = o.ext[0][l];
+    st.ext[1] = o.ext[1][l];
+    st.r2 = model.p.exhaustive ? std::numeric_limits<float>::infinity() : round_r2(o.r2[l]);
+    st.M[0] = o.M[0][l];
+    st.M[1] = st.M[2] = o.M[1][l];
+    st.M[3] = o.M[2][l];
+    for (int k = 0; k < 3; ++k) st.n[k] = static_cast<float>(fr.n[k]);
+    const double alpha = o.alpha[l];
+    double surviving = 1.0, e_aligned = 0.0;
+    if (fr.var) {  // only what the 2D inner loop reads (accumulate_oriented_2d)
+        st.QE[0] = o.QE[0][l];
+        st.QE[1] = o.QE[1][l];
+        st.QE[4] = o.QE[2][l];
+        st.LE[0] = o.LE[0][l];
+        st.LE[1] = st.LE[3] = o.LE[1][l];
+        st.LE[4] = o.LE[2][l];
+        if (want_var) {
+            const double F0 = model.p.frequency, a = model.A2[0];
+            const double q00 = o.Pinv[0][l], q01 = o.Pinv[1][l], q11 = o.Pinv[2][l];
+            const double qe00 = F0 * F0 * (a - a * a * q00), qe01 = F0 * F0 * (0.0 - a * a * q01);
+            const double qe11 = F0 * F0 * (a - a * a * q11);
+            const double QE[9] = {qe00, qe01, 0.0, qe01, qe11, 0.0, 0.0, 0.0, 0.0};
+            Filter<2> vf;  // what surviving_variance reads of a filter
+            vf.filtered = true;
+            vf.alpha = alpha;
+            surviving = surviving_variance<2>(vf, QE, 0.0, fr, spec);
+        }
+    } else {
+        st.m[0] = o.m[0][l];
+        st.m[1] = o.m[1][l];
+        e_aligned = o.e[l];
+        if (want_var) surviving = alpha * std::exp(-e_aligned);  // surviving_variance, aligned
+    }
+    st.var = fr.var;
+    st.project = false;
+    st.hasQ = true;
+    st.e_half = static_cast<float>(0.5 * e_aligned);
+    out.zero = false;
+    out.alpha = alpha;
+    out.amp = static_cast<float>(alpha);
+    out.normal_dependent = true;
+    out.surviving = static_cast<float>(surviving);
 }
 
 // Lane j of the scratch's lanes as the set-up of a sample: into the memo's other slot, which
 // it returns (as stage_level would), the memo's key marked as not describing it.
-NOISEPAINT_INLINE int take_lane(const Model& model, const GenSpec& spec, const Frequency<3>& fr, bool want_var,
+template <int D>
+NOISEPAINT_INLINE int take_lane(const Model& model, const GenSpec& spec, const Frequency<D>& fr, bool want_var,
                                 Scratch& sc, int j) {
-    auto& memo = sc.memo3;
+    auto& memo = sc.memo<D>();
     memo.last ^= 1;
     auto& slot = memo.slot[memo.last];
-    unpack_lane_3d(model, spec, fr, want_var, sc.lanes3, j, slot.prepared);
+    if constexpr (D == 2)
+        unpack_lane_2d(model, spec, fr, want_var, sc.lanes2, j, slot.prepared);
+    else
+        unpack_lane_3d(model, spec, fr, want_var, sc.lanes3, j, slot.prepared);
     slot.generation = ++memo.generation;
     memo.valid = false;  // stage_level must not match this slot's key
     return memo.last;
 }
 
-// Filtered solid samples [begin, end): their set-ups kSetupLanes at a time in vector lanes
-// (filter_lanes_3d), then each sample's sum. A sample whose footprint repeats the last set-up's
-// bit for bit reuses it (texels of one triangle in a bake); one the lanes decline takes the
-// generic path (stage_solid). Same values as one by one: every lane is computed alike.
-inline void run_solid_lanes(const Model& model, const double* x, const double* F, size_t begin, size_t end,
-                            uint64_t call, Scratch& sc, float* values, float* var) {
-    const Frequency<3>& fr = model.fr_solid;
+// Filtered uv (without Jacobian) or solid samples [begin, end): their set-ups kSetupLanes at a
+// time in vector lanes (filter_lanes_2d, filter_lanes_3d), computed when a sample first needs
+// them, then each sample's sum. A sample whose footprint repeats the last set-up's bit for bit
+// reuses it (texels of one triangle in a bake); one the lanes decline takes the generic path
+// (stage_uv, stage_solid). Same values as one by one: every lane is computed alike.
+template <int D>
+inline void run_points_lanes(const Model& model, const double* x, const double* F, size_t begin, size_t end,
+                             uint64_t call, Scratch& sc, float* values, float* var) {
+    constexpr int kF = 2 * D;
+    const Frequency<D>& fr = [&]() -> const Frequency<D>& {
+        if constexpr (D == 2) return model.fr_uv; else return model.fr_solid;
+    }();
+    const GenSpec& spec = D == 2 ? model.spec_angle : model.spec_solid;
     const bool want_var = var != nullptr;
-    SetupLanes3& L = sc.lanes3;
-    double mu[3], Amu[3];
-    aligned_frequency<3>(fr, model.A3, mu, Amu);
+    double mu[3] = {0, 0, 0}, Amu[3];
+    aligned_frequency<D>(fr, D == 2 ? model.A2 : model.A3, mu, Amu);
     const auto same_f = [](const double* a, const double* b) NOISEPAINT_INLINE_LAMBDA {
         bool eq = true;
-        for (int k = 0; k < 6; ++k) eq = eq && same_bits(a[k], b[k]);
+        for (int k = 0; k < kF; ++k) eq = eq && same_bits(a[k], b[k]);
         return eq;
     };
     int last = -1;                  // the slot of the last set-up (a memo slot)
@@ -2246,50 +2332,76 @@ inline void run_solid_lanes(const Model& model, const double* x, const double* F
         const int n = static_cast<int>(std::min<size_t>(kSetupLanes, end - b));
         bool computed = false;  // the lanes, computed when a sample first needs them
         const auto compute = [&]() NOISEPAINT_INLINE_LAMBDA {
+            auto& L = [&]() -> auto& {
+                if constexpr (D == 2) return sc.lanes2; else return sc.lanes3;
+            }();
             for (int j = 0; j < kSetupLanes; ++j) {
-                const double* src = F + 6 * (b + std::min(j, n - 1));
-                for (int k = 0; k < 6; ++k) L.F[k][j] = src[k];
-                for (int k = 0; k < 3; ++k) L.mu[k][j] = mu[k];
+                const double* src = F + kF * (b + std::min(j, n - 1));
+                for (int k = 0; k < kF; ++k) L.F[k][j] = src[k];
+                if constexpr (D == 3)
+                    for (int k = 0; k < 3; ++k) L.mu[k][j] = mu[k];
             }
-            if (fr.var)
-                filter_lanes_3d<true>(model, L);
-            else
-                filter_lanes_3d<false>(model, L);
+            if constexpr (D == 2) {
+                if (fr.var)
+                    filter_lanes_2d<true>(model, mu, L);
+                else
+                    filter_lanes_2d<false>(model, mu, L);
+            } else {
+                if (fr.var)
+                    filter_lanes_3d<true>(model, L);
+                else
+                    filter_lanes_3d<false>(model, L);
+            }
             computed = true;
         };
         for (int j = 0; j < n; ++j) {
             const size_t i = b + j;
-            const double* xi = x + 3 * i;
-            const double* Fi = F + 6 * i;
+            const double* xi = x + D * i;
+            const double* Fi = F + kF * i;
             int staged = -1;
-            if (finite3(xi)) {
+            const bool finite = D == 2 ? std::isfinite(xi[0]) && std::isfinite(xi[1]) : finite3(xi);
+            if (finite) {
                 if (last >= 0 && same_f(Fi, last_f)) {
                     staged = last;
                 } else {
                     if (!computed) compute();
-                    staged = L.ok[j] ? take_lane(model, model.spec_solid, fr, want_var, sc, j)
-                                     : stage_solid(model, xi, Fi, call, sc, want_var);
+                    const int ok = D == 2 ? sc.lanes2.ok[j] : sc.lanes3.ok[j];
+                    if (ok)
+                        staged = take_lane<D>(model, spec, fr, want_var, sc, j);
+                    else if constexpr (D == 2)
+                        staged = stage_uv(model, xi, Fi, call, sc, want_var);
+                    else
+                        staged = stage_solid(model, xi, Fi, call, sc, want_var);
                 }
                 if (staged >= 0) {
                     last = staged & 1;
                     last_f = Fi;
                 }
             }
-            values[i] = finish_solid(model, staged, xi, call, sc, var ? var + i : nullptr);
+            values[i] = finish_sample<D>(model, D == 2 ? model.g2.norm : model.g3.norm, staged, xi, nullptr, call, sc,
+                                         var ? var + i : nullptr);
         }
     }
+}
+
+inline void run_uv(const Model& model, const double* uv, const double* F, size_t begin, size_t end, uint64_t call,
+                   Scratch& sc, float* values, float* var) {
+    if (F && (!model.fr_uv.var || model.fr_uv.plain))  // kernels the lanes take
+        run_points_lanes<2>(model, uv, F, begin, end, call, sc, values, var);
+    else
+        run_points<2>(model, uv, F, begin, end, call, sc, values, var);
 }
 
 inline void run_solid(const Model& model, const double* x, const double* F, size_t begin, size_t end, uint64_t call,
                       Scratch& sc, float* values, float* var) {
     if (F)
-        run_solid_lanes(model, x, F, begin, end, call, sc, values, var);
+        run_points_lanes<3>(model, x, F, begin, end, call, sc, values, var);
     else
         run_points<3>(model, x, F, begin, end, call, sc, values, var);
 }
 
 // Filtered surface samples [begin, end) whose kernels the lanes take (aligned along a direction
-// field, or isotropic, projected), as run_solid_lanes: each sample's frame first (memoised while
+// field, or isotropic, projected), as run_points_lanes: each sample's frame first (memoised while
 // normal and direction repeat), then the set-ups of kSetupLanes samples in vector lanes, then
 // each sample's sum. A sample reuses the last set-up when its footprint repeats bit for bit and,
 // for aligned kernels, its frame too (isotropic kernels use the normal only where the sum and
@@ -2368,7 +2480,7 @@ inline void run_surface_lanes(const Model& model, const double* x, const double*
             } else if (lf.kind == 0) {
                 if (!computed) compute();
                 if (L.ok[j]) {
-                    staged = take_lane(model, frame.spec, frame.fr, want_var, sc, j);
+                    staged = take_lane<3>(model, frame.spec, frame.fr, want_var, sc, j);
                 } else {
                     lanes = false;
                     staged = stage_surface(model, x + 3 * i, n + 3 * i, di, Fi, call, sc, want_var);
