@@ -817,11 +817,11 @@ struct Terms {
 
 // An impulse's orientation from its two uniforms: an angle spread around the first basis
 // vector, or a direction on a spherical cap (for isotropic surface noise projected onto the
-// tangent plane where it is used: projected_weight).
+// tangent plane where it is used: kProjectedVariance).
 // Of a kind known at compile time (no branch in a vectorised loop); impulse_direction below
 // picks the kind at run time.
 // Directions do not depend on the normal: isotropic surface ones are projected where they are
-// used (projected_weight), so they can be kept while the normal changes.
+// used (kProjectedVariance), so they can be kept while the normal changes.
 template <bool Angle>
 NOISEPAINT_INLINE void impulse_direction_of_kind(const Terms& T, float u0, float u1, float& a0, float& a1,
                                                  float& a2) {
@@ -848,14 +848,7 @@ NOISEPAINT_INLINE void impulse_direction_of_kind(const Terms& T, float u0, float
 // the plane. The weight is independent of that direction, so the spectrum keeps its ring and
 // the filtered variance fraction is unchanged; the variance scales by E[sin^4] = 8/15.
 constexpr double kProjectedVariance = 8.0 / 15.0;
-NOISEPAINT_INLINE float projected_weight(const float* n, float& a0, float& a1, float& a2) {
-    const float dn = a0 * n[0] + a1 * n[1] + a2 * n[2];
-    a0 -= dn * n[0]; a1 -= dn * n[1]; a2 -= dn * n[2];
-    const float len2 = a0 * a0 + a1 * a1 + a2 * a2;
-    const float inv = 1.0f / std::sqrt(std::max(len2, 1e-30f));
-    a0 *= inv; a1 *= inv; a2 *= inv;
-    return len2;
-}
+// (Applied in the 3D inner loop, accumulate: Var && Plain && Project.)
 
 NOISEPAINT_INLINE void impulse_direction(const Terms& T, float u0, float u1, float& a0, float& a1, float& a2) {
     if (T.angle)
@@ -1091,20 +1084,35 @@ inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint
                     const float dx = f0 - p0[i], dy = f1 - p1[i], dz = f2 - p2[i];
                     const float q = (M0 * dx + M1 * dy + M2 * dz) * dx + (M4 * dy + M5 * dz) * dy + M8 * dz * dz;
                     float b0 = a0[i], b1 = a1[i], b2 = a2[i], wi = w[i];
-                    if constexpr (Project) wi *= projected_weight(st.n, b0, b1, b2);
+                    // projected kernels: b projected to the tangent plane and left unnormalised,
+                    // the phase and the exponent scaled by 1 / |b| and 1 / |b|^2 at the end, so that
+                    // the square root runs beside the products instead of before them
+                    float inv = 1.0f, inv2 = 1.0f;
+                    if constexpr (Project) {
+                        const float* nn = st.n;
+                        const float dn = b0 * nn[0] + b1 * nn[1] + b2 * nn[2];
+                        b0 -= dn * nn[0];
+                        b1 -= dn * nn[1];
+                        b2 -= dn * nn[2];
+                        const float len2 = std::max(b0 * b0 + b1 * b1 + b2 * b2, 1e-30f);
+                        inv = 1.0f / std::sqrt(len2);
+                        inv2 = inv * inv;
+                        wi *= len2;  // the weight |P w|^2 (kProjectedVariance)
+                    }
                     float t, half_e = 0.0f;
                     if constexpr (HasQ) {
                         const float v0 = E0 * b0 + E1 * b1 + E2 * b2;
                         const float v1 = E1 * b0 + E4 * b1 + E5 * b2;
                         const float v2 = E2 * b0 + E5 * b1 + E8 * b2;
-                        t = (fc * b0 - kc * v0) * dx + (fc * b1 - kc * v1) * dy + (fc * b2 - kc * v2) * dz + ph[i];
-                        half_e = b0 * v0 + b1 * v1 + b2 * v2;
+                        t = ((fc * b0 - kc * v0) * dx + (fc * b1 - kc * v1) * dy + (fc * b2 - kc * v2) * dz) * inv + ph[i];
+                        half_e = (b0 * v0 + b1 * v1 + b2 * v2) * inv2;
                     } else {  // unfiltered: QE = 0
-                        t = fc * (b0 * dx + b1 * dy + b2 * dz) + ph[i];
+                        t = fc * (b0 * dx + b1 * dy + b2 * dz) * inv + ph[i];
                     }
                     lane[l] += wi * window_envelope_exp(q, half_e) * cos2pi(t);  // envelope times exp(-e/2)
                 }
         } else if constexpr (Var) {
+            static_assert(!Project, "projected kernels are plain (accumulate_dispatch)");
             float L[9], E[9];
             for (int k = 0; k < 9; ++k) {
                 L[k] = st.LE[k] * cell;
@@ -1119,8 +1127,7 @@ inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint
                     const int i = base + l;
                     const float dx = f0 - p0[i], dy = f1 - p1[i], dz = f2 - p2[i];
                     const float q = (M0 * dx + M1 * dy + M2 * dz) * dx + (M4 * dy + M5 * dz) * dy + M8 * dz * dz;
-                    float b0 = a0[i], b1 = a1[i], b2 = a2[i], wi = w[i];
-                    if constexpr (Project) wi *= projected_weight(st.n, b0, b1, b2);
+                    const float b0 = a0[i], b1 = a1[i], b2 = a2[i], wi = w[i];
                     const float t = (L[0] * b0 + L[1] * b1 + L[2] * b2) * dx + (L[3] * b0 + L[4] * b1 + L[5] * b2) * dy +
                                     (L[6] * b0 + L[7] * b1 + L[8] * b2) * dz + ph[i];
                     float e = 0.0f;  // unfiltered: QE = 0
@@ -1810,9 +1817,9 @@ inline void unpack_lane_3d(const Model& model, const GenSpec& spec, const Freque
             st.LE[k] = o.LE[sym[k]][l];
             st.QE[k] = o.QE[sym[k]][l];
         }
-        // out.QE serves the surviving variance, here and, for projected kernels, under a new
-        // normal (finish_level)
-        if (want_var || fr.project) {
+        // out.QE serves the surviving variance, here and, for projected kernels reused under a new
+        // normal, in finish_level (which reads it only when the variance is asked for)
+        if (want_var) {
             const double q = model.p.frequency * model.p.frequency * 4.0 * kPi * kPi * model.p.filter_sigma *
                              model.p.filter_sigma;
             for (int k = 0; k < 9; ++k) out.QE[k] = q * o.S[sym[k]][l];
