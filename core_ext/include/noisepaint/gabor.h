@@ -68,6 +68,7 @@ struct Params {
 
 struct Grid {
     double cell = 1.0;          // cell edge length
+    double inv_cell = 1.0;      // its inverse
     int per_cell = 1;           // stratified: impulses per cell
     double mean_per_cell = 1.0; // Poisson: expected impulses per cell
     double density = 1.0;       // impulses per unit area (2D) or volume (3D)
@@ -214,6 +215,7 @@ struct Model {
             g.per_cell = std::max(1, int(std::lround(impulses / (D == 3 ? 16.0 : 8.0))));
             g.cell = std::pow(g.per_cell / g.density, 1.0 / D);
         }
+        g.inv_cell = 1.0 / g.cell;
         g.energy = energy;
         g.norm = 1.0 / std::sqrt(g.density * ew2 * 0.5 * energy);
         return g;
@@ -239,7 +241,8 @@ struct Setup {
     float QE[9] = {};        // var: amplitude exp(-1/2 v^T QE v)
     float r2 = 0.0f;         // 3D: a bound on the support's squared radius, in cells^2 (support_r2)
     // 3D var kernels with an isotropic lobe a I and E = I (Frequency::plain): LE = f0 I - kappa QE,
-    // f0 = F0, kappa = 1 / (F0 a), so the inner loop needs only QE (see accumulate)
+    // f0 = F0, kappa = 1 / (F0 a), so the inner loop needs only QE (see accumulate); set-ups
+    // from the lanes write neither LE nor the lower triangles of M and QE
     bool plain = false;
     float f0 = 0.0f, kappa = 0.0f;
     GenSpec spec;       // how impulse orientations are drawn
@@ -439,7 +442,7 @@ struct alignas(64) SetupLanes3 {
     double mu[3][kSetupLanes];  // aligned kernels: the frequency direction E v0 (lanes of a surface differ)
     double S[6][kSetupLanes];  // F B^-1 F^T, upper triangle (00 01 02 11 12 22)
     double ext[3][kSetupLanes], alpha[kSetupLanes], e[kSetupLanes];
-    float M[6][kSetupLanes], LE[6][kSetupLanes], QE[6][kSetupLanes], m[3][kSetupLanes], r2[kSetupLanes];
+    float M[6][kSetupLanes], QE[6][kSetupLanes], m[3][kSetupLanes], r2[kSetupLanes];
     int ok[kSetupLanes];
 };
 // ... and of uv samples without a Jacobian (filter_lanes_2d)
@@ -1743,7 +1746,7 @@ inline void prepare_kernel(const Model& model, const GenSpec& spec, double cell,
 template <bool Var>
 __attribute__((noinline)) void filter_lanes_3d(const Model& model, SetupLanes3& o) {
     const double c = 4.0 * kPi * kPi * model.p.filter_sigma * model.p.filter_sigma;
-    const double a = model.A3[0], inv_a = model.SG3[0], u = c * inv_a, inv_cell = 1.0 / model.g3.cell;
+    const double a = model.A3[0], inv_a = model.SG3[0], u = c * inv_a, inv_cell = model.g3.inv_cell;
     const double F0 = model.p.frequency, m2 = 2.0 * kPi * kPi * inv_a, q = F0 * F0 * c, ex = kExtent2;
     const double r2_scale = 1.001 * kExtent2 * inv_cell * inv_cell;
     const int positive = c > 0.0;
@@ -1777,11 +1780,8 @@ __attribute__((noinline)) void filter_lanes_3d(const Model& model, SetupLanes3& 
             o.S[k][l] = S[k];
             o.M[k][l] = static_cast<float>(m2 * (diag[k] - u * S[k]));
         }
-        if constexpr (Var) {
-            for (int k = 0; k < 6; ++k) {
-                o.LE[k][l] = static_cast<float>(F0 * (diag[k] - u * S[k]));
-                o.QE[k][l] = static_cast<float>(q * S[k]);
-            }
+        if constexpr (Var) {  // plain kernels: the inner loop needs QE alone (Setup::plain)
+            for (int k = 0; k < 6; ++k) o.QE[k][l] = static_cast<float>(q * S[k]);
         } else {
             const double u0 = o.mu[0][l], u1 = o.mu[1][l], u2 = o.mu[2][l];
             const double s0 = S[0] * u0 + S[1] * u1 + S[2] * u2;
@@ -1802,21 +1802,20 @@ inline void unpack_lane_3d(const Model& model, const GenSpec& spec, const Freque
     Setup<3>& st = out.st;
     st.spec = spec;
     st.cell = model.g3.cell;
-    st.inv_cell = 1.0 / model.g3.cell;
+    st.inv_cell = model.g3.inv_cell;
     st.level = 0;
     for (int k = 0; k < 3; ++k) {
         st.ext[k] = o.ext[k][l];
         st.n[k] = static_cast<float>(fr.n[k]);
     }
     st.r2 = model.p.exhaustive ? std::numeric_limits<float>::infinity() : round_r2(o.r2[l]);
-    for (int k = 0; k < 9; ++k) st.M[k] = o.M[sym[k]][l];
+    // the entries the 3D inner loop reads (the upper triangle), no more
+    static constexpr int upper[6] = {0, 1, 2, 4, 5, 8};
+    for (int k = 0; k < 6; ++k) st.M[upper[k]] = o.M[k][l];
     const double alpha = o.alpha[l];
     double surviving = 1.0, e_aligned = 0.0;
-    if (fr.var) {
-        for (int k = 0; k < 9; ++k) {
-            st.LE[k] = o.LE[sym[k]][l];
-            st.QE[k] = o.QE[sym[k]][l];
-        }
+    if (fr.var) {  // plain (run_points_lanes, run_surface_lanes): QE alone, no LE
+        for (int k = 0; k < 6; ++k) st.QE[upper[k]] = o.QE[k][l];
         // out.QE serves the surviving variance, here and, for projected kernels reused under a new
         // normal, in finish_level (which reads it only when the variance is asked for)
         if (want_var) {
@@ -2200,7 +2199,7 @@ inline void run_points(const Model& model, const double* x, const double* F, siz
 template <bool Var>
 __attribute__((noinline)) void filter_lanes_2d(const Model& model, const double* mu, SetupLanes2& o) {
     const double c = 4.0 * kPi * kPi * model.p.filter_sigma * model.p.filter_sigma;
-    const double a = model.A2[0], detSG = model.SG2[0] * model.SG2[3], inv_cell = 1.0 / model.g2.cell;
+    const double a = model.A2[0], detSG = model.SG2[0] * model.SG2[3], inv_cell = model.g2.inv_cell;
     const double F0 = model.p.frequency, m2 = 2.0 * kPi * kPi, ex = kExtent2;
     const double r2_scale = 1.001 * kExtent2 * inv_cell * inv_cell, u0 = a * mu[0], u1 = a * mu[1];
     const int positive = c > 0.0;
@@ -2249,7 +2248,7 @@ inline void unpack_lane_2d(const Model& model, const GenSpec& spec, const Freque
     Setup<2>& st = out.st;
     st.spec = spec;
     st.cell = model.g2.cell;
-    st.inv_cell = 1.0 / model.g2.cell;
+    st.inv_cell = model.g2.inv_cell;
     st.level = 0;
     st.ext[0] = o.ext[0][l];
     st.ext[1] = o.ext[1][l];
