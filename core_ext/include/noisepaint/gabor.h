@@ -2311,6 +2311,28 @@ NOISEPAINT_INLINE int take_lane(const Model& model, const GenSpec& spec, const F
     return memo.last;
 }
 
+// The lane set-ups of kernels with per-impulse orientations (var) or aligned ones.
+inline void filter_lanes(const Model& model, bool var, const double* mu, SetupLanes2& L) {
+    if (var)
+        filter_lanes_2d<true>(model, mu, L);
+    else
+        filter_lanes_2d<false>(model, mu, L);
+}
+inline void filter_lanes(const Model& model, bool var, const double*, SetupLanes3& L) {
+    if (var)
+        filter_lanes_3d<true>(model, L);
+    else
+        filter_lanes_3d<false>(model, L);
+}
+
+// Footprints of N entries equal bit for bit (a set-up's reuse).
+template <int N>
+NOISEPAINT_INLINE bool same_footprint(const double* a, const double* b) {
+    bool eq = true;
+    for (int k = 0; k < N; ++k) eq = eq && same_bits(a[k], b[k]);
+    return eq;
+}
+
 // Filtered uv (without Jacobian) or solid samples [begin, end): their set-ups kSetupLanes at a
 // time in vector lanes (filter_lanes_2d, filter_lanes_3d), computed when a sample first needs
 // them, then each sample's sum. A sample whose footprint repeats the last set-up's bit for bit
@@ -2327,11 +2349,7 @@ inline void run_points_lanes(const Model& model, const double* x, const double* 
     const bool want_var = var != nullptr;
     double mu[3] = {0, 0, 0}, Amu[3];
     aligned_frequency<D>(fr, D == 2 ? model.A2 : model.A3, mu, Amu);
-    const auto same_f = [](const double* a, const double* b) NOISEPAINT_INLINE_LAMBDA {
-        bool eq = true;
-        for (int k = 0; k < kF; ++k) eq = eq && same_bits(a[k], b[k]);
-        return eq;
-    };
+    const auto same_f = same_footprint<kF>;
     int last = -1;                  // the slot of the last set-up (a memo slot)
     const double* last_f = nullptr;  // its footprint
     for (size_t b = begin; b < end; b += kSetupLanes) {
@@ -2347,17 +2365,7 @@ inline void run_points_lanes(const Model& model, const double* x, const double* 
                 if constexpr (D == 3)
                     for (int k = 0; k < 3; ++k) L.mu[k][j] = mu[k];
             }
-            if constexpr (D == 2) {
-                if (fr.var)
-                    filter_lanes_2d<true>(model, mu, L);
-                else
-                    filter_lanes_2d<false>(model, mu, L);
-            } else {
-                if (fr.var)
-                    filter_lanes_3d<true>(model, L);
-                else
-                    filter_lanes_3d<false>(model, L);
-            }
+            filter_lanes(model, fr.var, mu, L);
             computed = true;
         };
         for (int j = 0; j < n; ++j) {
@@ -2416,11 +2424,7 @@ inline void run_surface_lanes(const Model& model, const double* x, const double*
                               size_t begin, size_t end, uint64_t call, Scratch& sc, float* values, float* var) {
     const bool want_var = var != nullptr;
     SetupLanes3& L = sc.lanes3;
-    const auto same_f = [](const double* a, const double* b) NOISEPAINT_INLINE_LAMBDA {
-        bool eq = true;
-        for (int k = 0; k < 6; ++k) eq = eq && same_bits(a[k], b[k]);
-        return eq;
-    };
+    const auto same_f = same_footprint<6>;
     const bool projected = d == nullptr;
     int last = -1;                  // the slot of the last set-up (a memo slot)
     const double* last_f = nullptr;  // its footprint
@@ -2467,10 +2471,7 @@ inline void run_surface_lanes(const Model& model, const double* x, const double*
                 for (int k = 0; k < 6; ++k) L.F[k][j] = F[6 * (b + from) + k];
                 for (int k = 0; k < 3; ++k) L.mu[k][j] = L.mu[k][from];
             }
-            if (projected)
-                filter_lanes_3d<true>(model, L);
-            else
-                filter_lanes_3d<false>(model, L);
+            filter_lanes(model, projected, nullptr, L);
             computed = true;
         };
         for (int j = 0; j < cnt; ++j) {
