@@ -153,10 +153,10 @@ def test_candidates_give_the_sum_over_every_gathered_impulse(domain, isotropy, f
     assert np.abs(values[0] - values[1]).max() < 2e-5
 
 
-@pytest.mark.parametrize("isotropy, orientation", [(0.0, 0.0), (0.0, 0.7), (0.5, 0.0), (1.0, 0.0)])
+@pytest.mark.parametrize("isotropy, orientation", [(0.0, 0.0), (0.0, 0.7), (0.5, 0.0), (0.5, 0.7), (1.0, 0.0)])
 def test_degenerate_uv_footprints_fall_back_to_unfiltered(isotropy, orientation):
-    """uv kernels have their own straight set-ups (aligned at any orientation; isotropic lobe),
-    which fold the footprint checks into their results: a zero, NaN or infinite footprint, or one
+    """uv kernels without a Jacobian take their set-ups from vector lanes (aligned or isotropic, at
+    any orientation), which fold the footprint checks into their results: a zero, NaN or infinite footprint, or one
     with a single such entry, must still give exactly the unfiltered value, and a sound one next
     to it its own."""
     rng = np.random.default_rng(1)

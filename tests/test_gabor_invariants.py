@@ -165,8 +165,10 @@ def test_a_run_of_samples_equals_its_samples_one_by_one():
     fp[42] = fp[29]
     aligned = nzp.GaborNoise(isotropy=0.0, frequency=6.0)
     iso = nzp.GaborNoise(isotropy=1.0, frequency=6.0)
+    turned = nzp.GaborNoise(isotropy=0.5, frequency=6.0, orientation=0.7)
     calls = {
         "uv": lambda s: iso.uv(pts[s, :2], footprints=fp[s, :2], return_variance=True, threads=1),
+        "uv turned": lambda s: turned.uv(pts[s, :2], footprints=fp[s, :2], return_variance=True, threads=1),
         "solid": lambda s: aligned.solid(pts[s], footprints=fp[s], return_variance=True, threads=1),
         "solid isotropic": lambda s: iso.solid(pts[s], footprints=fp[s], return_variance=True, threads=1),
         "surface aligned": lambda s: aligned.surface(pts[s], normals[s], dirs[s], footprints=fp[s],

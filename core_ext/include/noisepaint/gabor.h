@@ -450,7 +450,7 @@ struct alignas(64) SetupLanes2 {
     double F[4][kSetupLanes];
     double Pinv[3][kSetupLanes];  // P^-1 (00 01 11)
     double ext[2][kSetupLanes], alpha[kSetupLanes], e[kSetupLanes];
-    float M[3][kSetupLanes], LE[3][kSetupLanes], QE[3][kSetupLanes], m[2][kSetupLanes], r2[kSetupLanes];
+    float M[3][kSetupLanes], LE[4][kSetupLanes], QE[3][kSetupLanes], m[2][kSetupLanes], r2[kSetupLanes];
     int ok[kSetupLanes];
 };
 
@@ -2194,14 +2194,18 @@ inline void run_points(const Model& model, const double* x, const double* F, siz
 }
 
 // filter_lanes_3d's counterpart for uv without a Jacobian: the lobe a I (model.A2), P = a I + c F F^T,
-// the expressions of prepare_aligned_2d (aligned kernels) and, for per-impulse orientations with
-// E = I, L = a P^-1 and Q = a I - a^2 P^-1, in lanes. mu: the aligned kernels' frequency direction E v0.
+// the expressions of prepare_aligned_2d (aligned kernels) and, for per-impulse orientations,
+// LE = F0 a P^-1 E and QE = F0^2 E^T (a I - a^2 P^-1) E with the orientation frame E
+// (model.fr_uv), in lanes. mu: the aligned kernels' frequency direction E v0.
 template <bool Var>
 __attribute__((noinline)) void filter_lanes_2d(const Model& model, const double* mu, SetupLanes2& o) {
     const double c = 4.0 * kPi * kPi * model.p.filter_sigma * model.p.filter_sigma;
     const double a = model.A2[0], detSG = model.SG2[0] * model.SG2[3], inv_cell = model.g2.inv_cell;
     const double F0 = model.p.frequency, m2 = 2.0 * kPi * kPi, ex = kExtent2;
     const double r2_scale = 1.001 * kExtent2 * inv_cell * inv_cell, u0 = a * mu[0], u1 = a * mu[1];
+    // the orientation frame E (2 x 3, third column zero) of per-impulse orientations
+    const double* Ef = model.fr_uv.E;
+    const double E0 = Ef[0], E1 = Ef[1], E3 = Ef[3], E4 = Ef[4];
     const int positive = c > 0.0;
 #pragma omp simd
     for (int l = 0; l < kSetupLanes; ++l) {
@@ -2226,13 +2230,15 @@ __attribute__((noinline)) void filter_lanes_2d(const Model& model, const double*
         o.M[0][l] = static_cast<float>(m2 * q00);
         o.M[1][l] = static_cast<float>(m2 * q01);
         o.M[2][l] = static_cast<float>(m2 * q11);
-        if constexpr (Var) {
-            o.QE[0][l] = static_cast<float>(F0 * F0 * (a - a * a * q00));
-            o.QE[1][l] = static_cast<float>(F0 * F0 * (0.0 - a * a * q01));
-            o.QE[2][l] = static_cast<float>(F0 * F0 * (a - a * a * q11));
-            o.LE[0][l] = static_cast<float>(F0 * (a * q00));
-            o.LE[1][l] = static_cast<float>(F0 * (a * q01));
-            o.LE[2][l] = static_cast<float>(F0 * (a * q11));
+        if constexpr (Var) {  // LE = F0 a P^-1 E, QE = F0^2 E^T (a I - a^2 P^-1) E
+            const double Q00 = a - a * a * q00, Q01 = 0.0 - a * a * q01, Q11 = a - a * a * q11;
+            o.QE[0][l] = static_cast<float>(F0 * F0 * (E0 * E0 * Q00 + 2.0 * E0 * E3 * Q01 + E3 * E3 * Q11));
+            o.QE[1][l] = static_cast<float>(F0 * F0 * (E0 * E1 * Q00 + (E0 * E4 + E3 * E1) * Q01 + E3 * E4 * Q11));
+            o.QE[2][l] = static_cast<float>(F0 * F0 * (E1 * E1 * Q00 + 2.0 * E1 * E4 * Q01 + E4 * E4 * Q11));
+            o.LE[0][l] = static_cast<float>(F0 * (a * (q00 * E0 + q01 * E3)));
+            o.LE[1][l] = static_cast<float>(F0 * (a * (q00 * E1 + q01 * E4)));
+            o.LE[2][l] = static_cast<float>(F0 * (a * (q01 * E0 + q11 * E3)));
+            o.LE[3][l] = static_cast<float>(F0 * (a * (q01 * E1 + q11 * E4)));
         } else {
             const double m0 = q00 * u0 + q01 * u1, m1 = q01 * u0 + q11 * u1;
             o.m[0][l] = static_cast<float>(F0 * m0);
@@ -2264,13 +2270,17 @@ inline void unpack_lane_2d(const Model& model, const GenSpec& spec, const Freque
         st.QE[1] = o.QE[1][l];
         st.QE[4] = o.QE[2][l];
         st.LE[0] = o.LE[0][l];
-        st.LE[1] = st.LE[3] = o.LE[1][l];
-        st.LE[4] = o.LE[2][l];
-        if (want_var) {
+        st.LE[1] = o.LE[1][l];
+        st.LE[3] = o.LE[2][l];
+        st.LE[4] = o.LE[3][l];
+        if (want_var) {  // QE in double, as filter_lanes_2d
             const double F0 = model.p.frequency, a = model.A2[0];
             const double q00 = o.Pinv[0][l], q01 = o.Pinv[1][l], q11 = o.Pinv[2][l];
-            const double qe00 = F0 * F0 * (a - a * a * q00), qe01 = F0 * F0 * (0.0 - a * a * q01);
-            const double qe11 = F0 * F0 * (a - a * a * q11);
+            const double Q00 = a - a * a * q00, Q01 = 0.0 - a * a * q01, Q11 = a - a * a * q11;
+            const double E0 = fr.E[0], E1 = fr.E[1], E3 = fr.E[3], E4 = fr.E[4];
+            const double qe00 = F0 * F0 * (E0 * E0 * Q00 + 2.0 * E0 * E3 * Q01 + E3 * E3 * Q11);
+            const double qe01 = F0 * F0 * (E0 * E1 * Q00 + (E0 * E4 + E3 * E1) * Q01 + E3 * E4 * Q11);
+            const double qe11 = F0 * F0 * (E1 * E1 * Q00 + 2.0 * E1 * E4 * Q01 + E4 * E4 * Q11);
             const double QE[9] = {qe00, qe01, 0.0, qe01, qe11, 0.0, 0.0, 0.0, 0.0};
             Filter<2> vf;  // what surviving_variance reads of a filter
             vf.filtered = true;
@@ -2400,7 +2410,7 @@ inline void run_points_lanes(const Model& model, const double* x, const double* 
 
 inline void run_uv(const Model& model, const double* uv, const double* F, size_t begin, size_t end, uint64_t call,
                    Scratch& sc, float* values, float* var) {
-    if (F && (!model.fr_uv.var || model.fr_uv.plain))  // kernels the lanes take
+    if (F)  // the lanes take every uv kernel without Jacobian (an isotropic lobe)
         run_points_lanes<2>(model, uv, F, begin, end, call, sc, values, var);
     else
         run_points<2>(model, uv, F, begin, end, call, sc, values, var);
