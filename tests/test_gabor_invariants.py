@@ -173,6 +173,8 @@ def test_a_run_of_samples_equals_its_samples_one_by_one():
         "solid isotropic": lambda s: iso.solid(pts[s], footprints=fp[s], return_variance=True, threads=1),
         "surface aligned": lambda s: aligned.surface(pts[s], normals[s], dirs[s], footprints=fp[s],
                                                      return_variance=True, threads=1),
+        "surface turned": lambda s: turned.surface(pts[s], normals[s], dirs[s], footprints=fp[s],
+                                                   return_variance=True, threads=1),
         "surface isotropic": lambda s: iso.surface(pts[s], normals[s], footprints=fp[s], return_variance=True,
                                                    threads=1),
     }

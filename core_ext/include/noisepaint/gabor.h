@@ -440,9 +440,10 @@ constexpr int kSetupLanes = 8;
 struct alignas(64) SetupLanes3 {
     double F[6][kSetupLanes];
     double mu[3][kSetupLanes];  // aligned kernels: the frequency direction E v0 (lanes of a surface differ)
+    double E[6][kSetupLanes];   // framed kernels: the frame's two columns (rows k: E[k][0], E[k][1])
     double S[6][kSetupLanes];  // F B^-1 F^T, upper triangle (00 01 02 11 12 22)
     double ext[3][kSetupLanes], alpha[kSetupLanes], e[kSetupLanes];
-    float M[6][kSetupLanes], QE[6][kSetupLanes], m[3][kSetupLanes], r2[kSetupLanes];
+    float M[6][kSetupLanes], QE[6][kSetupLanes], LE[6][kSetupLanes], m[3][kSetupLanes], r2[kSetupLanes];
     int ok[kSetupLanes];
 };
 // ... and of uv samples without a Jacobian (filter_lanes_2d)
@@ -485,7 +486,7 @@ struct alignas(64) Scratch {
         Frequency<3> fr;  // a copy where the frame changed; else see at
         GenSpec spec;
         uint64_t stamp;
-        int kind;  // -1: no value (non-finite, degenerate); 0: the lanes' set-up; 1: the generic one
+        int kind;  // -1: no value (non-finite, degenerate); 0: a value
         int at;    // the lane holding this lane's frame
     } lane_frames[kSetupLanes];
     struct Frame {  // eval_surface's last tangent frame
@@ -1743,7 +1744,11 @@ inline void prepare_kernel(const Model& model, const GenSpec& spec, double cell,
 // not depend on how samples are grouped. ok: the footprint filters (non-zero), is finite and
 // of moderate size (the checks written to fail on NaN); otherwise the generic prepare_kernel
 // decides (zero or non-finite footprints, huge ones).
-template <bool Var>
+// Kind: kAlignedLanes (one frequency mu per lane), kPlainLanes (per-impulse orientations, E = I)
+// or kFramedLanes (per-impulse angles in a per-lane frame E, 3 x 2: a surface's direction field
+// with some isotropy; LE = F0 (I - (c / a) S) E, QE = F0^2 c E^T S E, 2 x 2).
+constexpr int kAlignedLanes = 0, kPlainLanes = 1, kFramedLanes = 2;
+template <int Kind>
 __attribute__((noinline)) void filter_lanes_3d(const Model& model, SetupLanes3& o) {
     const double c = 4.0 * kPi * kPi * model.p.filter_sigma * model.p.filter_sigma;
     const double a = model.A3[0], inv_a = model.SG3[0], u = c * inv_a, inv_cell = model.g3.inv_cell;
@@ -1780,8 +1785,24 @@ __attribute__((noinline)) void filter_lanes_3d(const Model& model, SetupLanes3& 
             o.S[k][l] = S[k];
             o.M[k][l] = static_cast<float>(m2 * (diag[k] - u * S[k]));
         }
-        if constexpr (Var) {  // plain kernels: the inner loop needs QE alone (Setup::plain)
+        if constexpr (Kind == kPlainLanes) {  // the inner loop needs QE alone (Setup::plain)
             for (int k = 0; k < 6; ++k) o.QE[k][l] = static_cast<float>(q * S[k]);
+        } else if constexpr (Kind == kFramedLanes) {
+            // the frame's columns x = E[:, 0], y = E[:, 1] and S x, S y
+            const double x0 = o.E[0][l], y0 = o.E[1][l], x1 = o.E[2][l], y1 = o.E[3][l];
+            const double x2 = o.E[4][l], y2 = o.E[5][l];
+            const double sx0 = S[0] * x0 + S[1] * x1 + S[2] * x2, sy0 = S[0] * y0 + S[1] * y1 + S[2] * y2;
+            const double sx1 = S[1] * x0 + S[3] * x1 + S[4] * x2, sy1 = S[1] * y0 + S[3] * y1 + S[4] * y2;
+            const double sx2 = S[2] * x0 + S[4] * x1 + S[5] * x2, sy2 = S[2] * y0 + S[4] * y1 + S[5] * y2;
+            o.LE[0][l] = static_cast<float>(F0 * (x0 - u * sx0));
+            o.LE[1][l] = static_cast<float>(F0 * (y0 - u * sy0));
+            o.LE[2][l] = static_cast<float>(F0 * (x1 - u * sx1));
+            o.LE[3][l] = static_cast<float>(F0 * (y1 - u * sy1));
+            o.LE[4][l] = static_cast<float>(F0 * (x2 - u * sx2));
+            o.LE[5][l] = static_cast<float>(F0 * (y2 - u * sy2));
+            o.QE[0][l] = static_cast<float>(q * (x0 * sx0 + x1 * sx1 + x2 * sx2));
+            o.QE[1][l] = static_cast<float>(q * (x0 * sy0 + x1 * sy1 + x2 * sy2));
+            o.QE[2][l] = static_cast<float>(q * (y0 * sy0 + y1 * sy1 + y2 * sy2));
         } else {
             const double u0 = o.mu[0][l], u1 = o.mu[1][l], u2 = o.mu[2][l];
             const double s0 = S[0] * u0 + S[1] * u1 + S[2] * u2;
@@ -1814,7 +1835,34 @@ inline void unpack_lane_3d(const Model& model, const GenSpec& spec, const Freque
     for (int k = 0; k < 6; ++k) st.M[upper[k]] = o.M[k][l];
     const double alpha = o.alpha[l];
     double surviving = 1.0, e_aligned = 0.0;
-    if (fr.var) {  // plain (run_points_lanes, run_surface_lanes): QE alone, no LE
+    if (fr.var && !fr.plain) {  // framed: LE (3 x 2 in the 3 x 3 layout) and QE (2 x 2)
+        for (int k = 0; k < 3; ++k) {
+            st.LE[3 * k] = o.LE[2 * k][l];
+            st.LE[3 * k + 1] = o.LE[2 * k + 1][l];
+            st.LE[3 * k + 2] = 0.0f;
+        }
+        st.QE[0] = o.QE[0][l];
+        st.QE[1] = o.QE[1][l];
+        st.QE[4] = o.QE[2][l];
+        st.QE[2] = st.QE[5] = st.QE[8] = 0.0f;
+        if (want_var) {  // QE in double, as filter_lanes_3d
+            const double q = model.p.frequency * model.p.frequency * 4.0 * kPi * kPi * model.p.filter_sigma *
+                             model.p.filter_sigma;
+            double SE[6];  // S E, rows k
+            for (int k = 0; k < 3; ++k)
+                for (int j = 0; j < 2; ++j)
+                    SE[2 * k + j] = o.S[sym[3 * k]][l] * fr.E[j] + o.S[sym[3 * k + 1]][l] * fr.E[3 + j] +
+                                    o.S[sym[3 * k + 2]][l] * fr.E[6 + j];
+            for (int k = 0; k < 9; ++k) out.QE[k] = 0.0;
+            for (int i = 0; i < 2; ++i)
+                for (int j = 0; j < 2; ++j)
+                    out.QE[3 * i + j] = q * (fr.E[i] * SE[j] + fr.E[3 + i] * SE[2 + j] + fr.E[6 + i] * SE[4 + j]);
+            Filter<3> vf;  // what surviving_variance reads of a filter
+            vf.filtered = true;
+            vf.alpha = alpha;
+            surviving = surviving_variance<3>(vf, out.QE, 0.0, fr, spec);
+        }
+    } else if (fr.var) {  // plain (run_points_lanes, run_surface_lanes): QE alone, no LE
         for (int k = 0; k < 6; ++k) st.QE[upper[k]] = o.QE[k][l];
         // out.QE serves the surviving variance, here and, for projected kernels reused under a new
         // normal, in finish_level (which reads it only when the variance is asked for)
@@ -2322,17 +2370,19 @@ NOISEPAINT_INLINE int take_lane(const Model& model, const GenSpec& spec, const F
 }
 
 // The lane set-ups of kernels with per-impulse orientations (var) or aligned ones.
-inline void filter_lanes(const Model& model, bool var, const double* mu, SetupLanes2& L) {
+inline void filter_lanes(const Model& model, bool var, const double* mu, SetupLanes2& L) {  // uv
     if (var)
         filter_lanes_2d<true>(model, mu, L);
     else
         filter_lanes_2d<false>(model, mu, L);
 }
-inline void filter_lanes(const Model& model, bool var, const double*, SetupLanes3& L) {
-    if (var)
-        filter_lanes_3d<true>(model, L);
+inline void filter_lanes(const Model& model, int kind, SetupLanes3& L) {
+    if (kind == kPlainLanes)
+        filter_lanes_3d<kPlainLanes>(model, L);
+    else if (kind == kFramedLanes)
+        filter_lanes_3d<kFramedLanes>(model, L);
     else
-        filter_lanes_3d<false>(model, L);
+        filter_lanes_3d<kAlignedLanes>(model, L);
 }
 
 // Footprints of N entries equal bit for bit (a set-up's reuse).
@@ -2375,7 +2425,10 @@ inline void run_points_lanes(const Model& model, const double* x, const double* 
                 if constexpr (D == 3)
                     for (int k = 0; k < 3; ++k) L.mu[k][j] = mu[k];
             }
-            filter_lanes(model, fr.var, mu, L);
+            if constexpr (D == 2)
+                filter_lanes(model, fr.var, mu, L);
+            else
+                filter_lanes(model, fr.var ? kPlainLanes : kAlignedLanes, L);
             computed = true;
         };
         for (int j = 0; j < n; ++j) {
@@ -2424,8 +2477,8 @@ inline void run_solid(const Model& model, const double* x, const double* F, size
         run_points<3>(model, x, F, begin, end, call, sc, values, var);
 }
 
-// Filtered surface samples [begin, end) whose kernels the lanes take (aligned along a direction
-// field, or isotropic, projected), as run_points_lanes: each sample's frame first (memoised while
+// Filtered surface samples [begin, end) (kernels aligned along a direction field, with angles
+// spread around it, or isotropic, projected), as run_points_lanes: each sample's frame first (memoised while
 // normal and direction repeat), then the set-ups of kSetupLanes samples in vector lanes, then
 // each sample's sum. A sample reuses the last set-up when its footprint repeats bit for bit and,
 // for aligned kernels, its frame too (isotropic kernels use the normal only where the sum and
@@ -2436,6 +2489,8 @@ inline void run_surface_lanes(const Model& model, const double* x, const double*
     SetupLanes3& L = sc.lanes3;
     const auto same_f = same_footprint<6>;
     const bool projected = d == nullptr;
+    // isotropic: projected, E = I; with a direction field: aligned, or angles in the frame
+    const int kind = projected ? kPlainLanes : model.p.isotropy > 0.0 ? kFramedLanes : kAlignedLanes;
     int last = -1;                  // the slot of the last set-up (a memo slot)
     const double* last_f = nullptr;  // its footprint
     uint64_t last_stamp = 0;         // its frame
@@ -2462,12 +2517,15 @@ inline void run_surface_lanes(const Model& model, const double* x, const double*
                 lf.fr = fm.fr;
                 lf.spec = fm.spec;
             }
-            lf.kind = fm.fr.var && !fm.fr.plain ? 1 : 0;
-            if (lf.kind == 0) {
-                if (!projected) {  // aligned: the frequency direction E v0
-                    double Amu[3], mu[3];
-                    aligned_frequency<3>(fm.fr, model.A3, mu, Amu);
-                    for (int k = 0; k < 3; ++k) L.mu[k][j] = mu[k];
+            lf.kind = 0;
+            if (kind == kAlignedLanes) {  // the frequency direction E v0
+                double Amu[3], mu[3];
+                aligned_frequency<3>(fm.fr, model.A3, mu, Amu);
+                for (int k = 0; k < 3; ++k) L.mu[k][j] = mu[k];
+            } else if (kind == kFramedLanes) {  // the frame's two columns
+                for (int k = 0; k < 3; ++k) {
+                    L.E[2 * k][j] = fm.fr.E[3 * k];
+                    L.E[2 * k + 1][j] = fm.fr.E[3 * k + 1];
                 }
             }
         }
@@ -2480,8 +2538,9 @@ inline void run_surface_lanes(const Model& model, const double* x, const double*
                 const int from = j < cnt && sc.lane_frames[j].kind == 0 ? j : src;
                 for (int k = 0; k < 6; ++k) L.F[k][j] = F[6 * (b + from) + k];
                 for (int k = 0; k < 3; ++k) L.mu[k][j] = L.mu[k][from];
+                for (int k = 0; k < 6; ++k) L.E[k][j] = L.E[k][from];
             }
-            filter_lanes(model, projected, nullptr, L);
+            filter_lanes(model, kind, L);
             computed = true;
         };
         for (int j = 0; j < cnt; ++j) {
@@ -2503,8 +2562,7 @@ inline void run_surface_lanes(const Model& model, const double* x, const double*
                     staged = stage_surface(model, x + 3 * i, n + 3 * i, di, Fi, call, sc, want_var);
                 }
             } else {
-                lanes = false;
-                if (lf.kind > 0) staged = stage_surface(model, x + 3 * i, n + 3 * i, di, Fi, call, sc, want_var);
+                lanes = false;  // no value (non-finite, degenerate)
             }
             if (staged >= 0 && lanes) {
                 last = staged & 1;
@@ -2520,7 +2578,7 @@ inline void run_surface_lanes(const Model& model, const double* x, const double*
 
 inline void run_surface(const Model& model, const double* x, const double* n, const double* d, const double* F,
                         size_t begin, size_t end, uint64_t call, Scratch& sc, float* values, float* var) {
-    if (F && (d == nullptr || model.p.isotropy == 0.0)) {  // kernels the lanes take (see run_surface_lanes)
+    if (F) {  // the lanes take every surface kernel (see run_surface_lanes)
         run_surface_lanes(model, x, n, d, F, begin, end, call, sc, values, var);
         return;
     }
