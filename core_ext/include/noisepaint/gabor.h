@@ -1523,9 +1523,9 @@ NOISEPAINT_INLINE bool filter_2d(const Model& model, double cell, const double* 
     return cells <= 1024.0 && flt.alpha >= 1e-10;
 }
 
-// prepare_filtered_fast for aligned uv kernels, the commonest filtered case (previews and
-// bakes of uv noise): the same expressions on named scalars (filter_2d), without make_filter's
-// arrays and loops (standalone, filtered aligned uv 118.6 -> 112.6 ms).
+// prepare_filtered_fast for aligned uv kernels outside the lanes (uv with a Jacobian): the same
+// expressions on named scalars (filter_2d), without make_filter's arrays and loops (standalone,
+// filtered aligned uv 118.6 -> 112.6 ms, when it served plain uv).
 NOISEPAINT_INLINE bool prepare_aligned_2d(const Model& model, const GenSpec& spec, double cell, int level,
                                           const double* A, const double* SG, const double* F, const Frequency<2>& fr,
                                           bool want_var, Prepared<2>& out) {
@@ -1546,74 +1546,19 @@ NOISEPAINT_INLINE bool prepare_aligned_2d(const Model& model, const GenSpec& spe
     return true;
 }
 
-// prepare_kernel's common cases written out: a footprint that filters and stays of moderate
-// size, and either kernels aligned along one frequency (any lobe) or per-impulse orientations
-// with an isotropic lobe and E = I (fr.plain). The same filter and expressions as the generic
-// path (values are bit-identical to it), written straight to the outputs without the generic
-// path's intermediate arrays and branches (callgrind: 25 instructions fewer a sample on filtered
-// isotropic uv, 52 on aligned). Returns false, having decided nothing, when the generic path
-// must handle the sample (no footprint, other kinds of kernel, or a footprint they cannot
-// take). Aligned 2D kernels take the scalar version above (prepare_aligned_2d); the D-generic
-// body below serves the 3D ones. (Filtered runs of uv without Jacobian, solid and surface
-// samples compute most set-ups in lanes instead: run_points_lanes, run_surface_lanes.)
+// prepare_kernel's common case written out, for the set-ups that do not come from the lanes
+// (run_points_lanes, run_surface_lanes): aligned 2D kernels (uv with a Jacobian: its levels)
+// with a footprint that filters and stays of moderate size (prepare_aligned_2d, the same
+// expressions as the generic path, bit-identical to it). Returns false, having decided
+// nothing, when the generic path must handle the sample.
 template <int D>
 NOISEPAINT_INLINE bool prepare_filtered_fast(const Model& model, const GenSpec& spec, double cell, int level,
                                              const double* A, const double* SG, const double* F,
                                              const Frequency<D>& fr, bool want_var, Prepared<D>& out) {
-    if (!F || (fr.var && !fr.plain)) return false;
     if constexpr (D == 2) {
-        // (per-impulse orientations with E = I come from filter_lanes_2d in runs; a footprint the
-        // lanes decline goes to the generic path)
-        if (!fr.var) return prepare_aligned_2d(model, spec, cell, level, A, SG, F, fr, want_var, out);
-        return false;
+        if (F && !fr.var) return prepare_aligned_2d(model, spec, cell, level, A, SG, F, fr, want_var, out);
     }
-    Filter<D> flt;
-    make_filter<D, false>(A, SG, F, model.p.filter_sigma, 1.0, flt);
-    if (!flt.filtered) return false;
-    const double* Pinv = flt.Pinv;
-    const double alpha = flt.alpha;
-    Setup<D>& st = out.st;
-    const double inv_cell = 1.0 / cell;
-    double cells = 1.0;
-    for (int k = 0; k < D; ++k) {
-        st.ext[k] = flt.ext[k];
-        cells *= 2.0 * st.ext[k] * inv_cell + 1.0;
-    }
-    if (cells > (D == 2 ? 1024.0 : 4096.0) || alpha < 1e-10) return false;  // see prepare_kernel
-    if constexpr (D == 3) st.r2 = candidate_r2(model, flt.P, inv_cell);
-    const double F0 = model.p.frequency;
-    double surviving = 1.0, e_aligned = 0.0;
-    if (fr.var) {  // fr.plain: A = a I, E = I
-        const double a = A[0];
-        for (int i = 0; i < 3; ++i)
-            for (int j = 0; j < 3; ++j) {
-                const bool in = i < D && j < D;
-                const double pij = in ? Pinv[i * D + j] : 0.0;
-                const double qe = in ? F0 * F0 * ((i == j ? a : 0.0) - a * a * pij) : 0.0;
-                out.QE[i * 3 + j] = qe;
-                st.QE[i * 3 + j] = static_cast<float>(qe);
-                if (i < D) st.LE[i * 3 + j] = static_cast<float>(F0 * (in ? a * pij : 0.0));
-            }
-        if (want_var) surviving = surviving_variance<D>(flt, out.QE, 0.0, fr, spec);
-    } else {  // the one frequency mu = E v0: m = F0 Pinv (A mu), e = F0^2 (mu.(A mu) - (A mu).Pinv (A mu))
-        double mu[D], Amu[D];
-        aligned_frequency<D>(fr, A, mu, Amu);
-        double e = 0.0;
-        for (int i = 0; i < D; ++i) {
-            double acc = 0.0;
-            for (int k = 0; k < D; ++k) acc += Pinv[i * D + k] * Amu[k];
-            st.m[i] = static_cast<float>(F0 * acc);
-            e += Amu[i] * (mu[i] - acc);
-        }
-        e_aligned = F0 * F0 * std::max(e, 0.0);
-        for (int k = 0; k < 9; ++k) out.QE[k] = 0.0;
-        if (want_var) surviving = alpha * std::exp(-e_aligned);  // surviving_variance, aligned
-    }
-    finish_setup<D>(spec, cell, inv_cell, level, fr, flt.Pinv, flt.alpha, flt.filtered, e_aligned, out);
-    if constexpr (D == 3) set_plain(st, fr, F0, A[0]);
-    out.normal_dependent = !fr.project;
-    out.surviving = static_cast<float>(surviving);
-    return true;
+    return false;
 }
 
 template <int D>
