@@ -113,15 +113,18 @@ def test_bit_identical_for_any_threads_batch_and_order():
     n = len(pts)
     fp = rng.normal(0, 0.02, (n, 3, 2))
     normals = rng.normal(size=(n, 3))
+    dirs = np.cross(normals, rng.normal(size=(n, 3)))
     jac = np.tile(np.eye(2), (n, 1, 1)) + rng.normal(0, 0.2, (n, 2, 2))
     noise = nzp.GaborNoise(isotropy=0.6, frequency=6.0)
     iso = nzp.GaborNoise(isotropy=1.0, frequency=6.0)
     calls = {
         "uv": lambda idx, t: noise.uv(pts[idx, :2], jacobians=jac[idx], footprints=fp[idx, :2], threads=t),
-        # without Jacobian: isotropic kernels take the direct 2D pass, set-ups the plain form
+        # without Jacobian: set-ups eight at a time in vector lanes, as for solid and surface
         "uv plain": lambda idx, t: iso.uv(pts[idx, :2], footprints=fp[idx, :2], threads=t),
         "solid": lambda idx, t: noise.solid(pts[idx], footprints=fp[idx], threads=t),
         "surface": lambda idx, t: iso.surface(pts[idx], normals[idx], footprints=fp[idx], threads=t),
+        "surface framed": lambda idx, t: noise.surface(pts[idx], normals[idx], dirs[idx], footprints=fp[idx],
+                                                       threads=t),
     }
     perm = rng.permutation(n)
     for name, fn in calls.items():
