@@ -131,10 +131,9 @@ def test_candidates_give_the_sum_over_every_gathered_impulse(domain, isotropy, f
     from tiny to several kernel widths (large supports, and the shrunk filter of huge ones)."""
     rng = np.random.default_rng(3)
     noise = nzp.GaborNoise(frequency=5.0, isotropy=isotropy)
-    params = noise._params
-    params.exhaustive = True
     exhaustive = nzp.GaborNoise(frequency=5.0, isotropy=isotropy)
-    exhaustive._model = nzp._core.GaborModel(params)
+    exhaustive._params.exhaustive = True
+    exhaustive._model = nzp._core.GaborModel(exhaustive._params)
     line = np.linspace(0.0, 2.0, 1500)[:, None] * np.array([1.0, 0.31, 0.17]) + 0.05
     pts = np.concatenate([rng.random((1500, 3)) * 6.0, line])
     fp = None

@@ -241,8 +241,9 @@ struct Setup {
     float QE[9] = {};        // var: amplitude exp(-1/2 v^T QE v)
     float r2 = 0.0f;         // 3D: a bound on the support's squared radius, in cells^2 (support_r2)
     // 3D var kernels with an isotropic lobe a I and E = I (Frequency::plain): LE = f0 I - kappa QE,
-    // f0 = F0, kappa = 1 / (F0 a), so the inner loop needs only QE (see accumulate); set-ups
-    // from the lanes write neither LE nor the lower triangles of M and QE
+    // f0 = F0, kappa = 1 / (F0 a), so the inner loop needs only QE (see accumulate). Set-ups
+    // from the lanes write only what the 3D loops read: no LE for plain kernels, no lower
+    // triangles of M and QE
     bool plain = false;
     float f0 = 0.0f, kappa = 0.0f;
     GenSpec spec;       // how impulse orientations are drawn
@@ -486,7 +487,7 @@ struct alignas(64) Scratch {
         Frequency<3> fr;  // a copy where the frame changed; else see at
         GenSpec spec;
         uint64_t stamp;
-        int kind;  // -1: no value (non-finite, degenerate); 0: a value
+        bool valid;  // false: no value (non-finite, degenerate)
         int at;    // the lane holding this lane's frame
     } lane_frames[kSetupLanes];
     struct Frame {  // eval_surface's last tangent frame
@@ -886,15 +887,14 @@ inline __attribute__((noinline)) void directions_of(const Terms& terms, const fl
         run(std::false_type{});
 }
 
-// 3D kernels with a bounded support: filtered ones, and those with per-impulse orientations
-// (isotropic surface, filtered or not). Of the ~125 impulses gathered from the home cell's box
+// 3D kernels, filtered or not. Of the ~125 impulses gathered from the home cell's box
 // only ~31 lie inside one sample's support (a ball of ~1.95 cells). Testing every gathered
 // impulse for every sample and packing the inside ones cost more than the terms it saved (two
 // thirds of the filtered time went to it). Instead the sample's home cell is cut into
 // kSubCells^3 sub-cubes, and the candidates of a sub-cube are the gathered impulses closer to
 // it than r (st.r2: a bound on the radius of the support, rounded up to a few bits): every
 // impulse inside the support of any sample in the sub-cube with a support no larger. Coherent
-// samples share them (about 7 in a row of a 1024^2 grid); the sum runs over the ~42
+// samples share them (about 7 in a row of a 1024^2 grid); the sum runs over the ~45
 // candidates, impulses outside the sample's own support adding an exact zero.
 // Which impulses are candidates, and in which order, depends only on the gathered set, the
 // sub-cube and r2, all functions of the sample: so the value does, whichever sample built them.
@@ -1047,8 +1047,8 @@ inline float accumulate_oriented_2d(const Setup<D>& st, Scratch& sc, const float
 
 // The sum over gathered impulses, in kLanes independent partial sums (one vector register)
 // added as a fixed tree at the end: vectorised without reassociating anything, so results
-// are reproducible. With per-impulse orientations the term is expensive, and the impulses
-// inside the support are packed first (pass 1 above); otherwise one masked pass is cheaper.
+// are reproducible. 3D kernels sum over the candidates of the sample's sub-cube (above), 2D ones
+// over every gathered impulse.
 template <int D, bool Var, bool Project, bool HasQ, bool Plain = false>
 inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint64_t setup_generation) {
     float lane[kLanes] = {0};
@@ -1815,8 +1815,6 @@ inline void unpack_lane_3d(const Model& model, const GenSpec& spec, const Freque
             const double q = model.p.frequency * model.p.frequency * 4.0 * kPi * kPi * model.p.filter_sigma *
                              model.p.filter_sigma;
             for (int k = 0; k < 9; ++k) out.QE[k] = q * o.S[sym[k]][l];
-        }
-        if (want_var) {
             Filter<3> vf;  // what surviving_variance reads of a filter
             vf.filtered = true;
             vf.alpha = alpha;
@@ -1882,11 +1880,11 @@ NOISEPAINT_INLINE int stage_level(const Model& model, const GenSpec& spec, doubl
     if (match == 2) return memo.last;
     memo.last ^= 1;
     auto& next = memo.slot[memo.last];
-    // aligned 2D kernels (uv with a Jacobian: its levels) call their straight set-up here,
-    // inlined into the run, and prepare_kernel (out of line) only when it declines: no call, no
-    // spills of the run's registers around it (filtered isotropic uv 131.7 -> 123.6 ms, aligned 115.7 ->
-    // 112.9, aligned at orientation 0.5 116.5 -> 112.2; standalone, best of 6-8 each, same run).
-    // In 3D the same measured slower (solid 250 -> 260 ms): the call stays.
+    // aligned 2D kernels (uv with a Jacobian: its levels; plain uv runs take the lanes) call
+    // their straight set-up here, inlined into the run, and prepare_kernel (out of line) only
+    // when it declines: no call, no spills of the run's registers around it (measured when it
+    // served plain uv: filtered aligned uv 115.7 -> 112.9 ms standalone). In 3D the same had
+    // measured slower (solid 250 -> 260 ms): the call stays.
     if constexpr (D == 2) {
         if (!prepare_filtered_fast<D>(model, spec, cell, level, A, SG, F, fr, want_var, next.prepared))
             prepare_kernel<D>(model, spec, cell, level, A, SG, F, fr, want_var, next.prepared);
@@ -2445,7 +2443,7 @@ inline void run_surface_lanes(const Model& model, const double* x, const double*
             const size_t i = b + j;
             auto& lf = sc.lane_frames[j];
             const double* di = d ? d + 3 * i : nullptr;
-            lf.kind = -1;
+            lf.valid = false;
             lf.at = j;
             if (!finite3(x + 3 * i) || !finite3(n + 3 * i) || (di && !finite3(di))) continue;
             surface_frame(model, n + 3 * i, di, call, sc);
@@ -2454,7 +2452,7 @@ inline void run_surface_lanes(const Model& model, const double* x, const double*
             lf.stamp = fm.stamp;
             // the frame is copied only where it changed (a plane, a flat region: never)
             for (int k = j - 1; k >= 0; --k)
-                if (sc.lane_frames[k].kind >= 0) {
+                if (sc.lane_frames[k].valid) {
                     if (sc.lane_frames[k].stamp == fm.stamp) lf.at = sc.lane_frames[k].at;
                     break;
                 }
@@ -2462,7 +2460,7 @@ inline void run_surface_lanes(const Model& model, const double* x, const double*
                 lf.fr = fm.fr;
                 lf.spec = fm.spec;
             }
-            lf.kind = 0;
+            lf.valid = true;
             if (kind == kAlignedLanes) {  // the frequency direction E v0
                 double Amu[3], mu[3];
                 aligned_frequency<3>(fm.fr, model.A3, mu, Amu);
@@ -2478,9 +2476,9 @@ inline void run_surface_lanes(const Model& model, const double* x, const double*
         const auto compute = [&]() NOISEPAINT_INLINE_LAMBDA {
             int src = 0;  // lanes without an eligible sample repeat another lane's inputs
             for (int j = 0; j < cnt; ++j)
-                if (sc.lane_frames[j].kind == 0) src = j;
+                if (sc.lane_frames[j].valid) src = j;
             for (int j = 0; j < kSetupLanes; ++j) {
-                const int from = j < cnt && sc.lane_frames[j].kind == 0 ? j : src;
+                const int from = j < cnt && sc.lane_frames[j].valid ? j : src;
                 for (int k = 0; k < 6; ++k) L.F[k][j] = F[6 * (b + from) + k];
                 for (int k = 0; k < 3; ++k) L.mu[k][j] = L.mu[k][from];
                 for (int k = 0; k < 6; ++k) L.E[k][j] = L.E[k][from];
@@ -2496,9 +2494,9 @@ inline void run_surface_lanes(const Model& model, const double* x, const double*
             const auto& frame = sc.lane_frames[lf.at];
             int staged = -1;
             bool lanes = true;  // a set-up from the lanes (whose reuse under a new normal is exact)
-            if (lf.kind == 0 && last >= 0 && same_f(Fi, last_f) && (projected || lf.stamp == last_stamp)) {
+            if (lf.valid && last >= 0 && same_f(Fi, last_f) && (projected || lf.stamp == last_stamp)) {
                 staged = last | (projected && want_var ? 2 : 0);  // the variance from this normal
-            } else if (lf.kind == 0) {
+            } else if (lf.valid) {
                 if (!computed) compute();
                 if (L.ok[j]) {
                     staged = take_lane<3>(model, frame.spec, frame.fr, want_var, sc, j);
