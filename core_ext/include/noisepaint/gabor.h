@@ -426,6 +426,8 @@ struct PrepareMemo {
         Prepared<D> prepared;
         uint64_t generation = 0;  // of this set-up: what was derived from another one is stale
         uint64_t rest = 0;        // the key's rest is the current one while this is rest_stamp
+        // a lane set-up's run and frame (take_lane), whose shared fields it holds; 0: none
+        uint64_t lanes = 0, lanes_frame = 0;
     };
     bool valid = false;
     uint64_t call = 0;
@@ -535,6 +537,7 @@ struct alignas(64) Scratch {
             lookups = hits = 0;
         }
     }
+    uint64_t lane_runs = 0;  // counts the runs of lane set-ups (take_lane)
     size_t n = 0;
     // the gathering the buffers hold, so that coherent samples reuse it
     uint64_t gathered = 0;  // counts gatherings
@@ -1761,80 +1764,92 @@ __attribute__((noinline)) void filter_lanes_3d(const Model& model, SetupLanes3& 
     }
 }
 
-// Lane l of filter_lanes_3d as a set-up, as prepare_kernel writes one.
-inline void unpack_lane_3d(const Model& model, const GenSpec& spec, const Frequency<3>& fr, bool want_var,
-                           const SetupLanes3& o, int l, Prepared<3>& out) {
-    static constexpr int sym[9] = {0, 1, 2, 1, 3, 4, 2, 4, 5};
+// Lane l of filter_lanes_3d as a set-up, as prepare_kernel writes one, in three parts: what
+// every lane set-up of a run and frame shares (unpack_shared_3d, out of line: a set-up that
+// holds it already is not rewritten, see take_lane), what the lane's footprint changes
+// (unpack_lane_3d, inlined into the run), and the surviving variance when asked for
+// (lane_surviving_3d, out of line). Written in one piece, out of line, the unpacking had cost
+// 14-18 ns a sample (standalone, filtered isotropic surface, 1024^2 grid).
+constexpr int kUpper3[6] = {0, 1, 2, 4, 5, 8};  // the entries the 3D inner loop reads of M and QE
+
+__attribute__((noinline)) inline void unpack_shared_3d(const Model& model, const GenSpec& spec,
+                                                       const Frequency<3>& fr, Prepared<3>& out) {
     Setup<3>& st = out.st;
     st.spec = spec;
     st.cell = model.g3.cell;
     st.inv_cell = model.g3.inv_cell;
     st.level = 0;
-    for (int k = 0; k < 3; ++k) {
-        st.ext[k] = o.ext[k][l];
-        st.n[k] = static_cast<float>(fr.n[k]);
-    }
-    st.r2 = model.p.exhaustive ? std::numeric_limits<float>::infinity() : round_r2(o.r2[l]);
-    // the entries the 3D inner loop reads (the upper triangle), no more
-    static constexpr int upper[6] = {0, 1, 2, 4, 5, 8};
-    for (int k = 0; k < 6; ++k) st.M[upper[k]] = o.M[k][l];
-    const double alpha = o.alpha[l];
-    double surviving = 1.0, e_aligned = 0.0;
-    if (fr.var && !fr.plain) {  // framed: LE (3 x 2 in the 3 x 3 layout) and QE (2 x 2)
-        for (int k = 0; k < 3; ++k) {
-            st.LE[3 * k] = o.LE[2 * k][l];
-            st.LE[3 * k + 1] = o.LE[2 * k + 1][l];
-            st.LE[3 * k + 2] = 0.0f;
-        }
-        st.QE[0] = o.QE[0][l];
-        st.QE[1] = o.QE[1][l];
-        st.QE[4] = o.QE[2][l];
-        st.QE[2] = st.QE[5] = st.QE[8] = 0.0f;
-        if (want_var) {  // QE in double, as filter_lanes_3d
-            const double q = model.p.frequency * model.p.frequency * 4.0 * kPi * kPi * model.p.filter_sigma *
-                             model.p.filter_sigma;
-            double SE[6];  // S E, rows k
-            for (int k = 0; k < 3; ++k)
-                for (int j = 0; j < 2; ++j)
-                    SE[2 * k + j] = o.S[sym[3 * k]][l] * fr.E[j] + o.S[sym[3 * k + 1]][l] * fr.E[3 + j] +
-                                    o.S[sym[3 * k + 2]][l] * fr.E[6 + j];
-            for (int k = 0; k < 9; ++k) out.QE[k] = 0.0;
-            for (int i = 0; i < 2; ++i)
-                for (int j = 0; j < 2; ++j)
-                    out.QE[3 * i + j] = q * (fr.E[i] * SE[j] + fr.E[3 + i] * SE[2 + j] + fr.E[6 + i] * SE[4 + j]);
-            Filter<3> vf;  // what surviving_variance reads of a filter
-            vf.filtered = true;
-            vf.alpha = alpha;
-            surviving = surviving_variance<3>(vf, out.QE, 0.0, fr, spec);
-        }
-    } else if (fr.var) {  // plain (run_points_lanes, run_surface_lanes): QE alone, no LE
-        for (int k = 0; k < 6; ++k) st.QE[upper[k]] = o.QE[k][l];
-        // out.QE serves the surviving variance, here and, for projected kernels reused under a new
-        // normal, in finish_level (which reads it only when the variance is asked for)
-        if (want_var) {
-            const double q = model.p.frequency * model.p.frequency * 4.0 * kPi * kPi * model.p.filter_sigma *
-                             model.p.filter_sigma;
-            for (int k = 0; k < 9; ++k) out.QE[k] = q * o.S[sym[k]][l];
-            Filter<3> vf;  // what surviving_variance reads of a filter
-            vf.filtered = true;
-            vf.alpha = alpha;
-            surviving = surviving_variance<3>(vf, out.QE, 0.0, fr, spec);
-        }
-    } else {
-        for (int k = 0; k < 3; ++k) st.m[k] = o.m[k][l];
-        e_aligned = o.e[l];
-        if (want_var) surviving = alpha * std::exp(-e_aligned);  // surviving_variance, aligned
-    }
+    for (int k = 0; k < 3; ++k) st.n[k] = static_cast<float>(fr.n[k]);
     st.var = fr.var;
     st.project = fr.project;
     set_plain(st, fr, model.p.frequency, model.A3[0]);
     st.hasQ = true;
-    st.e_half = static_cast<float>(0.5 * e_aligned);
+    if (fr.var && !fr.plain) {  // framed: LE is 3 x 2 in the 3 x 3 layout, QE 2 x 2
+        for (int k = 0; k < 3; ++k) st.LE[3 * k + 2] = 0.0f;
+        st.QE[2] = st.QE[5] = st.QE[8] = 0.0f;
+    }
     out.zero = false;
-    out.alpha = alpha;
-    out.amp = static_cast<float>(alpha);
     out.normal_dependent = !fr.project;
-    out.surviving = static_cast<float>(surviving);
+    out.surviving = 1.0f;
+}
+
+// The surviving variance of lane l's kernel (out.QE too, which finish_level reads for projected
+// kernels reused under a new normal), in double as filter_lanes_3d.
+__attribute__((noinline)) inline float lane_surviving_3d(const Model& model, const GenSpec& spec,
+                                                         const Frequency<3>& fr, const SetupLanes3& o, int l,
+                                                         Prepared<3>& out) {
+    static constexpr int sym[9] = {0, 1, 2, 1, 3, 4, 2, 4, 5};
+    const double alpha = o.alpha[l];
+    if (!fr.var) return static_cast<float>(alpha * std::exp(-o.e[l]));  // surviving_variance, aligned
+    const double q = model.p.frequency * model.p.frequency * 4.0 * kPi * kPi * model.p.filter_sigma *
+                     model.p.filter_sigma;
+    if (fr.plain) {
+        for (int k = 0; k < 9; ++k) out.QE[k] = q * o.S[sym[k]][l];
+    } else {  // framed: E^T S E
+        double SE[6];  // S E, rows k
+        for (int k = 0; k < 3; ++k)
+            for (int j = 0; j < 2; ++j)
+                SE[2 * k + j] = o.S[sym[3 * k]][l] * fr.E[j] + o.S[sym[3 * k + 1]][l] * fr.E[3 + j] +
+                                o.S[sym[3 * k + 2]][l] * fr.E[6 + j];
+        for (int k = 0; k < 9; ++k) out.QE[k] = 0.0;
+        for (int i = 0; i < 2; ++i)
+            for (int j = 0; j < 2; ++j)
+                out.QE[3 * i + j] = q * (fr.E[i] * SE[j] + fr.E[3 + i] * SE[2 + j] + fr.E[6 + i] * SE[4 + j]);
+    }
+    Filter<3> vf;  // what surviving_variance reads of a filter
+    vf.filtered = true;
+    vf.alpha = alpha;
+    return static_cast<float>(surviving_variance<3>(vf, out.QE, 0.0, fr, spec));
+}
+
+// shared_known: out holds unpack_shared_3d's part for this run and frame already.
+NOISEPAINT_INLINE void unpack_lane_3d(const Model& model, const GenSpec& spec, const Frequency<3>& fr, bool want_var,
+                                      const SetupLanes3& o, int l, bool shared_known, Prepared<3>& out) {
+    Setup<3>& st = out.st;
+    if (!shared_known) unpack_shared_3d(model, spec, fr, out);
+    for (int k = 0; k < 3; ++k) st.ext[k] = o.ext[k][l];
+    st.r2 = model.p.exhaustive ? std::numeric_limits<float>::infinity() : round_r2(o.r2[l]);
+    for (int k = 0; k < 6; ++k) st.M[kUpper3[k]] = o.M[k][l];
+    float e_half = 0.0f;
+    if (fr.var && !fr.plain) {  // framed
+        for (int k = 0; k < 3; ++k) {
+            st.LE[3 * k] = o.LE[2 * k][l];
+            st.LE[3 * k + 1] = o.LE[2 * k + 1][l];
+        }
+        st.QE[0] = o.QE[0][l];
+        st.QE[1] = o.QE[1][l];
+        st.QE[4] = o.QE[2][l];
+    } else if (fr.var) {  // plain (run_points_lanes, run_surface_lanes): QE alone, no LE
+        for (int k = 0; k < 6; ++k) st.QE[kUpper3[k]] = o.QE[k][l];
+    } else {
+        for (int k = 0; k < 3; ++k) st.m[k] = o.m[k][l];
+        e_half = static_cast<float>(0.5 * o.e[l]);
+    }
+    st.e_half = e_half;
+    out.alpha = o.alpha[l];
+    out.amp = static_cast<float>(o.alpha[l]);
+    // a set-up without the variance leaves out.surviving at unpack_shared_3d's 1
+    if (want_var) out.surviving = lane_surviving_3d(model, spec, fr, o, l, out);
 }
 
 // One level of a sample in two steps. stage_level: the kernel's set-up, memoised from the
@@ -1891,6 +1906,7 @@ NOISEPAINT_INLINE int stage_level(const Model& model, const GenSpec& spec, doubl
     } else {
         prepare_kernel<D>(model, spec, cell, level, A, SG, F, fr, want_var, next.prepared);
     }
+    next.lanes = 0;  // no longer a lane set-up (take_lane)
     next.generation = ++memo.generation;
     next.key.set_f(F);
     if (!rest_known) ++memo.rest_stamp;  // the rest may be new
@@ -2239,23 +2255,54 @@ __attribute__((noinline)) void filter_lanes_2d(const Model& model, const double*
     }
 }
 
-// Lane l of filter_lanes_2d as a set-up, as prepare_aligned_2d writes one.
-inline void unpack_lane_2d(const Model& model, const GenSpec& spec, const Frequency<2>& fr, bool want_var,
-                           const SetupLanes2& o, int l, Prepared<2>& out) {
+// Lane l of filter_lanes_2d as a set-up, as prepare_aligned_2d writes one, in the three parts
+// of unpack_lane_3d.
+__attribute__((noinline)) inline void unpack_shared_2d(const Model& model, const GenSpec& spec,
+                                                       const Frequency<2>& fr, Prepared<2>& out) {
     Setup<2>& st = out.st;
     st.spec = spec;
     st.cell = model.g2.cell;
     st.inv_cell = model.g2.inv_cell;
     st.level = 0;
+    for (int k = 0; k < 3; ++k) st.n[k] = static_cast<float>(fr.n[k]);
+    st.var = fr.var;
+    st.project = false;
+    st.hasQ = true;
+    out.zero = false;
+    out.normal_dependent = true;
+    out.surviving = 1.0f;
+}
+
+__attribute__((noinline)) inline float lane_surviving_2d(const Model& model, const GenSpec& spec,
+                                                         const Frequency<2>& fr, const SetupLanes2& o, int l) {
+    const double alpha = o.alpha[l];
+    if (!fr.var) return static_cast<float>(alpha * std::exp(-o.e[l]));  // surviving_variance, aligned
+    // QE in double, as filter_lanes_2d
+    const double F0 = model.p.frequency, a = model.A2[0];
+    const double q00 = o.Pinv[0][l], q01 = o.Pinv[1][l], q11 = o.Pinv[2][l];
+    const double Q00 = a - a * a * q00, Q01 = 0.0 - a * a * q01, Q11 = a - a * a * q11;
+    const double E0 = fr.E[0], E1 = fr.E[1], E3 = fr.E[3], E4 = fr.E[4];
+    const double qe00 = F0 * F0 * (E0 * E0 * Q00 + 2.0 * E0 * E3 * Q01 + E3 * E3 * Q11);
+    const double qe01 = F0 * F0 * (E0 * E1 * Q00 + (E0 * E4 + E3 * E1) * Q01 + E3 * E4 * Q11);
+    const double qe11 = F0 * F0 * (E1 * E1 * Q00 + 2.0 * E1 * E4 * Q01 + E4 * E4 * Q11);
+    const double QE[9] = {qe00, qe01, 0.0, qe01, qe11, 0.0, 0.0, 0.0, 0.0};
+    Filter<2> vf;  // what surviving_variance reads of a filter
+    vf.filtered = true;
+    vf.alpha = alpha;
+    return static_cast<float>(surviving_variance<2>(vf, QE, 0.0, fr, spec));
+}
+
+NOISEPAINT_INLINE void unpack_lane_2d(const Model& model, const GenSpec& spec, const Frequency<2>& fr, bool want_var,
+                                      const SetupLanes2& o, int l, bool shared_known, Prepared<2>& out) {
+    Setup<2>& st = out.st;
+    if (!shared_known) unpack_shared_2d(model, spec, fr, out);
     st.ext[0] = o.ext[0][l];
     st.ext[1] = o.ext[1][l];
     st.r2 = model.p.exhaustive ? std::numeric_limits<float>::infinity() : round_r2(o.r2[l]);
     st.M[0] = o.M[0][l];
     st.M[1] = st.M[2] = o.M[1][l];
     st.M[3] = o.M[2][l];
-    for (int k = 0; k < 3; ++k) st.n[k] = static_cast<float>(fr.n[k]);
-    const double alpha = o.alpha[l];
-    double surviving = 1.0, e_aligned = 0.0;
+    float e_half = 0.0f;
     if (fr.var) {  // only what the 2D inner loop reads (accumulate_oriented_2d)
         st.QE[0] = o.QE[0][l];
         st.QE[1] = o.QE[1][l];
@@ -2264,49 +2311,34 @@ inline void unpack_lane_2d(const Model& model, const GenSpec& spec, const Freque
         st.LE[1] = o.LE[1][l];
         st.LE[3] = o.LE[2][l];
         st.LE[4] = o.LE[3][l];
-        if (want_var) {  // QE in double, as filter_lanes_2d
-            const double F0 = model.p.frequency, a = model.A2[0];
-            const double q00 = o.Pinv[0][l], q01 = o.Pinv[1][l], q11 = o.Pinv[2][l];
-            const double Q00 = a - a * a * q00, Q01 = 0.0 - a * a * q01, Q11 = a - a * a * q11;
-            const double E0 = fr.E[0], E1 = fr.E[1], E3 = fr.E[3], E4 = fr.E[4];
-            const double qe00 = F0 * F0 * (E0 * E0 * Q00 + 2.0 * E0 * E3 * Q01 + E3 * E3 * Q11);
-            const double qe01 = F0 * F0 * (E0 * E1 * Q00 + (E0 * E4 + E3 * E1) * Q01 + E3 * E4 * Q11);
-            const double qe11 = F0 * F0 * (E1 * E1 * Q00 + 2.0 * E1 * E4 * Q01 + E4 * E4 * Q11);
-            const double QE[9] = {qe00, qe01, 0.0, qe01, qe11, 0.0, 0.0, 0.0, 0.0};
-            Filter<2> vf;  // what surviving_variance reads of a filter
-            vf.filtered = true;
-            vf.alpha = alpha;
-            surviving = surviving_variance<2>(vf, QE, 0.0, fr, spec);
-        }
     } else {
         st.m[0] = o.m[0][l];
         st.m[1] = o.m[1][l];
-        e_aligned = o.e[l];
-        if (want_var) surviving = alpha * std::exp(-e_aligned);  // surviving_variance, aligned
+        e_half = static_cast<float>(0.5 * o.e[l]);
     }
-    st.var = fr.var;
-    st.project = false;
-    st.hasQ = true;
-    st.e_half = static_cast<float>(0.5 * e_aligned);
-    out.zero = false;
-    out.alpha = alpha;
-    out.amp = static_cast<float>(alpha);
-    out.normal_dependent = true;
-    out.surviving = static_cast<float>(surviving);
+    st.e_half = e_half;
+    out.alpha = o.alpha[l];
+    out.amp = static_cast<float>(o.alpha[l]);
+    if (want_var) out.surviving = lane_surviving_2d(model, spec, fr, o, l);
 }
 
 // Lane j of the scratch's lanes as the set-up of a sample: into the memo's other slot, which
-// it returns (as stage_level would), the memo's key marked as not describing it.
+// it returns (as stage_level would), the memo's key marked as not describing it. run, frame:
+// what the lane set-ups share besides the footprint (Slot::lanes): a run of samples
+// (Scratch::lane_runs) and, in it, the sample's tangent frame (Frame::stamp; 0 for uv, solid).
 template <int D>
 NOISEPAINT_INLINE int take_lane(const Model& model, const GenSpec& spec, const Frequency<D>& fr, bool want_var,
-                                Scratch& sc, int j) {
+                                Scratch& sc, int j, uint64_t run, uint64_t frame) {
     auto& memo = sc.memo<D>();
     memo.last ^= 1;
     auto& slot = memo.slot[memo.last];
+    const bool known = slot.lanes == run && slot.lanes_frame == frame;
     if constexpr (D == 2)
-        unpack_lane_2d(model, spec, fr, want_var, sc.lanes2, j, slot.prepared);
+        unpack_lane_2d(model, spec, fr, want_var, sc.lanes2, j, known, slot.prepared);
     else
-        unpack_lane_3d(model, spec, fr, want_var, sc.lanes3, j, slot.prepared);
+        unpack_lane_3d(model, spec, fr, want_var, sc.lanes3, j, known, slot.prepared);
+    slot.lanes = run;
+    slot.lanes_frame = frame;
     slot.generation = ++memo.generation;
     memo.valid = false;  // stage_level must not match this slot's key
     return memo.last;
@@ -2353,6 +2385,7 @@ inline void run_points_lanes(const Model& model, const double* x, const double* 
     double mu[3] = {0, 0, 0}, Amu[3];
     aligned_frequency<D>(fr, D == 2 ? model.A2 : model.A3, mu, Amu);
     const auto same_f = same_footprint<kF>;
+    const uint64_t run = ++sc.lane_runs;
     int last = -1;                  // the slot of the last set-up (a memo slot)
     const double* last_f = nullptr;  // its footprint
     for (size_t b = begin; b < end; b += kSetupLanes) {
@@ -2387,7 +2420,7 @@ inline void run_points_lanes(const Model& model, const double* x, const double* 
                     if (!computed) compute();
                     const int ok = D == 2 ? sc.lanes2.ok[j] : sc.lanes3.ok[j];
                     if (ok)
-                        staged = take_lane<D>(model, spec, fr, want_var, sc, j);
+                        staged = take_lane<D>(model, spec, fr, want_var, sc, j, run, 0);
                     else if constexpr (D == 2)
                         staged = stage_uv(model, xi, Fi, call, sc, want_var);
                     else
@@ -2431,6 +2464,7 @@ inline void run_surface_lanes(const Model& model, const double* x, const double*
     const bool want_var = var != nullptr;
     SetupLanes3& L = sc.lanes3;
     const auto same_f = same_footprint<6>;
+    const uint64_t run = ++sc.lane_runs;
     const bool projected = d == nullptr;
     // isotropic: projected, E = I; with a direction field: aligned, or angles in the frame
     const int kind = projected ? kPlainLanes : model.p.isotropy > 0.0 ? kFramedLanes : kAlignedLanes;
@@ -2480,8 +2514,10 @@ inline void run_surface_lanes(const Model& model, const double* x, const double*
             for (int j = 0; j < kSetupLanes; ++j) {
                 const int from = j < cnt && sc.lane_frames[j].valid ? j : src;
                 for (int k = 0; k < 6; ++k) L.F[k][j] = F[6 * (b + from) + k];
-                for (int k = 0; k < 3; ++k) L.mu[k][j] = L.mu[k][from];
-                for (int k = 0; k < 6; ++k) L.E[k][j] = L.E[k][from];
+                if (from != j) {  // the frame's inputs (an eligible lane has its own already)
+                    for (int k = 0; k < 3; ++k) L.mu[k][j] = L.mu[k][from];
+                    for (int k = 0; k < 6; ++k) L.E[k][j] = L.E[k][from];
+                }
             }
             filter_lanes(model, kind, L);
             computed = true;
@@ -2499,7 +2535,7 @@ inline void run_surface_lanes(const Model& model, const double* x, const double*
             } else if (lf.valid) {
                 if (!computed) compute();
                 if (L.ok[j]) {
-                    staged = take_lane<3>(model, frame.spec, frame.fr, want_var, sc, j);
+                    staged = take_lane<3>(model, frame.spec, frame.fr, want_var, sc, j, run, lf.stamp);
                 } else {
                     lanes = false;
                     staged = stage_surface(model, x + 3 * i, n + 3 * i, di, Fi, call, sc, want_var);
