@@ -1076,9 +1076,9 @@ inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint
         const float* __restrict ph = sc.cd_ph.data();
         if constexpr (Var && Plain) {
             // LE = f0 I - kappa QE: with v = (QE / 2) b, the frequency (cell units) is
-            // cell (f0 b - 2 kappa v) and the amplitude's exponent e / 2 = b . v (symmetric QE:
-            // six entries)
-            const float fc = st.f0 * cell, kc = 2.0f * st.kappa * cell;
+            // cell f0 (b - r v), r = 2 kappa / f0, and the amplitude's exponent e / 2 = b . v
+            // (symmetric QE: six entries)
+            const float fc = st.f0 * cell, r = 2.0f * st.kappa / st.f0;
             const float E0 = 0.5f * st.QE[0], E1 = 0.5f * st.QE[1], E2 = 0.5f * st.QE[2];
             const float E4 = 0.5f * st.QE[4], E5 = 0.5f * st.QE[5], E8 = 0.5f * st.QE[8];
             const float* __restrict a0 = sc.cd_a[0].data();
@@ -1111,7 +1111,7 @@ inline float accumulate(const Setup<D>& st, Scratch& sc, const float* frac, uint
                         const float v0 = E0 * b0 + E1 * b1 + E2 * b2;
                         const float v1 = E1 * b0 + E4 * b1 + E5 * b2;
                         const float v2 = E2 * b0 + E5 * b1 + E8 * b2;
-                        t = ((fc * b0 - kc * v0) * dx + (fc * b1 - kc * v1) * dy + (fc * b2 - kc * v2) * dz) * inv + ph[i];
+                        t = ((b0 - r * v0) * dx + (b1 - r * v1) * dy + (b2 - r * v2) * dz) * (fc * inv) + ph[i];
                         half_e = (b0 * v0 + b1 * v1 + b2 * v2) * inv2;
                     } else {  // unfiltered: QE = 0
                         t = fc * (b0 * dx + b1 * dy + b2 * dz) * inv + ph[i];
