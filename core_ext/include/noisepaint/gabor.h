@@ -439,17 +439,20 @@ struct PrepareMemo {
 
 // Filtered 3D set-ups of kSetupLanes samples computed together in vector lanes
 // (filter_lanes_3d; see run_points_lanes): their footprints in, per lane what the set-up needs.
-constexpr int kSetupLanes = 8;
+// In float (filter_lanes_3d says why that suffices): 16 lanes, one AVX-512 register.
+constexpr int kSetupLanes = 16;
 struct alignas(64) SetupLanes3 {
-    double F[6][kSetupLanes];
-    double mu[3][kSetupLanes];  // aligned kernels: the frequency direction E v0 (lanes of a surface differ)
-    double E[6][kSetupLanes];   // framed kernels: the frame's two columns (rows k: E[k][0], E[k][1])
-    double S[6][kSetupLanes];  // F B^-1 F^T, upper triangle (00 01 02 11 12 22)
-    double ext[3][kSetupLanes], alpha[kSetupLanes], e[kSetupLanes];
+    float F[6][kSetupLanes];
+    float mu[3][kSetupLanes];  // aligned kernels: the frequency direction E v0 (lanes of a surface differ)
+    float E[6][kSetupLanes];   // framed kernels: the frame's two columns (rows k: E[k][0], E[k][1])
+    float S[6][kSetupLanes];   // F B^-1 F^T, upper triangle (00 01 02 11 12 22)
+    float ext[3][kSetupLanes], alpha[kSetupLanes], e[kSetupLanes];
     float M[6][kSetupLanes], QE[6][kSetupLanes], LE[6][kSetupLanes], m[3][kSetupLanes], r2[kSetupLanes];
     int ok[kSetupLanes];
 };
-// ... and of uv samples without a Jacobian (filter_lanes_2d)
+// ... and of uv samples without a Jacobian (filter_lanes_2d), in double (16 lanes: two
+// independent chains of dependent operations in flight instead of one; standalone, filtered
+// uv 102.7 -> 98.4 ms isotropic, 114.8 -> 111.2 aligned, same run)
 struct alignas(64) SetupLanes2 {
     double F[4][kSetupLanes];
     double Pinv[3][kSetupLanes];  // P^-1 (00 01 11)
@@ -1686,80 +1689,90 @@ inline void prepare_kernel(const Model& model, const GenSpec& spec, double cell,
 //   (per-impulse orientations, E = I); for aligned kernels along mu, m = F0 (mu - (c / a) S mu)
 //   and e = F0^2 c mu^T S mu;
 //   lambda_max(P) = a + c lambda_max(F^T F) <= a + c (max(g00, g11) + |g01|) for the candidates.
-// One loop over the lanes, vectorised (8 doubles): a set-up costs 12-17 ns instead of 29-34 ns
-// one at a time (isolated), and no 3 x 3 inverse. Every lane is computed alike whatever the
-// others hold, and every filtered solid sample that the lanes accept takes them, so values do
-// not depend on how samples are grouped. ok: the footprint filters (non-zero), is finite and
-// of moderate size (the checks written to fail on NaN); otherwise the generic prepare_kernel
-// decides (zero or non-finite footprints, huge ones).
+// One loop over the lanes, vectorised, in float (16 lanes): no 3 x 3 inverse, and against 8
+// lanes in double, standalone, filtered, 1024^2 grid, same run: solid 181.0 -> 171.9 ms,
+// surface along a direction field 176.3 -> 168.2, isotropic surface 213.3 -> 211.1. Float
+// suffices: the footprints the lanes accept enlarge the support at most 8-fold along an axis
+// (cells <= 4096), so det B >= 1 and the eigenvalues of (c / a) S stay below 1 - 1/64: every
+// result keeps a relative error near 1e-6, below what the float inner loop resolves. (The
+// extents are rounded up by 2^-20, so that the box holds the exact support.) Every lane is
+// computed alike whatever the others hold, and every filtered solid sample that the lanes
+// accept takes them, so values do not depend on how samples are grouped. ok: the footprint
+// filters (non-zero in float), is finite and of moderate size (the checks written to fail on
+// NaN); otherwise the generic prepare_kernel decides, in double (zero, tiny or non-finite
+// footprints, huge ones).
 // Kind: kAlignedLanes (one frequency mu per lane), kPlainLanes (per-impulse orientations, E = I)
 // or kFramedLanes (per-impulse angles in a per-lane frame E, 3 x 2: a surface's direction field
 // with some isotropy; LE = F0 (I - (c / a) S) E, QE = F0^2 c E^T S E, 2 x 2).
 constexpr int kAlignedLanes = 0, kPlainLanes = 1, kFramedLanes = 2;
 template <int Kind>
 __attribute__((noinline)) void filter_lanes_3d(const Model& model, SetupLanes3& o) {
-    const double c = 4.0 * kPi * kPi * model.p.filter_sigma * model.p.filter_sigma;
-    const double a = model.A3[0], inv_a = model.SG3[0], u = c * inv_a, inv_cell = model.g3.inv_cell;
-    const double F0 = model.p.frequency, m2 = 2.0 * kPi * kPi * inv_a, q = F0 * F0 * c, ex = kExtent2;
-    const double r2_scale = 1.001 * kExtent2 * inv_cell * inv_cell;
-    const int positive = c > 0.0;
+    const double cd = 4.0 * kPi * kPi * model.p.filter_sigma * model.p.filter_sigma;
+    const float c = static_cast<float>(cd), a = static_cast<float>(model.A3[0]);
+    const float u = static_cast<float>(cd * model.SG3[0]), inv_cell = static_cast<float>(model.g3.inv_cell);
+    const float F0 = static_cast<float>(model.p.frequency);
+    const float m2 = static_cast<float>(2.0 * kPi * kPi * model.SG3[0]);
+    const float q = static_cast<float>(model.p.frequency * model.p.frequency * cd);
+    const float ex = static_cast<float>(kExtent2), up = 1.0f + 0x1p-20f;
+    const float r2_scale = static_cast<float>(1.001 * kExtent2 * model.g3.inv_cell * model.g3.inv_cell);
+    const int positive = cd > 0.0;
 #pragma omp simd
     for (int l = 0; l < kSetupLanes; ++l) {
-        const double f0 = o.F[0][l], f1 = o.F[1][l], f2 = o.F[2][l], f3 = o.F[3][l], f4 = o.F[4][l], f5 = o.F[5][l];
-        const double g00 = f0 * f0 + f2 * f2 + f4 * f4, g01 = f0 * f1 + f2 * f3 + f4 * f5;
-        const double g11 = f1 * f1 + f3 * f3 + f5 * f5;
-        const double b00 = 1.0 + u * g00, b01 = u * g01, b11 = 1.0 + u * g11;
-        const double detB = b00 * b11 - b01 * b01;
-        const double alpha = 1.0 / std::sqrt(detB);
-        const double e0 = std::sqrt(ex * (a + c * (f0 * f0 + f1 * f1)));
-        const double e1 = std::sqrt(ex * (a + c * (f2 * f2 + f3 * f3)));
-        const double e2 = std::sqrt(ex * (a + c * (f4 * f4 + f5 * f5)));
-        const double cells = (2.0 * e0 * inv_cell + 1.0) * (2.0 * e1 * inv_cell + 1.0) * (2.0 * e2 * inv_cell + 1.0);
-        o.ok[l] = positive & static_cast<int>(g00 != 0.0 || g11 != 0.0) & static_cast<int>(cells <= 4096.0) &
-                  static_cast<int>(alpha >= 1e-10);
+        const float f0 = o.F[0][l], f1 = o.F[1][l], f2 = o.F[2][l], f3 = o.F[3][l], f4 = o.F[4][l], f5 = o.F[5][l];
+        const float g00 = f0 * f0 + f2 * f2 + f4 * f4, g01 = f0 * f1 + f2 * f3 + f4 * f5;
+        const float g11 = f1 * f1 + f3 * f3 + f5 * f5;
+        const float b00 = 1.0f + u * g00, b01 = u * g01, b11 = 1.0f + u * g11;
+        const float detB = b00 * b11 - b01 * b01;
+        const float alpha = 1.0f / std::sqrt(detB);
+        const float e0 = std::sqrt(ex * (a + c * (f0 * f0 + f1 * f1))) * up;
+        const float e1 = std::sqrt(ex * (a + c * (f2 * f2 + f3 * f3))) * up;
+        const float e2 = std::sqrt(ex * (a + c * (f4 * f4 + f5 * f5))) * up;
+        const float cells = (2.0f * e0 * inv_cell + 1.0f) * (2.0f * e1 * inv_cell + 1.0f) * (2.0f * e2 * inv_cell + 1.0f);
+        o.ok[l] = positive & static_cast<int>(g00 != 0.0f || g11 != 0.0f) & static_cast<int>(cells <= 4096.0f) &
+                  static_cast<int>(alpha >= 1e-10f);
         o.ext[0][l] = e0;
         o.ext[1][l] = e1;
         o.ext[2][l] = e2;
         o.alpha[l] = alpha;
-        o.r2[l] = static_cast<float>(r2_scale * (a + c * (std::max(g00, g11) + std::fabs(g01))));
-        const double inv_det = alpha * alpha;
-        const double k00 = (f0 * b11 - f1 * b01) * inv_det, k01 = (f1 * b00 - f0 * b01) * inv_det;
-        const double k10 = (f2 * b11 - f3 * b01) * inv_det, k11 = (f3 * b00 - f2 * b01) * inv_det;
-        const double k20 = (f4 * b11 - f5 * b01) * inv_det, k21 = (f5 * b00 - f4 * b01) * inv_det;
-        const double S[6] = {k00 * f0 + k01 * f1, k00 * f2 + k01 * f3, k00 * f4 + k01 * f5,
-                             k10 * f2 + k11 * f3, k10 * f4 + k11 * f5, k20 * f4 + k21 * f5};
-        const double diag[6] = {1, 0, 0, 1, 0, 1};
+        o.r2[l] = r2_scale * (a + c * (std::max(g00, g11) + std::fabs(g01)));
+        const float inv_det = alpha * alpha;
+        const float k00 = (f0 * b11 - f1 * b01) * inv_det, k01 = (f1 * b00 - f0 * b01) * inv_det;
+        const float k10 = (f2 * b11 - f3 * b01) * inv_det, k11 = (f3 * b00 - f2 * b01) * inv_det;
+        const float k20 = (f4 * b11 - f5 * b01) * inv_det, k21 = (f5 * b00 - f4 * b01) * inv_det;
+        const float S[6] = {k00 * f0 + k01 * f1, k00 * f2 + k01 * f3, k00 * f4 + k01 * f5,
+                            k10 * f2 + k11 * f3, k10 * f4 + k11 * f5, k20 * f4 + k21 * f5};
+        const float diag[6] = {1, 0, 0, 1, 0, 1};
         for (int k = 0; k < 6; ++k) {
             o.S[k][l] = S[k];
-            o.M[k][l] = static_cast<float>(m2 * (diag[k] - u * S[k]));
+            o.M[k][l] = m2 * (diag[k] - u * S[k]);
         }
         if constexpr (Kind == kPlainLanes) {  // the inner loop needs QE alone (Setup::plain)
-            for (int k = 0; k < 6; ++k) o.QE[k][l] = static_cast<float>(q * S[k]);
+            for (int k = 0; k < 6; ++k) o.QE[k][l] = q * S[k];
         } else if constexpr (Kind == kFramedLanes) {
             // the frame's columns x = E[:, 0], y = E[:, 1] and S x, S y
-            const double x0 = o.E[0][l], y0 = o.E[1][l], x1 = o.E[2][l], y1 = o.E[3][l];
-            const double x2 = o.E[4][l], y2 = o.E[5][l];
-            const double sx0 = S[0] * x0 + S[1] * x1 + S[2] * x2, sy0 = S[0] * y0 + S[1] * y1 + S[2] * y2;
-            const double sx1 = S[1] * x0 + S[3] * x1 + S[4] * x2, sy1 = S[1] * y0 + S[3] * y1 + S[4] * y2;
-            const double sx2 = S[2] * x0 + S[4] * x1 + S[5] * x2, sy2 = S[2] * y0 + S[4] * y1 + S[5] * y2;
-            o.LE[0][l] = static_cast<float>(F0 * (x0 - u * sx0));
-            o.LE[1][l] = static_cast<float>(F0 * (y0 - u * sy0));
-            o.LE[2][l] = static_cast<float>(F0 * (x1 - u * sx1));
-            o.LE[3][l] = static_cast<float>(F0 * (y1 - u * sy1));
-            o.LE[4][l] = static_cast<float>(F0 * (x2 - u * sx2));
-            o.LE[5][l] = static_cast<float>(F0 * (y2 - u * sy2));
-            o.QE[0][l] = static_cast<float>(q * (x0 * sx0 + x1 * sx1 + x2 * sx2));
-            o.QE[1][l] = static_cast<float>(q * (x0 * sy0 + x1 * sy1 + x2 * sy2));
-            o.QE[2][l] = static_cast<float>(q * (y0 * sy0 + y1 * sy1 + y2 * sy2));
+            const float x0 = o.E[0][l], y0 = o.E[1][l], x1 = o.E[2][l], y1 = o.E[3][l];
+            const float x2 = o.E[4][l], y2 = o.E[5][l];
+            const float sx0 = S[0] * x0 + S[1] * x1 + S[2] * x2, sy0 = S[0] * y0 + S[1] * y1 + S[2] * y2;
+            const float sx1 = S[1] * x0 + S[3] * x1 + S[4] * x2, sy1 = S[1] * y0 + S[3] * y1 + S[4] * y2;
+            const float sx2 = S[2] * x0 + S[4] * x1 + S[5] * x2, sy2 = S[2] * y0 + S[4] * y1 + S[5] * y2;
+            o.LE[0][l] = F0 * (x0 - u * sx0);
+            o.LE[1][l] = F0 * (y0 - u * sy0);
+            o.LE[2][l] = F0 * (x1 - u * sx1);
+            o.LE[3][l] = F0 * (y1 - u * sy1);
+            o.LE[4][l] = F0 * (x2 - u * sx2);
+            o.LE[5][l] = F0 * (y2 - u * sy2);
+            o.QE[0][l] = q * (x0 * sx0 + x1 * sx1 + x2 * sx2);
+            o.QE[1][l] = q * (x0 * sy0 + x1 * sy1 + x2 * sy2);
+            o.QE[2][l] = q * (y0 * sy0 + y1 * sy1 + y2 * sy2);
         } else {
-            const double u0 = o.mu[0][l], u1 = o.mu[1][l], u2 = o.mu[2][l];
-            const double s0 = S[0] * u0 + S[1] * u1 + S[2] * u2;
-            const double s1 = S[1] * u0 + S[3] * u1 + S[4] * u2;
-            const double s2 = S[2] * u0 + S[4] * u1 + S[5] * u2;
-            o.m[0][l] = static_cast<float>(F0 * (u0 - u * s0));
-            o.m[1][l] = static_cast<float>(F0 * (u1 - u * s1));
-            o.m[2][l] = static_cast<float>(F0 * (u2 - u * s2));
-            o.e[l] = q * std::max(u0 * s0 + u1 * s1 + u2 * s2, 0.0);
+            const float u0 = o.mu[0][l], u1 = o.mu[1][l], u2 = o.mu[2][l];
+            const float s0 = S[0] * u0 + S[1] * u1 + S[2] * u2;
+            const float s1 = S[1] * u0 + S[3] * u1 + S[4] * u2;
+            const float s2 = S[2] * u0 + S[4] * u1 + S[5] * u2;
+            o.m[0][l] = F0 * (u0 - u * s0);
+            o.m[1][l] = F0 * (u1 - u * s1);
+            o.m[2][l] = F0 * (u2 - u * s2);
+            o.e[l] = q * std::max(u0 * s0 + u1 * s1 + u2 * s2, 0.0f);
         }
     }
 }
