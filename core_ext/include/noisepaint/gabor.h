@@ -1690,17 +1690,19 @@ inline void prepare_kernel(const Model& model, const GenSpec& spec, double cell,
 //   and e = F0^2 c mu^T S mu;
 //   lambda_max(P) = a + c lambda_max(F^T F) <= a + c (max(g00, g11) + |g01|) for the candidates.
 // One loop over the lanes, vectorised, in float (16 lanes): no 3 x 3 inverse, and against 8
-// lanes in double, standalone, filtered, 1024^2 grid, same run: solid 181.0 -> 171.9 ms,
-// surface along a direction field 176.3 -> 168.2, isotropic surface 213.3 -> 211.1. Float
-// suffices: the footprints the lanes accept enlarge the support at most 8-fold along an axis
-// (cells <= 4096), so det B >= 1 and the eigenvalues of (c / a) S stay below 1 - 1/64: every
-// result keeps a relative error near 1e-6, below what the float inner loop resolves. (The
-// extents are rounded up by 2^-20, so that the box holds the exact support.) Every lane is
-// computed alike whatever the others hold, and every filtered solid sample that the lanes
-// accept takes them, so values do not depend on how samples are grouped. ok: the footprint
-// filters (non-zero in float), is finite and of moderate size (the checks written to fail on
-// NaN); otherwise the generic prepare_kernel decides, in double (zero, tiny or non-finite
-// footprints, huge ones).
+// lanes in double, standalone, filtered, 1024^2 grid, same run: solid 182.0 -> 172.2 ms,
+// surface along a direction field 177.2 -> 167.4, isotropic surface 213.1 -> 210.7.
+// Float suffices for the footprints the lanes accept, (c / a) tr(F^T F) <= 4 (the support
+// enlarged at most sqrt(5)-fold along an axis): the eigenvalues of (c / a) S are
+// u lambda / (1 + u lambda) <= 4/5, so I - (c / a) S loses at most a factor 5 to cancellation,
+// and the envelope's form keeps a relative error below 1e-6 (measured on 20000 random
+// footprints against double; the bound 16 would allow 9e-6). The extents are rounded up by
+// 2^-20 so that the box holds the exact support. Larger footprints take the generic set-up, in
+// double. Every lane is computed alike whatever the others hold, and every filtered solid sample
+// that the lanes accept takes them, so values do not depend on how samples are grouped. ok: the
+// footprint filters (non-zero in float), is finite and small enough (the checks written to fail
+// on NaN); otherwise the generic prepare_kernel decides (zero, tiny or non-finite footprints,
+// large ones).
 // Kind: kAlignedLanes (one frequency mu per lane), kPlainLanes (per-impulse orientations, E = I)
 // or kFramedLanes (per-impulse angles in a per-lane frame E, 3 x 2: a surface's direction field
 // with some isotropy; LE = F0 (I - (c / a) S) E, QE = F0^2 c E^T S E, 2 x 2).
@@ -1728,8 +1730,8 @@ __attribute__((noinline)) void filter_lanes_3d(const Model& model, SetupLanes3& 
         const float e1 = std::sqrt(ex * (a + c * (f2 * f2 + f3 * f3))) * up;
         const float e2 = std::sqrt(ex * (a + c * (f4 * f4 + f5 * f5))) * up;
         const float cells = (2.0f * e0 * inv_cell + 1.0f) * (2.0f * e1 * inv_cell + 1.0f) * (2.0f * e2 * inv_cell + 1.0f);
-        o.ok[l] = positive & static_cast<int>(g00 != 0.0f || g11 != 0.0f) & static_cast<int>(cells <= 4096.0f) &
-                  static_cast<int>(alpha >= 1e-10f);
+        o.ok[l] = positive & static_cast<int>(g00 != 0.0f || g11 != 0.0f) & static_cast<int>(u * (g00 + g11) <= 4.0f) &
+                  static_cast<int>(cells <= 4096.0f) & static_cast<int>(alpha >= 1e-10f);
         o.ext[0][l] = e0;
         o.ext[1][l] = e1;
         o.ext[2][l] = e2;
