@@ -152,6 +152,42 @@ def test_candidates_give_the_sum_over_every_gathered_impulse(domain, isotropy, f
     assert np.abs(values[0] - values[1]).max() < 2e-5
 
 
+@pytest.mark.parametrize("domain, isotropy", [("uv", 0.0), ("uv", 1.0), ("solid", 0.0), ("solid", 1.0),
+                                              ("surface", 0.0), ("surface", 0.5), ("projected", 1.0)])
+def test_lane_setups_match_the_generic_ones(domain, isotropy):
+    """Filtered set-ups are computed 16 at a time in vector lanes, in 3D in float; the generic
+    set-up (tests only: generic_setups) computes each alone, in double. Both feed the same float
+    sums, so they must agree to float rounding (measured: 1.3e-6): footprints from 5e-4 to 50
+    periods, of which the 3D lanes take 85 % (13 % with (c / a) tr(F^T F) from 4 to 130, where
+    float loses most to cancellation)."""
+    rng = np.random.default_rng(5)
+    kw = dict(frequency=5.0, isotropy=isotropy, orientation=0.4)
+    lanes, generic = nzp.GaborNoise(**kw), nzp.GaborNoise(**kw)
+    generic._params.generic_setups = True
+    generic._model = nzp._core.GaborModel(generic._params)
+    dim = 2 if domain == "uv" else 3
+    n = 3000
+    pts = np.concatenate([rng.random((n // 2, dim)) * 6.0,
+                          np.linspace(0.0, 1.5, n // 2)[:, None] * rng.random(dim) + 0.05])
+    sizes = np.exp(rng.uniform(np.log(1e-4), np.log(10.0), n))
+    fp = np.stack([_footprints(rng, 1, dim, s, 4.0)[0] for s in sizes])
+    normals = rng.normal(size=(n, 3))
+    directions = np.cross(normals, rng.normal(size=(n, 3)))
+    values = []
+    for model in (lanes, generic):
+        if domain == "uv":
+            values.append(model.uv(pts, footprints=fp, return_variance=True))
+        elif domain == "solid":
+            values.append(model.solid(pts, footprints=fp, return_variance=True))
+        else:
+            d = None if domain == "projected" else directions
+            values.append(model.surface(pts, normals, d, footprints=fp, return_variance=True))
+    (v_lanes, var_lanes), (v_generic, var_generic) = values
+    assert v_generic.std() > 0.2
+    assert np.abs(v_lanes - v_generic).max() < 1e-5
+    assert np.abs(var_lanes - var_generic).max() < 1e-5
+
+
 @pytest.mark.parametrize("isotropy, orientation", [(0.0, 0.0), (0.0, 0.7), (0.5, 0.0), (0.5, 0.7), (1.0, 0.0)])
 def test_degenerate_uv_footprints_fall_back_to_unfiltered(isotropy, orientation):
     """uv kernels without a Jacobian take their set-ups from vector lanes (aligned or isotropic, at

@@ -64,6 +64,7 @@ struct Params {
     uint64_t seed = 0;
     double filter_sigma = 0.5;        // Gaussian pixel filter std dev, in footprint units
     bool exhaustive = false;          // tests only: 3D sums over every gathered impulse (no candidates)
+    bool generic_setups = false;      // tests only: filtered set-ups one at a time, in double (no lanes)
 };
 
 struct Grid {
@@ -1692,17 +1693,18 @@ inline void prepare_kernel(const Model& model, const GenSpec& spec, double cell,
 // One loop over the lanes, vectorised, in float (16 lanes): no 3 x 3 inverse, and against 8
 // lanes in double, standalone, filtered, 1024^2 grid, same run: solid 182.0 -> 172.2 ms,
 // surface along a direction field 177.2 -> 167.4, isotropic surface 213.1 -> 210.7.
-// Float suffices for the footprints the lanes accept, (c / a) tr(F^T F) <= 4 (the support
-// enlarged at most sqrt(5)-fold along an axis): the eigenvalues of (c / a) S are
-// u lambda / (1 + u lambda) <= 4/5, so I - (c / a) S loses at most a factor 5 to cancellation,
-// and the envelope's form keeps a relative error below 1e-6 (measured on 20000 random
-// footprints against double; the bound 16 would allow 9e-6). The extents are rounded up by
-// 2^-20 so that the box holds the exact support. Larger footprints take the generic set-up, in
-// double. Every lane is computed alike whatever the others hold, and every filtered solid sample
-// that the lanes accept takes them, so values do not depend on how samples are grouped. ok: the
-// footprint filters (non-zero in float), is finite and small enough (the checks written to fail
-// on NaN); otherwise the generic prepare_kernel decides (zero, tiny or non-finite footprints,
-// large ones).
+// Float suffices: against the generic set-ups in double, values with footprints from 5e-4 to
+// 50 periods differ by at most 1.3e-6 (test_lane_setups_match_the_generic_ones). For the
+// largest footprints the lanes accept (cells <= 4096: the support up to ~40-fold wider along
+// an axis), cancellation in I - (c / a) S costs the envelope's form up to ~3e-3 relative along
+// the most filtered direction, but there the envelope is wide and the kernel's amplitude
+// 1 / sqrt(det B) below 1/30: the values do not show it (bounding the footprints so that the
+// form kept 1e-6 moved no value by more than 5e-7). The extents are rounded up by 2^-20 so
+// that the box holds the exact support. Every lane is computed alike whatever the others hold,
+// and every filtered solid sample that the lanes accept takes them, so values do not depend on
+// how samples are grouped. ok: the footprint filters (non-zero in float), is finite and of
+// moderate size (the checks written to fail on NaN); otherwise the generic prepare_kernel
+// decides (zero, tiny or non-finite footprints, huge ones).
 // Kind: kAlignedLanes (one frequency mu per lane), kPlainLanes (per-impulse orientations, E = I)
 // or kFramedLanes (per-impulse angles in a per-lane frame E, 3 x 2: a surface's direction field
 // with some isotropy; LE = F0 (I - (c / a) S) E, QE = F0^2 c E^T S E, 2 x 2).
@@ -1730,8 +1732,8 @@ __attribute__((noinline)) void filter_lanes_3d(const Model& model, SetupLanes3& 
         const float e1 = std::sqrt(ex * (a + c * (f2 * f2 + f3 * f3))) * up;
         const float e2 = std::sqrt(ex * (a + c * (f4 * f4 + f5 * f5))) * up;
         const float cells = (2.0f * e0 * inv_cell + 1.0f) * (2.0f * e1 * inv_cell + 1.0f) * (2.0f * e2 * inv_cell + 1.0f);
-        o.ok[l] = positive & static_cast<int>(g00 != 0.0f || g11 != 0.0f) & static_cast<int>(u * (g00 + g11) <= 4.0f) &
-                  static_cast<int>(cells <= 4096.0f) & static_cast<int>(alpha >= 1e-10f);
+        o.ok[l] = positive & static_cast<int>(g00 != 0.0f || g11 != 0.0f) & static_cast<int>(cells <= 4096.0f) &
+                  static_cast<int>(alpha >= 1e-10f);
         o.ext[0][l] = e0;
         o.ext[1][l] = e1;
         o.ext[2][l] = e2;
@@ -2454,7 +2456,7 @@ inline void run_points_lanes(const Model& model, const double* x, const double* 
 
 inline void run_uv(const Model& model, const double* uv, const double* F, size_t begin, size_t end, uint64_t call,
                    Scratch& sc, float* values, float* var) {
-    if (F)  // the lanes take every uv kernel without Jacobian (an isotropic lobe)
+    if (F && !model.p.generic_setups)  // the lanes take every uv kernel without Jacobian (an isotropic lobe)
         run_points_lanes<2>(model, uv, F, begin, end, call, sc, values, var);
     else
         run_points<2>(model, uv, F, begin, end, call, sc, values, var);
@@ -2462,7 +2464,7 @@ inline void run_uv(const Model& model, const double* uv, const double* F, size_t
 
 inline void run_solid(const Model& model, const double* x, const double* F, size_t begin, size_t end, uint64_t call,
                       Scratch& sc, float* values, float* var) {
-    if (F)
+    if (F && !model.p.generic_setups)
         run_points_lanes<3>(model, x, F, begin, end, call, sc, values, var);
     else
         run_points<3>(model, x, F, begin, end, call, sc, values, var);
@@ -2572,7 +2574,7 @@ inline void run_surface_lanes(const Model& model, const double* x, const double*
 
 inline void run_surface(const Model& model, const double* x, const double* n, const double* d, const double* F,
                         size_t begin, size_t end, uint64_t call, Scratch& sc, float* values, float* var) {
-    if (F) {  // the lanes take every surface kernel (see run_surface_lanes)
+    if (F && !model.p.generic_setups) {  // the lanes take every surface kernel (see run_surface_lanes)
         run_surface_lanes(model, x, n, d, F, begin, end, call, sc, values, var);
         return;
     }
