@@ -16,6 +16,9 @@ absolute rate alone means little):
   mach      the same ratio for pure arithmetic (_core.scaling_probe: register-resident
             multiply-adds through the same threads and chunks, no memory traffic), timed in the
             same interleaved rounds as the row: what this machine's two cores gave at that moment
+  busy      CPU time / wall time of the row's best 2-thread run: how many of the two threads were
+            working on average (2.00 = no serial part, no idle worker). Other load on the machine
+            slows the CPU time with the wall time, so this reads the same when rates do not
 
 It also prints the amplitude statistics of both on the random points (equal or better quality
 is the condition for a fair speed comparison). The best of --repeat runs is kept, and the
@@ -50,12 +53,18 @@ def best_time(fn, repeat):
 
 
 def best_times(fns, repeat):
-    """The best time of each of `fns` (a dict) over `repeat` rounds, each round running every one."""
+    """The best time of each of `fns` (a dict) over `repeat` rounds, each round running every one,
+    and the process's CPU time during that best run."""
     best = {key: float("inf") for key in fns}
+    cpu = {key: 0.0 for key in fns}
     for _ in range(repeat):
         for key, fn in fns.items():
-            best[key] = min(best[key], elapsed(fn))
-    return best
+            c = time.process_time()
+            t = elapsed(fn)
+            c = time.process_time() - c
+            if t < best[key]:
+                best[key], cpu[key] = t, c
+    return best, cpu
 
 
 def sample_sets(size, n_random, rng):
@@ -105,7 +114,7 @@ def run(args):
                 t = best_time(lambda: _core.reference_gabor(pts, F0, 1.0, 0.0, bool(iso), 64.0, 0, 1), args.repeat)
                 base[(name, dim, iso)] = k / t
     print(f"{'domain':8s} {'iso':>3s} {'set':6s} {'mode':10s} {'1 thr':>10s} {'2 thr':>10s} "
-          f"{'base':>10s} {'vs base':>8s} {'filter':>7s} {'2 thr':>6s} {'mach':>5s}")
+          f"{'base':>10s} {'vs base':>8s} {'filter':>7s} {'2 thr':>6s} {'mach':>5s} {'busy':>5s}")
     for iso in args.isotropy:
         noise = nzp.GaborNoise(frequency=F0, isotropy=float(iso))
         for domain in ("uv", "uv+J", "solid", "surface"):
@@ -125,14 +134,15 @@ def run(args):
                 runs = {(fp, t): (lambda fp=fp, t=t: fn(fp, t)) for fp in (False, True) for t in (1, 2)}
                 for t in (1, 2):
                     runs[("probe", t)] = lambda t=t: _core.scaling_probe(PROBE_SAMPLES, t)
-                times = best_times(runs, args.repeat)
+                times, cpu = best_times(runs, args.repeat)
                 mach = times[("probe", 1)] / times[("probe", 2)]
                 b = base[(name, 2 if domain.startswith("uv") else 3, iso)]
                 for fp in (False, True):
                     r1, r2 = n / times[(fp, 1)], n / times[(fp, 2)]
                     print(f"{domain:8s} {iso:3g} {name:6s} {'filtered' if fp else 'unfiltered':10s} "
                           f"{r1 / 1e6:8.2f} M {r2 / 1e6:8.2f} M {b / 1e6:8.3f} M {r1 / b:8.1f} "
-                          f"{times[(True, 1)] / times[(False, 1)]:7.2f} {r2 / r1:6.2f} {mach:5.2f}")
+                          f"{times[(True, 1)] / times[(False, 1)]:7.2f} {r2 / r1:6.2f} {mach:5.2f} "
+                          f"{cpu[(fp, 2)] / times[(fp, 2)]:5.2f}")
     # quality on random points: ours (default impulses) against the baseline
     p2, p3 = sets["random"]["p2"], sets["random"]["p3"]
     print("\n# amplitude statistics on the random points")

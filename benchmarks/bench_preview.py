@@ -1,6 +1,6 @@
 """Preview speed: rays/s and seconds per frame for each mode, and the error each buys.
 
-    python benchmarks/bench_preview.py [--width 1024 --height 768] [--spp 16] [--repeat 2]
+    python benchmarks/bench_preview.py [--width 1024 --height 768] [--spp 16] [--repeat 4]
 
 On the bundled straw hat and on ../shared/meshes/stanford-bunny.obj when present, each framed by
 the default camera, one isotropic Gabor layer in the surface domain (24 cycles per bounding-box
@@ -52,7 +52,7 @@ def main():
     ap.add_argument("--width", type=int, default=1024)
     ap.add_argument("--height", type=int, default=768)
     ap.add_argument("--spp", type=int, default=16)
-    ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--repeat", type=int, default=4, help="runs per mode, best kept (default 4; the machine is shared and noisy)")
     args = ap.parse_args()
     print(f"# noisepaint bench_preview  {args.width}x{args.height}, reference {args.spp} spp  "
           f"({platform.machine()}, {os.cpu_count()} cores)")
