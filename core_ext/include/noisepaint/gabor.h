@@ -606,13 +606,14 @@ inline void gather(const Model& model, const Grid& g, const Setup<D>& st, uint64
         frac[k] = static_cast<float>(f);
         const double e = st.ext[k] * inv_cell;
         // The box covering the support from this sample spans floor(f - e) .. floor(f + e):
-        // 2e + 1 cells on average, and changes twice a cell along the axis. The box covering
-        // it from anywhere in the home cell, floor(-e) .. floor(1 + e), is often hardly larger
-        // (e = 1.98 in 2D by default: 5 cells against 4.96) and changes only with the home
-        // cell, so coherent samples re-gather half as often. Take it when it costs at most
-        // 25 % more cells in 2D (uv with a Jacobian, whose extents vary: its coherent samples
-        // 1.12x faster, random ones 1-3 % slower), 5 % in 3D (whose coherent samples share
-        // candidates per sub-cube rather than gathered sets, and gained nothing from wider).
+        // 2e + 1 cells on average; along the axis it changes at f = frac(e), at
+        // f = 1 - frac(e) and with the home cell. The box covering it from anywhere in the home
+        // cell, floor(-e) .. floor(1 + e), is often hardly larger (e = 1.98 in 2D by default: 5
+        // cells against 4.96) and changes only with the home cell, so coherent samples
+        // re-gather a third as often. Take it when it costs at most 25 % more cells in 2D (uv
+        // with a Jacobian, whose extents vary: its coherent samples 1.1-1.2x faster, random
+        // ones 0-5 % slower), 5 % in 3D (whose coherent samples share candidates per sub-cube
+        // rather than gathered sets, and gained nothing from wider).
         const int wide_lo = static_cast<int>(std::floor(-e)), wide_hi = static_cast<int>(std::floor(1.0 + e));
         if (wide_hi - wide_lo + 1 <= (D == 2 ? 1.25 : 1.05) * (2.0 * e + 1.0)) {
             lo[k] = wide_lo;
