@@ -1,6 +1,6 @@
 """Bake throughput: texels/s for 2048² bakes, against the paper's algorithm in the same run.
 
-    python benchmarks/bench_bake.py [--size 2048] [--repeat 2] [--big 8192] [--no-big]
+    python benchmarks/bench_bake.py [--size 2048] [--repeat 4] [--big 8192] [--no-big]
 
 For a bundled mesh (straw_hat, xatlas atlas) and ../shared/meshes/spot.obj when present: surface,
 solid and uv bakes of one isotropic and one aligned Gabor layer (24 cycles per bounding-box
@@ -76,7 +76,7 @@ print(f'{time.perf_counter() - t:.1f} {before:.0f} {peak_mb():.0f}')
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--size", type=int, default=2048)
-    ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--repeat", type=int, default=4, help="runs per bake, best kept (default 4; the machine is shared and noisy)")
     ap.add_argument("--big", type=int, default=8192)
     ap.add_argument("--no-big", action="store_true")
     args = ap.parse_args()
