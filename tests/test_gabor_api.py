@@ -190,3 +190,16 @@ def test_coordinates_beyond_double_precision_are_rejected():
     with pytest.raises(ValueError, match="uv reach"):
         noise.uv(np.array([[np.nan, 0.0], [0.0, -5e11]]))
     assert np.isnan(noise.uv(np.array([[np.nan, np.nan], [np.nan, 0.0]]))).all()
+    # the workers check chunk by chunk: a huge coordinate far into a long call, behind an
+    # infinite one (which gives NaN and hides nothing), on any threads; the message names the
+    # largest of all
+    pts = np.zeros((5000, 3))
+    pts[10, 1], pts[3000, 2], pts[4500, 0] = np.inf, 3e10, -2e12
+    for threads in (1, 2, 3):
+        with pytest.raises(ValueError, match=r"points reach 2e\+12: at frequency 8 that is 1\.6e\+13 periods"):
+            noise.solid(pts, threads=threads)
+    with pytest.raises(ValueError, match=r"points reach 2e\+12"):
+        noise.surface(pts, np.tile([0.0, 0.0, 1.0], (5000, 1)), np.tile([1.0, 0.0, 0.0], (5000, 1)))
+    pts[4500, 0] = 0.0
+    got = noise.solid(pts, threads=2)
+    assert np.isnan(got[10]) and np.isfinite(np.delete(got, 10)).all()

@@ -64,18 +64,3 @@ def threads(value) -> int | None:
     if isinstance(value, bool) or not isinstance(value, (numbers.Integral, np.integer)) or not 1 <= int(value) <= 4096:
         raise ValueError(f"threads must be None (all cores) or an integer in [1, 4096], got {value!r}")
     return int(value)
-
-
-def representable(name: str, coords: np.ndarray, frequency: float) -> None:
-    """Reject coordinates so large, relative to the noise's features, that double precision
-    cannot place a sample within its impulse cell (|x| * frequency above 1e12)."""
-    if coords.size == 0:
-        return
-    # fmax / fmin skip NaN (a NaN sample gives NaN, not an error) and, unlike abs, allocate
-    # nothing: 1.7 instead of 4.4 ms for a million points, time the worker threads wait for
-    biggest = max(float(np.fmax.reduce(coords, axis=None)), -float(np.fmin.reduce(coords, axis=None)))
-    if np.isfinite(biggest) and biggest * frequency > 1e12:
-        raise ValueError(
-            f"{name} reach {biggest:.3g}: at frequency {frequency:g} that is {biggest * frequency:.3g} periods "
-            "from the origin, beyond what double precision resolves (1e12); shift the coordinates "
-            "towards the origin or lower the frequency")

@@ -1,12 +1,16 @@
 // Thin nanobind layer over noisepaint/gabor.h and gabor_reference.h: arrays in, arrays out,
 // the GIL released while the kernels run, Ctrl-C honoured between chunks. Shapes and values
 // are validated in Python (noisepaint.noise.gabor); the strict array types here are the backstop.
+// The coordinates' range (see Coords) is checked here, by the workers.
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/optional.h>
 
+#include <algorithm>
 #include <atomic>
+#include <cstdio>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <mutex>
 #include <vector>
@@ -75,11 +79,41 @@ int resolve_threads(std::optional<int> threads) {
     return hc > 0 ? static_cast<int>(hc) : 1;
 }
 
+// The sample coordinates a call checks before it evaluates them: |x| * frequency above 1e12
+// periods is beyond what double precision places within an impulse cell. Checked by the
+// workers, chunk by chunk (in a serial pass before the call it had cost 1.2-1.8 ms a million
+// samples, 2 % of a 2-thread grid call, while the other worker waited).
+struct Coords {
+    const char* name;    // the argument, for the message
+    const double* x;     // (n, dim), row-major
+    int dim;
+    double frequency;
+};
+constexpr double kMaxPeriods = 1e12;
+
+// The largest finite |x| of samples [begin, end). Non-finite coordinates are skipped: a
+// non-finite sample gives NaN, not an error (a > m is false for a NaN a, a <= max for an
+// infinite one), and hides no other sample's huge coordinate.
+double largest_coordinate(const Coords& c, size_t begin, size_t end) {
+    constexpr double kFinite = std::numeric_limits<double>::max();
+    double m = 0.0;
+    const double* x = c.x + begin * static_cast<size_t>(c.dim);
+    const size_t count = (end - begin) * static_cast<size_t>(c.dim);
+    for (size_t i = 0; i < count; ++i) {
+        const double a = std::fabs(x[i]);
+        m = a > m && a <= kFinite ? a : m;
+    }
+    return m;
+}
+
 // Runs chunk(begin, end, call, scratch, values, var|null, second scratch) over [0, n) in
 // chunks; returns (values, variance|None). The second scratch (null unless `pair`) is for uv
-// with Jacobians.
+// with Jacobians. With `coords`, every chunk first finds its largest coordinate; once any
+// exceeds kMaxPeriods the remaining chunks are only scanned, not evaluated, and the call raises
+// ValueError naming the argument and the largest coordinate of all.
 template <class Chunk>
-nb::tuple run(size_t n, std::optional<int> threads, bool want_var, Chunk&& chunk, bool pair = false) {
+nb::tuple run(size_t n, std::optional<int> threads, bool want_var, Chunk&& chunk, bool pair = false,
+              const Coords* coords = nullptr) {
     float* values = nullptr;
     float* var = nullptr;
     Out out_values = make_out(n, &values);
@@ -88,6 +122,9 @@ nb::tuple run(size_t n, std::optional<int> threads, bool want_var, Chunk&& chunk
     const uint64_t call = g_call.fetch_add(1);
     const int workers = resolve_threads(threads);
     bool finished;
+    std::vector<double> largest(static_cast<size_t>(std::max(workers, 1)), 0.0);  // per worker
+    std::atomic<bool> too_far{false};
+    const double limit = coords ? kMaxPeriods / coords->frequency : 0.0;
     {
         nb::gil_scoped_release release;
         // one scratch (gathered impulses, cell cache) per worker, or two
@@ -96,6 +133,13 @@ nb::tuple run(size_t n, std::optional<int> threads, bool want_var, Chunk&& chunk
         finished = noisepaint::parallel_for(
             n, workers, 1024,
             [&](size_t begin, size_t end, int worker) {
+                if (coords) {
+                    const double m = largest_coordinate(*coords, begin, end);
+                    double& w = largest[static_cast<size_t>(worker)];
+                    w = std::max(w, m);
+                    if (m > limit) too_far.store(true, std::memory_order_relaxed);
+                    if (too_far.load(std::memory_order_relaxed)) return;
+                }
                 auto& sc = scratch[static_cast<size_t>(worker) * per];
                 if (!sc) sc = std::make_unique<Scratch>();
                 Scratch* second = nullptr;
@@ -113,6 +157,15 @@ nb::tuple run(size_t n, std::optional<int> threads, bool want_var, Chunk&& chunk
         scratch_pool().give(scratch);
     }
     if (!finished) throw nb::python_error();
+    if (too_far.load()) {
+        const double biggest = *std::max_element(largest.begin(), largest.end());
+        char msg[400];
+        std::snprintf(msg, sizeof msg,
+                      "%s reach %.3g: at frequency %g that is %.3g periods from the origin, beyond what double "
+                      "precision resolves (1e12); shift the coordinates towards the origin or lower the frequency",
+                      coords->name, biggest, coords->frequency, biggest * coords->frequency);
+        throw nb::value_error(msg);
+    }
     if (want_var) return nb::make_tuple(out_values, out_var);
     return nb::make_tuple(out_values, nb::none());
 }
@@ -173,6 +226,7 @@ void bind_gabor(nb::module_& m) {
              [](const Model& md, In<-1, 2> uv, std::optional<In<-1, 2, 2>> jac,
                 std::optional<In<-1, 2, 2>> fp, std::optional<int> threads, bool want_var) {
                  const double* u = uv.data();
+                 const Coords coords{"uv", u, 2, md.p.frequency};
                  const double* J = jac ? jac->data() : nullptr;
                  const double* F = fp ? fp->data() : nullptr;
                  return run(
@@ -184,17 +238,21 @@ void bind_gabor(nb::module_& m) {
                              values[i] = noisepaint::gabor::eval_uv(md, u + 2 * i, J + 4 * i, F ? F + 4 * i : nullptr,
                                                                     call, sc, var ? var + i : nullptr, odd);
                      },
-                     J != nullptr);
+                     J != nullptr, &coords);
              },
              "uv"_a, "jacobians"_a.none(), "footprints"_a.none(), "threads"_a.none(), "want_variance"_a)
         .def("solid",
              [](const Model& md, In<-1, 3> pts, std::optional<In<-1, 3, 2>> fp, std::optional<int> threads,
                 bool want_var) {
                  const double* x = pts.data();
+                 const Coords coords{"points", x, 3, md.p.frequency};
                  const double* F = fp ? fp->data() : nullptr;
-                 return run(pts.shape(0), threads, want_var,
-                            [&](size_t begin, size_t end, uint64_t call, Scratch& sc, float* values, float* var,
-                                Scratch*) { noisepaint::gabor::run_solid(md, x, F, begin, end, call, sc, values, var); });
+                 return run(
+                     pts.shape(0), threads, want_var,
+                     [&](size_t begin, size_t end, uint64_t call, Scratch& sc, float* values, float* var, Scratch*) {
+                         noisepaint::gabor::run_solid(md, x, F, begin, end, call, sc, values, var);
+                     },
+                     false, &coords);
              },
              "points"_a, "footprints"_a.none(), "threads"_a.none(), "want_variance"_a)
         .def("surface",
@@ -204,11 +262,13 @@ void bind_gabor(nb::module_& m) {
                  const double* n = nrm.data();
                  const double* d = dirs ? dirs->data() : nullptr;
                  const double* F = fp ? fp->data() : nullptr;
-                 return run(pts.shape(0), threads, want_var,
-                            [&](size_t begin, size_t end, uint64_t call, Scratch& sc, float* values, float* var,
-                                Scratch*) {
-                                noisepaint::gabor::run_surface(md, x, n, d, F, begin, end, call, sc, values, var);
-                            });
+                 const Coords coords{"points", x, 3, md.p.frequency};
+                 return run(
+                     pts.shape(0), threads, want_var,
+                     [&](size_t begin, size_t end, uint64_t call, Scratch& sc, float* values, float* var, Scratch*) {
+                         noisepaint::gabor::run_surface(md, x, n, d, F, begin, end, call, sc, values, var);
+                     },
+                     false, &coords);
              },
              "points"_a, "normals"_a, "directions"_a.none(), "footprints"_a.none(), "threads"_a.none(),
              "want_variance"_a);

@@ -159,7 +159,6 @@ class GaborNoise:
         values : (n,) float32, or (values, variance) with ``return_variance``.
         """
         uv = V.as_samples("uv", uv, (2,))
-        V.representable("uv", uv, self.frequency)
         n = uv.shape[0]
         jac = None if jacobians is None else V.as_samples("jacobians", jacobians, (2, 2), n)
         fp = None if footprints is None else V.as_samples("footprints", footprints, (2, 2), n)
@@ -178,7 +177,6 @@ class GaborNoise:
         threads, return_variance : as in :meth:`uv`.
         """
         pts = V.as_samples("points", points, (3,))
-        V.representable("points", pts, self.frequency)
         fp = None if footprints is None else V.as_samples("footprints", footprints, (3, 2), pts.shape[0])
         values, var = self._model.solid(pts, fp, V.threads(threads), bool(return_variance))
         return (values, var) if return_variance else values
@@ -201,7 +199,6 @@ class GaborNoise:
         threads, return_variance : as in :meth:`uv`.
         """
         pts = V.as_samples("points", points, (3,))
-        V.representable("points", pts, self.frequency)
         n = pts.shape[0]
         nrm = V.as_samples("normals", normals, (3,), n)
         dirs = None if directions is None else V.as_samples("directions", directions, (3,), n)
