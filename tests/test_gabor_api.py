@@ -107,6 +107,17 @@ def test_nan_sample_gives_nan_for_that_sample_only():
     nrm[2] = np.nan
     got = noise.surface(PTS, nrm, DIRS)
     assert np.isnan(got[2]) and np.isfinite(np.delete(got, 2)).all()
+    # Jacobians: a non-finite one and an area factor beyond any impulse density (here 1e320,
+    # which overflows) give NaN; a singular one maps no surface and gives 0; the rest are untouched
+    jac = np.tile([[1.3, 0.2], [-0.4, 0.8]], (500, 1, 1))
+    clean = noise.uv(UV, jacobians=jac)
+    jac[7, 0, 1] = np.nan
+    jac[11] = [[1e160, 0.0], [0.0, 1e160]]
+    jac[13] = [[1.0, 2.0], [0.5, 1.0]]
+    got = noise.uv(UV, jacobians=jac)
+    assert np.isnan(got[7]) and np.isnan(got[11]) and got[13] == 0.0
+    keep = ~np.isin(np.arange(500), [7, 11, 13])
+    np.testing.assert_array_equal(got[keep], clean[keep])
 
 
 def test_float32_and_lists_are_accepted_and_inputs_untouched():

@@ -2042,6 +2042,10 @@ inline float eval_uv(const Model& model, const double* uv, const double* J, cons
     }
     const double detJ = std::fabs(Jm[0] * Jm[3] - Jm[1] * Jm[2]);
     const double scale2 = Jm[0] * Jm[0] + Jm[1] * Jm[1] + Jm[2] * Jm[2] + Jm[3] * Jm[3];
+    if (!(detJ < 1e300) || !(scale2 < 1e300)) {  // an area factor no impulse density can follow, or overflow
+        if (var_out) *var_out = NAN;
+        return NAN;
+    }
     if (!(detJ > 1e-12 * scale2) || !(detJ > 1e-300)) {  // degenerate map: no surface to texture
         if (var_out) *var_out = 0.0f;
         return 0.0f;
@@ -2068,18 +2072,18 @@ inline float eval_uv(const Model& model, const double* uv, const double* J, cons
     // impulse density follows the area factor |det J|: blend the two levels of density 2^k
     // around it (cells 2^(-k/2) of the plain ones) with variance-preserving weights, continuous
     // in J. Steps of 2, not 4: the pair then costs 1.5-3 plain kernels' worth, not 2-5
-    const double ell = std::log2(detJ);
-    const double kf = std::floor(ell);
-    const int k = static_cast<int>(kf);
-    const double t = ell - kf;
-    const double wa = std::cos(0.5 * kPi * t), wb = std::sin(0.5 * kPi * t);
+    double t;
+    const int k = split_log2(detJ, &t);  // log2 |det J| = k + t, t in [0, 1)
+    double wa, wb;
+    quarter_sincos(t, &wa, &wb);
     double out = 0.0;
-    const double levels[2] = {kf, kf + 1.0};
     const double weights[2] = {wa, wb};
     for (int l = 0; l < 2; ++l) {
         if (weights[l] == 0.0) continue;
-        const double cell = g.cell * std::exp2(-0.5 * levels[l]);
-        const double norm = g.norm * std::sqrt(detJ * std::exp2(-levels[l]));
+        const int level = k + l;  // cells 2^(-level/2) of the plain ones
+        const int half = level >> 1;  // floor(level / 2)
+        const double cell = g.cell * pow2i(-half) * (level & 1 ? 0.7071067811865476 : 1.0);
+        const double norm = g.norm * std::sqrt(detJ * pow2i(-level));
         out += weights[l] * norm *
                eval_level<2>(model, g, spec, uv, cell, k + l, A, SG, F, fr, call,
                              ((k + l) & 1) && sc_odd ? *sc_odd : sc, l == 0 ? var_out : nullptr);
