@@ -114,9 +114,13 @@ def test_nan_sample_gives_nan_for_that_sample_only():
     jac[7, 0, 1] = np.nan
     jac[11] = [[1e160, 0.0], [0.0, 1e160]]
     jac[13] = [[1.0, 2.0], [0.5, 1.0]]
+    jac[17] = [[1e11, 0.0], [0.0, 1e11]]  # |det J| 1e22: the sample lies beyond 1e12 periods
+    jac[19] = [[1e5, 0.0], [0.0, 1e5]]  # 1e6 periods out: evaluated
+    assert abs(UV[17]).max() * noise.frequency * 1e11 > 1e12
     got = noise.uv(UV, jacobians=jac)
-    assert np.isnan(got[7]) and np.isnan(got[11]) and got[13] == 0.0
-    keep = ~np.isin(np.arange(500), [7, 11, 13])
+    assert np.isnan(got[7]) and np.isnan(got[11]) and got[13] == 0.0 and np.isnan(got[17])
+    assert np.isfinite(got[19])
+    keep = ~np.isin(np.arange(500), [7, 11, 13, 17, 19])
     np.testing.assert_array_equal(got[keep], clean[keep])
 
 

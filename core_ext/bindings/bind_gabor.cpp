@@ -89,7 +89,7 @@ struct Coords {
     int dim;
     double frequency;
 };
-constexpr double kMaxPeriods = 1e12;
+using noisepaint::gabor::kMaxPeriods;
 
 // The largest finite |x| of samples [begin, end). Non-finite coordinates are skipped: a
 // non-finite sample gives NaN, not an error (a > m is false for a NaN a, a <= max for an

@@ -145,8 +145,9 @@ class GaborNoise:
             With it the kernel is pre-distorted — envelope metric JᵀJ, frequency Jᵀf, impulse
             density following |det J| — so the pattern keeps its feature size and orientation
             on the surface. Without it: plain 2D noise in uv. A singular Jacobian (no surface
-            under the sample) gives 0; a non-finite one, or one of |det J| or squared norm
-            from 1e300 on, gives NaN for that sample.
+            under the sample) gives 0; a non-finite one, one of |det J| or squared norm from
+            1e300 on, or one that puts the sample 1e12 periods or more from the origin
+            (max |uv| · frequency · sqrt(2 |det J|)) gives NaN for that sample.
         footprints : (n, 2, 2) float array, optional
             ``d(uv) / d(pixel)``: column c is the uv step of one pixel along screen axis c.
             Each kernel is then filtered exactly by the footprint's Gaussian pixel filter.

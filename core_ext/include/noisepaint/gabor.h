@@ -47,6 +47,10 @@
 namespace noisepaint::gabor {
 
 constexpr double kPi = 3.141592653589793;
+// Samples farther than this many periods from the origin are beyond what double precision
+// places within an impulse cell (the bindings reject such coordinates; eval_uv gives NaN where
+// a Jacobian's area factor takes a sample there)
+constexpr double kMaxPeriods = 1e12;
 
 constexpr int kLanes = 16;  // partial sums in the inner loop: one AVX-512 register of floats
 
@@ -2074,6 +2078,12 @@ inline float eval_uv(const Model& model, const double* uv, const double* J, cons
     // in J. Steps of 2, not 4: the pair then costs 1.5-3 plain kernels' worth, not 2-5
     double t;
     const int k = split_log2(detJ, &t);  // log2 |det J| = k + t, t in [0, 1)
+    // the finer level's cells are 2^(-(k+1)/2) of the plain ones: the sample is
+    // |uv| F0 sqrt(2^(k+1)) of their periods from the origin
+    if (!(std::max(std::fabs(uv[0]), std::fabs(uv[1])) * model.p.frequency * std::sqrt(pow2i(k + 1)) < kMaxPeriods)) {
+        if (var_out) *var_out = NAN;
+        return NAN;
+    }
     double wa, wb;
     quarter_sincos(t, &wa, &wb);
     double out = 0.0;
