@@ -46,7 +46,7 @@ def test_filtered_equals_gaussian_supersampling_through_affine_footprints(domain
     F0 = 8.0
     noise = nzp.GaborNoise(frequency=F0, isotropy=isotropy)
     n = 300
-    dim = 2 if domain == "uv" else 3
+    dim = 2 if domain.startswith("uv") else 3
     centres = rng.random((n, dim)) * 20
     # footprints from a tenth to a whole period: the range where filtering matters
     F = np.concatenate([_footprints(rng, n // 3, dim, s / F0, anisotropy) for s in (0.1, 0.3, 1.0)])
@@ -152,20 +152,22 @@ def test_candidates_give_the_sum_over_every_gathered_impulse(domain, isotropy, f
     assert np.abs(values[0] - values[1]).max() < 2e-5
 
 
-@pytest.mark.parametrize("domain, isotropy", [("uv", 0.0), ("uv", 1.0), ("solid", 0.0), ("solid", 1.0),
+@pytest.mark.parametrize("domain, isotropy", [("uv", 0.0), ("uv", 1.0), ("uv+J", 0.5), ("uv+J", 1.0),
+                                              ("solid", 0.0), ("solid", 1.0),
                                               ("surface", 0.0), ("surface", 0.5), ("projected", 1.0)])
 def test_lane_setups_match_the_generic_ones(domain, isotropy):
-    """Filtered set-ups are computed 16 at a time in vector lanes, in 3D in float; the generic
-    set-up (tests only: generic_setups) computes each alone, in double. Both feed the same float
-    sums, so they must agree to float rounding (measured: 1.3e-6): footprints from 5e-4 to 50
-    periods, of which the 3D lanes take 85 % (13 % with (c / a) tr(F^T F) from 4 to 130, where
-    float loses most to cancellation)."""
+    """Filtered set-ups are computed 16 at a time in vector lanes, in 3D in float, and for uv
+    with a Jacobian and per-impulse orientations by a straight set-up on named scalars
+    (prepare_framed_2d); the generic set-up (tests only: generic_setups) computes each alone, in
+    double. Both feed the same float sums, so they must agree to float rounding (measured:
+    1.3e-6): footprints from 5e-4 to 50 periods, of which the 3D lanes take 85 % (13 % with
+    (c / a) tr(F^T F) from 4 to 130, where float loses most to cancellation)."""
     rng = np.random.default_rng(5)
     kw = dict(frequency=5.0, isotropy=isotropy, orientation=0.4)
     lanes, generic = nzp.GaborNoise(**kw), nzp.GaborNoise(**kw)
     generic._params.generic_setups = True
     generic._model = nzp._core.GaborModel(generic._params)
-    dim = 2 if domain == "uv" else 3
+    dim = 2 if domain.startswith("uv") else 3
     n = 3000
     pts = np.concatenate([rng.random((n // 2, dim)) * 6.0,
                           np.linspace(0.0, 1.5, n // 2)[:, None] * rng.random(dim) + 0.05])
@@ -173,10 +175,14 @@ def test_lane_setups_match_the_generic_ones(domain, isotropy):
     fp = np.stack([_footprints(rng, 1, dim, s, 4.0)[0] for s in sizes])
     normals = rng.normal(size=(n, 3))
     directions = np.cross(normals, rng.normal(size=(n, 3)))
+    jac = np.stack([_footprints(rng, 1, 2, s, r)[0] for s, r in zip(np.exp(rng.uniform(-0.6, 0.8, n)),
+                                                                   rng.uniform(1.0, 3.0, n))])
     values = []
     for model in (lanes, generic):
         if domain == "uv":
             values.append(model.uv(pts, footprints=fp, return_variance=True))
+        elif domain == "uv+J":  # sheared, stretched, turning maps of area factors 0.3 to 5
+            values.append(model.uv(pts, jacobians=jac, footprints=fp, return_variance=True))
         elif domain == "solid":
             values.append(model.solid(pts, footprints=fp, return_variance=True))
         else:

@@ -207,7 +207,7 @@ void bind_gabor(nb::module_& m) {
         .def_rw("filter_sigma", &Params::filter_sigma)
         .def_rw("exhaustive", &Params::exhaustive, "tests only: 3D sums over every gathered impulse")
         .def_rw("generic_setups", &Params::generic_setups,
-                "tests only: filtered set-ups one at a time in double, never in vector lanes")
+                "tests only: filtered set-ups by the generic path, in double (no vector lanes, no straight framed 2D set-up)")
         .def("set_axis", [](Params& p, double x, double y, double z) {
             p.axis[0] = x; p.axis[1] = y; p.axis[2] = z;
         });

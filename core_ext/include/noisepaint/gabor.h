@@ -68,7 +68,8 @@ struct Params {
     uint64_t seed = 0;
     double filter_sigma = 0.5;        // Gaussian pixel filter std dev, in footprint units
     bool exhaustive = false;          // tests only: 3D sums over every gathered impulse (no candidates)
-    bool generic_setups = false;      // tests only: filtered set-ups one at a time, in double (no lanes)
+    bool generic_setups = false;      // tests only: filtered set-ups by prepare_kernel's generic path
+                                      // (no lanes, no prepare_framed_2d)
 };
 
 struct Grid {
@@ -1563,6 +1564,51 @@ NOISEPAINT_INLINE bool prepare_aligned_2d(const Model& model, const GenSpec& spe
     return true;
 }
 
+// prepare_kernel for framed 2D kernels with per-impulse orientations outside the lanes (uv with
+// a Jacobian and isotropy > 0: lobe A and frame E from J), on named scalars: L = P^-1 A,
+// Q = A - A L, LE = L E and QE = F0^2 E^T Q E, the generic path's sums in its order (E's third
+// column is zero), bit-identical to it. Module, 1 thread, best of 5, three rounds: isotropic
+// uv+J filtered 408.6 -> 380.1 ms on a 1024^2 grid, 187.5 -> 181.1 ms on 200 000 random points.
+NOISEPAINT_INLINE bool prepare_framed_2d(const Model& model, const GenSpec& spec, double cell, int level,
+                                         const double* A, const double* SG, const double* F, const Frequency<2>& fr,
+                                         bool want_var, Prepared<2>& out) {
+    Setup<2>& st = out.st;
+    Filter2 flt;
+    if (!filter_2d(model, cell, A, SG, F, st, flt)) return false;
+    const double F0 = model.p.frequency, F02 = F0 * F0;
+    const double l00 = flt.q00 * A[0] + flt.q01 * A[2], l01 = flt.q00 * A[1] + flt.q01 * A[3];
+    const double l10 = flt.q10 * A[0] + flt.q11 * A[2], l11 = flt.q10 * A[1] + flt.q11 * A[3];
+    const double Q00 = A[0] - (A[0] * l00 + A[1] * l10), Q01 = A[1] - (A[0] * l01 + A[1] * l11);
+    const double Q10 = A[2] - (A[2] * l00 + A[3] * l10), Q11 = A[3] - (A[2] * l01 + A[3] * l11);
+    const double E00 = fr.E[0], E01 = fr.E[1], E10 = fr.E[3], E11 = fr.E[4];
+    st.LE[0] = static_cast<float>(F0 * (l00 * E00 + l01 * E10));
+    st.LE[1] = static_cast<float>(F0 * (l00 * E01 + l01 * E11));
+    st.LE[3] = static_cast<float>(F0 * (l10 * E00 + l11 * E10));
+    st.LE[4] = static_cast<float>(F0 * (l10 * E01 + l11 * E11));
+    st.LE[2] = st.LE[5] = 0.0f;
+    const double t00 = Q00 * E00 + Q01 * E10, t01 = Q00 * E01 + Q01 * E11;  // Q E
+    const double t10 = Q10 * E00 + Q11 * E10, t11 = Q10 * E01 + Q11 * E11;
+    const double QE[9] = {F02 * (E00 * t00 + E10 * t10), F02 * (E00 * t01 + E10 * t11), 0.0,
+                          F02 * (E01 * t00 + E11 * t10), F02 * (E01 * t01 + E11 * t11), 0.0,
+                          0.0, 0.0, 0.0};
+    for (int k = 0; k < 9; ++k) {
+        out.QE[k] = QE[k];
+        st.QE[k] = static_cast<float>(QE[k]);
+    }
+    const double Pinv[4] = {flt.q00, flt.q01, flt.q10, flt.q11};
+    finish_setup<2>(spec, cell, flt.inv_cell, level, fr, Pinv, flt.alpha, true, 0.0, out);
+    out.normal_dependent = !fr.project;
+    double surviving = 1.0;
+    if (want_var) {
+        Filter<2> vf;  // what surviving_variance reads of a filter
+        vf.filtered = true;
+        vf.alpha = flt.alpha;
+        surviving = surviving_variance<2>(vf, QE, 0.0, fr, spec);
+    }
+    out.surviving = static_cast<float>(surviving);
+    return true;
+}
+
 // prepare_kernel's common case written out, for the set-ups that do not come from the lanes
 // (run_points_lanes, run_surface_lanes): aligned 2D kernels (uv with a Jacobian: its levels)
 // with a footprint that filters and stays of moderate size (prepare_aligned_2d, the same
@@ -1574,6 +1620,8 @@ NOISEPAINT_INLINE bool prepare_filtered_fast(const Model& model, const GenSpec& 
                                              const Frequency<D>& fr, bool want_var, Prepared<D>& out) {
     if constexpr (D == 2) {
         if (F && !fr.var) return prepare_aligned_2d(model, spec, cell, level, A, SG, F, fr, want_var, out);
+        if (F && !fr.plain && !model.p.generic_setups)
+            return prepare_framed_2d(model, spec, cell, level, A, SG, F, fr, want_var, out);
     }
     return false;
 }
