@@ -147,7 +147,8 @@ class GaborNoise:
             on the surface. Without it: plain 2D noise in uv. A singular Jacobian (no surface
             under the sample) gives 0; a non-finite one, one of |det J| or squared norm from
             1e300 on, or one that puts the sample 1e12 periods or more from the origin
-            (max |uv| · frequency · sqrt(2 |det J|)) gives NaN for that sample.
+            (max |uv| · frequency · 2^((k+1)/2) for 2^k ≤ |det J| < 2^(k+1): the finer density
+            level's periods) gives NaN for that sample.
         footprints : (n, 2, 2) float array, optional
             ``d(uv) / d(pixel)``: column c is the uv step of one pixel along screen axis c.
             Each kernel is then filtered exactly by the footprint's Gaussian pixel filter.
