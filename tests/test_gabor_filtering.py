@@ -181,7 +181,7 @@ def test_lane_setups_match_the_generic_ones(domain, isotropy):
     for model in (lanes, generic):
         if domain == "uv":
             values.append(model.uv(pts, footprints=fp, return_variance=True))
-        elif domain == "uv+J":  # sheared, stretched, turning maps of area factors 0.3 to 5
+        elif domain == "uv+J":  # sheared, stretched, turning maps of area factors 0.1 to 5
             values.append(model.uv(pts, jacobians=jac, footprints=fp, return_variance=True))
         elif domain == "solid":
             values.append(model.solid(pts, footprints=fp, return_variance=True))
