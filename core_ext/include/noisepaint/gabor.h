@@ -1464,6 +1464,17 @@ inline double surviving_variance(const Filter<D>& flt, const double* QE, double 
     return flt.alpha * acc / count;
 }
 
+// surviving_variance of a filtered kernel with per-impulse orientations that is known only by
+// its amplitude alpha and its QE (the set-ups on named scalars and in lanes keep no Filter).
+template <int D>
+inline double surviving_variance_oriented(double alpha, const double* QE, const Frequency<D>& fr,
+                                          const GenSpec& spec) {
+    Filter<D> vf;  // what surviving_variance reads of a filter
+    vf.filtered = true;
+    vf.alpha = alpha;
+    return surviving_variance<D>(vf, QE, 0.0, fr, spec);
+}
+
 // The one frequency of aligned kernels, mu = E v0, and A mu.
 template <int D>
 NOISEPAINT_INLINE void aligned_frequency(const Frequency<D>& fr, const double* A, double* mu, double* Amu) {
@@ -1599,12 +1610,7 @@ NOISEPAINT_INLINE bool prepare_framed_2d(const Model& model, const GenSpec& spec
     finish_setup<2>(spec, cell, flt.inv_cell, level, fr, Pinv, flt.alpha, true, 0.0, out);
     out.normal_dependent = !fr.project;
     double surviving = 1.0;
-    if (want_var) {
-        Filter<2> vf;  // what surviving_variance reads of a filter
-        vf.filtered = true;
-        vf.alpha = flt.alpha;
-        surviving = surviving_variance<2>(vf, QE, 0.0, fr, spec);
-    }
+    if (want_var) surviving = surviving_variance_oriented<2>(flt.alpha, QE, fr, spec);
     out.surviving = static_cast<float>(surviving);
     return true;
 }
@@ -1891,10 +1897,7 @@ __attribute__((noinline)) inline float lane_surviving_3d(const Model& model, con
             for (int j = 0; j < 2; ++j)
                 out.QE[3 * i + j] = q * (fr.E[i] * SE[j] + fr.E[3 + i] * SE[2 + j] + fr.E[6 + i] * SE[4 + j]);
     }
-    Filter<3> vf;  // what surviving_variance reads of a filter
-    vf.filtered = true;
-    vf.alpha = alpha;
-    return static_cast<float>(surviving_variance<3>(vf, out.QE, 0.0, fr, spec));
+    return static_cast<float>(surviving_variance_oriented<3>(alpha, out.QE, fr, spec));
 }
 
 // shared_known: out holds unpack_shared_3d's part for this run and frame already.
@@ -2371,10 +2374,7 @@ __attribute__((noinline)) inline float lane_surviving_2d(const Model& model, con
     const double qe01 = F0 * F0 * (E0 * E1 * Q00 + (E0 * E4 + E3 * E1) * Q01 + E3 * E4 * Q11);
     const double qe11 = F0 * F0 * (E1 * E1 * Q00 + 2.0 * E1 * E4 * Q01 + E4 * E4 * Q11);
     const double QE[9] = {qe00, qe01, 0.0, qe01, qe11, 0.0, 0.0, 0.0, 0.0};
-    Filter<2> vf;  // what surviving_variance reads of a filter
-    vf.filtered = true;
-    vf.alpha = alpha;
-    return static_cast<float>(surviving_variance<2>(vf, QE, 0.0, fr, spec));
+    return static_cast<float>(surviving_variance_oriented<2>(alpha, QE, fr, spec));
 }
 
 NOISEPAINT_INLINE void unpack_lane_2d(const Model& model, const GenSpec& spec, const Frequency<2>& fr, bool want_var,
