@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 import noisepaint as nzp
-from noisepaint import _core, baking
+from noisepaint import _verify, baking
 
 SPOT = Path(__file__).resolve().parents[2] / "shared" / "meshes" / "spot.obj"
 
@@ -50,7 +50,7 @@ def baseline_rate(surface, size, domain, layer, n=60_000):
     pts = s.uvs[pick] if domain == "uv" else s.positions[pick]
     pts = np.ascontiguousarray(pts)
     t = time.perf_counter()
-    _core.reference_gabor(pts, layer.frequency, layer.bandwidth, 0.0, layer.isotropy >= 1.0, 64.0, 0, threads=1)
+    _verify.lagae2009(pts, layer.frequency, layer.bandwidth, 0.0, layer.isotropy >= 1.0, 64.0, 0, threads=1)
     return len(pick) / (time.perf_counter() - t), len(s.index)
 
 

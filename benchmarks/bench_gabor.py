@@ -13,7 +13,7 @@ absolute rate alone means little):
             3D for solid and surface), compiled into the same module
   filter    filtered time / unfiltered time (same samples, 1 thread)
   2 thr     2-thread rate / 1-thread rate
-  mach      the same ratio for pure arithmetic (_core.scaling_probe: register-resident
+  mach      the same ratio for pure arithmetic (_verify.scaling_probe: register-resident
             multiply-adds through the same threads and chunks, no memory traffic), timed in the
             same interleaved rounds as the row: what this machine's two cores gave at that moment
   busy      CPU time / wall time of the row's best 2-thread run: how many of the two threads were
@@ -36,7 +36,7 @@ import time
 import numpy as np
 
 import noisepaint as nzp
-from noisepaint import _core, analysis
+from noisepaint import _verify, analysis
 
 F0 = 32.0
 PROBE_SAMPLES = 1 << 19  # about 40 ms of pure arithmetic on one core here
@@ -111,7 +111,7 @@ def run(args):
         for dim, key in ((2, "p2"), (3, "p3")):
             pts = np.ascontiguousarray(s[key][:k])
             for iso in args.isotropy:
-                t = best_time(lambda: _core.reference_gabor(pts, F0, 1.0, 0.0, bool(iso), 64.0, 0, 1), args.repeat)
+                t = best_time(lambda: _verify.lagae2009(pts, F0, 1.0, 0.0, bool(iso), 64.0, 0, 1), args.repeat)
                 base[(name, dim, iso)] = k / t
     print(f"{'domain':8s} {'iso':>3s} {'set':6s} {'mode':10s} {'1 thr':>10s} {'2 thr':>10s} "
           f"{'base':>10s} {'vs base':>8s} {'filter':>7s} {'2 thr':>6s} {'mach':>5s} {'busy':>5s}")
@@ -133,7 +133,7 @@ def run(args):
                 fn = calls[domain]
                 runs = {(fp, t): (lambda fp=fp, t=t: fn(fp, t)) for fp in (False, True) for t in (1, 2)}
                 for t in (1, 2):
-                    runs[("probe", t)] = lambda t=t: _core.scaling_probe(PROBE_SAMPLES, t)
+                    runs[("probe", t)] = lambda t=t: _verify.scaling_probe(PROBE_SAMPLES, t)
                 times, cpu = best_times(runs, args.repeat)
                 mach = times[("probe", 1)] / times[("probe", 2)]
                 b = base[(name, 2 if domain.startswith("uv") else 3, iso)]
@@ -150,9 +150,9 @@ def run(args):
         noise = nzp.GaborNoise(frequency=F0, isotropy=float(iso))
         rows = [
             ("uv    ours (24, stratified)", noise.uv(p2)),
-            ("uv    baseline (64, Poisson)", _core.reference_gabor(p2, F0, 1.0, 0.0, bool(iso), 64.0, 0, None)),
+            ("uv    baseline (64, Poisson)", _verify.lagae2009(p2, F0, 1.0, 0.0, bool(iso), 64.0, 0, None)),
             ("solid ours (16, stratified)", noise.solid(p3)),
-            ("solid baseline (64, Poisson)", _core.reference_gabor(p3, F0, 1.0, 0.0, bool(iso), 64.0, 0, None)),
+            ("solid baseline (64, Poisson)", _verify.lagae2009(p3, F0, 1.0, 0.0, bool(iso), 64.0, 0, None)),
         ]
         for label, values in rows:
             st = analysis.amplitude_stats(values)

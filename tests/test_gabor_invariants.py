@@ -137,14 +137,14 @@ def test_bit_identical_for_any_threads_batch_and_order():
 
 
 def test_the_benchmarks_scaling_probe_does_the_same_work_on_any_threads():
-    """bench_gabor sets each row's 2-thread ratio beside _core.scaling_probe's: its samples must
+    """bench_gabor sets each row's 2-thread ratio beside _verify.scaling_probe's: its samples must
     be the same work whatever the threads (values depend on the sample alone, and differ)."""
-    from noisepaint import _core
+    from noisepaint import _verify
 
-    one = _core.scaling_probe(5000, 1)
+    one = _verify.scaling_probe(5000, 1)
     assert one.shape == (5000,) and np.isfinite(one).all() and np.ptp(one) > 0
-    np.testing.assert_array_equal(_core.scaling_probe(5000, 2), one)
-    np.testing.assert_array_equal(_core.scaling_probe(3000, 3), one[:3000])
+    np.testing.assert_array_equal(_verify.scaling_probe(5000, 2), one)
+    np.testing.assert_array_equal(_verify.scaling_probe(3000, 3), one[:3000])
 
 
 def test_a_run_of_samples_equals_its_samples_one_by_one():

@@ -5,7 +5,7 @@ import pytest
 from scipy.ndimage import uniform_filter
 
 import noisepaint as nzp
-from noisepaint import _core, analysis
+from noisepaint import _verify, analysis
 
 RNG = np.random.default_rng(123)
 N = 150_000
@@ -63,7 +63,7 @@ def test_amplitude_distribution_is_gaussian_at_the_default_impulses(domain):
 
 def test_reference_baseline_is_less_gaussian_than_the_default():
     uv = PTS[:, :2]
-    ref = analysis.amplitude_stats(_core.reference_gabor(uv, 8.0, 1.0, 0.0, True, 64.0, 0, None))
+    ref = analysis.amplitude_stats(_verify.lagae2009(uv, 8.0, 1.0, 0.0, True, 64.0, 0, None))
     ours = analysis.amplitude_stats(nzp.GaborNoise(isotropy=1.0).uv(uv))
     assert ours["ks"] <= ref["ks"] and abs(ours["excess_kurtosis"]) <= abs(ref["excess_kurtosis"])
 

@@ -8,7 +8,9 @@ coherent samples, random ones and degenerate footprints). A change to the hash, 
 the kernel or the filter moves values by O(1); float rounding moves them by ~1e-7.
 
 Values are checked to 1e-6 of the case's largest value (max-norm relative error), variances to
-1e-6: any change beyond float rounding fails.
+1e-6: on a build that rounds as the goldens' did (FMA contraction, AVX-512; _core.build_info), any
+change beyond float rounding fails. A build that rounds otherwise (the portable build has no FMA)
+differs by up to ~1e-6 of the peak from summation order alone; it gets 4e-6.
 """
 import json
 from pathlib import Path
@@ -17,15 +19,18 @@ import numpy as np
 import pytest
 
 import noisepaint as nzp
+from noisepaint import _core
 
 DATA = Path(__file__).resolve().parent / "data" / "golden_gabor.npz"
 # the SHA-256 of the file's arrays (make_golden.digest): changing a golden value, or remaking the
 # file, changes it; a deliberate remake updates it here in the same commit
 DIGEST = "5b352ddc350dcf1e9032d9d1cd50e12610f388f8d27b74fad1f7351fd482bc83"
+GOLDEN_BUILD = {"fma": True, "avx512f": True}
 
 
 def _tolerance() -> float:
-    return 1e-6
+    info = _core.build_info()
+    return 1e-6 if all(info[k] == v for k, v in GOLDEN_BUILD.items()) else 4e-6
 
 
 def _cases():

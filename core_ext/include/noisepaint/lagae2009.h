@@ -1,7 +1,8 @@
-// noisepaint/gabor_reference.h — the straightforward algorithm of Lagae et al. 2009.
+// noisepaint/lagae2009.h — the straightforward algorithm of Lagae et al. 2009: the benchmark baseline.
 //
-//   reference_gabor_2d(x, y, ...)     2D sparse Gabor convolution, point by point
-//   reference_gabor_3d(x, y, z, ...)  its 3D counterpart (27 cells)
+//   make_baseline(dim, ...)        the model's constants
+//   baseline_2d(b, x, y)           2D sparse Gabor convolution, point by point
+//   baseline_3d(b, x, y, z)        its 3D counterpart (27 cells)
 //
 // The baseline for benchmarks and for quality comparisons, kept deliberately plain: cells of
 // the kernel radius, a Poisson number of impulses per cell (mean N / pi, N impulses per kernel)
@@ -16,7 +17,7 @@
 
 #include "hash.h"
 
-namespace noisepaint::reference {
+namespace noisepaint::lagae2009 {
 
 constexpr double kPi = 3.141592653589793;
 
@@ -43,15 +44,15 @@ class Lcg {
     uint64_t state_;
 };
 
-struct Reference {
+struct Baseline {
     double F0, a, omega, radius, lambda, norm;
     bool isotropic;
     uint64_t seed;
 };
 
-inline Reference make_reference(int dim, double frequency, double bandwidth, double omega,
+inline Baseline make_baseline(int dim, double frequency, double bandwidth, double omega,
                                 bool isotropic, double impulses, uint64_t seed) {
-    Reference r;
+    Baseline r;
     const double b2 = std::pow(2.0, bandwidth);
     r.F0 = frequency;
     r.a = frequency * (b2 - 1.0) / (b2 + 1.0) * std::sqrt(kPi / std::log(2.0));
@@ -73,7 +74,7 @@ inline Reference make_reference(int dim, double frequency, double bandwidth, dou
     return r;
 }
 
-inline double reference_gabor_2d(const Reference& r, double x, double y) {
+inline double baseline_2d(const Baseline& r, double x, double y) {
     const double gx = x / r.radius, gy = y / r.radius;
     const double ix = std::floor(gx), iy = std::floor(gy);
     const double fx = gx - ix, fy = gy - iy;
@@ -97,7 +98,7 @@ inline double reference_gabor_2d(const Reference& r, double x, double y) {
     return sum * r.norm;
 }
 
-inline double reference_gabor_3d(const Reference& r, double x, double y, double z) {
+inline double baseline_3d(const Baseline& r, double x, double y, double z) {
     const double g[3] = {x / r.radius, y / r.radius, z / r.radius};
     const double i[3] = {std::floor(g[0]), std::floor(g[1]), std::floor(g[2])};
     const double f[3] = {g[0] - i[0], g[1] - i[1], g[2] - i[2]};
@@ -130,4 +131,4 @@ inline double reference_gabor_3d(const Reference& r, double x, double y, double 
     return sum * r.norm;
 }
 
-}  // namespace noisepaint::reference
+}  // namespace noisepaint::lagae2009

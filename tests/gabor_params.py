@@ -1,0 +1,9 @@
+"""The raw parameters of a GaborNoise as the dict noisepaint._verify takes."""
+
+FIELDS = ("frequency", "bandwidth", "orientation", "isotropy", "impulses", "impulses_3d", "process", "seed",
+          "filter_sigma")
+
+
+def params_of(noise) -> dict:
+    p = noise._params
+    return {**{k: getattr(p, k) for k in FIELDS}, "axis": list(noise.axis)}
