@@ -31,7 +31,8 @@ endfunction()
 nanobind_add_module(_core NB_STATIC NOMINSIZE
   core_ext/bindings/module.cpp
   core_ext/bindings/bind_gabor.cpp
-  core_ext/bindings/bind_raster.cpp)
+  core_ext/bindings/bind_raster.cpp
+  core_ext/bindings/bind_mesh.cpp)
 noisepaint_kernel_options(_core)
 
 # noisepaint._verify: what the tests and benchmarks check _core against (gabor/reference.h, the
