@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 import noisepaint as nzp
-from noisepaint import _verify, baking
+from noisepaint import _verify
 
 SPOT = Path(__file__).resolve().parents[2] / "shared" / "meshes" / "spot.obj"
 
@@ -45,13 +45,13 @@ def best(fn, repeat):
 
 def baseline_rate(surface, size, domain, layer, n=60_000):
     """Samples/s of the reference algorithm at covered texels of this bake."""
-    s = baking.texel_samples(surface, size, size)
-    pick = np.random.default_rng(0).choice(len(s.index), size=min(n, len(s.index)), replace=False)
-    pts = s.uvs[pick] if domain == "uv" else s.positions[pick]
+    tex = nzp.samples.texels(surface, size, size)
+    pick = np.random.default_rng(0).choice(len(tex), size=min(n, len(tex)), replace=False)
+    pts = tex.samples.uvs[pick] if domain == "uv" else tex.samples.positions[pick]
     pts = np.ascontiguousarray(pts)
     t = time.perf_counter()
     _verify.lagae2009(pts, layer.frequency, layer.bandwidth, 0.0, layer.isotropy >= 1.0, 64.0, 0, threads=1)
-    return len(pick) / (time.perf_counter() - t), len(s.index)
+    return len(pick) / (time.perf_counter() - t), len(tex)
 
 
 BIG = """
@@ -63,7 +63,8 @@ def peak_mb():
         if line.startswith('VmHWM:'):
             return int(line.split()[1]) / 1024
 surface = nzp.load_surface(sys.argv[1])
-surface.ensure_uvs(resolution=int(sys.argv[2]))
+if not surface.has_uvs:
+    surface = surface.with_atlas(resolution=int(sys.argv[2]))
 layers = nzp.Layers.single(frequency=24.0, isotropy=1.0, units='diagonal')
 before = peak_mb()
 t = time.perf_counter()
@@ -89,7 +90,7 @@ def main():
     for name, path in meshes:
         surface = nzp.load_surface(path)
         if not surface.has_uvs:
-            surface.ensure_uvs(resolution=args.size)
+            surface = surface.with_atlas(resolution=args.size)
         diag = float(np.linalg.norm(np.ptp(surface.vertices, axis=0)))
         for domain in ("surface", "solid", "uv"):
             for iso in (1.0, 0.0):

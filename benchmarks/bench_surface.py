@@ -8,7 +8,7 @@ slightly jittered vertices (exactly symmetric meshes can crash xatlas), written 
 Baselines measured in the same process, so the ratios are what our layer costs on top:
 - load: ``trimesh.load`` of the same file (parse only) against ``nzp.load_surface`` (parse,
   validation, welding, report, angle-weighted normals);
-- atlas: ``xatlas`` called in-process against ``ensure_uvs`` (worker process, file exchange, checks);
+- atlas: ``xatlas`` called in-process against ``with_atlas`` (worker process, file exchange, checks);
 - BVH: libigl's AABB tree (what ``locate`` uses) beside the embree scene (what ray casting uses).
 """
 from __future__ import annotations
@@ -87,12 +87,12 @@ def one(path: str, resolution: int, atlas: bool) -> dict:
         del a
         out["peak_xatlas_inproc_mb"] = peak_mb()
         t = time.perf_counter()
-        s.ensure_uvs(resolution=resolution, force=True, cache=False)
+        atlas = s.with_atlas(resolution=resolution, cache=False)
         out["atlas"] = time.perf_counter() - t
         # the worker's own peak (a child's ru_maxrss would include the parent's pages it
         # shared before exec)
-        out["peak_atlas_worker_mb"] = s.atlas_info["worker_peak_mb"]
-        out["charts"] = s.atlas_info["charts"]
+        out["peak_atlas_worker_mb"] = atlas.atlas_info["worker_peak_mb"]
+        out["charts"] = atlas.atlas_info["charts"]
     return out
 
 

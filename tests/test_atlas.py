@@ -43,7 +43,7 @@ def check_atlas_covers(surface):
 
 @pytest.mark.parametrize("name", sorted(bundled_meshes()))
 def test_atlas_covers_every_face(name):
-    s = nzp.load_surface(bundled_mesh(name)).ensure_uvs(resolution=1024, force=True)
+    s = nzp.load_surface(bundled_mesh(name)).with_atlas(resolution=1024)
     assert s.atlas_info["attempts"] == ["attempt 1 (perturbation 0): ok"]
     check_atlas_covers(s)
     d = s.uv_distortion()
@@ -57,22 +57,22 @@ def test_atlas_covers_every_face(name):
 
 
 def test_atlas_is_deterministic_and_cached(tmp_path):
-    s1 = nzp.load_surface(bundled_mesh("sphere")).ensure_uvs(resolution=512)
+    s1 = nzp.load_surface(bundled_mesh("sphere")).with_atlas(resolution=512)
     assert s1.atlas_info["cached"] is False
-    s2 = nzp.load_surface(bundled_mesh("sphere")).ensure_uvs(resolution=512)
+    s2 = nzp.load_surface(bundled_mesh("sphere")).with_atlas(resolution=512)
     assert s2.atlas_info["cached"] is True
     assert np.array_equal(s1.uv_faces, s2.uv_faces) and np.allclose(s1.uvs, s2.uvs, atol=1e-7)
-    s3 = nzp.load_surface(bundled_mesh("sphere")).ensure_uvs(resolution=512, cache=False)
+    s3 = nzp.load_surface(bundled_mesh("sphere")).with_atlas(resolution=512, cache=False)
     assert s3.atlas_info["cached"] is False
     assert np.array_equal(s1.uv_faces, s3.uv_faces) and np.allclose(s1.uvs, s3.uvs, atol=1e-7)
 
 
 def test_damaged_cache_is_recomputed(tmp_path):
-    s = nzp.load_surface(bundled_mesh("sphere")).ensure_uvs(resolution=256)
+    s = nzp.load_surface(bundled_mesh("sphere")).with_atlas(resolution=256)
     entries = list((tmp_path / "cache").glob("atlas-*.npz"))
     assert len(entries) == 1
     entries[0].write_bytes(b"not an npz")
-    again = nzp.load_surface(bundled_mesh("sphere")).ensure_uvs(resolution=256)
+    again = nzp.load_surface(bundled_mesh("sphere")).with_atlas(resolution=256)
     assert again.atlas_info["cached"] is False
     assert np.allclose(again.uvs, s.uvs, atol=1e-7)
 
@@ -82,13 +82,13 @@ def test_unwritable_cache_warns_and_still_gives_an_atlas(tmp_path, monkeypatch):
     blocker.write_text("")
     monkeypatch.setenv("NOISEPAINT_CACHE", str(blocker / "sub"))  # a folder under a file
     with pytest.warns(RuntimeWarning, match="not writable"):
-        s = grid_plane().ensure_uvs(resolution=256)
+        s = grid_plane().with_atlas(resolution=256)
     check_atlas_covers(s)
 
 
 def test_a_crashing_xatlas_is_retried_on_a_perturbed_copy(monkeypatch):
     monkeypatch.setenv("NOISEPAINT_ATLAS_TEST_CRASH", "exact")  # the worker segfaults on exact positions
-    s = grid_plane().ensure_uvs(resolution=256)
+    s = grid_plane().with_atlas(resolution=256)
     attempts = s.atlas_info["attempts"]
     assert attempts[0] == "attempt 1 (perturbation 0): xatlas crashed (SIGSEGV)"
     assert attempts[1].endswith(": ok")
@@ -102,35 +102,46 @@ def test_an_xatlas_that_always_crashes_gives_a_clear_error(monkeypatch):
     s = grid_plane()
     with pytest.raises(AtlasError, match=r"grid: xatlas produced no atlas; attempt 1 \(perturbation 0\): "
                                          r"xatlas crashed \(SIGSEGV\); attempt 2"):
-        s.ensure_uvs(resolution=256)
-    assert not s.has_uvs  # nothing half-set
+        s.with_atlas(resolution=256)
+    assert not s.has_uvs  # the surface does not change
 
 
 def test_several_atlases_map_to_udim_tiles():
-    s = nzp.load_surface(bundled_mesh("sphere"))
     # a fixed texel density too high for one 256² atlas: charts spill into more atlases
-    s.ensure_uvs(resolution=256, texels_per_unit=400.0)
+    s = nzp.load_surface(bundled_mesh("sphere")).with_atlas(resolution=256, texels_per_unit=400.0)
     assert s.atlas_info["atlases"] > 1
     tiles = np.unique(s.uv_tiles)
     assert len(tiles) == s.atlas_info["atlases"] and tiles[0] == 1001
     check_atlas_covers(s)
 
 
-def test_existing_uvs_are_kept_unless_forced():
+def test_an_atlas_makes_a_new_surface_and_leaves_the_old_one():
+    """A Surface does not change: with_atlas returns a new one, which shares the geometry's derived
+    data (normals, the ray-casting scene) but not the uvs; the old one keeps its file's uvs."""
     s = nzp.load_surface(bundled_mesh("capsule_uv"))
     before = s.uvs.copy()
-    s.ensure_uvs()
-    assert np.array_equal(s.uvs, before) and not hasattr(s, "atlas_info")
+    normals = s.vertex_normals
+    atlas = s.with_atlas(resolution=256)
+    assert np.array_equal(s.uvs, before) and s.atlas_info is None
+    assert atlas is not s and atlas.atlas_info["charts"] > 0 and not np.array_equal(atlas.uvs, before)
+    assert atlas.vertex_normals is normals and atlas.vertices is s.vertices
+    check_atlas_covers(atlas)
+    with pytest.raises(AttributeError, match="does not change"):
+        s.uvs = atlas.uvs
+    with pytest.raises(ValueError, match="read-only"):
+        s.vertices[0, 0] = 1.0
+    with pytest.raises(ValueError, match="read-only"):
+        atlas.uv_to_surface[0] = 0.0
 
 
 def test_bad_atlas_options():
     s = grid_plane()
     with pytest.raises(ValueError, match=r"resolution must be an integer in \[16, 65536\]"):
-        s.ensure_uvs(resolution=0)
+        s.with_atlas(resolution=0)
     with pytest.raises(ValueError, match="texels_per_unit must be a positive number"):
-        s.ensure_uvs(texels_per_unit=-1)
+        s.with_atlas(texels_per_unit=-1)
     with pytest.raises(ValueError, match="padding must be an integer"):
-        s.ensure_uvs(padding=-3)
+        s.with_atlas(padding=-3)
 
 
 def test_faces_xatlas_ignores_stay_in_the_first_tile():

@@ -95,12 +95,12 @@ def test_overlapping_uvs_are_detected_and_warn():
         surface = nzp.Surface(V, F, uvs=np.concatenate([uv, uv]), uv_faces=F, name="stacked")
     with pytest.warns(nzp.SurfaceWarning, match="overlapping uv triangles"):
         nzp.bake(surface, nzp.Layers.single(frequency=2.0), size=64)
-    _, _, _, overlaps = _core.rasterize(baking._texel_triangles(surface, 64, 64), 0, 0, 64, 64)
+    _, _, _, overlaps = _core.rasterize(nzp.samples.texel_triangles(surface, 64, 64), 0, 0, 64, 64)
     assert overlaps > 0.5 * 51 * 51
     # apart in uv space: no overlap counted, not even along the shared diagonal of each square
     with pytest.warns(nzp.SurfaceWarning, match="components"):
         surface = nzp.Surface(V, F, uvs=np.concatenate([uv * 0.5, uv * 0.5 + 0.5]), uv_faces=F, name="apart")
-    _, _, _, overlaps = _core.rasterize(baking._texel_triangles(surface, 64, 64), 0, 0, 64, 64)
+    _, _, _, overlaps = _core.rasterize(nzp.samples.texel_triangles(surface, 64, 64), 0, 0, 64, 64)
     assert overlaps == 0
 
 
@@ -121,8 +121,8 @@ def test_udim_tiles_bake_one_texture_each(tmp_path):
         nzp.bake(surface, layers, size=64)
     results = baking.bake_tiles(surface, layers, size=128, filtered=False)
     assert sorted(results) == [1001, 1002]
-    s = surface.sample(4000, seed=3)
-    direct = layers.evaluate("surface", points=s.positions, normals=s.normals)
+    s = nzp.samples.random_points(surface, 4000, seed=3)
+    direct = layers.evaluate(s, "surface", filtered=False)
     for tile, result in results.items():
         on = surface.uv_tiles[s.face] == tile
         local = s.uvs[on] - [(tile - 1001) % 10, (tile - 1001) // 10]
@@ -152,9 +152,9 @@ def test_bilinear_lookup_matches_direct_evaluation(capsule):
     near the poles, and fail at once if a texel were off by one, flipped in v, or took another face."""
     layers = nzp.Layers.single(frequency=2.0, isotropy=1.0, seed=5)
     result = nzp.bake(capsule, layers, size=512, filtered=False)
-    s = capsule.sample(20_000, seed=1)
+    s = nzp.samples.random_points(capsule, 20_000, seed=1)
     baked = lookup(result.value, s.uvs)
-    direct = layers.evaluate("surface", points=s.positions, normals=s.normals)
+    direct = layers.evaluate(s, "surface", filtered=False)
     err = np.abs(baked - direct)
     assert np.sqrt(np.mean(err ** 2)) < 0.01, np.sqrt(np.mean(err ** 2))
     assert np.percentile(err, 99.9) < 0.05, np.percentile(err, 99.9)
@@ -189,7 +189,7 @@ def _seam_points(surface, per_edge=5):
 @pytest.fixture(scope="module")
 def sphere():
     surface = nzp.load_surface(nzp.data.bundled_mesh("sphere"))
-    return surface.ensure_uvs(resolution=512)
+    return surface.with_atlas(resolution=512)
 
 
 def test_surface_bake_is_continuous_across_uv_seams(sphere):
@@ -201,8 +201,8 @@ def test_surface_bake_is_continuous_across_uv_seams(sphere):
     layers = nzp.Layers.single(frequency=3.0, isotropy=1.0, seed=2)
     surf = nzp.bake(sphere, layers, size=512, filtered=False)
     jump = np.abs(lookup(surf.value, uv_a) - lookup(surf.value, uv_b))
-    s = sphere.sample(5000, seed=1)
-    inner = np.abs(lookup(surf.value, s.uvs) - layers.evaluate("surface", points=s.positions, normals=s.normals))
+    s = nzp.samples.random_points(sphere, 5000, seed=1)
+    inner = np.abs(lookup(surf.value, s.uvs) - layers.evaluate(s, "surface", filtered=False))
     uvb = nzp.bake(sphere, layers, size=512, domain="uv")
     jump_uv = np.abs(lookup(uvb.value, uv_a) - lookup(uvb.value, uv_b))
     assert np.percentile(jump, 99) < 3 * np.percentile(inner, 99) + 0.005, (np.percentile(jump, 99),
@@ -227,8 +227,7 @@ def test_padding_covers_what_it_promises(capsule):
     from scipy.ndimage import distance_transform_edt
 
     layers = nzp.Layers.single(frequency=4.0, isotropy=1.0)
-    sphere = nzp.load_surface(nzp.data.bundled_mesh("sphere"))
-    sphere.ensure_uvs(resolution=256)
+    sphere = nzp.load_surface(nzp.data.bundled_mesh("sphere")).with_atlas(resolution=256)
     none = nzp.bake(sphere, layers, size=256, padding=0)
     four = nzp.bake(sphere, layers, size=256, padding=4)
     full = nzp.bake(sphere, layers, size=256, padding="infinite")
@@ -269,10 +268,10 @@ def _reference_level(surface, result, level, count=1500, n=24):
     far below the bounds tested, unlike Monte Carlo's)."""
     lv = result.levels[level]
     w, h = lv.size
-    s = baking.texel_samples(surface, w, h)
-    keep = np.flatnonzero(s.cover == 2)
+    tex = nzp.samples.texels(surface, w, h)
+    keep = np.flatnonzero(tex.cover == 2)
     keep = np.random.default_rng(0).choice(keep, size=min(count, len(keep)), replace=False)
-    idx, fp, pos, nrm = s.index[keep], s.footprints[keep], s.positions[keep], s.normals[keep]
+    idx, s = tex.index[keep], tex.samples.take(keep)
     sigma = result.options["filter_width"]
     x = np.linspace(-3.5, 3.5, n)
     wts = np.exp(-0.5 * x ** 2)
@@ -281,8 +280,7 @@ def _reference_level(surface, result, level, count=1500, n=24):
     for i, dx in enumerate(x):
         for j, dy in enumerate(x):
             wij = wts[i] * wts[j]
-            acc += wij * result.layers.evaluate("surface", points=pos + fp @ (sigma * np.array([dx, dy])),
-                                                normals=nrm)
+            acc += wij * result.layers.evaluate(s.shifted(sigma * dx, sigma * dy), "surface", filtered=False)
             total += wij
     return idx, acc / total
 
@@ -336,14 +334,14 @@ def test_colour_map_is_filtered_by_the_lost_variance(plane):
     level = 3
     lv = r.levels[level]
     w, h = lv.size
-    s = baking.texel_samples(plane, w, h)
-    keep = s.cover == 2
-    idx, fp, pos, nrm = s.index[keep], s.footprints[keep], s.positions[keep], s.normals[keep]
+    tex = nzp.samples.texels(plane, w, h)
+    keep = tex.cover == 2
+    idx, s = tex.index[keep], tex.samples.take(keep)
     g = np.random.default_rng(1).standard_normal((400, 2)) * 0.5
     ref = np.zeros(len(idx))
     lin = colormaps.srgb_to_linear
     for d in g:
-        v = r.layers.evaluate("surface", points=pos + fp @ d, normals=nrm)
+        v = r.layers.evaluate(s.shifted(*d), "surface", filtered=False)
         ref += lin(colormaps.apply(v, cmap="threshold")[:, 0])
     ref /= len(g)
     ours = lin(colormaps.apply(lv.value.ravel()[idx], lv.variance.ravel()[idx], cmap="threshold")[:, 0])
@@ -358,10 +356,10 @@ def _local_frequency(surface, result, faces_mask, rng, n=20_000):
     """sqrt(E|grad n|^2) / (2 pi sd) over the faces in the mask, by central differences of
     bilinear lookups along random tangent directions on the surface (isotropic noise:
     E[(d n / d s)^2] = 2 pi^2 F0^2 for a ring at F0 along any one direction)."""
-    s = surface.sample(n * 4, seed=int(rng.integers(1 << 30)))
+    s = nzp.samples.random_points(surface, n * 4, seed=int(rng.integers(1 << 30)))
     sel = faces_mask[s.face]
     face, bary = s.face[sel][:n], s.barycentrics[sel][:n]
-    D = surface.uv_to_surface()[face]                          # dP/duv
+    D = surface.uv_to_surface[face]                            # dP/duv
     fr = surface.face_frames()[face]
     ang = rng.random(len(face)) * 2 * np.pi
     t = np.cos(ang)[:, None] * fr[:, 0] + np.sin(ang)[:, None] * fr[:, 1]
@@ -404,7 +402,7 @@ def test_normal_map_tilts_against_the_height_gradient(plane):
     """Tangent space (OpenGL): x along +u, y along +v. Where the height rises with u the normal
     leans towards -u; likewise for v."""
     r = nzp.bake(plane, nzp.Layers.single(frequency=1.0, isotropy=1.0), size=128)
-    nm = nzp.normal_map(plane, r, strength=0.5)
+    nm = nzp.normal_map(r, strength=0.5)
     h = r.value.astype(np.float64)
     dh_du = np.gradient(h, axis=1)
     dh_dv = -np.gradient(h, axis=0)  # rows run down, v up
@@ -422,7 +420,7 @@ def test_exported_mesh_reloads_with_its_uvs_and_texture(capsule, tmp_path, ext):
 
     r = nzp.bake(capsule, nzp.Layers.single(frequency=3.0, isotropy=1.0), size=64, variance=True)
     png = texio.write_color(tmp_path / "c.png", r, "viridis")
-    out = texio.write_mesh(tmp_path / f"m{ext}", capsule, png)
+    out = nzp.meshio.write_mesh(tmp_path / f"m{ext}", capsule, png)
     loaded = trimesh.load(out, force="mesh", process=False)
     # every face corner: the same (position, uv) pairs, as sets
     ours = np.concatenate([capsule.vertices[capsule.faces.ravel()], capsule.uvs[capsule.uv_faces.ravel()]], axis=1)

@@ -90,7 +90,7 @@ def test_inspect_reports_a_mesh_and_its_uvs(capsys, tmp_path, monkeypatch):
     bad.write_text("v 0 0 0\nf 1 2 3\n")
     assert cli.main(["inspect", str(bad)]) == 2
     err = capsys.readouterr().err
-    assert "bad.obj: face index out of range" in err
+    assert "bad.obj: line 2: vertex index 2 is past the last of the 1 'v' lines" in err
 
 
 def test_bake_writes_textures_and_a_mesh_that_reload(tmp_path):

@@ -9,20 +9,21 @@ import noisepaint
 import noisepaint.baking
 import noisepaint.colormaps
 import noisepaint.fields
+import noisepaint.meshio
 import noisepaint.noise.gabor
 import noisepaint.noise.layers
+import noisepaint.previews
 import noisepaint.raycast
+import noisepaint.samples
 import noisepaint.surface
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_docstring_examples():
-    import importlib
-
-    preview = importlib.import_module("noisepaint.preview")  # the package exports a function of that name
     for module in (noisepaint, noisepaint.noise.gabor, noisepaint.surface, noisepaint.fields, noisepaint.baking,
-                   noisepaint.colormaps, noisepaint.noise.layers, noisepaint.raycast, preview):
+                   noisepaint.colormaps, noisepaint.noise.layers, noisepaint.raycast, noisepaint.previews,
+                   noisepaint.samples):
         result = doctest.testmod(module)
         assert result.attempted > 0 and result.failed == 0, module.__name__
 

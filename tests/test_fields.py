@@ -18,7 +18,8 @@ _FIELDS = {}
 def fields_of(surface):
     if surface.name in _FIELDS:
         return _FIELDS[surface.name]
-    stroke = surface.sample(12, seed=5).positions[np.argsort(surface.sample(12, seed=5).positions[:, 0])]
+    points = nzp.samples.random_points(surface, 12, seed=5).positions
+    stroke = points[np.argsort(points[:, 0])]
     fields = {
         "axis": nzp.fields.from_axis(surface, (0.0, 1.0, 0.0)),
         "curvature": nzp.fields.curvature_directions(surface),
@@ -49,7 +50,7 @@ def edge_midpoint_values(surface, field):
 
 
 def test_fields_are_unit_and_tangent(surface):
-    s = surface.sample(3000, seed=2)
+    s = nzp.samples.random_points(surface, 3000, seed=2)
     for name, field in fields_of(surface).items():
         d = field.at(s.face, s.barycentrics)
         assert np.allclose(np.linalg.norm(d, axis=1), 1.0, atol=1e-12), name
@@ -79,7 +80,7 @@ def test_smooth_line_field_is_combed_without_flips():
 
 def test_curvature_directions_on_a_torus():
     torus = nzp.load_surface(bundled_mesh("torus"))  # axis y, tube around the ring
-    s = torus.sample(3000, seed=1)
+    s = nzp.samples.random_points(torus, 3000, seed=1)
     p = s.positions
     around_axis = np.c_[p[:, 2], np.zeros(len(p)), -p[:, 0]]
     around_axis /= np.linalg.norm(around_axis, axis=1, keepdims=True)

@@ -93,8 +93,8 @@ def test_footprints_match_finite_differences_of_rays(plane, sphere):
             a = raycast.cast(surface, camera, x - dx, y - dy)
             b = raycast.cast(surface, camera, x + dx, y + dy)
             ok = a.hit & b.hit & (a.face == b.face)
-            fd = (b.positions[ok] - a.positions[ok]) / (2 * h)
-            an = hits.footprints[ys[pick], xs[pick], :, k][ok]
+            fd = (b.image("positions")[ok] - a.image("positions")[ok]) / (2 * h)
+            an = hits.image("footprints")[ys[pick], xs[pick], :, k][ok]
             rel = np.linalg.norm(fd - an, axis=1) / np.linalg.norm(an, axis=1)
             assert ok.mean() > 0.9 and np.percentile(rel, 95) < tol, (k, np.percentile(rel, 95))
 

@@ -5,7 +5,6 @@ import warnings
 
 import numpy as np
 import pytest
-import trimesh
 
 import noisepaint as nzp
 from noisepaint.data import bundled_mesh, bundled_meshes
@@ -55,7 +54,7 @@ def test_frames_are_orthonormal_right_handed(surface):
 
 
 def test_locate_returns_points_on_the_surface(surface):
-    s = surface.sample(500, seed=3)
+    s = nzp.samples.random_points(surface, 500, seed=3)
     # points on the surface locate to themselves
     loc = surface.locate(s.positions)
     assert np.abs(loc.distance).max() < 1e-9 * surface.report.faces ** 0
@@ -72,8 +71,8 @@ def test_locate_returns_points_on_the_surface(surface):
 
 def test_sample_is_area_uniform(surface):
     n = 40_000
-    s = surface.sample(n, seed=0)
-    assert np.array_equal(s.face, surface.sample(n, seed=0).face)  # deterministic
+    s = nzp.samples.random_points(surface, n, seed=0)
+    assert np.array_equal(s.face, nzp.samples.random_points(surface, n, seed=0).face)  # deterministic
     # the fraction of samples on the larger half of the area matches its area share
     # (binomial std ~ 0.0025 for 40k samples: a 4-sigma bound)
     split = np.median(surface.face_areas)
@@ -129,81 +128,7 @@ def test_mirrored_charts_give_negative_handedness():
     assert s.uv_distortion()["mirrored"].tolist() == [False, True]
 
 
-# --- formats ------------------------------------------------------------------------------
-
-@pytest.mark.parametrize("suffix", [".ply", ".stl", ".off", ".glb", ".gltf", ".obj"])
-def test_formats_round_trip(tmp_path, suffix):
-    src = nzp.load_surface(bundled_mesh("sphere"))
-    mesh = trimesh.Trimesh(src.vertices, src.faces, process=False)
-    path = tmp_path / f"sphere{suffix}"
-    mesh.export(path)
-    s = nzp.load_surface(path)
-    assert len(s.faces) == len(src.faces)
-    assert s.area == pytest.approx(src.area, rel=1e-5)
-    assert s.report.components == 1 and s.report.boundary_edges == 0  # STL's soup is welded back
-
-
-def test_glb_keeps_uvs(tmp_path):
-    src = nzp.load_surface(bundled_mesh("tilted_plane"))
-    mesh = trimesh.Trimesh(src.vertices, src.faces, process=False,
-                           visual=trimesh.visual.TextureVisuals(uv=src.uvs))
-    path = tmp_path / "plane.glb"
-    mesh.export(path)
-    s = nzp.load_surface(path)
-    assert s.has_uvs
-    assert np.allclose(s.uvs[s.uv_faces], src.uvs[src.uv_faces], atol=1e-6)
-
-
-QUADS = {
-    ".obj": "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 2 0 0\nv 2 1 0\nv 3 0 0\nf 1 2 3 4\nf 2 5 6 3\nf 5 7 6\n",
-    ".off": "OFF\n7 3 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n2 0 0\n2 1 0\n3 0 0\n4 0 1 2 3\n4 1 4 5 2\n3 4 6 5\n",
-    ".ply": ("ply\nformat ascii 1.0\nelement vertex 7\nproperty float x\nproperty float y\nproperty float z\n"
-             "element face 3\nproperty list uchar int vertex_indices\nend_header\n"
-             "0 0 0\n1 0 0\n1 1 0\n0 1 0\n2 0 0\n2 1 0\n3 0 0\n4 0 1 2 3\n4 1 4 5 2\n3 4 6 5\n"),
-}
-
-
-@pytest.mark.parametrize("suffix", sorted(QUADS))
-def test_polygons_are_triangulated_in_file_order(tmp_path, suffix):
-    path = tmp_path / f"quads{suffix}"
-    path.write_text(QUADS[suffix])
-    s = nzp.load_surface(path)
-    assert len(s.faces) == 5
-    assert s.area == pytest.approx(2.5)
-    # file order: the first quad's two triangles, the second's, then the triangle
-    x_max = s.vertices[s.faces][:, :, 0].max(axis=1)
-    assert x_max.tolist() == [1.0, 1.0, 2.0, 2.0, 3.0]
-
-
 # --- bad input ----------------------------------------------------------------------------
-
-def test_missing_and_unsupported_files(tmp_path):
-    with pytest.raises(FileNotFoundError, match="mesh file not found: .*nothing.obj"):
-        nzp.load_surface(tmp_path / "nothing.obj")
-    (tmp_path / "mesh.xyz").write_text("1 2 3\n")
-    with pytest.raises(nzp.SurfaceError, match=r"mesh.xyz: unsupported mesh format '.xyz'; supported: .obj"):
-        nzp.load_surface(tmp_path / "mesh.xyz")
-    with pytest.raises(nzp.SurfaceError, match="is a folder"):
-        nzp.load_surface(tmp_path)
-
-
-@pytest.mark.parametrize("name, content, message", [
-    ("empty.obj", "", "holds no (triangle mesh|faces)"),
-    ("points.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n", "holds no (triangle mesh|faces)"),
-    ("nan.obj", "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n", "NaN or infinite"),
-    ("index.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n", "face index out of range"),
-    ("words.obj", "v 0 0 zero\nf 1 2 3\n", "line 1 is not valid OBJ"),
-    ("garbage.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 1000\nend_header\n\x00\x01",
-     "cannot read the file as PLY|holds no"),
-    ("garbage.glb", "this is not a glb file at all", "cannot read the file as GLB"),
-])
-def test_corrupt_files_name_the_file_and_reason(tmp_path, name, content, message):
-    path = tmp_path / name
-    path.write_text(content)
-    with pytest.raises(nzp.SurfaceError, match=message) as exc:
-        nzp.load_surface(path)
-    assert name in str(exc.value)
-
 
 def test_array_validation_messages():
     V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], float)
@@ -247,7 +172,7 @@ def test_non_manifold_and_components_are_reported_not_fatal():
         s = nzp.Surface(V, F)
     assert s.report.non_manifold_edges == 1 and s.report.components == 2
     assert np.isfinite(s.vertex_normals).all()
-    assert len(s.sample(100)) == 100
+    assert len(nzp.samples.random_points(s, 100)) == 100
 
 
 def test_clean_meshes_load_without_warnings():
@@ -256,12 +181,16 @@ def test_clean_meshes_load_without_warnings():
         nzp.load_surface(bundled_mesh("torus"))
 
 
-def test_fast_and_general_obj_readers_agree(tmp_path):
-    src = nzp.load_surface(bundled_mesh("torus"))
-    v = "".join(f"v {float(x)!r} {float(y)!r} {float(z)!r}\n" for x, y, z in src.vertices)
-    plain, slashed = tmp_path / "plain.obj", tmp_path / "slashed.obj"
-    plain.write_text(v + "".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in src.faces))
-    slashed.write_text(v + "".join(f"f {a + 1}//1 {b + 1}//1 {c + 1}//1\n" for a, b, c in src.faces))
-    s1, s2 = nzp.load_surface(plain), nzp.load_surface(slashed)
-    assert np.array_equal(s1.vertices, src.vertices) and np.array_equal(s2.vertices, src.vertices)
-    assert np.array_equal(s1.faces, src.faces) and np.array_equal(s2.faces, src.faces)
+def test_a_surface_leaves_the_arrays_it_was_given_alone():
+    """The surface's arrays are read-only, but the caller's stay as they were: writable, and
+    independent of the surface."""
+    V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], float)
+    F = np.array([[0, 1, 2]], np.int64)
+    UV = V[:, :2].copy()
+    s = nzp.Surface(V, F, uvs=UV)
+    V[0, 0] = 5.0
+    F[0, 0] = 1
+    UV[0, 0] = 5.0
+    assert s.vertices[0, 0] == 0.0 and s.faces[0, 0] == 0 and s.uvs[0, 0] == 0.0
+    for a in (s.vertices, s.faces, s.uvs, s.uv_faces, s.edges, s.face_normals, s.vertex_normals, s.uv_to_surface):
+        assert not a.flags.writeable

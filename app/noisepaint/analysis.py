@@ -6,7 +6,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import special, stats
 
 __all__ = ["power_spectrum", "gabor_spectrum", "radial_profile", "amplitude_stats", "kernel_width"]
 
@@ -95,6 +94,8 @@ def radial_profile(S, fx, fy, bins):
 def amplitude_stats(values) -> dict:
     """Mean, standard deviation, skewness, excess kurtosis and the Kolmogorov–Smirnov distance
     of the standardised values to a standard normal. NaNs are ignored."""
+    from scipy import stats
+
     v = np.asarray(values, dtype=np.float64).ravel()
     v = v[np.isfinite(v)]
     if v.size < 8:
@@ -118,6 +119,8 @@ def ring_energy_below(frequency: float, bandwidth: float, cutoff: float, dim: in
     noise by a plane, whose 2D spectrum is the projection of the 3D shell (slice–projection
     theorem). Computed by quadrature from the analytic spectra.
     """
+    from scipy import special
+
     a = kernel_width(frequency, bandwidth)
     f = np.linspace(0.0, frequency + 8.0 * a, 4001)
     if dim == 2:

@@ -140,7 +140,7 @@ def udim_offsets(uvs: np.ndarray, atlas_of_vertex: np.ndarray, atlas_count: int)
 
 def compute_atlas(surface, *, resolution=2048, texels_per_unit=None, padding=None, cache=True,
                   progress=False, timeout: float = 1800.0):
-    """(uvs (k, 2), uv_faces (m, 3), info dict) for `surface` (see Surface.ensure_uvs)."""
+    """(uvs (k, 2), uv_faces (m, 3), info dict) for `surface` (see Surface.with_atlas)."""
     options = _options(resolution, texels_per_unit, padding)
     key = _key(surface, options)
     cached = cache_dir() / f"atlas-{key}.npz"

@@ -38,11 +38,11 @@ import numpy as np
 
 from . import _core
 from . import _validate as V
-from .noise.layers import Layers
+from . import fields
+from . import samples as S
+from .noise.layers import DOMAINS, Layers
 
-__all__ = ["bake", "bake_tiles", "udim_tiles", "BakeResult", "BakeLevel", "pad", "texel_samples", "normal_map", "DOMAINS"]
-
-DOMAINS = ("surface", "solid", "uv")
+__all__ = ["bake", "bake_tiles", "udim_tiles", "BakeResult", "BakeLevel", "pad", "normal_map", "DOMAINS"]
 
 
 @dataclass
@@ -66,6 +66,7 @@ class BakeResult:
     domain: str
     filtered: bool
     layers: Layers            # frequencies resolved to cycles per world unit
+    surface: object = None    # the surface baked: the given one, or it with the atlas the bake made
     options: dict = field(default_factory=dict)
 
     @property
@@ -81,23 +82,6 @@ class BakeResult:
         return self.levels[0].cover
 
 
-@dataclass
-class TexelSamples:
-    """The samples of one tile: flat indices into the tile, and per sample the face,
-    barycentrics, surface point, shading normal, uv and texel footprint dP/d(texel) (k, 3, 2)."""
-
-    index: np.ndarray
-    face: np.ndarray
-    barycentrics: np.ndarray
-    positions: np.ndarray
-    normals: np.ndarray
-    uvs: np.ndarray
-    footprints: np.ndarray
-    cover: np.ndarray
-    directions: np.ndarray | None = None
-    overlaps: int = 0   # texels inside two uv triangles (overlapping charts)
-
-
 def _size_of(size) -> tuple[int, int]:
     if isinstance(size, (numbers.Integral, np.integer)) and not isinstance(size, bool):
         w = h = int(size)
@@ -111,19 +95,6 @@ def _size_of(size) -> tuple[int, int]:
     return w, h
 
 
-def _texel_triangles(surface, width: int, height: int, udim: int = 1001) -> np.ndarray:
-    """(m, 3, 2) uv triangles in texel coordinates of UDIM tile `udim` (x = (u - u0) W,
-    y = (1 - (v - v0)) H); faces of other tiles are NaN, which the rasteriser skips."""
-    tri = surface.uvs[surface.uv_faces].astype(np.float64)
-    u0, v0 = (udim - 1001) % 10, (udim - 1001) // 10
-    out = np.empty_like(tri)
-    out[..., 0] = (tri[..., 0] - u0) * width
-    out[..., 1] = (1.0 - (tri[..., 1] - v0)) * height
-    if surface.uv_tiles is not None and (surface.uv_tiles != udim).any():
-        out[surface.uv_tiles != udim] = np.nan
-    return np.ascontiguousarray(out)
-
-
 def udim_tiles(surface) -> list[int]:
     """The UDIM tiles (1001 + u + 10 v) the surface's uvs use, in order."""
     if not surface.has_uvs:
@@ -131,71 +102,12 @@ def udim_tiles(surface) -> list[int]:
     return [int(t) for t in np.unique(surface.uv_tiles)]
 
 
-def texel_samples(surface, width: int, height: int, x0: int = 0, y0: int = 0, w: int | None = None,
-                  h: int | None = None, *, triangles=None, uv_to_surface=None, field=None,
-                  threads=None) -> TexelSamples:
-    """Rasterise the tile [x0, x0 + w) x [y0, y0 + h) of a width x height texture of `surface`;
-    with a direction `field`, also its unit vectors at the samples (``directions``)."""
-    w = width - x0 if w is None else w
-    h = height - y0 if h is None else h
-    tris = _texel_triangles(surface, width, height) if triangles is None else triangles
-    D = surface.uv_to_surface() if uv_to_surface is None else uv_to_surface
-    face_img, bary_img, cover_img, overlaps = _core.rasterize(tris, x0, y0, w, h, threads=threads)
-    out = _core.texel_samples(face_img, bary_img, cover_img, surface.vertices, _int64(surface.faces),
-                              surface.vertex_normals, surface.face_normals, surface.uvs, _int64(surface.uv_faces),
-                              D, 1.0 / width, -1.0 / height,
-                              vertex_directions=None if field is None or field.symmetry != 1 else field.vectors,
-                              threads=threads)
-    index, face, bary, cover, pos, normals, uvs, fp, dirs = out
-    if field is not None:
-        if dirs is None:  # line fields: their own (tensor) interpolation
-            dirs = field.at(face, bary)
-        else:
-            # a flow field interpolates linearly; where the blend cancels, the field's own rules
-            length = np.linalg.norm(dirs, axis=1)
-            weak = ~(length > 1e-9)
-            dirs /= np.where(weak, 1.0, length)[:, None]
-            if weak.any():
-                dirs[weak] = field.at(face[weak], bary[weak])
-    return TexelSamples(index, face, bary, pos, normals, uvs, fp, cover, dirs, int(overlaps))
-
-
-def _int64(a: np.ndarray) -> np.ndarray:
-    return np.ascontiguousarray(a, dtype=np.int64)
-
-
-def _directions(surface, directions, layers: Layers, domain: str):
-    """The direction field for anisotropic surface noise or field-aligned uv frames."""
-    from . import fields
-
-    if domain == "solid" or not layers.anisotropic:
-        return None
-    if directions is None:
-        if domain == "uv":
-            return None  # uv noise follows the charts' u axis (surface.uv_frames)
-        directions = (0.0, 1.0, 0.0)
-    if isinstance(directions, fields.DirectionField):
-        return directions
-    axis = np.asarray(directions, dtype=np.float64)
-    if axis.shape != (3,) or not np.isfinite(axis).all() or not np.linalg.norm(axis) > 0:
-        raise ValueError(f"directions must be a DirectionField or a nonzero 3-vector axis, got {directions!r}")
-    return fields.from_axis(surface, axis=tuple(axis))
-
-
-def _uv_frames(surface, field_):
-    if field_ is None:
-        return None
-    from .surface import _frames_from
-
-    return _frames_from(field_.at_faces(), surface.face_normals)
-
-
 def _check_tile(surface, udim):
     tiles = udim_tiles(surface)
     if udim is None:
         if len(tiles) > 1:
             raise ValueError(f"{surface.name}: its uvs span UDIM tiles {tiles}; bake one with udim=N (or all with "
-                             "bake_tiles), or make one atlas with surface.ensure_uvs(force=True) "
+                             "bake_tiles), or make one atlas with surface.with_atlas() "
                              "(`noisepaint bake --atlas`)")
         return tiles[0]
     if isinstance(udim, bool) or not isinstance(udim, (numbers.Integral, np.integer)) or int(udim) not in tiles:
@@ -229,7 +141,8 @@ def bake(surface, layers=None, *, size=2048, domain: str = "surface", filtered: 
         :func:`bake_tiles` bakes them all.
     progress : show a progress bar (texels done, time left).
 
-    The surface gets an xatlas atlas first if it has no uvs.
+    A surface without uvs is baked with an xatlas atlas (``surface.with_atlas``), which the
+    result's ``surface`` carries.
     """
     from tqdm import tqdm
 
@@ -247,14 +160,13 @@ def bake(surface, layers=None, *, size=2048, domain: str = "surface", filtered: 
     if not isinstance(layers, Layers):
         raise ValueError(f"layers must be a noisepaint.Layers, got {type(layers).__name__}")
     if not surface.has_uvs:
-        surface.ensure_uvs(resolution=max(width, height), progress=progress)
+        surface = surface.with_atlas(resolution=max(width, height), progress=progress)
     udim = _check_tile(surface, udim)
-    diagonal = float(np.linalg.norm(surface.vertices.max(axis=0) - surface.vertices.min(axis=0)))
     # plain uv noise lives in uv units: a preset's "per diagonal" is then the uv square's diagonal
-    layers = layers.resolve(math.sqrt(2.0) if domain == "uv" and not compensate else diagonal)
-    field_ = _directions(surface, directions, layers, domain)
-    D = surface.uv_to_surface()
-    J = surface.uv_jacobians(_uv_frames(surface, field_))[0] if domain == "uv" and compensate else None
+    layers = layers.resolve(math.sqrt(2.0) if domain == "uv" and not compensate else surface.diagonal)
+    field_ = fields.for_layers(surface, directions, layers, domain)
+    jacobians = domain == "uv" and compensate  # uv noise compensated by the uv Jacobians
+    J = fields.uv_jacobians(surface, field_) if jacobians else None
 
     sizes = [(width, height)]
     while mipmaps and sizes[-1] != (1, 1):
@@ -266,7 +178,7 @@ def bake(surface, layers=None, *, size=2048, domain: str = "surface", filtered: 
     levels = []
     try:
         for w, h in sizes:
-            tris = _texel_triangles(surface, w, h, udim)
+            tris = S.texel_triangles(surface, w, h, udim)
             value = np.zeros((h, w), np.float32)
             var = np.ones((h, w), np.float32) if variance else None
             cover = np.zeros((h, w), np.uint8)
@@ -277,16 +189,16 @@ def bake(surface, layers=None, *, size=2048, domain: str = "surface", filtered: 
             overlapping = 0
             for y0 in range(0, h, rows):
                 th = min(rows, h - y0)
-                s = texel_samples(surface, w, h, 0, y0, w, th, triangles=tris, uv_to_surface=D,
-                                  field=field_ if domain == "surface" else None, threads=threads)
-                overlapping += s.overlaps
-                if len(s.index):
-                    v, sv = _evaluate(layers, domain, s, J, w, h, filtered, aa, variance, filter_width, threads)
-                    at = s.index + y0 * w
-                    flat_value[at] = v
-                    flat_cover[at] = s.cover
+                tex = S.texels(surface, w, h, rows=(y0, y0 + th), udim=udim, triangles=tris,
+                               field=field_ if domain == "surface" else None, face_jacobians=J, threads=threads)
+                overlapping += tex.overlaps
+                if len(tex):
+                    v, sv = _evaluate(layers, domain, tex.samples, filtered, jacobians, aa, variance, filter_width,
+                                      threads)
+                    flat_value[tex.index] = v
+                    flat_cover[tex.index] = tex.cover
                     if variance:
-                        flat_var[at] = sv
+                        flat_var[tex.index] = sv
                 bar.update(w * th)
             filled = cover > 0
             if len(levels) == 0 and overlapping > 1e-3 * max(1, int(filled.sum())) and domain != "uv":
@@ -297,13 +209,13 @@ def bake(surface, layers=None, *, size=2048, domain: str = "surface", filtered: 
                 warnings.warn(f"{surface.name}: {overlapping} texels ({100 * overlapping / filled.sum():.1f} % of the "
                               f"covered ones) lie in overlapping uv triangles (mirrored or stacked charts): a "
                               f"{domain} bake holds one side's noise there; make a fresh atlas "
-                              "(surface.ensure_uvs(force=True), `noisepaint bake --atlas`) for both",
+                              "(surface.with_atlas(), `noisepaint bake --atlas`) for both",
                               SurfaceWarning, stacklevel=2)
             pad([value] + ([var] if variance else []), filled, padding)
             levels.append(BakeLevel(value, var, cover))
     finally:
         bar.close()
-    return BakeResult(levels, domain, filtered, layers,
+    return BakeResult(levels, domain, filtered, layers, surface,
                       {"size": (width, height), "padding": padding, "aa": aa, "compensate": compensate, "udim": udim,
                        "filter_width": filter_width, "directions": field_})
 
@@ -311,31 +223,21 @@ def bake(surface, layers=None, *, size=2048, domain: str = "surface", filtered: 
 def bake_tiles(surface, layers=None, **kwargs) -> dict[int, BakeResult]:
     """:func:`bake` every UDIM tile of the surface's uvs: {tile: result}."""
     if not surface.has_uvs:
-        surface.ensure_uvs(resolution=max(_size_of(kwargs.get("size", 2048))), progress=kwargs.get("progress", False))
+        surface = surface.with_atlas(resolution=max(_size_of(kwargs.get("size", 2048))),
+                                     progress=kwargs.get("progress", False))
     return {t: bake(surface, layers, udim=t, **kwargs) for t in udim_tiles(surface)}
 
 
-def _evaluate(layers, domain, s: TexelSamples, J, w, h, filtered, aa, want_var, filter_width, threads):
-    fp = s.footprints if filtered else None
-    dirs = s.directions
-    offsets = [(0.0, 0.0)] if aa == 1 else [((i + 0.5) / aa - 0.5, (j + 0.5) / aa - 0.5)
-                                             for j in range(aa) for i in range(aa)]
-    total = None
-    var = None
-    for dx, dy in offsets:
-        # a sub-texel offset (dx, dy) texels: along the face's plane, dP = footprint (dx, dy)
-        step = np.array([dx, dy])
-        if domain == "uv":
-            uv = s.uvs + step * np.array([1.0 / w, -1.0 / h])
-            kw = {"uv": uv, "jacobians": None if J is None else J[s.face],
-                  "footprints": None if fp is None else np.broadcast_to(
-                      np.array([[1.0 / w, 0.0], [0.0, -1.0 / h]]), (len(uv), 2, 2))}
-        else:
-            pts = s.positions + s.footprints @ step if aa > 1 else s.positions
-            kw = {"points": pts, "footprints": fp}
-            if domain == "surface":
-                kw.update(normals=s.normals, directions=dirs)
-        out = layers.evaluate(domain, filter_width=filter_width, return_variance=want_var, threads=threads, **kw)
+def _evaluate(layers, domain, samples, filtered, compensate, aa, want_var, filter_width, threads):
+    """The stack at the texels; with aa > 1 the mean of aa x aa point samples spread over each
+    texel (a box filter, for comparison with the analytic one)."""
+    offsets = [None] if aa == 1 else [((i + 0.5) / aa - 0.5, (j + 0.5) / aa - 0.5)
+                                      for j in range(aa) for i in range(aa)]
+    total = var = None
+    for offset in offsets:
+        s = samples if offset is None else samples.shifted(*offset)
+        out = layers.evaluate(s, domain, filtered=filtered, compensate=compensate, filter_width=filter_width,
+                              return_variance=want_var, threads=threads)
         v, sv = out if want_var else (out, None)
         total = v.astype(np.float64) if total is None else total + v
         if want_var:
@@ -397,8 +299,9 @@ def pad(channels, filled: np.ndarray, padding="infinite", band: int = 512) -> No
             ch[r0 + rows, cols] = ch[src_r, src_c]
 
 
-def normal_map(surface, result: BakeResult, strength: float = 0.5, *, band: int = 256, threads=None) -> np.ndarray:
-    """A tangent-space normal map (h, w, 3) in [-1, 1] from level 0 of `result` used as a bump.
+def normal_map(result: BakeResult, strength: float = 0.5, *, band: int = 256, threads=None) -> np.ndarray:
+    """A tangent-space normal map (h, w, 3) in [-1, 1] from level 0 of `result` used as a bump
+    (on ``result.surface``, the surface baked).
 
     The height is ``strength / (2π F)`` times the noise, F the stack's highest frequency, so
     `strength` is about the typical slope. Tangent space as Blender's normal map node expects
@@ -411,20 +314,23 @@ def normal_map(surface, result: BakeResult, strength: float = 0.5, *, band: int 
     value = level.value
     h, w = value.shape
     height = V / (2 * math.pi * result.layers.max_frequency)
-    D = surface.uv_to_surface()
-    grad_uv_of_face = surface.uv_gradients()
+    surface = result.surface
+    D = surface.uv_to_surface
+    grad_uv_of_face = surface.uv_gradients
     _, sign = surface.uv_jacobians()
-    tris = _texel_triangles(surface, w, h, result.options.get("udim", 1001))
+    tris = S.texel_triangles(surface, w, h, result.options.get("udim", 1001))
     out = np.zeros((h, w, 3), np.float32)
     out[..., 2] = 1.0
     padded = np.pad(value.astype(np.float64), 1, mode="edge")
     for r0 in range(0, h, band):
         th = min(band, h - r0)
-        s = texel_samples(surface, w, h, 0, r0, w, th, triangles=tris, uv_to_surface=D, threads=threads)
-        if not len(s.index):
+        tex = S.texels(surface, w, h, rows=(r0, r0 + th), udim=result.options.get("udim", 1001), triangles=tris,
+                       threads=threads)
+        if not len(tex):
             continue
-        r, c = np.divmod(s.index, w)
-        R, C = r0 + r + 1, c + 1
+        s = tex.samples
+        r, c = np.divmod(tex.index, w)
+        R, C = r + 1, c + 1
         # central differences in texels -> derivatives in u and v (rows run against v)
         dh_du = 0.5 * (padded[R, C + 1] - padded[R, C - 1]) * w * height
         dh_dv = -0.5 * (padded[R + 1, C] - padded[R - 1, C]) * h * height

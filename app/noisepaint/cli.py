@@ -28,7 +28,8 @@ def _inspect(args):
     import numpy as np
 
     from .data import mesh_path
-    from .surface import SurfaceWarning, load_surface
+    from .meshio import load_surface
+    from .surface import SurfaceWarning
 
     path = mesh_path(args.mesh)
     with warnings.catch_warnings(record=True) as caught:
@@ -41,7 +42,7 @@ def _inspect(args):
     lo, hi = surface.vertices.min(axis=0), surface.vertices.max(axis=0)
     print(f"  bounds {np.round(lo, 4).tolist()} .. {np.round(hi, 4).tolist()}, area {surface.area:.6g}")
     if args.atlas:
-        surface.ensure_uvs(resolution=args.resolution, force=surface.has_uvs, progress=not args.quiet)
+        surface = surface.with_atlas(resolution=args.resolution, progress=not args.quiet)
         info = surface.atlas_info
         took = "from the cache" if info["cached"] else f"{info['seconds']:.1f} s"
         print(f"  atlas: {info['charts']} charts in {info['atlases']} atlas(es), utilisation "
@@ -116,10 +117,9 @@ def _bake(args):
     import time
     from pathlib import Path
 
-    from . import colormaps, texio
+    from . import colormaps, meshio, texio
     from .baking import bake, normal_map
     from .data import mesh_path
-    from .surface import load_surface
 
     outputs = [Path(p) for p in (args.output or ["noisepaint-bake.exr", "noisepaint-bake.png"])]
     for out in outputs:
@@ -129,7 +129,7 @@ def _bake(args):
         if out.suffix.lower() == ".tx" and not args.mipmaps:
             raise ValueError(f"-o {out}: a .tx texture is mip-mapped: add --mipmaps (or write .exr)")
     _check_folders((args.normal_map, "--normal-map"), (args.mesh_out, "--mesh-out"), *((o, "-o") for o in outputs))
-    if args.mesh_out and Path(args.mesh_out).suffix.lower() not in texio.MESH_EXTS:
+    if args.mesh_out and Path(args.mesh_out).suffix.lower() not in meshio.MESH_EXTS:
         raise ValueError(f"--mesh-out {args.mesh_out}: must end in .glb or .obj")
     if args.normal_map and Path(args.normal_map).suffix.lower() not in texio.COLOR_EXTS:
         raise ValueError(f"--normal-map {args.normal_map}: must end in .png, .tif or .tiff")
@@ -137,12 +137,12 @@ def _bake(args):
     direction = _direction_of(args.direction)
     colormaps.apply([0.0], cmap=args.colormap)  # an unknown name fails before the bake, not after
     path = mesh_path(args.mesh)
-    surface = load_surface(path)
-    direction = _field_of(direction, surface)
+    surface = meshio.load_surface(path)
     colour_out = [o for o in outputs if o.suffix.lower() in texio.COLOR_EXTS]
     start = time.perf_counter()
     if args.atlas or not surface.has_uvs:
-        surface.ensure_uvs(resolution=args.size, force=True, progress=not args.quiet)
+        surface = surface.with_atlas(resolution=args.size, progress=not args.quiet)
+    direction = _field_of(direction, surface)
     from .baking import udim_tiles
 
     tiles = udim_tiles(surface)
@@ -157,7 +157,7 @@ def _bake(args):
                              variance=bool(colour_out) or args.variance_channel, filter_width=args.filter_width,
                              threads=args.threads, udim=tile, progress=not args.quiet)
         if args.normal_map:
-            normals[tile] = normal_map(surface, results[tile], args.bump_strength, threads=args.threads)
+            normals[tile] = normal_map(results[tile], args.bump_strength, threads=args.threads)
     took = time.perf_counter() - start
 
     def tile_path(p, tile):
@@ -189,7 +189,7 @@ def _bake(args):
             colour = mesh_out.with_name(mesh_out.stem + "-color.png")
             texio.write_color(colour, result, args.colormap, bits=8)
             written.append(colour)
-        texio.write_mesh(mesh_out, surface, colour, normal_path)
+        meshio.write_mesh(mesh_out, surface, colour, normal_path)
         written.append(mesh_out)
         if mesh_out.suffix.lower() == ".obj":
             written.append(mesh_out.with_suffix(".mtl"))
@@ -210,9 +210,9 @@ def _preview(args):
 
     from . import colormaps, texio
     from .data import mesh_path
-    from .preview import preview
+    from .meshio import load_surface
+    from .previews import preview
     from .raycast import Camera
-    from .surface import load_surface
 
     out = Path(args.output)
     if out.suffix.lower() not in texio.COLOR_EXTS:
@@ -226,7 +226,7 @@ def _preview(args):
     surface = load_surface(mesh_path(args.mesh))
     direction = _field_of(direction, surface)
     if args.domain == "uv" and not surface.has_uvs:
-        surface.ensure_uvs(progress=not args.quiet)
+        surface = surface.with_atlas(progress=not args.quiet)
     camera = (Camera.parse(args.camera, args.width, args.height) if args.camera
               else Camera.framing(surface, args.width, args.height))
     start = time.perf_counter()
@@ -249,7 +249,7 @@ def _view(args):
     import os
 
     from .data import mesh_path
-    from .surface import load_surface
+    from .meshio import load_surface
     from .viewer import show
 
     if not args.screenshot and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
@@ -266,7 +266,7 @@ def _view(args):
 
 
 def _layer_arguments(parser):
-    from .noise.layers import PRESETS
+    from .noise.presets import PRESETS
 
     group = parser.add_mutually_exclusive_group()
     group.add_argument("--preset", choices=sorted(PRESETS), help="a named layer stack")
@@ -321,7 +321,7 @@ def build_parser():
     inspect.add_argument("-q", "--quiet", action="store_true", help="no progress display")
     inspect.set_defaults(func=_inspect)
 
-    from .noise.layers import PRESETS
+    from .noise.presets import PRESETS
 
     bake = sub.add_parser(
         "bake", help="bake noise into uv textures: EXR, colour-mapped PNG/TIFF, normal map, GLB/OBJ",

@@ -2,15 +2,17 @@
 spectra, in one picture. `noisepaint demo` runs it."""
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
 import numpy as np
 
 from . import analysis
+from .samples import Samples, vertices
 from .data import mesh_path
 from .io_util import atomic_path
-from .noise.gabor import GaborNoise
+from .noise.layers import Layers
 
 
 def _load(path: Path, min_faces: int):
@@ -18,7 +20,8 @@ def _load(path: Path, min_faces: int):
     interpolates smoothly)."""
     import trimesh
 
-    from .surface import Surface, load_surface
+    from .meshio import load_surface
+    from .surface import Surface
 
     surface = load_surface(path)
     if len(surface.faces) >= min_faces:
@@ -37,21 +40,6 @@ def _azimuthal(points, normals):
         tangential = d - np.sum(d * normals, axis=1, keepdims=True) * normals
         d[np.linalg.norm(tangential, axis=1) < 1e-3] = fallback
     return d
-
-
-def _vertex_footprints(surface):
-    """A footprint per vertex: its tangent plane scaled by half the mean incident edge length,
-    so vertex colours are filtered to what the vertex spacing can show."""
-    V, edges = surface.vertices, surface.edges
-    length = np.linalg.norm(V[edges[:, 0]] - V[edges[:, 1]], axis=1)
-    total = np.zeros(len(V))
-    count = np.zeros(len(V))
-    for k in (0, 1):
-        np.add.at(total, edges[:, k], length)
-        np.add.at(count, edges[:, k], 1)
-    h = 0.5 * total / np.maximum(count, 1)
-    frames = surface.vertex_frames()
-    return np.stack([frames[:, 0] * h[:, None], frames[:, 1] * h[:, None]], axis=2)
 
 
 def render_offscreen(poly, size, view=(0.0, 1.5, 2.2), **mesh_kwargs):
@@ -107,16 +95,14 @@ def run_demo(out="noisepaint-demo.png", mesh="straw_hat", frequency=9.0, bandwid
     path = mesh_path(mesh)
     steps = tqdm(total=7, desc="noisepaint demo", unit="step", disable=not progress)
     m = _load(path, 100_000)
-    normals = m.vertex_normals
-    pts = m.vertices
-    fp = _vertex_footprints(m)
+    at = vertices(m)  # filtered to the vertex spacing
     steps.update()
-    iso = GaborNoise(frequency=frequency, bandwidth=bandwidth, isotropy=1.0, seed=seed)
+    iso = Layers.single(frequency=frequency, bandwidth=bandwidth, isotropy=1.0, seed=seed)
     # orientation 90 degrees from the field: stripes run along it, like straw around the hat
-    straw = GaborNoise(frequency=frequency, bandwidth=bandwidth, orientation=math.pi / 2, isotropy=0.08, seed=seed)
-    solid = iso.solid(pts, footprints=fp)
-    surface = iso.surface(pts, normals, footprints=fp)
-    flow = straw.surface(pts, normals, _azimuthal(pts, normals), footprints=fp)
+    straw = Layers.single(frequency=frequency, bandwidth=bandwidth, orientation=math.pi / 2, isotropy=0.08, seed=seed)
+    solid = iso.evaluate(at, "solid")
+    surface = iso.evaluate(at, "surface")
+    flow = straw.evaluate(dataclasses.replace(at, directions=_azimuthal(at.positions, at.normals)), "surface")
     steps.update()
     renders = []
     for values in (solid, surface, flow):
@@ -127,11 +113,15 @@ def run_demo(out="noisepaint-demo.png", mesh="straw_hat", frequency=9.0, bandwid
     ys, xs = np.mgrid[0:n, 0:n] / n
     grid = np.c_[xs.ravel(), ys.ravel()]
     f2 = 16.0
-    aniso2 = GaborNoise(frequency=f2, bandwidth=bandwidth, orientation=math.radians(30), seed=seed)
-    iso2 = GaborNoise(frequency=f2, bandwidth=bandwidth, isotropy=1.0, seed=seed)
-    sw_a = aniso2.uv(grid).reshape(n, n)
-    sw_i = iso2.uv(grid).reshape(n, n)
-    tiles = np.array([aniso2.uv(grid * 2.0 + [5.0 * k, 3.0 * k]).reshape(n, n) for k in range(8)])
+    aniso2 = Layers.single(frequency=f2, bandwidth=bandwidth, orientation=math.radians(30), seed=seed)
+    iso2 = Layers.single(frequency=f2, bandwidth=bandwidth, isotropy=1.0, seed=seed)
+
+    def swatch(layers, uv):
+        return layers.evaluate(Samples(uvs=uv), "uv", filtered=False, compensate=False).reshape(n, n)
+
+    sw_a = swatch(aniso2, grid)
+    sw_i = swatch(iso2, grid)
+    tiles = np.array([swatch(aniso2, grid * 2.0 + [5.0 * k, 3.0 * k]) for k in range(8)])
     fx, fy, S = analysis.power_spectrum(tiles, 2.0 / n)
     Sa = analysis.gabor_spectrum(fx, fy, f2, bandwidth, math.radians(30))
     steps.update()

@@ -3,7 +3,7 @@
 >>> import noisepaint as nzp
 >>> surface = nzp.load_surface(nzp.data.bundled_mesh("torus"))
 >>> field = nzp.fields.from_axis(surface, axis=(0, 0, 1))
->>> s = surface.sample(1000)
+>>> s = nzp.samples.random_points(surface, 1000)
 >>> d = field.at(s.face, s.barycentrics)        # unit tangent vectors, (1000, 3)
 >>> bool(abs((d * s.normals).sum(axis=1)).max() < 1e-9)
 True
@@ -27,7 +27,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["DirectionField", "from_axis", "curvature_directions", "from_strokes", "from_vectors"]
+__all__ = ["DirectionField", "from_axis", "curvature_directions", "from_strokes", "from_vectors", "for_layers",
+           "uv_frames", "uv_jacobians"]
 
 
 class DirectionField:
@@ -283,3 +284,40 @@ def from_strokes(surface, strokes, symmetry: int = 2, weight: float = 100.0) -> 
         if agreement < 0:
             field.vectors = -field.vectors
     return field
+
+
+def for_layers(surface, directions, layers, domain: str):
+    """The direction field a stack of layers needs in `domain`, or None.
+
+    `directions`: a :class:`DirectionField`, a 3-vector axis (projected to the tangent planes), or
+    None — then surface noise follows the y axis and uv noise its charts' u axis. Solid noise and
+    stacks of isotropic layers need none.
+    """
+    if domain == "solid" or not layers.anisotropic:
+        return None
+    if directions is None:
+        if domain == "uv":
+            return None  # uv noise follows the charts' u axis (Surface.uv_frames)
+        directions = (0.0, 1.0, 0.0)
+    if isinstance(directions, DirectionField):
+        return directions
+    axis = np.asarray(directions, dtype=np.float64)
+    if axis.shape != (3,) or not np.isfinite(axis).all() or not np.linalg.norm(axis) > 0:
+        raise ValueError(f"directions must be a DirectionField or a nonzero 3-vector axis, got {directions!r}")
+    return from_axis(surface, axis=tuple(axis))
+
+
+def uv_frames(surface, field=None):
+    """(m, 3, 3) per-face frames (t, b, n) for uv noise: t along `field` at the face centroid, or
+    (no field) the surface's own uv frames, t along the image of the u axis."""
+    if field is None:
+        return surface.uv_frames()
+    from .surface import _frames_from
+
+    return _frames_from(field.at_faces(), surface.face_normals)
+
+
+def uv_jacobians(surface, field=None) -> np.ndarray:
+    """(m, 2, 2) per-face uv Jacobians d(tangent frame)/d(u, v) in the frames of :func:`uv_frames`:
+    what uv noise's distortion compensation takes (GaborNoise.uv(jacobians=...))."""
+    return surface.uv_jacobians(uv_frames(surface, field))[0]

@@ -24,14 +24,17 @@ the samples of a pixel are averaged in linear light and the image is sRGB-encode
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from . import _validate as V
-from .noise.layers import Layers
-from .raycast import Camera, Hits, cast, uv_footprints
+from . import fields
+from . import samples as S
+from .noise.layers import DOMAINS, Layers
+from .raycast import Camera
 
 __all__ = ["preview", "PreviewResult", "MODES"]
 
@@ -54,38 +57,19 @@ class PreviewResult:
     mode: str
 
 
-def _samples_eval(surface, layers, domain, hits, field, J, grad, filtered, filter_width, threads):
-    """Noise and surviving variance at the hits (in hits.index order)."""
-    h = hits.at_hits
-    face = hits.face.reshape(-1)[hits.index]
-    bary = h["barycentrics"]
-    pos = h["positions"]
-    fp = h["footprints"] if filtered else None
-    if domain == "uv":
-        uvs = np.einsum("kc,kcd->kd", bary, surface.uvs[surface.uv_faces[face]])
-        kw = {"uv": uvs, "jacobians": None if J is None else J[face],
-              "footprints": None if fp is None else uv_footprints(grad[face], fp)}
-    else:
-        kw = {"points": pos, "footprints": fp}
-        if domain == "surface":
-            kw["normals"] = h["normals"]
-            kw["directions"] = None if field is None else field.at(face, bary)
-    return layers.evaluate(domain, filter_width=filter_width, return_variance=True, threads=threads, **kw)
-
-
 def _edges(hits) -> np.ndarray:
     """Pixels at silhouettes and depth steps: a 4-neighbour differs in hit, or its hit point is
     farther than twice the footprint's step along that axis predicts (on a continuous surface
     the distance to the camera changes by at most |dP/dx| per pixel, however grazing)."""
     hit = hits.hit
-    h = hits.at_hits
+    fp = hits.samples.footprints
     dist = np.full(hit.size, np.inf)
-    dist[hits.index] = h["t"] * np.linalg.norm(h["directions"], axis=1)
+    dist[hits.index] = hits.t * np.linalg.norm(hits.rays, axis=1)
     dist = dist.reshape(hit.shape)
     edge = np.zeros(hit.shape, bool)
     for axis, column in ((0, 1), (1, 0)):  # rows step in y (dP/dy), columns in x (dP/dx)
         step = np.zeros(hit.size)
-        step[hits.index] = np.linalg.norm(h["footprints"][:, :, column], axis=1)
+        step[hits.index] = np.linalg.norm(fp[:, :, column], axis=1)
         step = step.reshape(hit.shape)
         a = [slice(None)] * 2
         b = [slice(None)] * 2
@@ -115,7 +99,6 @@ def preview(surface, layers: Layers | None = None, camera: Camera | None = None,
     from tqdm import tqdm
 
     from . import colormaps
-    from .baking import DOMAINS, _directions, _uv_frames
 
     if mode not in MODES:
         raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
@@ -135,38 +118,38 @@ def preview(surface, layers: Layers | None = None, camera: Camera | None = None,
     if not isinstance(camera, Camera):
         raise ValueError(f"camera must be a noisepaint.Camera, got {type(camera).__name__}")
     colormaps.apply(np.zeros(1), cmap=cmap)
-    diagonal = float(np.linalg.norm(surface.vertices.max(axis=0) - surface.vertices.min(axis=0)))
     # plain uv noise lives in uv units: a preset's "per diagonal" is then the uv square's diagonal
-    layers = layers.resolve(math.sqrt(2.0) if domain == "uv" and not compensate else diagonal)
-    field = _directions(surface, directions, layers, domain)
-    J = grad = None
+    layers = layers.resolve(math.sqrt(2.0) if domain == "uv" and not compensate else surface.diagonal)
+    field = fields.for_layers(surface, directions, layers, domain)
+    compensate = compensate and domain == "uv"
+    J = None
     if domain == "uv":  # per face, once: the passes below all use them
-        surface._require_uvs("a uv-domain preview")
-        grad = surface.uv_gradients()
+        surface.require_uvs("a uv-domain preview")
         if compensate:
-            J = surface.uv_jacobians(_uv_frames(surface, field))[0]
+            J = fields.uv_jacobians(surface, field)
     W, H = camera.width, camera.height
     filtered = mode == "filtered"
 
     def shade(hits, value, var):
         """Linear-light colour of the hits: colour map times a headlight Lambert term (samples
         of a pixel are averaged in linear light, as light is; the image is encoded at the end)."""
-        d = hits.at_hits["directions"]
-        d = d / np.linalg.norm(d, axis=1, keepdims=True)
-        lam = np.abs(np.einsum("kd,kd->k", hits.at_hits["normals"], d))
+        d = hits.rays / np.linalg.norm(hits.rays, axis=1, keepdims=True)
+        lam = np.abs(np.einsum("kd,kd->k", hits.samples.normals, d))
         rgb = colormaps.srgb_to_linear(colormaps.apply(value, var, cmap=cmap))
         return rgb * (0.25 + 0.75 * lam)[:, None]
 
     def render_points(x, y):
         """(value, variance, colour, hit) per ray through image points x, y."""
-        hits = cast(surface, camera, x, y)
+        hits = S.pixels(surface, camera, x, y, field=field if domain == "surface" else None, face_jacobians=J,
+                        uv=domain == "uv")
         sel = hits.index
         n = len(x)
         value = np.zeros(n)
         var = np.ones(n)
         colour = np.zeros((n, 3))
         if len(sel):
-            v, sv = _samples_eval(surface, layers, domain, hits, field, J, grad, filtered, filter_width, threads)
+            v, sv = layers.evaluate(hits.samples, domain, filtered=filtered, compensate=compensate,
+                                    filter_width=filter_width, return_variance=True, threads=threads)
             value[sel] = v
             var[sel] = sv
             colour[sel] = shade(hits, v, None if mode != "filtered" else sv)
@@ -195,10 +178,10 @@ def preview(surface, layers: Layers | None = None, camera: Camera | None = None,
             noise = np.where(acc_w > 0, acc_v / np.maximum(acc_w, 1), 0.0)
         colour = acc_c / spp
         variance = np.ones(npx)
-        centre = cast(surface, camera)
+        centre = S.pixels(surface, camera)
     else:
         value, var, colour, centre = render_points(px, py)
-        centre = Hits((H, W), centre.face, centre.index, centre.at_hits)  # image-shaped, for edge detection
+        centre = dataclasses.replace(centre, face=centre.face.reshape(H, W))  # image-shaped, for edge detection
         coverage = centre.hit.reshape(-1).astype(np.float64)
         noise = value
         variance = var
@@ -236,7 +219,7 @@ def preview(surface, layers: Layers | None = None, camera: Camera | None = None,
     on = coverage > 0  # encode only where the mesh shows; elsewhere the background as given
     image[on] = colormaps.linear_to_srgb(colour[on] + (1.0 - coverage[on])[:, None] *
                                          colormaps.srgb_to_linear(bg)[None, :])
-    fp = centre.at_hits["footprints"]
+    fp = centre.samples.footprints
     fpa = np.zeros(npx)
     fpa[centre.index] = np.nan_to_num(np.sqrt(np.linalg.norm(np.cross(fp[:, :, 0], fp[:, :, 1]), axis=1)), nan=0.0)
     return PreviewResult(np.clip(image, 0, 1).reshape(H, W, 3).astype(np.float32),

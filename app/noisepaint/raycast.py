@@ -13,13 +13,13 @@ of the pixel position, as the plane's intersection does (Igehy 1999, ray differe
     dP/dx = t (dD/dx - (dD/dx . n) / (D . n) D)      and likewise for y,
 
 the footprint (3 x 2) of the pixel on the surface, exact for a plane. uv footprints follow from
-the face's uv map: du/dx = (dP/d(u, v))^+ dP/dx.
+the face's uv map: du/dx = (dP/d(u, v))^+ dP/dx (:func:`noisepaint.samples.pixels`).
 
 >>> import noisepaint as nzp
 >>> surface = nzp.load_surface(nzp.data.bundled_mesh("sphere"))
 >>> cam = Camera.framing(surface, 64, 48)
 >>> hits = cast(surface, cam)
->>> hits.hit.shape, bool(hits.hit.any()), hits.footprints.shape[2:]
+>>> hits.hit.shape, bool(hits.hit.any()), hits.image("footprints").shape[2:]
 ((48, 64), True, (3, 2))
 """
 from __future__ import annotations
@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _validate as V
+from .samples import Samples
 
 __all__ = ["Camera", "Hits", "cast"]
 
@@ -135,36 +136,36 @@ class Camera:
                 - ((y - self.height / 2) * s)[:, None] * u[None, :])
 
 
+@dataclass(frozen=True)
 class Hits:
-    """What the rays found. ``hit`` (bool) and ``face`` (-1 where nothing was hit) have the
-    rays' shape (the image's when cast for the whole image); the per-hit quantities are kept
-    compact, one row per hit in ``index`` order (flat ray indices): ``at_hits[name]`` for name in
-    barycentrics, t (distance along the unnormalised direction), positions, normals (shading),
-    face_normals, footprints (dP/d(x, y), 3 x 2), directions. The attributes of the same names
-    give them ray-shaped, NaN where nothing was hit (built on first use: a full image of them
-    is large)."""
+    """What rays found: ``face`` (the rays' shape, the image's when cast for a whole image; -1
+    where nothing was hit) and, one row per hit in ``index`` order (flat ray indices), the hits as
+    :class:`~noisepaint.samples.Samples` (face, barycentrics, positions, shading normals,
+    footprints dP/d(x, y)) and what only rays have: ``t`` (distance along the unnormalised ray
+    direction), ``rays`` (those directions) and the hit faces' ``face_normals``."""
 
-    _FIELDS = ("barycentrics", "t", "positions", "normals", "face_normals", "footprints", "directions")
+    face: np.ndarray
+    index: np.ndarray
+    samples: Samples
+    t: np.ndarray
+    rays: np.ndarray
+    face_normals: np.ndarray
 
-    def __init__(self, shape, face, index, at_hits):
-        self.shape = tuple(shape)
-        self.face = face.reshape(self.shape)
-        self.hit = self.face >= 0
-        self.index = index
-        self.at_hits = at_hits
-        self._full = {}
+    @property
+    def shape(self) -> tuple:
+        return self.face.shape
 
-    def __getattr__(self, name):
-        if name in Hits._FIELDS:
-            if name not in self._full:
-                self._full[name] = self.image(name)
-            return self._full[name]
-        raise AttributeError(name)
+    @property
+    def hit(self) -> np.ndarray:
+        return self.face >= 0
 
-    def image(self, name, fill=np.nan):
-        """One per-hit quantity ray-shaped, `fill` where nothing was hit."""
-        rows = self.at_hits[name]
-        full = np.full((int(np.prod(self.shape)),) + rows.shape[1:], fill, dtype=np.result_type(rows, fill))
+    def image(self, name: str, fill=np.nan) -> np.ndarray:
+        """A per-hit quantity (a Samples field, or t, rays, face_normals) ray-shaped, `fill`
+        where nothing was hit."""
+        rows = getattr(self, name) if name in ("t", "rays", "face_normals") else getattr(self.samples, name)
+        if rows is None:
+            raise ValueError(f"the hits have no {name}")
+        full = np.full((self.face.size,) + rows.shape[1:], fill, dtype=np.result_type(rows, fill))
         full[self.index] = rows
         return full.reshape(self.shape + rows.shape[1:])
 
@@ -219,12 +220,6 @@ def cast(surface, camera: Camera, x=None, y=None, batch: int = 1 << 20) -> Hits:
     with np.errstate(divide="ignore", invalid="ignore"):
         dPdx = th[:, None] * (dDx[None, :] - (ng @ dDx / dn)[:, None] * Dh)
         dPdy = th[:, None] * (dDy[None, :] - (ng @ dDy / dn)[:, None] * Dh)
-    at_hits = {"barycentrics": bary, "t": th, "positions": P, "normals": surface.shading_normals(fh, bary),
-               "face_normals": ng, "footprints": np.stack([dPdx, dPdy], axis=2), "directions": Dh}
-    return Hits(shape, face, index, at_hits)
-
-
-def uv_footprints(uv_gradients: np.ndarray, footprints: np.ndarray) -> np.ndarray:
-    """du/d(x, y) (k, 2, 2) from dP/d(x, y) (k, 3, 2) and the hit faces' rows of
-    :meth:`Surface.uv_gradients` (k, 2, 3)."""
-    return np.einsum("kia,kaj->kij", uv_gradients, footprints)
+    samples = Samples(face=fh, barycentrics=bary, positions=P, normals=surface.shading_normals(fh, bary),
+                      footprints=np.stack([dPdx, dPdy], axis=2))
+    return Hits(face.reshape(shape), index, samples, th, Dh, ng)

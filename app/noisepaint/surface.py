@@ -9,6 +9,10 @@
 >>> bool(abs(loc.distance - 0.01).max() < 1e-9)
 True
 
+A Surface does not change: it is validated once, its arrays and everything derived from them are
+read-only, and a new atlas makes a new surface (:meth:`Surface.with_atlas`, :meth:`with_uvs`),
+which shares the geometry's derived data with the old one.
+
 Conventions
 -----------
 - ``faces`` index ``vertices`` (positions, welded where the file repeats a position exactly, so
@@ -28,9 +32,6 @@ from functools import cached_property
 from pathlib import Path
 
 import numpy as np
-
-SUPPORTED_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
-
 
 class SurfaceError(ValueError):
     """A mesh that cannot be used, with the reason (and the file, when there is one)."""
@@ -66,19 +67,6 @@ class Location:
     barycentrics: np.ndarray
     points: np.ndarray
     distance: np.ndarray
-
-
-@dataclasses.dataclass(frozen=True)
-class SurfaceSamples:
-    """Points on a surface: face, barycentrics, position, interpolated unit normal, uv (or None)."""
-    face: np.ndarray
-    barycentrics: np.ndarray
-    positions: np.ndarray
-    normals: np.ndarray
-    uvs: np.ndarray | None
-
-    def __len__(self) -> int:
-        return len(self.face)
 
 
 def _describe(name: str, arr) -> str:
@@ -124,18 +112,6 @@ def _as_faces(value, name: str, count: int, target: str) -> np.ndarray:
     return arr
 
 
-def _weld_exact(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
-    """Merge vertices with bit-identical positions, keeping first-occurrence order."""
-    _, first, inverse = np.unique(vertices, axis=0, return_index=True, return_inverse=True)
-    inverse = inverse.ravel()
-    if len(first) == len(vertices):
-        return vertices, faces, 0
-    order = np.argsort(first, kind="stable")
-    rank = np.empty_like(order)
-    rank[order] = np.arange(len(order))
-    return vertices[np.sort(first)], rank[inverse][faces], len(vertices) - len(first)
-
-
 def _frames_from(t: np.ndarray, n: np.ndarray) -> np.ndarray:
     """(k, 3, 3) frames with rows t, b = n x t, n from tangent guesses t and unit normals n."""
     t = t - np.einsum("ij,ij->i", t, n)[:, None] * n
@@ -153,6 +129,35 @@ def _reference_tangents(n: np.ndarray) -> np.ndarray:
     return t
 
 
+def _frozen(a: np.ndarray, given=None) -> np.ndarray:
+    """`a`, made read-only (a Surface's arrays never change); a copy first where it is (or shares
+    memory with) the caller's array `given`, which stays as it was."""
+    if given is not None and isinstance(given, np.ndarray) and np.may_share_memory(a, given):
+        a = a.copy()
+    a.setflags(write=False)
+    return a
+
+
+class frozen_property(cached_property):
+    """A cached property whose array (or arrays, in a tuple) is read-only."""
+
+    def __get__(self, instance, owner=None):
+        if instance is None:
+            return self
+        if self.attrname in instance.__dict__:
+            return instance.__dict__[self.attrname]
+        value = self.func(instance)
+        for a in (value if isinstance(value, tuple) else (value,)):
+            if isinstance(a, np.ndarray):
+                a.setflags(write=False)
+        instance.__dict__[self.attrname] = value
+        return value
+
+
+# what the geometry determines: a new atlas (with_uvs) keeps these
+_GEOMETRY_CACHES = ("face_areas", "area", "diagonal", "face_normals", "vertex_normals", "hash", "_aabb", "bvh")
+
+
 class Surface:
     """A validated triangle mesh with normals, frames, optional UVs, and surface queries.
 
@@ -166,29 +171,25 @@ class Surface:
     name : str, used in messages
     normal_weighting : ``"angle"`` (default) or ``"area"``: how face normals are averaged into
         vertex normals
+    source : the file it was read from (``load_surface`` sets it), or None
+
+    Attributes (read-only): ``vertices``, ``faces``, ``uvs``, ``uv_faces`` and ``uv_tiles`` (the
+    UDIM tile of each face) as validated; ``source_faces`` (each kept face's index among the
+    given ones); ``edges`` (every undirected edge once, sorted, smaller index first);
+    ``report`` (a MeshReport); ``source``; ``atlas_info`` (what xatlas did, for a surface made
+    by with_atlas, else None).
     """
 
     def __init__(self, vertices, faces, uvs=None, uv_faces=None, *, name: str = "mesh",
-                 normal_weighting: str = "angle", _welded: int = 0):
+                 normal_weighting: str = "angle", source=None, _welded: int = 0):
         if normal_weighting not in ("angle", "area"):
             raise SurfaceError(f"normal_weighting must be 'angle' or 'area', got {normal_weighting!r}")
-        self.name = str(name)
-        self.normal_weighting = normal_weighting
+        name = str(name)
         V = _as_vertices(vertices, "vertices", 3)
         if len(V) == 0:
-            raise SurfaceError(f"{self.name}: vertices is empty: a surface needs at least three vertices")
+            raise SurfaceError(f"{name}: vertices is empty: a surface needs at least three vertices")
         F = _as_faces(faces, "faces", len(V), "vertices")
-        UV = UVF = None
-        if uvs is not None:
-            UV = _as_vertices(uvs, "uvs", 2)
-            UVF = F.copy() if uv_faces is None else _as_faces(uv_faces, "uv_faces", len(UV), "uvs")
-            if UVF.shape != F.shape:
-                raise SurfaceError(f"uv_faces must have one row per face: faces has {len(F)}, uv_faces {len(UVF)}")
-            if uv_faces is None and len(UV) != len(V):
-                raise SurfaceError(f"uvs without uv_faces must have one row per vertex: {len(V)} vertices, "
-                                   f"{len(UV)} uvs")
-        elif uv_faces is not None:
-            raise SurfaceError("uv_faces given without uvs")
+        UV, UVF = _checked_uvs(uvs, uv_faces, F, len(V))
 
         # zero-area faces (including repeated indices): dropped, counted
         scale = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0)))
@@ -196,63 +197,81 @@ class Surface:
         keep = dbl > 1e-12 * max(scale, 1e-300) ** 2
         dropped = int(len(F) - keep.sum())
         if not keep.any():
-            raise SurfaceError(f"{self.name}: all {len(F)} faces have zero area: nothing to texture")
-        self.source_faces = np.flatnonzero(keep)
+            raise SurfaceError(f"{name}: all {len(F)} faces have zero area: nothing to texture")
         if dropped:
-            warnings.warn(f"{self.name}: dropped {dropped} zero-area faces of {len(F)} "
+            warnings.warn(f"{name}: dropped {dropped} zero-area faces of {len(F)} "
                           "(source_faces maps kept faces to the original order)", SurfaceWarning, stacklevel=2)
             F = F[keep]
             if UVF is not None:
                 UVF = UVF[keep]
-        self.vertices = V
-        self.faces = F
-        self.uvs = UV
-        self.uv_faces = UVF
-        self.uv_tiles = None if UV is None else self._tiles_of(UV, UVF)
-        self._double_areas = dbl[keep]
-        self.report = self._analyse(dropped, _welded)
+        d = self.__dict__
+        d["name"] = name
+        d["normal_weighting"] = normal_weighting
+        d["source"] = None if source is None else Path(source)
+        d["source_faces"] = _frozen(np.flatnonzero(keep))
+        d["vertices"] = _frozen(V, vertices)
+        d["faces"] = _frozen(np.ascontiguousarray(F), faces)
+        d["_double_areas"] = _frozen(dbl[keep])
+        d["atlas_info"] = None
+        self._set_uvs(UV, UVF, uvs, uv_faces)
+        edges, counts, components = _topology(self.faces, len(V))
+        d["edges"] = _frozen(edges)
+        used = np.zeros(len(V), bool)
+        used[self.faces.ravel()] = True
+        d["report"] = MeshReport(vertices=len(V), faces=len(self.faces), dropped_faces=dropped, welded_vertices=_welded,
+                                 unreferenced_vertices=int((~used).sum()), non_manifold_edges=int((counts > 2).sum()),
+                                 boundary_edges=int((counts == 1).sum()), components=components)
         if self.report.non_manifold_edges or self.report.components > 1:
-            warnings.warn(f"{self.name}: {self.report.non_manifold_edges} non-manifold edges, "
+            warnings.warn(f"{name}: {self.report.non_manifold_edges} non-manifold edges, "
                           f"{self.report.components} connected components (still usable)",
                           SurfaceWarning, stacklevel=2)
 
-    # --- validation ---------------------------------------------------------------------
-    def _analyse(self, dropped: int, welded: int) -> MeshReport:
-        from scipy.sparse import coo_matrix
-        from scipy.sparse.csgraph import connected_components
+    def __setattr__(self, name, value):
+        raise AttributeError(f"a Surface does not change ({name!r}): with_uvs or with_atlas make a new one")
 
-        F = self.faces
-        edges, counts = _unique_edges(F, len(self.vertices))
-        self._edges = edges
-        used = np.zeros(len(self.vertices), bool)
-        used[F.ravel()] = True
-        nv = len(self.vertices)
-        adj = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(nv, nv))
-        _, labels = connected_components(adj, directed=False)
-        components = len(np.unique(labels[used]))
-        return MeshReport(vertices=nv, faces=len(F), dropped_faces=dropped, welded_vertices=welded,
-                          unreferenced_vertices=int((~used).sum()), non_manifold_edges=int((counts > 2).sum()),
-                          boundary_edges=int((counts == 1).sum()), components=components)
+    def _set_uvs(self, UV, UVF, given_uvs=None, given_uv_faces=None) -> None:
+        d = self.__dict__
+        d["uvs"] = None if UV is None else _frozen(UV, given_uvs)
+        d["uv_faces"] = None if UVF is None else _frozen(np.ascontiguousarray(UVF), given_uv_faces)
+        d["uv_tiles"] = None if UV is None else _frozen(_tiles_of(UV, UVF))
 
-    @staticmethod
-    def _tiles_of(uvs: np.ndarray, uv_faces: np.ndarray) -> np.ndarray:
-        """UDIM tile number (1001 + u_tile + 10 v_tile) per face, from the uv centroid."""
-        c = uvs[uv_faces].mean(axis=1)
-        tu = np.clip(np.floor(c[:, 0]), 0, 9).astype(np.int64)
-        tv = np.maximum(np.floor(c[:, 1]), 0).astype(np.int64)
-        return 1001 + tu + 10 * tv
+    # --- new uvs: a new surface -----------------------------------------------------------
+    def with_uvs(self, uvs, uv_faces=None, *, atlas_info: dict | None = None) -> "Surface":
+        """The same surface with other uvs (``uv_faces`` one row per face, into ``uvs``). The
+        geometry and what is derived from it (normals, the ray-casting scene) are shared."""
+        UV, UVF = _checked_uvs(uvs, uv_faces, self.faces, len(self.vertices))
+        new = object.__new__(Surface)
+        keep = ("name", "normal_weighting", "source", "source_faces", "vertices", "faces", "_double_areas", "edges",
+                "report") + _GEOMETRY_CACHES
+        new.__dict__.update({k: v for k, v in self.__dict__.items() if k in keep})
+        new.__dict__["atlas_info"] = atlas_info
+        new._set_uvs(UV, UVF, uvs, uv_faces)
+        return new
+
+    def with_atlas(self, resolution: int = 2048, *, texels_per_unit: float | None = None, padding: int | None = None,
+                   cache: bool = True, progress: bool = False) -> "Surface":
+        """The same surface with an xatlas atlas (replacing any uvs it has).
+
+        ``resolution`` is the atlas size in texels the charts are packed for; ``padding`` the
+        gutter between charts in texels (default resolution / 512, at least 2). With
+        ``texels_per_unit`` the texel density is fixed and charts that do not fit one atlas go
+        to further atlases, mapped to UDIM tiles (atlas k at u offset k % 10, v offset k // 10).
+        xatlas runs in a worker process (it can crash on some meshes) and is retried on tiny
+        perturbations of the positions; atlases are cached by mesh hash and options.
+        ``atlas_info`` of the new surface says what xatlas did.
+        """
+        from .atlas import compute_atlas
+
+        uvs, uv_faces, info = compute_atlas(self, resolution=resolution, texels_per_unit=texels_per_unit,
+                                            padding=padding, cache=cache, progress=progress)
+        return self.with_uvs(uvs, uv_faces, atlas_info=info)
 
     # --- geometry -------------------------------------------------------------------------
-    @property
-    def edges(self) -> np.ndarray:
-        """(k, 2) every undirected edge once, the smaller vertex index first."""
-        return self._edges
-
     @property
     def has_uvs(self) -> bool:
         return self.uvs is not None
 
-    @cached_property
+    @frozen_property
     def face_areas(self) -> np.ndarray:
         return 0.5 * self._double_areas
 
@@ -261,12 +280,17 @@ class Surface:
         return float(self.face_areas.sum())
 
     @cached_property
+    def diagonal(self) -> float:
+        """The length of the bounding box's diagonal (presets measure frequencies in it)."""
+        return float(np.linalg.norm(self.vertices.max(axis=0) - self.vertices.min(axis=0)))
+
+    @frozen_property
     def face_normals(self) -> np.ndarray:
         V, F = self.vertices, self.faces
         n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
         return n / self._double_areas[:, None]
 
-    @cached_property
+    @frozen_property
     def vertex_normals(self) -> np.ndarray:
         """Unit vertex normals, face normals averaged by incident angle (or area), via libigl.
         Unreferenced vertices get (0, 0, 1)."""
@@ -365,55 +389,16 @@ class Surface:
         bary = np.clip(np.stack([1.0 - v - w, v, w], axis=1), 0.0, 1.0)
         return bary / bary.sum(axis=1, keepdims=True)
 
-    def sample(self, n: int, seed: int = 0) -> SurfaceSamples:
-        """`n` points uniformly distributed by area (deterministic for a seed)."""
-        import numbers
-
-        if isinstance(n, bool) or not isinstance(n, (numbers.Integral, np.integer)) or n < 0:
-            raise ValueError(f"n must be a non-negative integer, got {n!r}")
-        if isinstance(seed, bool) or not isinstance(seed, (numbers.Integral, np.integer)):
-            raise ValueError(f"seed must be an integer, got {seed!r}")
-        rng = np.random.default_rng(int(seed))
-        cdf = np.cumsum(self.face_areas)
-        face = np.minimum(np.searchsorted(cdf, rng.random(n) * cdf[-1], side="right"), len(cdf) - 1)
-        r1, r2 = np.sqrt(rng.random(n)), rng.random(n)
-        bary = np.stack([1.0 - r1, r1 * (1.0 - r2), r1 * r2], axis=1)
-        pos = np.einsum("kc,kcd->kd", bary, self.vertices[self.faces[face]])
-        uvs = None
-        if self.has_uvs:
-            uvs = np.einsum("kc,kcd->kd", bary, self.uvs[self.uv_faces[face]])
-        return SurfaceSamples(face.astype(np.int64), bary, pos, self.shading_normals(face, bary), uvs)
-
-    # --- UVs --------------------------------------------------------------------------------
-    def ensure_uvs(self, resolution: int = 2048, *, force: bool = False, texels_per_unit: float | None = None,
-                   padding: int | None = None, cache: bool = True, progress: bool = False) -> "Surface":
-        """Give the surface an xatlas atlas if it has no UVs (or always, with ``force``).
-
-        ``resolution`` is the atlas size in texels the charts are packed for; ``padding`` the
-        gutter between charts in texels (default resolution / 512, at least 2). With
-        ``texels_per_unit`` the texel density is fixed and charts that do not fit one atlas go
-        to further atlases, mapped to UDIM tiles (atlas k at u offset k % 10, v offset k // 10).
-        xatlas runs in a worker process (it can crash on some meshes) and is retried on tiny
-        perturbations of the positions; atlases are cached by mesh hash and options.
-        """
-        if self.has_uvs and not force:
-            return self
-        from .atlas import compute_atlas
-
-        uvs, uv_faces, info = compute_atlas(self, resolution=resolution, texels_per_unit=texels_per_unit,
-                                            padding=padding, cache=cache, progress=progress)
-        self.uvs, self.uv_faces = uvs, uv_faces
-        self.uv_tiles = self._tiles_of(uvs, uv_faces)
-        self.atlas_info = info
-        return self
-
-    def _require_uvs(self, what: str) -> None:
+    def require_uvs(self, what: str) -> None:
+        """Raise SurfaceError saying that `what` needs uvs, unless the surface has them."""
         if not self.has_uvs:
-            raise SurfaceError(f"{self.name} has no uvs: {what} needs them; call surface.ensure_uvs() first")
+            raise SurfaceError(f"{self.name} has no uvs: {what} needs them; make an atlas with "
+                               "surface.with_atlas() (`--atlas` on the command line)")
 
+    @frozen_property
     def uv_to_surface(self) -> np.ndarray:
         """(m, 3, 2): dP/d(u, v) per face (NaN rows for faces whose uv triangle has no area)."""
-        self._require_uvs("uv_to_surface")
+        self.require_uvs("uv_to_surface")
         V, F, UV, UF = self.vertices, self.faces, self.uvs, self.uv_faces
         E = np.stack([V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]], axis=2)       # (m, 3, 2)
         U = np.stack([UV[UF[:, 1]] - UV[UF[:, 0]], UV[UF[:, 2]] - UV[UF[:, 0]]], axis=2)  # (m, 2, 2)
@@ -428,10 +413,11 @@ class Surface:
         Uinv[ok, 1, 1] = U[ok, 0, 0] / d
         return np.einsum("kij,kjl->kil", E, Uinv)
 
+    @frozen_property
     def uv_gradients(self) -> np.ndarray:
         """(m, 2, 3): the surface gradients of u and v per face — the pseudo-inverse of
         dP/d(u, v), so d(u, v) = G dP for a tangent step dP (NaN where the uv triangle has no area)."""
-        D = self.uv_to_surface()
+        D = self.uv_to_surface
         M = np.einsum("kai,kaj->kij", D, D)  # the uv map's metric
         det = M[:, 0, 0] * M[:, 1, 1] - M[:, 0, 1] ** 2
         Minv = np.stack([np.stack([M[:, 1, 1], -M[:, 0, 1]], 1), np.stack([-M[:, 0, 1], M[:, 0, 0]], 1)], 1)
@@ -442,7 +428,7 @@ class Surface:
     def uv_frames(self) -> np.ndarray:
         """(m, 3, 3) per-face frames (t, b, n) with t along the image of the u axis (dP/du):
         smooth within a chart, so anisotropic uv noise keeps its orientation across faces."""
-        D = self.uv_to_surface()
+        D = self.uv_to_surface
         t = D[:, :, 0].copy()
         bad = ~np.isfinite(t).all(axis=1) | ~(np.linalg.norm(t, axis=1) > 0)
         V, F = self.vertices, self.faces
@@ -457,7 +443,7 @@ class Surface:
         ``GaborNoise.uv(jacobians=J)`` handles either sign. Faces whose uv triangle has no area
         get NaN and sign 0.
         """
-        D = self.uv_to_surface()
+        D = self.uv_to_surface
         fr = self.uv_frames() if frames is None else np.asarray(frames, np.float64)
         if fr.shape != (len(self.faces), 3, 3):
             raise ValueError(f"frames must have shape ({len(self.faces)}, 3, 3), got {fr.shape}")
@@ -474,7 +460,7 @@ class Surface:
         (1 = conformal). ``mirrored``: uv triangle wound against the surface. NaN for faces
         whose uv triangle has no area.
         """
-        D = self.uv_to_surface()
+        D = self.uv_to_surface
         s = np.full((len(D), 2), np.nan)
         ok = np.isfinite(D).all(axis=(1, 2))
         s[ok] = np.linalg.svd(D[ok], compute_uv=False)
@@ -504,261 +490,34 @@ class Surface:
         return f"Surface({self.name!r}: {len(self.vertices)} vertices, {len(self.faces)} faces{uv})"
 
 
-def load_surface(path, *, normal_weighting: str = "angle") -> Surface:
-    """Load a triangle mesh (OBJ, PLY, STL, OFF, GLB/glTF) through trimesh.
-
-    UVs are kept when the file has them (with their seams); positions repeated exactly are
-    welded so the surface is connected; polygons are triangulated in file order. Raises
-    FileNotFoundError for a missing file and SurfaceError naming the file and the reason for
-    an unsupported, corrupt or unusable one.
-    """
-    import trimesh
-
-    path = Path(path)
-    if not path.exists():
-        raise FileNotFoundError(f"mesh file not found: {path}")
-    if path.is_dir():
-        raise SurfaceError(f"{path} is a folder, not a mesh file")
-    suffix = path.suffix.lower()
-    if suffix not in SUPPORTED_SUFFIXES:
-        raise SurfaceError(f"{path}: unsupported mesh format {suffix or '(no extension)'!r}; "
-                           f"supported: {', '.join(SUPPORTED_SUFFIXES)}")
-    raw = _read_polygons(path, suffix) if suffix in (".ply", ".off") else None
-    if suffix == ".obj":
-        V, F, UV, UVF = _read_obj(path)
-    elif raw is not None:  # PLY / OFF with polygons: fanned here, in file order
-        V, F, UV, UVF = raw
-    else:
-        try:
-            loaded = trimesh.load(str(path), process=False, maintain_order=True)
-        except Exception as exc:  # trimesh raises many kinds
-            raise SurfaceError(f"{path}: cannot read the file as {suffix[1:].upper()}: "
-                               f"{type(exc).__name__}: {exc}") from None
-        meshes = _meshes_of(loaded)
-        if not meshes:
-            raise SurfaceError(f"{path}: the file holds no triangle mesh (no faces)")
-        verts, faces, uvs, offset = [], [], [], 0
-        has_uv = [_uv_of(m) is not None for m in meshes]
-        all_uv = all(has_uv)
-        if any(has_uv) and not all_uv:
-            warnings.warn(f"{path.name}: {sum(has_uv)} of {len(meshes)} meshes have uvs; uvs ignored "
-                          "(call ensure_uvs for an atlas of the whole surface)", SurfaceWarning, stacklevel=2)
-        for m in meshes:
-            verts.append(np.asarray(m.vertices, np.float64))
-            faces.append(np.asarray(m.faces, np.int64) + offset)
-            if all_uv:
-                uvs.append(_uv_of(m))
-            offset += len(m.vertices)
-        V, F = np.concatenate(verts), np.concatenate(faces)
-        UV = np.concatenate(uvs) if all_uv else None
-        UVF = F if all_uv else None  # trimesh splits vertices at uv seams: uvs index as faces do
-    if len(F) == 0:
-        raise SurfaceError(f"{path}: the file holds no faces")
-    try:
-        V = _as_vertices(V, "vertices", 3)
-    except SurfaceError as exc:
-        raise SurfaceError(f"{path}: {exc}") from None
-    if F.min() < 0 or F.max() >= len(V):
-        raise SurfaceError(f"{path}: face index out of range ({int(F.min())}..{int(F.max())} for {len(V)} vertices)")
-    V, F, welded = _weld_exact(V, F)
-    try:
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            surface = Surface(V, F, UV, UVF, name=path.name, normal_weighting=normal_weighting, _welded=welded)
-    except SurfaceError as exc:
-        raise SurfaceError(f"{path}: {exc}") from None
-    for w in caught:
-        warnings.warn(w.message, w.category, stacklevel=2)
-    surface.path = path
-    return surface
+def _checked_uvs(uvs, uv_faces, F: np.ndarray, n_vertices: int):
+    """uvs (k, 2) and uv_faces (m, 3) validated against faces F, or (None, None)."""
+    if uvs is None:
+        if uv_faces is not None:
+            raise SurfaceError("uv_faces given without uvs")
+        return None, None
+    UV = _as_vertices(uvs, "uvs", 2)
+    UVF = F.copy() if uv_faces is None else _as_faces(uv_faces, "uv_faces", len(UV), "uvs")
+    if UVF.shape != F.shape:
+        raise SurfaceError(f"uv_faces must have one row per face: faces has {len(F)}, uv_faces {len(UVF)}")
+    if uv_faces is None and len(UV) != n_vertices:
+        raise SurfaceError(f"uvs without uv_faces must have one row per vertex: {n_vertices} vertices, "
+                           f"{len(UV)} uvs")
+    return UV, UVF
 
 
-def _read_obj(path: Path):
-    """Positions, triangles (polygons fanned in file order), uvs and uv triangles of an OBJ.
-
-    Our own reader, not trimesh's: trimesh puts the second triangles of all quads after all the
-    first ones, and splits vertices at uv seams; here faces stay in file order and uvs keep
-    their own indices. Normals, groups and materials are ignored.
-    """
-    try:
-        text = path.read_text(encoding="utf-8", errors="replace")
-    except OSError as exc:
-        raise SurfaceError(f"{path}: cannot read the file: {exc}") from None
-    fast = _read_obj_fast(text)
-    if fast is not None:
-        return fast
-    verts, texs, faces, tfaces = [], [], [], []
-    missing_uv = False
-    for lineno, line in enumerate(text.splitlines(), 1):
-        if len(line) < 2:
-            continue
-        head = line[:2]
-        try:
-            if head == "v ":
-                verts.append([float(x) for x in line.split()[1:4]])
-            elif head == "vt":
-                parts = line.split()
-                if parts[0] == "vt":
-                    texs.append([float(parts[1]), float(parts[2]) if len(parts) > 2 else 0.0])
-            elif head == "f ":
-                toks = line.split()[1:]
-                if len(toks) < 3:
-                    raise ValueError(f"a face needs 3 or more vertices, got {len(toks)}")
-                vi, ti = [], []
-                for tok in toks:
-                    parts = tok.split("/")
-                    k = int(parts[0])
-                    vi.append(k - 1 if k > 0 else len(verts) + k)
-                    if len(parts) > 1 and parts[1]:
-                        k = int(parts[1])
-                        ti.append(k - 1 if k > 0 else len(texs) + k)
-                if len(ti) != len(vi):
-                    missing_uv = True
-                    ti = [0] * len(vi)
-                for c in range(1, len(vi) - 1):  # fan: polygons stay in file order
-                    faces.append((vi[0], vi[c], vi[c + 1]))
-                    tfaces.append((ti[0], ti[c], ti[c + 1]))
-        except (ValueError, IndexError) as exc:
-            raise SurfaceError(f"{path}: line {lineno} is not valid OBJ ({line.strip()[:60]!r}): {exc}") from None
-    if not faces:
-        raise SurfaceError(f"{path}: the file holds no faces")
-    V = np.asarray(verts, np.float64).reshape(-1, 3) if all(len(v) == 3 for v in verts) else None
-    if V is None:
-        raise SurfaceError(f"{path}: every 'v' line needs three coordinates")
-    F = np.asarray(faces, np.int64)
-    UV = UVF = None
-    if texs and not missing_uv:
-        UV = np.asarray(texs, np.float64)
-        UVF = np.asarray(tfaces, np.int64)
-        if UVF.min() < 0 or UVF.max() >= len(UV):
-            raise SurfaceError(f"{path}: uv index out of range ({int(UVF.min()) + 1}..{int(UVF.max()) + 1} "
-                               f"for {len(UV)} 'vt' lines)")
-    elif texs and missing_uv:
-        warnings.warn(f"{path.name}: some faces have uvs and some do not; uvs ignored", SurfaceWarning, stacklevel=3)
-    return V, F, UV, UVF
+def _tiles_of(uvs: np.ndarray, uv_faces: np.ndarray) -> np.ndarray:
+    """UDIM tile number (1001 + u_tile + 10 v_tile) per face, from the uv centroid."""
+    c = uvs[uv_faces].mean(axis=1)
+    tu = np.clip(np.floor(c[:, 0]), 0, 9).astype(np.int64)
+    tv = np.maximum(np.floor(c[:, 1]), 0).astype(np.int64)
+    return 1001 + tu + 10 * tv
 
 
-def _fan(polygons) -> np.ndarray:
-    """Triangles of polygons (arrays of vertex indices), fanned from each one's first vertex,
-    polygon after polygon."""
-    tris = []
-    for poly in polygons:
-        poly = np.asarray(poly, np.int64)
-        if len(poly) < 3:
-            raise ValueError(f"a face needs 3 or more vertices, got {len(poly)}")
-        k = np.arange(1, len(poly) - 1)
-        tris.append(np.stack([np.full(len(k), poly[0]), poly[k], poly[k + 1]], axis=1))
-    return np.concatenate(tris) if tris else np.zeros((0, 3), np.int64)
+def _topology(faces: np.ndarray, n_vertices: int):
+    """Every undirected edge once (k, 2), sorted, the smaller vertex index first; how many faces
+    use each; and the number of connected components (through shared vertices) among the used
+    vertices (noisepaint/mesh.h)."""
+    from . import _core
 
-
-def _read_polygons(path: Path, suffix: str):
-    """PLY and OFF files whose faces include polygons, triangulated in file order (trimesh
-    puts the second triangles of all quads after all the first ones). None when every face is
-    a triangle (trimesh's order is then the file's) or the file is beyond this reader (PLY
-    with per-face uvs): trimesh reads it."""
-    if suffix == ".off":
-        try:
-            tokens = [ln.split("#")[0].split() for ln in path.read_text(errors="replace").splitlines()]
-        except OSError as exc:
-            raise SurfaceError(f"{path}: cannot read the file: {exc}") from None
-        tokens = [t for t in tokens if t]
-        if not tokens or not tokens[0][0].endswith("OFF"):
-            return None
-        rest = tokens[0][1:] if len(tokens[0]) > 1 else None
-        rows = tokens[1:] if rest is None else [rest] + tokens[1:]
-        try:
-            nv, nf = int(rows[0][0]), int(rows[0][1])
-            V = np.array([[float(x) for x in r[:3]] for r in rows[1:1 + nv]], np.float64)
-            polys = [[int(x) for x in r[1:1 + int(r[0])]] for r in rows[1 + nv:1 + nv + nf]]
-        except (ValueError, IndexError) as exc:
-            raise SurfaceError(f"{path}: cannot read the file as OFF: {exc}") from None
-        if all(len(p) == 3 for p in polys):
-            return None
-        try:
-            return V.reshape(-1, 3), _fan(polys), None, None
-        except ValueError as exc:
-            raise SurfaceError(f"{path}: {exc}") from None
-    try:  # PLY through trimesh's own element reader, to see the polygons before it splits them
-        import trimesh.exchange.ply as ply
-
-        with open(path, "rb") as f:
-            elements, is_ascii, _ = ply._parse_header(f)
-            (ply._ply_ascii if is_ascii else ply._ply_binary)(elements, f)
-        faces = elements["face"]["data"]
-        key = "vertex_indices" if "vertex_indices" in faces else "vertex_index"
-        polys = faces[key]
-        if isinstance(polys, np.ndarray) and polys.ndim == 2 and polys.shape[1] == 3:
-            return None
-        if any(k in faces for k in ("texcoord", "texcoords")):
-            return None
-        vd = elements["vertex"]["data"]
-        V = np.stack([np.asarray(vd[c], np.float64).ravel() for c in ("x", "y", "z")], axis=1)
-        UV = None
-        for u, v in (("s", "t"), ("u", "v"), ("texture_u", "texture_v")):
-            if u in vd and v in vd:
-                UV = np.stack([np.asarray(vd[u], np.float64).ravel(), np.asarray(vd[v], np.float64).ravel()], axis=1)
-                break
-        F = _fan(list(polys))
-        return V, F, UV, (F if UV is not None else None)
-    except SurfaceError:
-        raise
-    except Exception:  # a PLY this reader does not follow: trimesh reads it (its own messages)
-        return None
-
-
-def _read_obj_fast(text: str):
-    """The common case, vectorised: only 'v x y z' and 'f a b c' lines with positive indices
-    (no uvs, no polygons). None when the file is anything else (the general reader takes it)."""
-    lines = text.splitlines()
-    vlines = [ln[2:] for ln in lines if ln.startswith("v ")]
-    flines = [ln[2:] for ln in lines if ln.startswith("f ")]
-    if not flines or any(ln.startswith("vt") for ln in lines) or any("/" in ln for ln in flines):
-        return None
-    try:
-        V = np.array(" ".join(vlines).split(), dtype=np.float64)
-        F = np.array(" ".join(flines).split(), dtype=np.int64)
-    except ValueError:
-        return None
-    if V.size != 3 * len(vlines) or F.size != 3 * len(flines) or F.min() <= 0:
-        return None
-    if any(len(ln.split()) != 3 for ln in flines):  # a quad beside a line of two: same token count
-        return None
-    return V.reshape(-1, 3), F.reshape(-1, 3) - 1, None, None
-
-
-def _unique_edges(faces: np.ndarray, n_vertices: int) -> tuple[np.ndarray, np.ndarray]:
-    """Every undirected edge once, (k, 2) with the smaller index first, and how many faces use
-    it (one 1-D sort on an integer key)."""
-    nv = np.int64(n_vertices)
-    e = np.sort(faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-    key, counts = np.unique(e[:, 0] * nv + e[:, 1], return_counts=True)
-    return np.stack([key // nv, key % nv], axis=1), counts
-
-
-def _meshes_of(loaded) -> list:
-    import trimesh
-
-    if isinstance(loaded, trimesh.Trimesh):
-        return [loaded] if len(loaded.faces) else []
-    if isinstance(loaded, trimesh.Scene):
-        out = []
-        for node in loaded.graph.nodes_geometry:
-            transform, name = loaded.graph[node]
-            geom = loaded.geometry[name]
-            if isinstance(geom, trimesh.Trimesh) and len(geom.faces):
-                g = geom.copy()
-                g.apply_transform(transform)
-                out.append(g)
-        return out
-    return []
-
-
-def _uv_of(mesh) -> np.ndarray | None:
-    visual = getattr(mesh, "visual", None)
-    uv = getattr(visual, "uv", None) if visual is not None and getattr(visual, "kind", None) == "texture" else None
-    if uv is None:
-        return None
-    uv = np.asarray(uv, np.float64)
-    if uv.shape != (len(mesh.vertices), 2):
-        return None
-    return uv
+    return _core.mesh_topology(np.ascontiguousarray(faces, np.int64), int(n_vertices))

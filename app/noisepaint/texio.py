@@ -1,4 +1,4 @@
-"""Texture and mesh files through OpenImageIO and trimesh, every one written atomically.
+"""Texture files through OpenImageIO, every one written atomically.
 
 * :func:`write_data` — raw noise (and optionally the surviving variance) as EXR, half or float,
   channels named ``noise`` (and ``variance``); with ``mipmaps`` a tiled, mip-mapped texture whose
@@ -7,7 +7,6 @@
   8 or 16 bit, sRGB-encoded (tagged sRGB).
 * :func:`write_normal_map` — a tangent-space normal map (OpenGL convention), PNG or TIFF, linear
   data (Blender: set the image node to *Non-Color*).
-* :func:`write_mesh` — GLB, or OBJ + MTL, with the uvs and the textures wired.
 
 Files are written to a temporary file beside the target and renamed over it only when complete,
 so a failed or interrupted write leaves nothing behind and never damages an existing file.
@@ -20,12 +19,11 @@ import numpy as np
 
 from .io_util import atomic_path
 
-__all__ = ["write_data", "write_color", "write_normal_map", "write_mesh", "write_rgb", "write_channels",
-           "read_image", "DATA_EXTS", "COLOR_EXTS"]
+__all__ = ["write_data", "write_color", "write_normal_map", "write_rgb", "write_channels", "read_image", "DATA_EXTS",
+           "COLOR_EXTS"]
 
 DATA_EXTS = (".exr", ".tx")
 COLOR_EXTS = (".png", ".tif", ".tiff")
-MESH_EXTS = (".glb", ".obj")
 
 
 def _oiio():
@@ -230,87 +228,3 @@ def read_image(path, level: int = 0) -> np.ndarray:
     if buf.has_error or pixels is None:
         raise ValueError(f"cannot read {path} (level {level}): {buf.geterror()}")
     return np.asarray(pixels)
-
-
-def _split_corners(surface):
-    """Vertices split where a position meets several uvs: (positions, normals, uvs, faces)."""
-    corners = np.stack([surface.faces.ravel(), surface.uv_faces.ravel()], axis=1)
-    unique, inverse = np.unique(corners, axis=0, return_inverse=True)
-    faces = inverse.reshape(-1, 3)
-    return (surface.vertices[unique[:, 0]], surface.vertex_normals[unique[:, 0]], surface.uvs[unique[:, 1]],
-            faces)
-
-
-def write_mesh(path, surface, color_image, normal_image=None) -> Path:
-    """Write `surface` with its uvs and textures: GLB (textures embedded, a PBR material) or
-    OBJ + MTL (textures referenced by relative path; they must exist beside or below the OBJ).
-
-    `color_image` / `normal_image` are paths of written images (PNG for GLB)."""
-    path = Path(path)
-    ext = _suffix(path, MESH_EXTS, "a mesh file")
-    if not surface.has_uvs:
-        raise ValueError(f"{surface.name} has no uvs to write")
-    color_image = Path(color_image)
-    for img in (color_image, normal_image):
-        if img is not None and not Path(img).is_file():
-            raise FileNotFoundError(f"texture {img} does not exist")
-    if ext == ".glb":
-        return _write_glb(path, surface, color_image, None if normal_image is None else Path(normal_image))
-    return _write_obj(path, surface, color_image, None if normal_image is None else Path(normal_image))
-
-
-def _write_glb(path: Path, surface, color_image: Path, normal_image: Path | None) -> Path:
-    import trimesh
-    from PIL import Image
-
-    for img in (color_image, normal_image):
-        if img is not None and img.suffix.lower() != ".png":
-            raise ValueError(f"a GLB embeds PNG textures; {img} is not a PNG")
-    pos, nrm, uvs, faces = _split_corners(surface)
-    with Image.open(color_image) as im:
-        base = im.convert("RGB")
-    normal = None
-    if normal_image is not None:
-        with Image.open(normal_image) as im:
-            normal = im.convert("RGB")
-    material = trimesh.visual.material.PBRMaterial(name="noisepaint", baseColorTexture=base, normalTexture=normal,
-                                                   metallicFactor=0.0, roughnessFactor=0.8)
-    mesh = trimesh.Trimesh(pos, faces, vertex_normals=nrm, process=False,
-                           visual=trimesh.visual.TextureVisuals(uv=uvs, material=material))
-    data = mesh.export(file_type="glb")
-    with atomic_path(path) as tmp:
-        tmp.write_bytes(data)
-    return path
-
-
-def _relative(target: Path, base: Path) -> str:
-    import os
-
-    return Path(os.path.relpath(target.resolve(), base.resolve().parent)).as_posix()
-
-
-def _write_obj(path: Path, surface, color_image: Path, normal_image: Path | None) -> Path:
-    mtl = path.with_suffix(".mtl")
-    lines = ["# noisepaint", "newmtl noisepaint", "Ka 0 0 0", "Kd 1 1 1", "Ks 0 0 0", "d 1", "illum 1",
-             f"map_Kd {_relative(color_image, mtl)}"]
-    if normal_image is not None:
-        lines.append(f"map_Bump {_relative(normal_image, mtl)}")
-        lines.append(f"norm {_relative(normal_image, mtl)}")
-    V, UV, F, UF = surface.vertices, surface.uvs, surface.faces + 1, surface.uv_faces + 1
-    N = surface.vertex_normals
-    body = [f"# noisepaint: {len(V)} vertices, {len(F)} faces", f"mtllib {mtl.name}", "o noisepaint"]
-    chunks = ["\n".join(body), "\n"]
-    chunks.append("\n".join("v %.9g %.9g %.9g" % tuple(p) for p in V))
-    chunks.append("\n")
-    chunks.append("\n".join("vt %.9g %.9g" % tuple(t) for t in UV))
-    chunks.append("\n")
-    chunks.append("\n".join("vn %.7g %.7g %.7g" % tuple(n) for n in N))
-    chunks.append("\nusemtl noisepaint\ns 1\n")
-    chunks.append("\n".join(f"f {a}/{ta}/{a} {b}/{tb}/{b} {c}/{tc}/{c}"
-                            for (a, b, c), (ta, tb, tc) in zip(F.tolist(), UF.tolist())))
-    chunks.append("\n")
-    with atomic_path(mtl) as tmp:
-        tmp.write_text("\n".join(lines) + "\n")
-    with atomic_path(path) as tmp:
-        tmp.write_text("".join(chunks))
-    return path

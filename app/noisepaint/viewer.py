@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from .noise.layers import Layers
-from .preview import preview
+from .previews import preview
 from .raycast import Camera
 
 __all__ = ["preview_from_plotter", "attach_preview", "show"]
@@ -83,14 +83,14 @@ def show(surface, layers: Layers | None = None, *, window_size=(1400, 700), off_
     ``screenshot`` a path, save the window there)."""
     import pyvista as pv
 
-    from .demo import _vertex_footprints
+    from . import fields
+    from . import samples as S
 
     if layers is None:
         layers = Layers.preset("granite")
-    diagonal = float(np.linalg.norm(surface.vertices.max(axis=0) - surface.vertices.min(axis=0)))
-    resolved = layers.resolve(diagonal)
-    values = resolved.evaluate("surface", points=surface.vertices, normals=surface.vertex_normals,
-                               footprints=_vertex_footprints(surface))
+    resolved = layers.resolve(surface.diagonal)
+    field = fields.for_layers(surface, kwargs.get("directions"), resolved, "surface")
+    values = resolved.evaluate(S.vertices(surface, field=field), "surface")
     faces = np.c_[np.full(len(surface.faces), 3), surface.faces].ravel()
     poly = pv.PolyData(surface.vertices, faces)
     poly.point_data["noise"] = values

@@ -40,7 +40,7 @@ def render(surface, rgb):
 
 
 def main():
-    surface = nzp.load_surface(nzp.data.bundled_mesh("straw_hat")).ensure_uvs(resolution=SIZE)
+    surface = nzp.load_surface(nzp.data.bundled_mesh("straw_hat")).with_atlas(resolution=SIZE)
     layers = nzp.Layers.preset("straw")
     result = nzp.bake(surface, layers, size=SIZE, directions=azimuthal_field(surface), variance=True)
     level0 = result.levels[0]

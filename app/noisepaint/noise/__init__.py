@@ -1,4 +1,12 @@
-"""Noise families. Gabor noise is the heart; the classic noises join it for comparison."""
-from .gabor import GaborNoise
+"""Noise families and the layers that combine them. Gabor noise is the heart."""
+
+
+def __getattr__(name):
+    if name == "GaborNoise":
+        from .gabor import GaborNoise
+
+        return GaborNoise
+    raise AttributeError(f"module 'noisepaint.noise' has no attribute {name!r}")
+
 
 __all__ = ["GaborNoise"]

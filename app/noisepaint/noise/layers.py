@@ -1,4 +1,4 @@
-"""Noise layers: what a bake or a preview evaluates.
+"""Noise layers, and the one evaluator: :meth:`Layers.evaluate` takes samples and returns noise.
 
 A :class:`Layers` stack is a weighted sum of Gabor noises, normalised back to unit variance:
 ``value = Σ wᵢ nᵢ / sqrt(Σ wᵢ²)`` (layers with different seeds are independent, so the sum of
@@ -17,13 +17,17 @@ from __future__ import annotations
 
 import json
 import math
+import numbers
 from dataclasses import dataclass, replace
+from functools import lru_cache
 from pathlib import Path
 
 from .. import _validate as V
-from .gabor import GaborNoise
+from .presets import PRESETS
 
-__all__ = ["Layer", "Layers", "PRESETS"]
+__all__ = ["Layer", "Layers", "PRESETS", "DOMAINS"]
+
+DOMAINS = ("surface", "solid", "uv")
 
 
 @dataclass(frozen=True)
@@ -38,29 +42,30 @@ class Layer:
     seed: int = 0
     weight: float = 1.0
 
-    def noise(self, filter_width: float = 0.5) -> GaborNoise:
-        return GaborNoise(frequency=self.frequency, bandwidth=self.bandwidth, orientation=self.orientation,
-                          isotropy=self.isotropy, impulses=self.impulses, seed=self.seed,
-                          filter_width=filter_width)
+    def __post_init__(self):
+        if not isinstance(self.orientation, numbers.Real):  # a 3-vector: a tuple, so the layer hashes
+            try:
+                object.__setattr__(self, "orientation", tuple(float(x) for x in self.orientation))
+            except (TypeError, ValueError):
+                raise ValueError(f"orientation must be an angle in radians or a 3-vector, got {self.orientation!r}") \
+                    from None
+
+    def noise(self, filter_width: float = 0.5):
+        """The layer's GaborNoise (built once per layer and filter width)."""
+        try:
+            hash(self)
+        except TypeError:  # a parameter of the wrong type: GaborNoise says which
+            return _noise.__wrapped__(self, filter_width)
+        return _noise(self, filter_width)
 
 
-# name: (description, layers with frequencies in cycles per bounding-box diagonal)
-PRESETS: dict[str, tuple[str, tuple[Layer, ...]]] = {
-    "granite": ("isotropic, three octaves: speckled stone",
-                (Layer(20.0, 1.0, isotropy=1.0, seed=11, weight=1.0),
-                 Layer(40.0, 1.0, isotropy=1.0, seed=12, weight=0.6),
-                 Layer(80.0, 1.0, isotropy=1.0, seed=13, weight=0.35))),
-    "sand": ("isotropic and narrow-band: a ring in the spectrum, ripples of one size",
-             (Layer(60.0, 0.35, isotropy=1.0, seed=21),)),
-    "brushed": ("fine stripes along the direction field with a faint isotropic undertone",
-                (Layer(90.0, 0.6, orientation=math.pi / 2, isotropy=0.02, seed=31, weight=1.0),
-                 Layer(15.0, 1.0, isotropy=1.0, seed=32, weight=0.3))),
-    "straw": ("stripes running along the direction field, a little spread",
-              (Layer(40.0, 1.0, orientation=math.pi / 2, isotropy=0.08, seed=41),)),
-    "woven": ("two stripe layers at right angles",
-              (Layer(35.0, 0.6, orientation=0.0, isotropy=0.0, seed=51),
-               Layer(35.0, 0.6, orientation=math.pi / 2, isotropy=0.0, seed=52))),
-}
+@lru_cache(maxsize=256)
+def _noise(layer: Layer, filter_width: float):
+    from .gabor import GaborNoise
+
+    return GaborNoise(frequency=layer.frequency, bandwidth=layer.bandwidth, orientation=layer.orientation,
+                      isotropy=layer.isotropy, impulses=layer.impulses, seed=layer.seed, filter_width=filter_width)
+
 
 _KEYS = {"frequency", "bandwidth", "orientation", "isotropy", "impulses", "seed", "weight"}
 
@@ -92,7 +97,7 @@ class Layers:
     def preset(cls, name: str) -> "Layers":
         if name not in PRESETS:
             raise ValueError(f"unknown preset {name!r}; presets: {', '.join(sorted(PRESETS))}")
-        return cls(PRESETS[name][1], units="diagonal")
+        return cls(tuple(Layer(**kw) for kw in PRESETS[name][1]), units="diagonal")
 
     @classmethod
     def from_dict(cls, data, source: str = "layers") -> "Layers":
@@ -107,7 +112,7 @@ class Layers:
                 raise ValueError(f"{source}: layers[{k}] has unknown keys {sorted(unknown)}; allowed: {sorted(_KEYS)}")
             try:
                 layers.append(Layer(**entry))
-            except TypeError as exc:
+            except (TypeError, ValueError) as exc:
                 raise ValueError(f"{source}: layers[{k}]: {exc}") from None
         try:
             return cls(tuple(layers), units=data.get("units", "world"))
@@ -148,15 +153,26 @@ class Layers:
     def max_frequency(self) -> float:
         return max(layer.frequency for layer in self.layers)
 
-    def evaluate(self, domain: str, *, filter_width: float = 0.5, return_variance: bool = False, **samples):
-        """Evaluate the stack: ``domain`` is 'uv', 'solid' or 'surface' and ``samples`` the keyword
-        arguments of that method of :class:`GaborNoise`. Returns values, or (values, variance)."""
+    def evaluate(self, samples, domain: str = "surface", *, filtered: bool = True, compensate: bool = True,
+                 filter_width: float = 0.5, return_variance: bool = False, threads=None):
+        """The stack's noise at `samples` (a :class:`~noisepaint.samples.Samples`) in `domain`.
+
+        ``"surface"`` reads positions, normals, directions (anisotropic layers) and footprints;
+        ``"solid"`` positions and footprints; ``"uv"`` uvs, uv_footprints and (with
+        ``compensate``) uv_jacobians. ``filtered=False`` ignores the footprints. Frequencies must
+        be in world units (:meth:`resolve`). Returns float32 values, zero mean and unit variance
+        before filtering, or (values, surviving variance) with ``return_variance``.
+        """
+        if self.units != "world":
+            raise ValueError("evaluate needs frequencies per world unit: resolve the stack first "
+                             "(layers.resolve(bounding-box diagonal))")
+        call = _domain_call(samples, domain, filtered, compensate, self.anisotropic)
         import numpy as np
 
         total_w2 = sum(layer.weight ** 2 for layer in self.layers)
         value = var = None
         for layer in self.layers:
-            out = getattr(layer.noise(filter_width), domain)(**samples, return_variance=return_variance)
+            out = call(layer.noise(filter_width), threads, return_variance)
             v, s = out if return_variance else (out, None)
             w = layer.weight
             value = w * v if value is None else value + w * v
@@ -166,3 +182,31 @@ class Layers:
         if return_variance:
             return value, (var / total_w2).astype(np.float32)
         return value
+
+
+def _domain_call(samples, domain: str, filtered: bool, compensate: bool, anisotropic: bool):
+    """noise, threads, return_variance -> that GaborNoise evaluation of `samples` in `domain`,
+    after checking that the samples have what the domain reads."""
+    def need(name, why):
+        if getattr(samples, name) is None:
+            raise ValueError(f"{domain} noise needs the samples' {name} ({why})")
+        return getattr(samples, name)
+
+    if domain == "uv":
+        uv = need("uvs", "uv noise lives in the atlas")
+        jac = need("uv_jacobians", "distortion compensation; or compensate=False") if compensate else None
+        fp = need("uv_footprints", "filtering; or filtered=False") if filtered else None
+        return lambda noise, threads, rv: noise.uv(uv, jacobians=jac, footprints=fp, threads=threads,
+                                                   return_variance=rv)
+    if domain == "solid":
+        pts = need("positions", "solid noise is 3D")
+        fp = need("footprints", "filtering; or filtered=False") if filtered else None
+        return lambda noise, threads, rv: noise.solid(pts, footprints=fp, threads=threads, return_variance=rv)
+    if domain == "surface":
+        pts = need("positions", "surface noise is 3D")
+        nrm = need("normals", "surface kernels live in the tangent planes")
+        dirs = need("directions", "a direction field for anisotropic layers") if anisotropic else samples.directions
+        fp = need("footprints", "filtering; or filtered=False") if filtered else None
+        return lambda noise, threads, rv: noise.surface(pts, nrm, dirs, footprints=fp, threads=threads,
+                                                        return_variance=rv)
+    raise ValueError(f"domain must be one of {DOMAINS}, got {domain!r}")

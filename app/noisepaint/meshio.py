@@ -1,0 +1,295 @@
+"""Mesh files: reading them into a Surface, and writing a surface with its textures.
+
+* :func:`load_surface` — OBJ, PLY, STL, OFF, GLB/glTF; polygons fanned in file order, uvs kept
+  with their seams, positions that repeat bit for bit welded
+* :func:`write_mesh` — GLB (textures embedded) or OBJ + MTL, with the uvs and the textures wired
+
+Every file is written atomically (io_util.atomic_path).
+"""
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from .io_util import atomic_path
+from .surface import Surface, SurfaceError, SurfaceWarning, _as_vertices
+
+__all__ = ["load_surface", "write_mesh", "SUPPORTED_SUFFIXES", "MESH_EXTS"]
+
+SUPPORTED_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
+MESH_EXTS = (".glb", ".obj")
+
+
+def load_surface(path, *, normal_weighting: str = "angle") -> Surface:
+    """Load a triangle mesh (OBJ, PLY, STL, OFF, GLB/glTF) as a :class:`~noisepaint.Surface`.
+
+    OBJ and PLY are read by noisepaint's own readers (C++), OFF by a small one here, STL and
+    glTF through trimesh. UVs are kept when the file has them (with their seams); positions
+    repeated exactly are welded so the surface is connected; polygons are fanned from their first
+    corner in file order, so per-face data of the file lines up. Raises FileNotFoundError for a
+    missing file and SurfaceError naming the file and the reason for an unsupported, corrupt or
+    unusable one.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"mesh file not found: {path}")
+    if path.is_dir():
+        raise SurfaceError(f"{path} is a folder, not a mesh file")
+    suffix = path.suffix.lower()
+    if suffix not in SUPPORTED_SUFFIXES:
+        raise SurfaceError(f"{path}: unsupported mesh format {suffix or '(no extension)'!r}; "
+                           f"supported: {', '.join(SUPPORTED_SUFFIXES)}")
+    reader = {".obj": _read_obj, ".ply": _read_ply, ".off": _read_off}.get(suffix, _read_with_trimesh)
+    V, F, UV, UVF = reader(path)
+    if len(F) == 0:
+        raise SurfaceError(f"{path}: the file holds no faces")
+    try:
+        V = _as_vertices(V, "vertices", 3)
+    except SurfaceError as exc:
+        raise SurfaceError(f"{path}: {exc}") from None
+    if F.min() < 0 or F.max() >= len(V):
+        raise SurfaceError(f"{path}: face index out of range ({int(F.min())}..{int(F.max())} for {len(V)} vertices)")
+    V, F, welded = _weld_exact(V, F)
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            surface = Surface(V, F, UV, UVF, name=path.name, normal_weighting=normal_weighting, source=path,
+                              _welded=welded)
+    except SurfaceError as exc:
+        raise SurfaceError(f"{path}: {exc}") from None
+    for w in caught:
+        warnings.warn(w.message, w.category, stacklevel=2)
+    return surface
+
+
+def _bytes(path: Path) -> bytes:
+    try:
+        return path.read_bytes()
+    except OSError as exc:
+        raise SurfaceError(f"{path}: cannot read the file: {exc}") from None
+
+
+def _read_obj(path: Path):
+    """Positions, triangles, uvs and uv triangles of an OBJ (the C++ reader: noisepaint/obj.h).
+    Faces that give uvs mixed with faces that do not: the uvs are ignored, with a warning."""
+    from . import _core
+
+    try:
+        m = _core.read_obj(_bytes(path))
+    except ValueError as exc:
+        raise SurfaceError(f"{path}: {exc}") from None
+    UV = UVF = None
+    if len(m["uvs"]) and m["uv_complete"]:
+        UV, UVF = m["uvs"], m["uv_faces"]
+    elif len(m["uvs"]):
+        warnings.warn(f"{path.name}: some faces have uvs and some do not; uvs ignored", SurfaceWarning, stacklevel=3)
+    return m["positions"], m["faces"], UV, UVF
+
+
+def _read_ply(path: Path):
+    """Positions, triangles and uvs of a PLY, ascii or binary (the C++ reader: noisepaint/ply.h).
+    uvs per vertex index as the faces do; uvs per face corner get uv triangles of their own."""
+    from . import _core
+
+    try:
+        m = _core.read_ply(_bytes(path))
+    except ValueError as exc:
+        raise SurfaceError(f"{path}: cannot read the file as PLY: {exc}") from None
+    F = m["faces"]
+    if not len(m["uvs"]):
+        return m["positions"], F, None, None
+    if m["uv_per_corner"]:
+        return m["positions"], F, m["uvs"], np.arange(3 * len(F), dtype=np.int64).reshape(-1, 3)
+    return m["positions"], F, m["uvs"], F
+
+
+def _read_off(path: Path):
+    """Positions and triangles of an OFF file (polygons fanned in file order)."""
+    try:
+        tokens = [ln.split("#")[0].split() for ln in path.read_text(errors="replace").splitlines()]
+    except OSError as exc:
+        raise SurfaceError(f"{path}: cannot read the file: {exc}") from None
+    tokens = [t for t in tokens if t]
+    if not tokens or not tokens[0][0].endswith("OFF"):
+        raise SurfaceError(f"{path}: not an OFF file (the first word is not OFF)")
+    rest = tokens[0][1:] if len(tokens[0]) > 1 else None
+    rows = tokens[1:] if rest is None else [rest] + tokens[1:]
+    try:
+        nv, nf = int(rows[0][0]), int(rows[0][1])
+        V = np.array([[float(x) for x in r[:3]] for r in rows[1:1 + nv]], np.float64)
+        polys = [[int(x) for x in r[1:1 + int(r[0])]] for r in rows[1 + nv:1 + nv + nf]]
+        if len(V) != nv or len(polys) != nf:
+            raise ValueError(f"the header announces {nv} vertices and {nf} faces, the file holds fewer")
+        return V.reshape(-1, 3), _fan(polys), None, None
+    except (ValueError, IndexError) as exc:
+        raise SurfaceError(f"{path}: cannot read the file as OFF: {exc}") from None
+
+
+def _fan(polygons) -> np.ndarray:
+    """Triangles of polygons (lists of vertex indices), fanned from each one's first vertex,
+    polygon after polygon."""
+    tris = []
+    for poly in polygons:
+        poly = np.asarray(poly, np.int64)
+        if len(poly) < 3:
+            raise ValueError(f"a face needs 3 or more vertices, got {len(poly)}")
+        k = np.arange(1, len(poly) - 1)
+        tris.append(np.stack([np.full(len(k), poly[0]), poly[k], poly[k + 1]], axis=1))
+    return np.concatenate(tris) if tris else np.zeros((0, 3), np.int64)
+
+
+def _read_with_trimesh(path: Path):
+    """STL, GLB and glTF through trimesh: every mesh of the file (scene transforms applied)."""
+    import trimesh
+
+    suffix = path.suffix.lower()
+    try:
+        loaded = trimesh.load(str(path), process=False, maintain_order=True)
+    except Exception as exc:  # trimesh raises many kinds
+        raise SurfaceError(f"{path}: cannot read the file as {suffix[1:].upper()}: "
+                           f"{type(exc).__name__}: {exc}") from None
+    meshes = _meshes_of(loaded)
+    if not meshes:
+        raise SurfaceError(f"{path}: the file holds no triangle mesh (no faces)")
+    verts, faces, uvs, offset = [], [], [], 0
+    has_uv = [_uv_of(m) is not None for m in meshes]
+    all_uv = all(has_uv)
+    if any(has_uv) and not all_uv:
+        warnings.warn(f"{path.name}: {sum(has_uv)} of {len(meshes)} meshes have uvs; uvs ignored "
+                      "(surface.with_atlas() makes an atlas of the whole surface)", SurfaceWarning, stacklevel=3)
+    for m in meshes:
+        verts.append(np.asarray(m.vertices, np.float64))
+        faces.append(np.asarray(m.faces, np.int64) + offset)
+        if all_uv:
+            uvs.append(_uv_of(m))
+        offset += len(m.vertices)
+    F = np.concatenate(faces)
+    # trimesh splits vertices at uv seams: uvs index as faces do
+    return np.concatenate(verts), F, (np.concatenate(uvs) if all_uv else None), (F if all_uv else None)
+
+
+def _weld_exact(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+    """Merge vertices with equal positions, keeping first-occurrence order (noisepaint/mesh.h)."""
+    from . import _core
+
+    kept, remap = _core.weld_exact(np.ascontiguousarray(vertices, np.float64))
+    if len(kept) == len(vertices):
+        return vertices, faces, 0
+    return vertices[kept], remap[faces], len(vertices) - len(kept)
+
+
+def _meshes_of(loaded) -> list:
+    import trimesh
+
+    if isinstance(loaded, trimesh.Trimesh):
+        return [loaded] if len(loaded.faces) else []
+    if isinstance(loaded, trimesh.Scene):
+        out = []
+        for node in loaded.graph.nodes_geometry:
+            transform, name = loaded.graph[node]
+            geom = loaded.geometry[name]
+            if isinstance(geom, trimesh.Trimesh) and len(geom.faces):
+                g = geom.copy()
+                g.apply_transform(transform)
+                out.append(g)
+        return out
+    return []
+
+
+def _uv_of(mesh) -> np.ndarray | None:
+    visual = getattr(mesh, "visual", None)
+    uv = getattr(visual, "uv", None) if visual is not None and getattr(visual, "kind", None) == "texture" else None
+    if uv is None:
+        return None
+    uv = np.asarray(uv, np.float64)
+    if uv.shape != (len(mesh.vertices), 2):
+        return None
+    return uv
+
+
+def _split_corners(surface):
+    """Vertices split where a position meets several uvs: (positions, normals, uvs, faces)."""
+    corners = np.stack([surface.faces.ravel(), surface.uv_faces.ravel()], axis=1)
+    unique, inverse = np.unique(corners, axis=0, return_inverse=True)
+    faces = inverse.reshape(-1, 3)
+    return (surface.vertices[unique[:, 0]], surface.vertex_normals[unique[:, 0]], surface.uvs[unique[:, 1]],
+            faces)
+
+
+def write_mesh(path, surface, color_image, normal_image=None) -> Path:
+    """Write `surface` with its uvs and textures: GLB (textures embedded, a PBR material) or
+    OBJ + MTL (textures referenced by relative path; they must exist beside or below the OBJ).
+
+    `color_image` / `normal_image` are paths of written images (PNG for GLB)."""
+    path = Path(path)
+    ext = path.suffix.lower()
+    if ext not in MESH_EXTS:
+        raise ValueError(f"{path}: a mesh file must be one of {', '.join(MESH_EXTS)} (got {ext or 'no extension'!r})")
+    if not surface.has_uvs:
+        raise ValueError(f"{surface.name} has no uvs to write")
+    color_image = Path(color_image)
+    for img in (color_image, normal_image):
+        if img is not None and not Path(img).is_file():
+            raise FileNotFoundError(f"texture {img} does not exist")
+    if ext == ".glb":
+        return _write_glb(path, surface, color_image, None if normal_image is None else Path(normal_image))
+    return _write_obj(path, surface, color_image, None if normal_image is None else Path(normal_image))
+
+
+def _write_glb(path: Path, surface, color_image: Path, normal_image: Path | None) -> Path:
+    import trimesh
+    from PIL import Image
+
+    for img in (color_image, normal_image):
+        if img is not None and img.suffix.lower() != ".png":
+            raise ValueError(f"a GLB embeds PNG textures; {img} is not a PNG")
+    pos, nrm, uvs, faces = _split_corners(surface)
+    with Image.open(color_image) as im:
+        base = im.convert("RGB")
+    normal = None
+    if normal_image is not None:
+        with Image.open(normal_image) as im:
+            normal = im.convert("RGB")
+    material = trimesh.visual.material.PBRMaterial(name="noisepaint", baseColorTexture=base, normalTexture=normal,
+                                                   metallicFactor=0.0, roughnessFactor=0.8)
+    mesh = trimesh.Trimesh(pos, faces, vertex_normals=nrm, process=False,
+                           visual=trimesh.visual.TextureVisuals(uv=uvs, material=material))
+    data = mesh.export(file_type="glb")
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
+    return path
+
+
+def _relative(target: Path, base: Path) -> str:
+    import os
+
+    return Path(os.path.relpath(target.resolve(), base.resolve().parent)).as_posix()
+
+
+def _write_obj(path: Path, surface, color_image: Path, normal_image: Path | None) -> Path:
+    mtl = path.with_suffix(".mtl")
+    lines = ["# noisepaint", "newmtl noisepaint", "Ka 0 0 0", "Kd 1 1 1", "Ks 0 0 0", "d 1", "illum 1",
+             f"map_Kd {_relative(color_image, mtl)}"]
+    if normal_image is not None:
+        lines.append(f"map_Bump {_relative(normal_image, mtl)}")
+        lines.append(f"norm {_relative(normal_image, mtl)}")
+    V, UV, F, UF = surface.vertices, surface.uvs, surface.faces + 1, surface.uv_faces + 1
+    N = surface.vertex_normals
+    body = [f"# noisepaint: {len(V)} vertices, {len(F)} faces", f"mtllib {mtl.name}", "o noisepaint"]
+    chunks = ["\n".join(body), "\n"]
+    chunks.append("\n".join("v %.9g %.9g %.9g" % tuple(p) for p in V))
+    chunks.append("\n")
+    chunks.append("\n".join("vt %.9g %.9g" % tuple(t) for t in UV))
+    chunks.append("\n")
+    chunks.append("\n".join("vn %.7g %.7g %.7g" % tuple(n) for n in N))
+    chunks.append("\nusemtl noisepaint\ns 1\n")
+    chunks.append("\n".join(f"f {a}/{ta}/{a} {b}/{tb}/{b} {c}/{tc}/{c}"
+                            for (a, b, c), (ta, tb, tc) in zip(F.tolist(), UF.tolist())))
+    chunks.append("\n")
+    with atomic_path(mtl) as tmp:
+        tmp.write_text("\n".join(lines) + "\n")
+    with atomic_path(path) as tmp:
+        tmp.write_text("".join(chunks))
+    return path
