@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .io_util import atomic_path
+from .io_util import atomic_path, cache_dir
 
 ATLAS_VERSION = 2                       # bump when the stored atlas changes meaning (2: ignored faces)
 PERTURBATIONS = (0.0, 1e-5, 1e-4, 1e-3)  # relative to the bounding-box diagonal
@@ -31,14 +31,6 @@ PERTURBATIONS = (0.0, 1e-5, 1e-4, 1e-3)  # relative to the bounding-box diagonal
 
 class AtlasError(RuntimeError):
     """xatlas could not produce an atlas for this mesh."""
-
-
-def cache_dir() -> Path:
-    env = os.environ.get("NOISEPAINT_CACHE")
-    if env:
-        return Path(env)
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "noisepaint"
 
 
 def _options(resolution, texels_per_unit, padding) -> dict:

@@ -63,9 +63,48 @@ def linear_to_srgb(c):
     return np.where(c <= 0.0031308, 12.92 * c, 1.055 * c ** (1 / 2.4) - 0.055)
 
 
+TABLE_VERSION = 1  # bump when _make_table computes something else
+
+
 @lru_cache(maxsize=16)
 def _table(cmap: str) -> np.ndarray:
-    """(sigma levels, values, 3) linear-light table of the blurred map."""
+    """(sigma levels, values, 3) linear-light table of the blurred map, from the cache folder when
+    it is there (making one imports scipy.ndimage and matplotlib and blurs 33 copies of the map:
+    about a second at every command's start otherwise)."""
+    import hashlib
+    import warnings
+
+    from .io_util import atomic_path, cache_dir
+
+    if _builtin(cmap) is None:
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            source = f"matplotlib {version('matplotlib')}"
+        except PackageNotFoundError:
+            source = "matplotlib"
+    else:
+        source = "noisepaint"
+    key = hashlib.sha256(repr((cmap, source, TABLE_VERSION, _SPAN, _N_VALUE, _N_SIGMA, VALUE_RANGE)).encode())
+    path = cache_dir() / f"colormap-{key.hexdigest()[:24]}.npy"
+    try:
+        table = np.load(path)
+        if table.shape == (_N_SIGMA, _N_VALUE, 3) and table.dtype == np.float64:
+            return table
+    except (OSError, ValueError):  # not cached yet, or damaged: made again (and replaced)
+        pass
+    table = _make_table(cmap)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_path(path) as tmp:
+            np.save(tmp, table)
+    except OSError as exc:
+        warnings.warn(f"colour-map cache {path.parent} is not writable ({exc}); the table is not cached",
+                      RuntimeWarning, stacklevel=3)
+    return table
+
+
+def _make_table(cmap: str) -> np.ndarray:
     from scipy.ndimage import gaussian_filter1d
 
     samples = _builtin(cmap)

@@ -1,10 +1,21 @@
-"""Atomic file writing: a failure leaves nothing half-written and never damages an existing file."""
+"""Files: atomic writing (a failure leaves nothing half-written and never damages an existing
+file), and the cache folder."""
 from __future__ import annotations
 
 import contextlib
 import os
 import tempfile
 from pathlib import Path
+
+
+def cache_dir() -> Path:
+    """Where atlases and colour tables are cached: ``$NOISEPAINT_CACHE``, else
+    ``$XDG_CACHE_HOME/noisepaint``, else ``~/.cache/noisepaint``."""
+    env = os.environ.get("NOISEPAINT_CACHE")
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "noisepaint"
 
 
 @contextlib.contextmanager
