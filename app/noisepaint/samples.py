@@ -123,8 +123,8 @@ class Samples:
 class Texels:
     """The covered texels of rows [y0, y0 + rows) of a width x height texture: their samples,
     their flat indices into the (height, width) image (row 0 at the top, v = 1), and coverage
-    (2: centre inside a uv triangle, 1: within one texel of one). ``overlaps``: texels inside two
-    uv triangles (overlapping charts)."""
+    (2: centre inside a uv triangle, 1: within one texel of one). ``overlaps``: texels of the
+    rasterised rows inside two uv triangles (overlapping charts)."""
 
     samples: Samples
     index: np.ndarray
@@ -140,7 +140,7 @@ class Texels:
 
     def take(self, index) -> "Texels":
         return dataclasses.replace(self, samples=self.samples.take(index), index=self.index[index],
-                                   cover=self.cover[index], overlaps=0)
+                                   cover=self.cover[index])
 
     @cached_property
     def _tree(self):
