@@ -24,9 +24,16 @@ nb::ndarray<nb::numpy, T> to_array(std::vector<T>&& v, size_t rows, size_t cols)
     return nb::ndarray<nb::numpy, T>(owned->data(), cols ? 2 : 1, shape, owner);
 }
 
-[[noreturn]] void raise(const noisepaint::MeshError& e) {
-    const std::string where = e.line > 0 ? "line " + std::to_string(e.line) + ": " : "";
-    throw nb::value_error((where + e.what()).c_str());
+// `read(data, size)` with the GIL released; a MeshError becomes ValueError "line N: reason".
+template <class Read>
+auto parse(const nb::bytes& data, Read read) {
+    try {
+        nb::gil_scoped_release release;
+        return read(data.c_str(), data.size());
+    } catch (const noisepaint::MeshError& e) {  // the GIL is held again here
+        const std::string where = e.line > 0 ? "line " + std::to_string(e.line) + ": " : "";
+        throw nb::value_error((where + e.what()).c_str());
+    }
 }
 
 }  // namespace
@@ -35,16 +42,7 @@ void bind_mesh(nb::module_& m) {
     m.def(
         "read_obj",
         [](nb::bytes data) {
-            noisepaint::ObjMesh mesh;
-            {
-                nb::gil_scoped_release release;
-                try {
-                    mesh = noisepaint::read_obj(data.c_str(), data.size());
-                } catch (const noisepaint::MeshError& e) {
-                    nb::gil_scoped_acquire acquire;
-                    raise(e);
-                }
-            }
+            noisepaint::ObjMesh mesh = parse(data, noisepaint::read_obj);
             const size_t nv = mesh.positions.size() / 3, nt = mesh.uvs.size() / 2, nf = mesh.faces.size() / 3;
             nb::dict out;
             out["positions"] = to_array(std::move(mesh.positions), nv, 3);
@@ -61,16 +59,7 @@ void bind_mesh(nb::module_& m) {
     m.def(
         "read_ply",
         [](nb::bytes data) {
-            noisepaint::PlyMesh mesh;
-            {
-                nb::gil_scoped_release release;
-                try {
-                    mesh = noisepaint::read_ply(data.c_str(), data.size());
-                } catch (const noisepaint::MeshError& e) {
-                    nb::gil_scoped_acquire acquire;
-                    raise(e);
-                }
-            }
+            noisepaint::PlyMesh mesh = parse(data, noisepaint::read_ply);
             const size_t nv = mesh.positions.size() / 3, nt = mesh.uvs.size() / 2, nf = mesh.faces.size() / 3;
             nb::dict out;
             out["positions"] = to_array(std::move(mesh.positions), nv, 3);

@@ -165,7 +165,7 @@ nb::dict setups_3d(const gb::Model& model, const double* F, const double* N, con
         for (int j = 0; j < gb::kSetupLanes; ++j) {
             const size_t i = b + std::min(j, cnt - 1);
             if (N) {
-                if (!gb::reference_surface_frame(model, N + 3 * i, Dd ? Dd + 3 * i : nullptr, frames[j], specs[j]))
+                if (!gb::surface_basis(model, N + 3 * i, Dd ? Dd + 3 * i : nullptr, frames[j], specs[j]))
                     throw nb::value_error("setups: every direction needs a tangential part");
                 kind = !Dd ? gb::kPlainLanes : model.p.isotropy > 0.0 ? gb::kFramedLanes : gb::kAlignedLanes;
             } else {

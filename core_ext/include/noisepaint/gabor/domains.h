@@ -88,24 +88,9 @@ inline float eval_uv(const Model& model, const double* uv, const double* J, cons
         if (var_out) *var_out = 0.0f;
         return 0.0f;
     }
-    // G = J^T J; A = (s G)^-1
-    const double G[4] = {Jm[0] * Jm[0] + Jm[2] * Jm[2], Jm[0] * Jm[1] + Jm[2] * Jm[3],
-                         Jm[0] * Jm[1] + Jm[2] * Jm[3], Jm[1] * Jm[1] + Jm[3] * Jm[3]};
-    double Ginv[4];
-    inverse_sym<2>(G, Ginv);
     double A[4], SG[4];
-    for (int k = 0; k < 4; ++k) {
-        A[k] = Ginv[k] / model.s;
-        SG[k] = G[k] * model.s;
-    }
     Frequency<2> fr;
-    const double c = model.cos_o, s = model.sin_o;
-    // e1 = J^T (c, s), e2 = J^T (-s, c)
-    const double e1[2] = {Jm[0] * c + Jm[2] * s, Jm[1] * c + Jm[3] * s};
-    const double e2[2] = {-Jm[0] * s + Jm[2] * c, -Jm[1] * s + Jm[3] * c};
-    fr.E[0] = e1[0]; fr.E[1] = e2[0]; fr.E[2] = 0.0;
-    fr.E[3] = e1[1]; fr.E[4] = e2[1]; fr.E[5] = 0.0;
-    fr.var = model.p.isotropy > 0.0;
+    uv_lobe(model, Jm, A, SG, fr);
     const GenSpec& spec = model.spec_angle;
     // impulse density follows the area factor |det J|: blend the two levels of density 2^k
     // around it (cells 2^(-k/2) of the plain ones) with variance-preserving weights, continuous
@@ -162,56 +147,16 @@ inline float eval_solid(const Model& model, const double* x, const double* F, ui
     return value;
 }
 
-// surface: n a nonzero normal; d a direction (not parallel to n) or null (isotropic: the
-// kernels are projected, and the sum needs the unit normal).
-NOISEPAINT_INLINE void unit_normal(const double* n, double* nn) {
-    const double nl = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-    for (int k = 0; k < 3; ++k) nn[k] = n[k] / nl;
-}
-
-// The tangent frame of a surface sample (n a nonzero normal, d a direction or null), memoised
-// in the scratch while normal and direction repeat (a plane, a flat region); returns whether it
-// repeated. fm.degenerate: d has no tangential part.
+// The tangent frame of a surface sample (n a nonzero normal, d a direction or null: surface_basis),
+// memoised in the scratch while normal and direction repeat (a plane, a flat region); returns
+// whether it repeated. fm.degenerate: d has no tangential part.
 NOISEPAINT_INLINE bool surface_frame(const Model& model, const double* n, const double* d, uint64_t call, Scratch& sc) {
     auto& fm = sc.frame;
     const bool same_frame = fm.matches(n, d, call);
     if (!same_frame) {
         fm.set(n, d, call);
         fm.valid = true;
-        fm.degenerate = false;
-        double nn[3];
-        unit_normal(n, nn);
-        Frequency<3>& fr = fm.fr;
-        fr = Frequency<3>();
-        for (int k = 0; k < 3; ++k) fr.n[k] = nn[k];
-        GenSpec& spec = fm.spec;
-        if (d) {
-            const double dn = d[0] * nn[0] + d[1] * nn[1] + d[2] * nn[2];
-            double t[3] = {d[0] - dn * nn[0], d[1] - dn * nn[1], d[2] - dn * nn[2]};
-            const double tl = std::sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]);
-            const double dl = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-            if (!(tl > 1e-12 * dl)) {  // no tangential part: no direction (Python names the sample)
-                fm.degenerate = true;
-            } else {
-                for (int k = 0; k < 3; ++k) t[k] /= tl;
-                const double b[3] = {nn[1] * t[2] - nn[2] * t[1], nn[2] * t[0] - nn[0] * t[2],
-                                     nn[0] * t[1] - nn[1] * t[0]};
-                const double c = model.cos_o, s = model.sin_o;
-                for (int k = 0; k < 3; ++k) {
-                    fr.E[k * 3 + 0] = c * t[k] + s * b[k];
-                    fr.E[k * 3 + 1] = -s * t[k] + c * b[k];
-                    fr.E[k * 3 + 2] = 0.0;
-                }
-                fr.var = model.p.isotropy > 0.0;
-                spec = model.spec_angle;
-            }
-        } else {
-            for (int k = 0; k < 9; ++k) fr.E[k] = (k % 4 == 0) ? 1.0 : 0.0;
-            fr.var = true;
-            fr.project = true;
-            fr.plain = true;
-            spec = model.spec_surface_iso;
-        }
+        fm.degenerate = !surface_basis(model, n, d, fm.fr, fm.spec);
         ++fm.stamp;
     }
     return same_frame;

@@ -6,6 +6,8 @@
 //                     grids of 2D and 3D processes with their densities, and the normalisation
 //                     that makes the unfiltered noise unit-variance
 //   phi_exact(q)      the tapered envelope in double (the float one is fastmath.h's window_envelope)
+//   uv_lobe(...)      uv with a Jacobian: the lobe and frequency basis that compensate it
+//   surface_basis(...) a surface sample's frequency basis (its tangent frame)
 //
 // The kernel (Lagae et al. 2009, section 3) is  w * phi(pi a^2 |d|^2) * cos(2 pi F0 u.d + phase),
 // d the offset from the impulse. Its spectrum is two Gaussian lobes of width a at +-F0 u; the
@@ -22,6 +24,7 @@
 
 #include "../fastmath.h"
 #include "../hash.h"
+#include "../linalg.h"
 
 namespace noisepaint::gabor {
 
@@ -201,5 +204,66 @@ struct Model {
         return g;
     }
 };
+
+// uv with a Jacobian J (row-major 2 x 2, d tangent / d uv): a kernel that looks like the surface
+// kernel has, in uv, the metric G = J^T J, so the lobe's frequency precision A = (s G)^-1 (its
+// covariance SG = s G) and the frequency basis J^T (c, s), J^T (-s, c) of the orientation frame.
+NOISEPAINT_INLINE void uv_lobe(const Model& model, const double* J, double* A, double* SG, Frequency<2>& fr) {
+    const double G[4] = {J[0] * J[0] + J[2] * J[2], J[0] * J[1] + J[2] * J[3],
+                         J[0] * J[1] + J[2] * J[3], J[1] * J[1] + J[3] * J[3]};
+    double Ginv[4];
+    inverse_sym<2>(G, Ginv);
+    for (int k = 0; k < 4; ++k) {
+        A[k] = Ginv[k] / model.s;
+        SG[k] = G[k] * model.s;
+    }
+    fr = Frequency<2>();
+    const double c = model.cos_o, s = model.sin_o;
+    const double e1[2] = {J[0] * c + J[2] * s, J[1] * c + J[3] * s};
+    const double e2[2] = {-J[0] * s + J[2] * c, -J[1] * s + J[3] * c};
+    fr.E[0] = e1[0]; fr.E[1] = e2[0]; fr.E[2] = 0.0;
+    fr.E[3] = e1[1]; fr.E[4] = e2[1]; fr.E[5] = 0.0;
+    fr.var = model.p.isotropy > 0.0;
+}
+
+NOISEPAINT_INLINE void unit_normal(const double* n, double* nn) {
+    const double nl = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    for (int k = 0; k < 3; ++k) nn[k] = n[k] / nl;
+}
+
+// The frequency basis of a surface sample: n a nonzero normal; d a direction (its tangential part
+// t, b = n x t, turned by the orientation) or null (isotropic kernels: random 3D directions,
+// projected to the tangent plane where used, E = I). False when d has no tangential part.
+NOISEPAINT_INLINE bool surface_basis(const Model& model, const double* n, const double* d, Frequency<3>& fr,
+                                     GenSpec& spec) {
+    double nn[3];
+    unit_normal(n, nn);
+    fr = Frequency<3>();
+    for (int k = 0; k < 3; ++k) fr.n[k] = nn[k];
+    if (!d) {
+        for (int k = 0; k < 9; ++k) fr.E[k] = (k % 4 == 0) ? 1.0 : 0.0;
+        fr.var = true;
+        fr.project = true;
+        fr.plain = true;
+        spec = model.spec_surface_iso;
+        return true;
+    }
+    const double dn = d[0] * nn[0] + d[1] * nn[1] + d[2] * nn[2];
+    double t[3] = {d[0] - dn * nn[0], d[1] - dn * nn[1], d[2] - dn * nn[2]};
+    const double tl = std::sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]);
+    const double dl = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    if (!(tl > 1e-12 * dl)) return false;  // no tangential part: no direction (Python names the sample)
+    for (int k = 0; k < 3; ++k) t[k] /= tl;
+    const double b[3] = {nn[1] * t[2] - nn[2] * t[1], nn[2] * t[0] - nn[0] * t[2], nn[0] * t[1] - nn[1] * t[0]};
+    const double c = model.cos_o, s = model.sin_o;
+    for (int k = 0; k < 3; ++k) {
+        fr.E[k * 3 + 0] = c * t[k] + s * b[k];
+        fr.E[k * 3 + 1] = -s * t[k] + c * b[k];
+        fr.E[k * 3 + 2] = 0.0;
+    }
+    fr.var = model.p.isotropy > 0.0;
+    spec = model.spec_angle;
+    return true;
+}
 
 }  // namespace noisepaint::gabor

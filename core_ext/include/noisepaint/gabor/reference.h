@@ -5,9 +5,8 @@
 //   reference_uv(model, uv, J, F, var)             as eval_uv, in double
 //   reference_solid(model, x, F, var)              as eval_solid
 //   reference_surface(model, x, n, d, F, var)      as eval_surface
-//   reference_surface_frame(model, n, d, fr, spec) a surface sample's frequency basis
-//   uv_jacobian_lobe(model, J, level...)           uv with a Jacobian: the lobe, frequency basis,
-//                                                  density levels and weights of a sample
+//   uv_jacobian_lobe(model, J, lobe)               uv with a Jacobian: a sample's lobe (uv_lobe) and
+//                                                  its two density levels and weights, from libm
 //
 // Tests only (the noisepaint._verify module). A sample is evaluated as the paper describes it
 // (Lagae et al. 2009, sections 3-4; filtering as Lagae and Drettakis 2011): the domain gives the
@@ -164,9 +163,8 @@ inline double reference_nan(double* var) {
     return std::numeric_limits<double>::quiet_NaN();
 }
 
-// uv with a Jacobian J (2 x 2, d tangent / d uv): the kernel that looks like the surface kernel
-// has, in uv, the metric G = J^T J (A = (s G)^-1, SG = s G) and the frequency basis J^T E0, E0 the
-// orientation frame; the impulse density follows the area factor |det J|, as a blend of the two
+// uv with a Jacobian J (2 x 2, d tangent / d uv): the lobe and frequency basis of uv_lobe; the
+// impulse density follows the area factor |det J|, as a blend of the two
 // grids of density 2^k and 2^(k+1) around it (cells 2^(-level/2) of the plain ones) with weights
 // cos and sin of (pi / 2) (log2 |det J| - k), which keep the variance. Returns 0 for a map that
 // is degenerate (no surface), 1 for a usable one, -1 for one no density can follow (non-finite,
@@ -183,22 +181,7 @@ inline int uv_jacobian_lobe(const Model& model, const double* J, UvLobe& out) {
     const double scale2 = J[0] * J[0] + J[1] * J[1] + J[2] * J[2] + J[3] * J[3];
     if (!(detJ < 1e300) || !(scale2 < 1e300)) return -1;
     if (!(detJ > 1e-12 * scale2) || !(detJ > 1e-300)) return 0;
-    const double G[4] = {J[0] * J[0] + J[2] * J[2], J[0] * J[1] + J[2] * J[3], J[0] * J[1] + J[2] * J[3],
-                         J[1] * J[1] + J[3] * J[3]};
-    const double detG = G[0] * G[3] - G[1] * G[2];
-    const double Ginv[4] = {G[3] / detG, -G[1] / detG, -G[2] / detG, G[0] / detG};
-    for (int k = 0; k < 4; ++k) {
-        out.A[k] = Ginv[k] / model.s;
-        out.SG[k] = G[k] * model.s;
-    }
-    const double c = model.cos_o, s = model.sin_o;
-    out.fr = Frequency<2>();
-    out.fr.E[0] = J[0] * c + J[2] * s;   // e1 = J^T (c, s)
-    out.fr.E[3] = J[1] * c + J[3] * s;
-    out.fr.E[1] = -J[0] * s + J[2] * c;  // e2 = J^T (-s, c)
-    out.fr.E[4] = -J[1] * s + J[3] * c;
-    out.fr.E[2] = out.fr.E[5] = 0.0;
-    out.fr.var = model.p.isotropy > 0.0;
+    uv_lobe(model, J, out.A, out.SG, out.fr);
     const double l2 = std::log2(detJ);
     const int k = static_cast<int>(std::floor(l2));
     const double t = l2 - k;
@@ -242,47 +225,14 @@ inline double reference_solid(const Model& model, const double* x, const double*
                                               model.fr_solid, model.spec_solid, var);
 }
 
-// The frequency basis of a surface sample: n a nonzero normal; d a direction (its tangential part
-// t, b = n x t, turned by the orientation) or null (isotropic kernels: random 3D directions
-// projected to the tangent plane, E = I). False when d has no tangential part.
-inline bool reference_surface_frame(const Model& model, const double* n, const double* d, Frequency<3>& fr,
-                                    GenSpec& spec) {
-    const double nl = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-    const double nn[3] = {n[0] / nl, n[1] / nl, n[2] / nl};
-    fr = Frequency<3>();
-    for (int k = 0; k < 3; ++k) fr.n[k] = nn[k];
-    if (!d) {
-        for (int k = 0; k < 9; ++k) fr.E[k] = k % 4 == 0 ? 1.0 : 0.0;
-        fr.var = fr.project = fr.plain = true;
-        spec = model.spec_surface_iso;
-        return true;
-    }
-    const double dn = d[0] * nn[0] + d[1] * nn[1] + d[2] * nn[2];
-    double t[3] = {d[0] - dn * nn[0], d[1] - dn * nn[1], d[2] - dn * nn[2]};
-    const double tl = std::sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]);
-    const double dl = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-    if (!(tl > 1e-12 * dl)) return false;
-    for (int k = 0; k < 3; ++k) t[k] /= tl;
-    const double b[3] = {nn[1] * t[2] - nn[2] * t[1], nn[2] * t[0] - nn[0] * t[2], nn[0] * t[1] - nn[1] * t[0]};
-    const double c = model.cos_o, s = model.sin_o;
-    for (int k = 0; k < 3; ++k) {
-        fr.E[k * 3 + 0] = c * t[k] + s * b[k];
-        fr.E[k * 3 + 1] = -s * t[k] + c * b[k];
-        fr.E[k * 3 + 2] = 0.0;
-    }
-    fr.var = model.p.isotropy > 0.0;
-    spec = model.spec_angle;
-    return true;
-}
-
-// surface: n a nonzero normal, d a direction with a tangential part or null (reference_surface_frame).
+// surface: n a nonzero normal, d a direction with a tangential part or null (surface_basis).
 inline double reference_surface(const Model& model, const double* x, const double* n, const double* d,
                                 const double* F, double* var) {
     if (!reference_finite(x, 3) || !reference_finite(n, 3) || (d && !reference_finite(d, 3)))
         return reference_nan(var);
     Frequency<3> fr;
     GenSpec spec;
-    if (!reference_surface_frame(model, n, d, fr, spec)) return reference_nan(var);
+    if (!surface_basis(model, n, d, fr, spec)) return reference_nan(var);
     // isotropic kernels' |Pw|^2 weights scale the variance by E[sin^4] = 8/15 (sums.h)
     const double norm = d ? model.g3.norm : model.g3.norm / std::sqrt(8.0 / 15.0);
     return norm * reference_level<3>(model, model.g3, x, model.g3.cell, 0, model.A3, model.SG3, F, fr, spec, var);
