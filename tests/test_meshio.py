@@ -70,14 +70,16 @@ def _obj_variants(src):
         "v/vt/vn": v + vt + n + "".join(f"f {a+1}/{p+1}/1 {b+1}/{q+1}/1 {c+1}/{r+1}/1\n"
                                         for (a, b, c), (p, q, r) in corners),
         # negative indices, counted from the elements defined so far: everything up front
-        "negative": v + vt + "".join(f"f {a - len(V)}/{p - len(UV)} {b - len(V)}/{q - len(UV)} {c - len(V)}/{r - len(UV)}\n"
-                                     for (a, b, c), (p, q, r) in corners),
+        "negative": v + vt + "".join(
+            f"f {a - len(V)}/{p - len(UV)} {b - len(V)}/{q - len(UV)} {c - len(V)}/{r - len(UV)}\n"
+            for (a, b, c), (p, q, r) in corners),
         # tabs, comments, blank lines, CRLF, a '+' sign, a w coordinate, objects and groups
         "untidy": ("# exported\r\nmtllib x.mtl\r\no thing\r\n\r\n"
                    + "".join(f"v\t+{x!r}  {y!r}\t{z!r} 1.0\r\n" for x, y, z in V.tolist())
                    + "".join(f"vt {u!r} {w!r} 0\r\n" for u, w in UV.tolist())
                    + "g part\r\nusemtl m\r\ns 1\r\n"
-                   + "".join(f"f {a+1}/{p+1} {b+1}/{q+1} {c+1}/{r+1}  # a face\r\n" for (a, b, c), (p, q, r) in corners)),
+                   + "".join(f"f {a+1}/{p+1} {b+1}/{q+1} {c+1}/{r+1}  # a face\r\n"
+                             for (a, b, c), (p, q, r) in corners)),
     }
     return out
 
@@ -128,7 +130,8 @@ def _ply(fmt, vertices, faces, *, vprops="float x\nproperty float y\nproperty fl
     """A PLY file of `vertices` (rows of values in vprops' order) and polygon `faces`, in `fmt`."""
     head = (f"ply\nformat {fmt} 1.0\ncomment made by test_meshio\nelement vertex {len(vertices)}\nproperty {vprops}\n"
             f"element {face_element} {len(faces)}\nproperty list uchar int vertex_indices\n"
-            + ("" if extra_face is None else f"property list uchar float {extra_face}\n") + extra_elements + "end_header\n")
+            + ("" if extra_face is None else f"property list uchar float {extra_face}\n") + extra_elements
+            + "end_header\n")
     if fmt == "ascii":
         body = "".join(" ".join(repr(x) for x in row) + "\n" for row in vertices)
         for k, f in enumerate(faces):
@@ -201,7 +204,8 @@ def test_ply_tristrips_are_decoded(tmp_path, strip):
     (b"plx\nformat ascii 1.0\nend_header\n", "line 1: not a PLY file"),
     (b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n", "line 4: the header does not end"),
     (b"ply\nformat zip 1.0\nend_header\n", "line 2: unknown PLY encoding 'zip'"),
-    (b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float y\nend_header\n0\n", "the vertex element has no x, y and z"),
+    (b"ply\nformat ascii 1.0\nelement vertex 1\nproperty float y\nend_header\n0\n",
+     "the vertex element has no x, y and z"),
     (b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
      b"element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 5\n",
      "face index 5 is not one of the 3 vertices"),

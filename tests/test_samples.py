@@ -122,7 +122,7 @@ def test_the_evaluator_says_what_the_samples_lack(capsule):
     pts = S.Samples(positions=np.zeros((3, 3)))
     with pytest.raises(ValueError, match="surface noise needs the samples' normals"):
         layers.evaluate(pts, "surface", filtered=False)
-    with pytest.raises(ValueError, match="solid noise needs the samples' footprints \\(filtering; or filtered=False\\)"):
+    with pytest.raises(ValueError, match=r"solid noise needs the samples' footprints \(filtering; or filtered=False\)"):
         layers.evaluate(pts, "solid")
     with pytest.raises(ValueError, match="uv noise needs the samples' uvs"):
         layers.evaluate(pts, "uv")

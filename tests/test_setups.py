@@ -42,7 +42,8 @@ def _setups(kwargs, domain, seed=5):
         r = _verify.setups(p, "uv", fp)
     elif domain == "uv+J":
         s, t = np.exp(rng.uniform(-1.2, 0.8, N)), rng.uniform(0.0, np.pi, N)
-        J = np.stack([np.stack([2 * s * np.cos(t), -s * np.sin(t)], 1), np.stack([2 * s * np.sin(t), s * np.cos(t)], 1)], 1)
+        J = np.stack([np.stack([2 * s * np.cos(t), -s * np.sin(t)], 1),
+                      np.stack([2 * s * np.sin(t), s * np.cos(t)], 1)], 1)
         r = _verify.setups(p, "uv", fp, jacobians=J)
     elif domain == "solid":
         r = _verify.setups(p, "solid", fp)
@@ -83,7 +84,8 @@ def test_fast_setups_equal_the_reference_setup(kwargs, domain):
     assert _rel(f["surviving"], g["surviving"]).max() < (bound if two_d else 1e-5)
     if noise.isotropy == 0.0:  # aligned: one frequency and the amplitude's exponent
         assert (np.linalg.norm(f["m"] - g["m"], axis=1) / F0).max() < bound
-        assert np.abs(f["e_half"] - g["e_half"]).max() < (bound if two_d else 3e-5) * max(1.0, np.abs(g["e_half"]).max())
+        e_scale = max(1.0, np.abs(g["e_half"]).max())
+        assert np.abs(f["e_half"] - g["e_half"]).max() < (bound if two_d else 3e-5) * e_scale
     else:  # per-impulse orientations: the frequency map and the exponent's form
         assert (np.linalg.norm((f["LE"] - g["LE"]).reshape(len(g["LE"]), -1), axis=1) / F0).max() < bound
         qe_scale = np.maximum(np.linalg.norm(g["QE"].reshape(len(g["QE"]), -1), axis=1), 1.0)

@@ -65,9 +65,9 @@ class DirectionField:
             # lines: blend the corners' line tensors (sign-free, so continuous as lines even
             # across comb cuts and near singularities), in double angles in a tangent frame,
             # then take the sign of the combed vector blend
-            from .surface import _frames_from, _reference_tangents
+            from .surface import reference_tangents, tangent_frames
 
-            fr = _frames_from(_reference_tangents(n), n)
+            fr = tangent_frames(reference_tangents(n), n)
             ang = np.arctan2(np.einsum("kcd,kd->kc", corners, fr[:, 1]), np.einsum("kcd,kd->kc", corners, fr[:, 0]))
             z = np.einsum("kc,kc->k", bary, np.exp(2j * ang))
             half = 0.5 * np.angle(z)
@@ -85,9 +85,9 @@ class DirectionField:
             length[weak] = np.linalg.norm(nearest, axis=1)
         still = ~(length > 1e-12)
         if still.any():
-            from .surface import _reference_tangents
+            from .surface import reference_tangents
 
-            t = _reference_tangents(n[still])
+            t = reference_tangents(n[still])
             t -= np.einsum("kd,kd->k", t, n[still])[:, None] * n[still]
             d[still] = t
             length[still] = np.linalg.norm(t, axis=1)
@@ -312,9 +312,9 @@ def uv_frames(surface, field=None):
     (no field) the surface's own uv frames, t along the image of the u axis."""
     if field is None:
         return surface.uv_frames()
-    from .surface import _frames_from
+    from .surface import tangent_frames
 
-    return _frames_from(field.at_faces(), surface.face_normals)
+    return tangent_frames(field.at_faces(), surface.face_normals)
 
 
 def uv_jacobians(surface, field=None) -> np.ndarray:

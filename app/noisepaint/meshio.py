@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from .io_util import atomic_path
-from .surface import Surface, SurfaceError, SurfaceWarning, _as_vertices
+from . import _validate
+from .surface import Surface, SurfaceError, SurfaceWarning
 
 __all__ = ["load_surface", "write_mesh", "SUPPORTED_SUFFIXES", "MESH_EXTS"]
 
@@ -46,7 +47,7 @@ def load_surface(path, *, normal_weighting: str = "angle") -> Surface:
     if len(F) == 0:
         raise SurfaceError(f"{path}: the file holds no faces")
     try:
-        V = _as_vertices(V, "vertices", 3)
+        V = _validate.real_rows("vertices", V, 3, SurfaceError)
     except SurfaceError as exc:
         raise SurfaceError(f"{path}: {exc}") from None
     if F.min() < 0 or F.max() >= len(V):

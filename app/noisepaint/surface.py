@@ -33,6 +33,9 @@ from pathlib import Path
 
 import numpy as np
 
+from . import _validate
+
+
 class SurfaceError(ValueError):
     """A mesh that cannot be used, with the reason (and the file, when there is one)."""
 
@@ -69,59 +72,16 @@ class Location:
     distance: np.ndarray
 
 
-def _describe(name: str, arr) -> str:
-    a = np.asarray(arr)
-    return f"{name} has shape {a.shape} and dtype {a.dtype}"
-
-
-def _as_vertices(value, name: str, width: int) -> np.ndarray:
-    try:
-        arr = np.asarray(value)
-    except Exception as exc:
-        raise SurfaceError(f"{name} must be an array of shape (n, {width}): {exc}") from None
-    if arr.ndim != 2 or arr.shape[1] != width or not (np.issubdtype(arr.dtype, np.floating)
-                                                       or np.issubdtype(arr.dtype, np.integer)):
-        raise SurfaceError(f"{name} must be a real array of shape (n, {width}); {_describe(name, arr)}")
-    arr = np.ascontiguousarray(arr, dtype=np.float64)
-    bad = ~np.isfinite(arr).all(axis=1)
-    if bad.any():
-        first = int(np.flatnonzero(bad)[0])
-        raise SurfaceError(f"{name} holds NaN or infinite values in {int(bad.sum())} rows "
-                           f"(first: row {first}, {arr[first].tolist()})")
-    return arr
-
-
-def _as_faces(value, name: str, count: int, target: str) -> np.ndarray:
-    try:
-        arr = np.asarray(value)
-    except Exception as exc:
-        raise SurfaceError(f"{name} must be an integer array of shape (m, 3): {exc}") from None
-    if arr.size == 0:
-        raise SurfaceError(f"{name} is empty: a surface needs at least one triangle")
-    if arr.ndim != 2 or arr.shape[1] != 3:
-        raise SurfaceError(f"{name} must have shape (m, 3) (triangles); {_describe(name, arr)}")
-    if not np.issubdtype(arr.dtype, np.integer):
-        if not np.issubdtype(arr.dtype, np.floating) or not np.all(np.isfinite(arr)) or np.any(arr != np.round(arr)):
-            raise SurfaceError(f"{name} must hold integer indices; {_describe(name, arr)}")
-    arr = np.ascontiguousarray(arr, dtype=np.int64)
-    lo, hi = int(arr.min()), int(arr.max())
-    if lo < 0 or hi >= count:
-        bad = np.flatnonzero(((arr < 0) | (arr >= count)).any(axis=1))
-        raise SurfaceError(f"{name} index {lo if lo < 0 else hi} is out of range: {target} has {count} rows "
-                           f"(valid 0..{count - 1}); {len(bad)} faces affected, first face {int(bad[0])}")
-    return arr
-
-
-def _frames_from(t: np.ndarray, n: np.ndarray) -> np.ndarray:
-    """(k, 3, 3) frames with rows t, b = n x t, n from tangent guesses t and unit normals n."""
+def tangent_frames(t: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """(k, 3, 3) frames with rows t, b = n x t, n from tangent guesses t (k, 3) and unit normals n."""
     t = t - np.einsum("ij,ij->i", t, n)[:, None] * n
     t /= np.linalg.norm(t, axis=1, keepdims=True)
     b = np.cross(n, t)
     return np.stack([t, b, n], axis=1)
 
 
-def _reference_tangents(n: np.ndarray) -> np.ndarray:
-    """A tangent guess per normal: the x axis, or the y axis where n is close to x."""
+def reference_tangents(n: np.ndarray) -> np.ndarray:
+    """A tangent guess per unit normal (k, 3): the x axis, or the y axis where n is within 26° of x."""
     t = np.zeros_like(n)
     near_x = np.abs(n[:, 0]) > 0.9
     t[~near_x, 0] = 1.0
@@ -185,10 +145,10 @@ class Surface:
         if normal_weighting not in ("angle", "area"):
             raise SurfaceError(f"normal_weighting must be 'angle' or 'area', got {normal_weighting!r}")
         name = str(name)
-        V = _as_vertices(vertices, "vertices", 3)
+        V = _validate.real_rows("vertices", vertices, 3, SurfaceError)
         if len(V) == 0:
             raise SurfaceError(f"{name}: vertices is empty: a surface needs at least three vertices")
-        F = _as_faces(faces, "faces", len(V), "vertices")
+        F = _validate.index_rows("faces", faces, len(V), "vertices", SurfaceError)
         UV, UVF = _checked_uvs(uvs, uv_faces, F, len(V))
 
         # zero-area faces (including repeated indices): dropped, counted
@@ -316,13 +276,13 @@ class Surface:
     def face_frames(self) -> np.ndarray:
         """(m, 3, 3) rows (t, b, n): t along the face's first edge, n its normal."""
         V, F = self.vertices, self.faces
-        return _frames_from(V[F[:, 1]] - V[F[:, 0]], self.face_normals)
+        return tangent_frames(V[F[:, 1]] - V[F[:, 0]], self.face_normals)
 
     def vertex_frames(self) -> np.ndarray:
         """(n, 3, 3) rows (t, b, n): t the world x axis projected to the tangent plane (the y
         axis where the normal is within 26° of x), n the vertex normal."""
         n = self.vertex_normals
-        return _frames_from(_reference_tangents(n), n)
+        return tangent_frames(reference_tangents(n), n)
 
     @cached_property
     def hash(self) -> str:
@@ -360,9 +320,7 @@ class Surface:
 
     def locate(self, points) -> Location:
         """Closest surface point of each query point: face, barycentrics, point, distance."""
-        from ._validate import as_samples
-
-        P = as_samples("points", points, (3,))
+        P = _validate.as_samples("points", points, (3,))
         if not np.isfinite(P).all():
             raise ValueError("points must be finite (NaN or infinite coordinates received)")
         if len(P) == 0:
@@ -433,7 +391,7 @@ class Surface:
         bad = ~np.isfinite(t).all(axis=1) | ~(np.linalg.norm(t, axis=1) > 0)
         V, F = self.vertices, self.faces
         t[bad] = (V[F[:, 1]] - V[F[:, 0]])[bad]
-        return _frames_from(t, self.face_normals)
+        return tangent_frames(t, self.face_normals)
 
     def uv_jacobians(self, frames: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Per face the 2×2 Jacobian J = d(tangent coordinates)/d(u, v), and its handedness.
@@ -496,8 +454,9 @@ def _checked_uvs(uvs, uv_faces, F: np.ndarray, n_vertices: int):
         if uv_faces is not None:
             raise SurfaceError("uv_faces given without uvs")
         return None, None
-    UV = _as_vertices(uvs, "uvs", 2)
-    UVF = F.copy() if uv_faces is None else _as_faces(uv_faces, "uv_faces", len(UV), "uvs")
+    UV = _validate.real_rows("uvs", uvs, 2, SurfaceError)
+    UVF = F.copy() if uv_faces is None else _validate.index_rows("uv_faces", uv_faces, len(UV), "uvs",
+                                                                 SurfaceError)
     if UVF.shape != F.shape:
         raise SurfaceError(f"uv_faces must have one row per face: faces has {len(F)}, uv_faces {len(UVF)}")
     if uv_faces is None and len(UV) != n_vertices:
