@@ -81,7 +81,7 @@ def test_vertex_samples_sit_on_their_faces(capsule):
 
 def test_pixels_carry_what_each_domain_reads(capsule):
     cam = nzp.Camera.framing(capsule, 48, 36)
-    hits = S.pixels(capsule, cam, uv=True, face_jacobians=nzp.fields.uv_jacobians(capsule))
+    hits = nzp.raycast.pixels(capsule, cam, uv=True, face_jacobians=nzp.fields.uv_jacobians(capsule))
     s = hits.samples
     assert len(s) == len(hits.index) > 0
     assert s.uvs.shape == (len(s), 2) and s.uv_footprints.shape == (len(s), 2, 2)

@@ -32,9 +32,8 @@ import numpy as np
 
 from . import _validate as V
 from . import fields
-from . import samples as S
 from .noise.layers import DOMAINS, Layers
-from .raycast import Camera
+from .raycast import Camera, pixels
 
 __all__ = ["preview", "PreviewResult", "MODES"]
 
@@ -140,7 +139,7 @@ def preview(surface, layers: Layers | None = None, camera: Camera | None = None,
 
     def render_points(x, y):
         """(value, variance, colour, hit) per ray through image points x, y."""
-        hits = S.pixels(surface, camera, x, y, field=field if domain == "surface" else None, face_jacobians=J,
+        hits = pixels(surface, camera, x, y, field=field if domain == "surface" else None, face_jacobians=J,
                         uv=domain == "uv")
         sel = hits.index
         n = len(x)
@@ -178,7 +177,7 @@ def preview(surface, layers: Layers | None = None, camera: Camera | None = None,
             noise = np.where(acc_w > 0, acc_v / np.maximum(acc_w, 1), 0.0)
         colour = acc_c / spp
         variance = np.ones(npx)
-        centre = S.pixels(surface, camera)
+        centre = pixels(surface, camera)
     else:
         value, var, colour, centre = render_points(px, py)
         centre = dataclasses.replace(centre, face=centre.face.reshape(H, W))  # image-shaped, for edge detection

@@ -13,7 +13,7 @@ of the pixel position, as the plane's intersection does (Igehy 1999, ray differe
     dP/dx = t (dD/dx - (dD/dx . n) / (D . n) D)      and likewise for y,
 
 the footprint (3 x 2) of the pixel on the surface, exact for a plane. uv footprints follow from
-the face's uv map: du/dx = (dP/d(u, v))^+ dP/dx (:func:`noisepaint.samples.pixels`).
+the face's uv map: du/dx = (dP/d(u, v))^+ dP/dx (:func:`pixels`).
 
 >>> import noisepaint as nzp
 >>> surface = nzp.load_surface(nzp.data.bundled_mesh("sphere"))
@@ -24,6 +24,7 @@ the face's uv map: du/dx = (dP/d(u, v))^+ dP/dx (:func:`noisepaint.samples.pixel
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import numbers
 from dataclasses import dataclass
@@ -33,7 +34,7 @@ import numpy as np
 from . import _validate as V
 from .samples import Samples
 
-__all__ = ["Camera", "Hits", "cast"]
+__all__ = ["Camera", "Hits", "cast", "pixels"]
 
 
 def _vec3(name, value) -> np.ndarray:
@@ -223,3 +224,26 @@ def cast(surface, camera: Camera, x=None, y=None, batch: int = 1 << 20) -> Hits:
     samples = Samples(face=fh, barycentrics=bary, positions=P, normals=surface.shading_normals(fh, bary),
                       footprints=np.stack([dPdx, dPdy], axis=2))
     return Hits(face.reshape(shape), index, samples, th, Dh, ng)
+
+
+def pixels(surface, camera, x=None, y=None, *, field=None, face_jacobians=None, uv: bool = False):
+    """The pixel sampler: camera rays through image points (x, y) — by default every pixel centre —
+    as :class:`Hits` whose ``samples`` are the hits: positions, normals and
+    footprints from ray differentials; with ``uv`` also uvs and their footprints; with `field`
+    the direction field's vectors; with `face_jacobians` (per face, ``fields.uv_jacobians``) the
+    uv Jacobians at the hits."""
+    hits = cast(surface, camera, x, y)
+    s = hits.samples
+    changes = {}
+    if field is not None:
+        changes["directions"] = field.at(s.face, s.barycentrics)
+    if uv:
+        surface.require_uvs("a uv-domain sample")
+        changes["uvs"] = np.einsum("kc,kcd->kd", s.barycentrics, surface.uvs[surface.uv_faces[s.face]])
+        # du/d(x, y) = (dP/d(u, v))^+ dP/d(x, y): the face's uv gradients applied to the footprint
+        changes["uv_footprints"] = np.einsum("kia,kaj->kij", surface.uv_gradients[s.face], s.footprints)
+    if face_jacobians is not None:
+        changes["uv_jacobians"] = face_jacobians[s.face]
+    if changes:
+        hits = dataclasses.replace(hits, samples=dataclasses.replace(s, **changes))
+    return hits

@@ -6,7 +6,8 @@ footprints? — so there is one record, :class:`Samples`, and one evaluator that
 
 * :func:`texels` — the texels of a uv atlas a bilinear lookup inside a chart can read (bakes, the
   paint window's texture); :meth:`Texels.near` — those within a brush's radius of a point
-* :func:`pixels` — camera rays through pixel points, with ray-differential footprints (previews)
+* :func:`noisepaint.raycast.pixels` — camera rays through pixel points, with ray-differential
+  footprints (previews)
 * :func:`vertices` — the mesh's vertices, filtered to their spacing (quick looks, the viewer)
 * :func:`random_points` — points uniformly distributed by area (tests, statistics)
 
@@ -32,7 +33,7 @@ import numpy as np
 
 from . import _validate as V
 
-__all__ = ["Samples", "Texels", "texels", "texel_triangles", "pixels", "vertices", "random_points"]
+__all__ = ["Samples", "Texels", "texels", "texel_triangles", "vertices", "random_points"]
 
 # field: (trailing shape, dtype)
 _FIELDS = {
@@ -223,33 +224,6 @@ def texels(surface, width: int, height: int, *, rows=None, udim: int = 1001, fie
                 uv_footprints=uv_fp, directions=dirs,
                 uv_jacobians=None if face_jacobians is None else face_jacobians[face])
     return Texels(s, index.astype(np.int64) + y0 * width, cover, width, height, y0, y1 - y0, int(overlaps))
-
-
-# --- pixels -----------------------------------------------------------------------------------
-
-def pixels(surface, camera, x=None, y=None, *, field=None, face_jacobians=None, uv: bool = False):
-    """Camera rays through image points (x, y) — by default every pixel centre — as
-    :class:`~noisepaint.raycast.Hits` whose ``samples`` are the hits: positions, normals and
-    footprints from ray differentials; with ``uv`` also uvs and their footprints; with `field`
-    the direction field's vectors; with `face_jacobians` (per face, ``fields.uv_jacobians``) the
-    uv Jacobians at the hits."""
-    from .raycast import cast
-
-    hits = cast(surface, camera, x, y)
-    s = hits.samples
-    changes = {}
-    if field is not None:
-        changes["directions"] = field.at(s.face, s.barycentrics)
-    if uv:
-        surface.require_uvs("a uv-domain sample")
-        changes["uvs"] = np.einsum("kc,kcd->kd", s.barycentrics, surface.uvs[surface.uv_faces[s.face]])
-        # du/d(x, y) = (dP/d(u, v))^+ dP/d(x, y): the face's uv gradients applied to the footprint
-        changes["uv_footprints"] = np.einsum("kia,kaj->kij", surface.uv_gradients[s.face], s.footprints)
-    if face_jacobians is not None:
-        changes["uv_jacobians"] = face_jacobians[s.face]
-    if changes:
-        hits = dataclasses.replace(hits, samples=dataclasses.replace(s, **changes))
-    return hits
 
 
 # --- vertices and random points -----------------------------------------------------------------
