@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 
 from . import analysis
-from .samples import Samples, vertices
 from .data import mesh_path
 from .io_util import atomic_path
 from .noise.layers import Layers
+from .samples import Samples, vertices
 
 
 def _load(path: Path, min_faces: int):
