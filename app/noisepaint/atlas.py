@@ -188,7 +188,7 @@ def compute_atlas(surface, *, resolution=2048, texels_per_unit=None, padding=Non
     if cache:
         try:
             cached.parent.mkdir(parents=True, exist_ok=True)
-            with atomic_path(cached) as tmp_path:
+            with atomic_path(cached, output=False) as tmp_path:
                 np.savez(tmp_path, uvs=uvs.astype(np.float32), uv_faces=indices.astype(np.int32),
                          info=json.dumps(info))
         except OSError as exc:

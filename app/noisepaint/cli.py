@@ -2,27 +2,32 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 
 from . import __version__
+from .io_util import Outputs, WriteError
 
 
-def _demo(args):
+def _demo(args, outputs):
     from .demo import run_demo
+    from .io_util import check_outputs
 
-    out = run_demo(args.output, mesh=args.mesh, frequency=args.frequency, bandwidth=args.bandwidth,
-                   seed=args.seed, size=args.size, progress=not args.quiet)
+    check_outputs([(args.output, "-o")])
+    with outputs:
+        out = run_demo(args.output, mesh=args.mesh, frequency=args.frequency, bandwidth=args.bandwidth,
+                       seed=args.seed, size=args.size, progress=not args.quiet)
     print(f"wrote {out}")
 
 
-def _meshes(args):
+def _meshes(args, outputs):
     from .data import bundled_meshes
 
     for name, path in bundled_meshes().items():
         print(f"{name:14s} {path}")
 
 
-def _inspect(args):
+def _inspect(args, outputs):
     import warnings
 
     import numpy as np
@@ -101,34 +106,52 @@ def _field_of(direction, surface):
     return direction
 
 
-def _check_folders(*targets):
-    """Fail before any work if an output's folder is missing: (path or None, option) pairs."""
+def _tile_path(path, tile, tiles):
+    """The file of one UDIM tile: <UDIM> in the name replaced, or .NNNN before the extension
+    (the name itself when the uvs lie in one tile)."""
     from pathlib import Path
 
-    for target, what in targets:
-        if target is None:
-            continue
-        folder = Path(target).parent
-        if str(folder) and not folder.is_dir():
-            raise FileNotFoundError(f"{what} {target}: folder {folder} does not exist")
+    path = Path(path)
+    if len(tiles) == 1 and "<UDIM>" not in path.name:
+        return path
+    name = path.name.replace("<UDIM>", str(tile)) if "<UDIM>" in path.name else f"{path.stem}.{tile}{path.suffix}"
+    return path.with_name(name)
 
 
-def _bake(args):
+def _bake_targets(args, images, tiles):
+    """Every file the bake writes, as (path, option) pairs: the images of each tile, the normal
+    maps, the mesh (with its .mtl, and the colour PNG it needs when -o names none)."""
+    from pathlib import Path
+
+    targets = [(_tile_path(o, t, tiles), "-o") for t in tiles for o in images]
+    if args.normal_map:
+        targets += [(_tile_path(args.normal_map, t, tiles), "--normal-map") for t in tiles]
+    if args.mesh_out:
+        mesh_out = Path(args.mesh_out)
+        targets.append((mesh_out, "--mesh-out"))
+        if mesh_out.suffix.lower() == ".obj":
+            targets.append((mesh_out.with_suffix(".mtl"), "--mesh-out (its .mtl)"))
+        if not any(o.suffix.lower() == ".png" for o in images):
+            targets.append((mesh_out.with_name(mesh_out.stem + "-color.png"), "--mesh-out (its texture)"))
+    return targets
+
+
+def _bake(args, outputs):
     import time
     from pathlib import Path
 
     from . import colormaps, meshio, texio
-    from .baking import bake, normal_map
+    from .baking import bake, normal_map, udim_tiles
     from .data import mesh_path
+    from .io_util import check_outputs
 
-    outputs = [Path(p) for p in (args.output or ["noisepaint-bake.exr", "noisepaint-bake.png"])]
-    for out in outputs:
+    images = [Path(p) for p in (args.output or ["noisepaint-bake.exr", "noisepaint-bake.png"])]
+    for out in images:
         if out.suffix.lower() not in texio.DATA_EXTS + texio.COLOR_EXTS:
             raise ValueError(f"-o {out}: the extension picks the output: {', '.join(texio.DATA_EXTS)} for raw noise, "
                              f"{', '.join(texio.COLOR_EXTS)} for a colour-mapped image")
         if out.suffix.lower() == ".tx" and not args.mipmaps:
             raise ValueError(f"-o {out}: a .tx texture is mip-mapped: add --mipmaps (or write .exr)")
-    _check_folders((args.normal_map, "--normal-map"), (args.mesh_out, "--mesh-out"), *((o, "-o") for o in outputs))
     if args.mesh_out and Path(args.mesh_out).suffix.lower() not in meshio.MESH_EXTS:
         raise ValueError(f"--mesh-out {args.mesh_out}: must end in .glb or .obj")
     if args.normal_map and Path(args.normal_map).suffix.lower() not in texio.COLOR_EXTS:
@@ -137,18 +160,18 @@ def _bake(args):
     direction = _direction_of(args.direction)
     colormaps.apply([0.0], cmap=args.colormap)  # an unknown name fails before the bake, not after
     path = mesh_path(args.mesh)
+    check_outputs(_bake_targets(args, images, [1001]), inputs=[(path, "mesh")])
     surface = meshio.load_surface(path)
-    colour_out = [o for o in outputs if o.suffix.lower() in texio.COLOR_EXTS]
+    colour_out = [o for o in images if o.suffix.lower() in texio.COLOR_EXTS]
     start = time.perf_counter()
     if args.atlas or not surface.has_uvs:
         surface = surface.with_atlas(resolution=args.size, progress=not args.quiet)
     direction = _field_of(direction, surface)
-    from .baking import udim_tiles
-
     tiles = udim_tiles(surface)
     if len(tiles) > 1 and args.mesh_out:
         raise ValueError(f"the uvs span UDIM tiles {tiles}: GLB and OBJ materials take one texture each; bake one "
                          "atlas (--atlas) for --mesh-out")
+    check_outputs(_bake_targets(args, images, tiles), inputs=[(path, "mesh")])  # the tiles' names too
     results, normals = {}, {}
     for tile in tiles:
         results[tile] = bake(surface, layers, size=args.size, domain=args.domain, filtered=not args.no_filter,
@@ -160,39 +183,26 @@ def _bake(args):
             normals[tile] = normal_map(results[tile], args.bump_strength, threads=args.threads)
     took = time.perf_counter() - start
 
-    def tile_path(p, tile):
-        """The file for one tile: <UDIM> in the name replaced, or .NNNN before the extension."""
-        p = Path(p)
-        if len(tiles) == 1 and "<UDIM>" not in p.name:
-            return p
-        name = p.name.replace("<UDIM>", str(tile)) if "<UDIM>" in p.name else f"{p.stem}.{tile}{p.suffix}"
-        return p.with_name(name)
-
-    # everything is computed: now the files, each written whole or not at all
-    written = []
-    for tile, result in results.items():
-        for out in outputs:
-            target = tile_path(out, tile)
-            if out.suffix.lower() in texio.DATA_EXTS:
-                texio.write_data(target, result, half=not args.float, variance=args.variance_channel)
-            else:
-                texio.write_color(target, result, args.colormap, bits=args.bits)
-            written.append(target)
-        if args.normal_map:
-            written.append(texio.write_normal_map(tile_path(args.normal_map, tile), normals[tile], bits=args.bits))
-    normal_path = tile_path(args.normal_map, tiles[0]) if args.normal_map else None
-    result = results[tiles[0]]
-    if args.mesh_out:
-        mesh_out = Path(args.mesh_out)
-        colour = next((o for o in colour_out if o.suffix.lower() == ".png"), None)
-        if colour is None:
-            colour = mesh_out.with_name(mesh_out.stem + "-color.png")
-            texio.write_color(colour, result, args.colormap, bits=8)
-            written.append(colour)
-        meshio.write_mesh(mesh_out, surface, colour, normal_path)
-        written.append(mesh_out)
-        if mesh_out.suffix.lower() == ".obj":
-            written.append(mesh_out.with_suffix(".mtl"))
+    # everything is computed: now the files, renamed over their targets together at the end
+    with outputs:
+        for tile, result in results.items():
+            for out in images:
+                target = _tile_path(out, tile, tiles)
+                if out.suffix.lower() in texio.DATA_EXTS:
+                    texio.write_data(target, result, half=not args.float, variance=args.variance_channel)
+                else:
+                    texio.write_color(target, result, args.colormap, bits=args.bits)
+            if args.normal_map:
+                texio.write_normal_map(_tile_path(args.normal_map, tile, tiles), normals[tile], bits=args.bits)
+        result = results[tiles[0]]
+        if args.mesh_out:
+            mesh_out = Path(args.mesh_out)
+            colour = next((o for o in colour_out if o.suffix.lower() == ".png"), None)
+            if colour is None:
+                colour = mesh_out.with_name(mesh_out.stem + "-color.png")
+                texio.write_color(colour, result, args.colormap, bits=8)
+            normal_path = _tile_path(args.normal_map, tiles[0], tiles) if args.normal_map else None
+            meshio.write_mesh(mesh_out, surface, colour, normal_path)
     w, h = result.options["size"]
     freqs = ", ".join(f"{layer.frequency:.4g}" for layer in result.layers.layers)
     udims = f" x {len(tiles)} UDIM tiles" if len(tiles) > 1 else ""
@@ -200,16 +210,17 @@ def _bake(args):
           f"{'filtered' if not args.no_filter else 'unfiltered'}"
           f"{', %d mip levels' % len(result.levels) if args.mipmaps else ''}, frequencies {freqs} cycles/unit, "
           f"{took:.2f} s")
-    for out in written:
+    for out in outputs.written:
         print(f"wrote {out}")
 
 
-def _preview(args):
+def _preview(args, outputs):
     import time
     from pathlib import Path
 
     from . import colormaps, texio
     from .data import mesh_path
+    from .io_util import check_outputs
     from .meshio import load_surface
     from .previews import preview
     from .raycast import Camera
@@ -217,13 +228,14 @@ def _preview(args):
     out = Path(args.output)
     if out.suffix.lower() not in texio.COLOR_EXTS:
         raise ValueError(f"-o {out}: a preview is a .png, .tif or .tiff image")
-    _check_folders((out, "-o"), (args.exr, "--exr"))
     if args.exr and Path(args.exr).suffix.lower() != ".exr":
         raise ValueError(f"--exr {args.exr}: must end in .exr")
     layers = _layers_from_args(args)
     direction = _direction_of(args.direction)
     colormaps.apply([0.0], cmap=args.colormap)
-    surface = load_surface(mesh_path(args.mesh))
+    path = mesh_path(args.mesh)
+    check_outputs([(out, "-o"), (args.exr, "--exr")], inputs=[(path, "mesh")])
+    surface = load_surface(path)
     direction = _field_of(direction, surface)
     if args.domain == "uv" and not surface.has_uvs:
         surface = surface.with_atlas(progress=not args.quiet)
@@ -235,34 +247,45 @@ def _preview(args):
                      filter_width=args.filter_width, cmap=args.colormap, threads=args.threads,
                      progress=not args.quiet)
     took = time.perf_counter() - start
-    texio.write_rgb(out, result.image)
+    with outputs:
+        texio.write_rgb(out, result.image)
+        if args.exr:
+            texio.write_channels(args.exr, {"noise": result.noise, "coverage": result.coverage,
+                                            "footprint": result.footprint})
     print(f"{args.mode} preview of {Path(args.mesh).name}: {args.width} x {args.height}, {args.domain} noise, "
           f"{took:.2f} s")
-    print(f"wrote {out}")
-    if args.exr:
-        texio.write_channels(args.exr, {"noise": result.noise, "coverage": result.coverage,
-                                        "footprint": result.footprint})
-        print(f"wrote {args.exr}")
+    for written in outputs.written:
+        print(f"wrote {written}")
 
 
-def _view(args):
+def _view(args, outputs):
     import os
+    from pathlib import Path
 
+    from . import texio
     from .data import mesh_path
+    from .io_util import check_outputs
     from .meshio import load_surface
     from .viewer import show
 
     if not args.screenshot and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         raise RuntimeError("no display to open a window on (DISPLAY is not set): use --screenshot FILE, or "
                            "`noisepaint preview` for an image, or run under Xvfb (xvfb-run noisepaint view ...)")
-    surface = load_surface(mesh_path(args.mesh))
+    if args.screenshot and Path(args.screenshot).suffix.lower() not in texio.COLOR_EXTS:
+        raise ValueError(f"--screenshot {args.screenshot}: a screenshot is a .png, .tif or .tiff image")
+    path = mesh_path(args.mesh)
+    check_outputs([(args.screenshot, "--screenshot")], inputs=[(path, "mesh")])
+    surface = load_surface(path)
     direction = _direction_of(args.direction)
     direction = _field_of(direction, surface)
-    plotter = show(surface, _layers_from_args(args), off_screen=bool(args.screenshot), screenshot=args.screenshot,
-                   directions=direction)
-    if args.screenshot:
-        plotter.close()
-        print(f"wrote {args.screenshot}")
+    if not args.screenshot:
+        show(surface, _layers_from_args(args), directions=direction)
+        return
+    with outputs:
+        plotter = show(surface, _layers_from_args(args), off_screen=True, screenshot=args.screenshot,
+                       directions=direction)
+    plotter.close()
+    print(f"wrote {args.screenshot}")
 
 
 def _layer_arguments(parser):
@@ -427,20 +450,43 @@ def build_parser():
     return parser
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (what kill, timeout and CI send), raised where Python next runs, so that it
+    cleans up as Ctrl-C does: the atlas worker stopped, temporary files and folders removed."""
+
+
+def _on_sigterm(signum, frame):
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)  # a second one must not cut the clean-up short
+    raise Terminated()
+
+
 def main(argv=None):
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command is None:
         parser.print_help()
         return 0
+    outputs = Outputs()
+    previous = signal.signal(signal.SIGTERM, _on_sigterm)
     try:
-        args.func(args)
+        args.func(args, outputs)
+    except WriteError as exc:
+        settled = exc.settled or outputs.written
+        print(f"noisepaint {args.command}: error: {exc}{'' if settled else '; no file was written'}", file=sys.stderr)
+        return 1
     except (ValueError, FileNotFoundError, RuntimeError) as exc:
         print(f"noisepaint {args.command}: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print(f"noisepaint {args.command}: interrupted; nothing was written", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        what = "terminated" if isinstance(exc, Terminated) else "interrupted"
+        if outputs.written:
+            done = f"it had written {', '.join(map(str, outputs.written))}"
+        else:
+            done = "no file was written" + (" or replaced" if args.command not in ("meshes", "inspect") else "")
+        print(f"noisepaint {args.command}: {what}; {done}", file=sys.stderr)
+        return 143 if isinstance(exc, Terminated) else 130
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     return 0
 
 

@@ -96,7 +96,7 @@ def _table(cmap: str) -> np.ndarray:
     table = _make_table(cmap)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        with atomic_path(path) as tmp:
+        with atomic_path(path, output=False) as tmp:
             np.save(tmp, table)
     except OSError as exc:
         warnings.warn(f"colour-map cache {path.parent} is not writable ({exc}); the table is not cached",

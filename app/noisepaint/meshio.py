@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .io_util import atomic_path
+from .io_util import atomic_path, staged
 from . import _validate
 from .surface import Surface, SurfaceError, SurfaceWarning
 
@@ -232,7 +232,7 @@ def write_mesh(path, surface, color_image, normal_image=None) -> Path:
         raise ValueError(f"{surface.name} has no uvs to write")
     color_image = Path(color_image)
     for img in (color_image, normal_image):
-        if img is not None and not Path(img).is_file():
+        if img is not None and not staged(img).is_file():
             raise FileNotFoundError(f"texture {img} does not exist")
     if ext == ".glb":
         return _write_glb(path, surface, color_image, None if normal_image is None else Path(normal_image))
@@ -247,11 +247,11 @@ def _write_glb(path: Path, surface, color_image: Path, normal_image: Path | None
         if img is not None and img.suffix.lower() != ".png":
             raise ValueError(f"a GLB embeds PNG textures; {img} is not a PNG")
     pos, nrm, uvs, faces = _split_corners(surface)
-    with Image.open(color_image) as im:
+    with Image.open(staged(color_image)) as im:  # written in this command: still a temporary file
         base = im.convert("RGB")
     normal = None
     if normal_image is not None:
-        with Image.open(normal_image) as im:
+        with Image.open(staged(normal_image)) as im:
             normal = im.convert("RGB")
     material = trimesh.visual.material.PBRMaterial(name="noisepaint", baseColorTexture=base, normalTexture=normal,
                                                    metallicFactor=0.0, roughnessFactor=0.8)

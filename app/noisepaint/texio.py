@@ -8,16 +8,19 @@
 * :func:`write_normal_map` — a tangent-space normal map (OpenGL convention), PNG or TIFF, linear
   data (Blender: set the image node to *Non-Color*).
 
-Files are written to a temporary file beside the target and renamed over it only when complete,
-so a failed or interrupted write leaves nothing behind and never damages an existing file.
+Every file is written to a temporary file beside the target; each OpenImageIO call is checked
+(its return value and its error state), the file is closed, re-opened to verify it, synced to the
+disk and only then renamed over the target (:mod:`noisepaint.io_util`): a failed or interrupted
+write leaves nothing behind, never damages an existing file and raises a WriteError that says why.
 """
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 
 import numpy as np
 
-from .io_util import atomic_path
+from .io_util import WriteError, atomic_path, explain
 
 __all__ = ["write_data", "write_color", "write_normal_map", "write_rgb", "write_channels", "read_image", "DATA_EXTS",
            "COLOR_EXTS"]
@@ -39,22 +42,103 @@ def _suffix(path: Path, allowed, what: str) -> str:
     return ext
 
 
-def _open(oiio, tmp: Path, final: Path, spec, mode="create"):
-    out = oiio.ImageOutput.create(str(tmp))
-    if out is None:
-        raise RuntimeError(f"cannot write {final}: OpenImageIO has no writer for it ({oiio.geterror()})")
-    if not out.open(str(tmp), spec, mode):
-        raise RuntimeError(f"cannot write {final}: {out.geterror()}")
-    return out
+class _Image:
+    """One image being written to its temporary file `tmp` (for `final`): OpenImageIO reports
+    errors through return values and ``geterror()``, not exceptions — a PNG writer that ran out
+    of disk returns True from every call — so every call is checked both ways."""
+
+    def __init__(self, oiio, tmp: Path, final: Path, spec):
+        self.tmp, self.final = tmp, final
+        self.out = oiio.ImageOutput.create(str(tmp))
+        if self.out is None:
+            raise WriteError(f"cannot write {final}: OpenImageIO has no writer for {final.suffix or 'it'}")
+        self.check(self.out.open(str(tmp), spec, "create"))
+
+    def check(self, ok: bool, what: str = "") -> None:
+        if not ok or self.out.has_error:
+            raise self._error(self.out, what)
+
+    def _error(self, out, what: str = "") -> WriteError:
+        # the first line only: a PNG writer short of disk gives one line per unwritten block
+        lines = (out.geterror() or "").strip().splitlines()
+        message = explain(None, self.final, self.tmp, lines[0] if lines else "the writer failed")
+        return WriteError(f"{message} ({what})" if what else message)
+
+    def append(self, spec, mode: str, what: str) -> None:
+        self.check(self.out.open(str(self.tmp), spec, mode), what)
+
+    def close(self) -> None:
+        """Close, checked: the last of the file (a PNG's compressed tail, an EXR's offsets) is
+        written here."""
+        out, self.out = self.out, None
+        if not out.close() or out.has_error:
+            raise self._error(out)
+
+    def abandon(self) -> None:
+        if self.out is not None:
+            self.out.close()
+            self.out = None
 
 
-def _write_rows(out, final: Path, height: int, rows, band: int = 256) -> None:
+@contextlib.contextmanager
+def _image(path: Path, spec, levels: int = 1):
+    """Yield an :class:`_Image` writing `path` atomically; when the block completes the file is
+    closed, verified (re-opened: its size, channels and mip levels are the ones written) and
+    only then renamed over `path`."""
+    oiio = _oiio()
+    with atomic_path(path) as tmp:
+        image = _Image(oiio, tmp, path, spec)
+        try:
+            yield image
+            image.close()
+        finally:
+            image.abandon()
+        _verify(oiio, tmp, path, spec, levels)
+
+
+_PNG_END = b"\x00\x00\x00\x00IEND\xaeB`\x82"
+
+
+def _verify(oiio, tmp: Path, final: Path, spec, levels: int) -> None:
+    """Re-open the written file and compare its header with what was meant: a file cut off by a
+    full disk that its writer did not report fails here. A PNG must also end in its IEND chunk
+    (its header comes first, so a truncated PNG opens)."""
+    def fail(why):
+        raise WriteError(explain(None, final, tmp, f"the written file is incomplete ({why})"))
+
+    size = tmp.stat().st_size
+    if size == 0:
+        fail("0 bytes")
+    if final.suffix.lower() == ".png":
+        with open(tmp, "rb") as f:
+            f.seek(max(0, size - len(_PNG_END)))
+            if f.read() != _PNG_END:
+                fail("no end marker")
+    inp = oiio.ImageInput.open(str(tmp))
+    if inp is None:
+        lines = oiio.geterror().strip().splitlines()
+        fail(lines[0] if lines else "it does not open")
+    try:
+        got = inp.spec()
+        if (got.width, got.height, got.nchannels) != (spec.width, spec.height, spec.nchannels):
+            fail(f"{got.width}x{got.height}x{got.nchannels}, written {spec.width}x{spec.height}x{spec.nchannels}")
+        if levels > 1:
+            # EXR keeps mip levels of one subimage; TIFF keeps them as subimages
+            count = 1
+            while inp.seek_subimage(0, count) or inp.seek_subimage(count, 0):
+                count += 1
+            if count != levels:
+                fail(f"{count} of {levels} mip levels")
+    finally:
+        inp.close()
+
+
+def _write_rows(image: _Image, height: int, rows, band: int = 256) -> None:
     """Write an image of `height` rows in bands of scanlines, band r0:r1 being `rows(r0, r1)`
     (bounded memory when converting makes the rows larger)."""
     for r0 in range(0, height, band):
         r1 = min(height, r0 + band)
-        if not out.write_scanlines(r0, r1, 0, np.ascontiguousarray(rows(r0, r1))):
-            raise RuntimeError(f"cannot write {final}: {out.geterror()}")
+        image.check(image.out.write_scanlines(r0, r1, 0, np.ascontiguousarray(rows(r0, r1))))
 
 
 def write_data(path, result, *, half: bool = True, variance: bool = False, mipmaps: bool | None = None,
@@ -103,29 +187,23 @@ def write_data(path, result, *, half: bool = True, variance: bool = False, mipma
             return np.stack([level.value[r0:r1], level.variance[r0:r1]], axis=2).astype(np.float32)
         return np.ascontiguousarray(level.value[r0:r1, :, None], dtype=np.float32)
 
-    def write_level(out, level):
+    def write_level(image, level):
         # in bands of rows (whole tiles when tiled): no full-size copy of a large level
         w, h = level.size
         band = tile * max(1, 1024 // tile) if mipmaps else 256
         for r0 in range(0, h, band):
             r1 = min(h, r0 + band)
             block = pixels(level, r0, r1)
-            ok = (out.write_tiles(0, w, r0, r1, 0, 1, block) if mipmaps else
-                  out.write_scanlines(r0, r1, 0, block))
-            if not ok:
-                raise RuntimeError(f"cannot write {path}: {out.geterror()}")
+            image.check(image.out.write_tiles(0, w, r0, r1, 0, 1, block) if mipmaps else
+                        image.out.write_scanlines(r0, r1, 0, block))
 
-    with atomic_path(path) as tmp:
-        out = _open(oiio, tmp, path, spec_of(levels[0]))
-        try:
-            for k, level in enumerate(levels if mipmaps else levels[:1]):
-                if k > 0:
-                    mode = "AppendMIPLevel" if ext == ".exr" else "AppendSubimage"
-                    if not out.open(str(tmp), spec_of(level), mode):
-                        raise RuntimeError(f"cannot write mip level {k} of {path}: {out.geterror()}")
-                write_level(out, level)
-        finally:
-            out.close()
+    written = levels if mipmaps else levels[:1]
+    with _image(path, spec_of(levels[0]), len(written)) as image:
+        for k, level in enumerate(written):
+            if k > 0:
+                image.append(spec_of(level), "AppendMIPLevel" if ext == ".exr" else "AppendSubimage",
+                             f"mip level {k}")
+            write_level(image, level)
     return path
 
 
@@ -146,12 +224,8 @@ def _write_rgb_rows(path: Path, what: str, width: int, height: int, colour_space
     spec.attribute("Software", "noisepaint")
     scale = 255.0 if bits == 8 else 65535.0
     dtype = np.uint8 if bits == 8 else np.uint16
-    with atomic_path(path) as tmp:
-        out = _open(oiio, tmp, path, spec)
-        try:
-            _write_rows(out, path, height, lambda r0, r1: np.clip(np.rint(rows(r0, r1) * scale), 0, scale).astype(dtype))
-        finally:
-            out.close()
+    with _image(path, spec) as image:
+        _write_rows(image, height, lambda r0, r1: np.clip(np.rint(rows(r0, r1) * scale), 0, scale).astype(dtype))
     return path
 
 
@@ -208,12 +282,8 @@ def write_channels(path, channels: dict, *, half: bool = False) -> Path:
     spec.attribute("compression", "zip")
     spec.attribute("Software", "noisepaint")
     stacked = np.stack(arrays, axis=2)
-    with atomic_path(path) as tmp:
-        out = _open(oiio, tmp, path, spec)
-        try:
-            _write_rows(out, path, h, lambda r0, r1: stacked[r0:r1])
-        finally:
-            out.close()
+    with _image(path, spec) as image:
+        _write_rows(image, h, lambda r0, r1: stacked[r0:r1])
     return path
 
 

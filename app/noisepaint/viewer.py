@@ -108,7 +108,10 @@ def show(surface, layers: Layers | None = None, *, window_size=(1400, 700), off_
     refresh = attach_preview(plotter, surface, layers, cmap=cmap, **kwargs)
     refresh()
     if screenshot is not None:
-        plotter.screenshot(str(screenshot))
+        from . import texio
+
+        # through texio: written atomically and checked, as every output is
+        texio.write_rgb(screenshot, plotter.screenshot(return_img=True) / 255.0)
     if off_screen:
         return plotter
     plotter.show()
