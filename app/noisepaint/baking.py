@@ -41,6 +41,8 @@ from . import _validate as V
 from . import fields
 from . import samples as S
 from .noise.layers import DOMAINS, Layers
+from .udim import layout as _udim_layout
+from .udim import tiles as udim_tiles  # noqa: F401 (part of this module's API)
 
 __all__ = ["bake", "bake_tiles", "udim_tiles", "BakeResult", "BakeLevel", "pad", "normal_map", "DOMAINS"]
 
@@ -95,15 +97,14 @@ def _size_of(size) -> tuple[int, int]:
     return w, h
 
 
-def udim_tiles(surface) -> list[int]:
-    """The UDIM tiles (1001 + u + 10 v) the surface's uvs use, in order."""
-    if not surface.has_uvs:
-        return []
-    return [int(t) for t in np.unique(surface.uv_tiles)]
-
-
 def _check_tile(surface, udim):
     tiles = udim_tiles(surface)
+    if not tiles:
+        lay = _udim_layout(surface)
+        raise ValueError(f"{surface.name}: no face's uvs lie in the UDIM range (u 0..10, v >= 0; they span "
+                         f"u {lay.lo[0]:.3g}..{lay.hi[0]:.3g}, v {lay.lo[1]:.3g}..{lay.hi[1]:.3g}): move them "
+                         "into it (udim.wrap, `noisepaint bake --wrap-uvs`) or make an atlas (surface.with_atlas(), "
+                         "`--atlas`)")
     if udim is None:
         if len(tiles) > 1:
             raise ValueError(f"{surface.name}: its uvs span UDIM tiles {tiles}; bake one with udim=N (or all with "

@@ -55,11 +55,16 @@ def _inspect(args, outputs):
         for line in info["attempts"]:
             print(f"    {line}")
     if surface.has_uvs:
+        from . import udim
+
         d = surface.uv_distortion()
         area, angle = d["area"], d["angle"]
-        tiles = np.unique(surface.uv_tiles)
-        print(f"  uvs: {len(surface.uvs)} coordinates, UDIM tiles {tiles.tolist()}, "
+        lay = udim.layout(surface)
+        print(f"  uvs: {len(surface.uvs)} coordinates spanning u {lay.lo[0]:.4g}..{lay.hi[0]:.4g}, "
+              f"v {lay.lo[1]:.4g}..{lay.hi[1]:.4g}; UDIM tiles {lay.tiles}, "
               f"{int(d['mirrored'].sum())} mirrored faces, {int(np.isnan(area).sum())} faces without uv area")
+        for line in lay.lines():
+            print(f"  warning: {line}")
         print(f"  uv distortion: area ratio 5/50/95 % {np.nanpercentile(area, [5, 50, 95]).round(3).tolist()}, "
               f"angle (sigma max/min) 50/95 % {np.nanpercentile(angle, [50, 95]).round(3).tolist()}")
     else:
@@ -140,8 +145,8 @@ def _bake(args, outputs):
     import time
     from pathlib import Path
 
-    from . import colormaps, meshio, texio
-    from .baking import bake, normal_map, udim_tiles
+    from . import colormaps, meshio, texio, udim
+    from .baking import bake, normal_map
     from .data import mesh_path
     from .io_util import check_outputs
 
@@ -156,6 +161,8 @@ def _bake(args, outputs):
         raise ValueError(f"--mesh-out {args.mesh_out}: must end in .glb or .obj")
     if args.normal_map and Path(args.normal_map).suffix.lower() not in texio.COLOR_EXTS:
         raise ValueError(f"--normal-map {args.normal_map}: must end in .png, .tif or .tiff")
+    if args.wrap_uvs and args.atlas:
+        raise ValueError("--wrap-uvs moves the file's uvs and --atlas replaces them: give one of them")
     layers = _layers_from_args(args)
     direction = _direction_of(args.direction)
     colormaps.apply([0.0], cmap=args.colormap)  # an unknown name fails before the bake, not after
@@ -166,8 +173,18 @@ def _bake(args, outputs):
     start = time.perf_counter()
     if args.atlas or not surface.has_uvs:
         surface = surface.with_atlas(resolution=args.size, progress=not args.quiet)
+    elif args.wrap_uvs:
+        surface, (du, dv) = udim.wrap(surface)
+        if (du, dv) != (0, 0):
+            print(f"moved the uvs by ({du:+d}, {dv:+d}) tiles into the UDIM range: tile 1001 holds what lay at "
+                  f"u {-du}..{1 - du}, v {-dv}..{1 - dv}")
+    for line in udim.layout(surface).lines():
+        print(f"noisepaint bake: warning: {line}", file=sys.stderr)
     direction = _field_of(direction, surface)
-    tiles = udim_tiles(surface)
+    tiles = udim.tiles(surface)
+    if not tiles:
+        raise ValueError(f"{path.name}: no face's uvs lie in the UDIM range (u 0..10, v >= 0): --wrap-uvs moves "
+                         "them into it, --atlas makes a new atlas")
     if len(tiles) > 1 and args.mesh_out:
         raise ValueError(f"the uvs span UDIM tiles {tiles}: GLB and OBJ materials take one texture each; bake one "
                          "atlas (--atlas) for --mesh-out")
@@ -182,6 +199,7 @@ def _bake(args, outputs):
         if args.normal_map:
             normals[tile] = normal_map(results[tile], args.bump_strength, threads=args.threads)
     took = time.perf_counter() - start
+    covered = udim.coverage(surface, results)
 
     # everything is computed: now the files, renamed over their targets together at the end
     with outputs:
@@ -209,7 +227,11 @@ def _bake(args, outputs):
     print(f"baked {path.name}: {w} x {h}{udims}, {args.domain} noise, "
           f"{'filtered' if not args.no_filter else 'unfiltered'}"
           f"{', %d mip levels' % len(result.levels) if args.mipmaps else ''}, frequencies {freqs} cycles/unit, "
-          f"{took:.2f} s")
+          f"{took:.2f} s; the textures cover {100 * covered:.1f} % of the surface")
+    if covered < 0.99:
+        print(f"noisepaint bake: warning: {100 * (1 - covered):.1f} % of the surface has no baked texel under it "
+              "(uvs outside the UDIM range or past their tile, or faces without uv area); see `noisepaint inspect "
+              f"{args.mesh}`", file=sys.stderr)
     for out in outputs.written:
         print(f"wrote {out}")
 
@@ -371,6 +393,9 @@ def build_parser():
     bake.add_argument("--atlas", action="store_true",
                       help="ignore the file's uvs and make an xatlas atlas (for meshes whose uvs overlap, "
                            "tile or spread over UDIM tiles)")
+    bake.add_argument("--wrap-uvs", action="store_true",
+                      help="move the file's uv layout by whole tiles into the UDIM range (u 0..10, v >= 0) "
+                           "when some of it lies outside (below 0, say); each tile keeps its content")
     bake.add_argument("--domain", choices=("surface", "solid", "uv"), default="surface",
                       help="surface: 2D noise in every tangent plane, seam-free; solid: 3D noise; uv: 2D noise in "
                            "the atlas, distortion-compensated (default: %(default)s)")

@@ -134,7 +134,7 @@ class Surface:
     source : the file it was read from (``load_surface`` sets it), or None
 
     Attributes (read-only): ``vertices``, ``faces``, ``uvs``, ``uv_faces`` and ``uv_tiles`` (the
-    UDIM tile of each face) as validated; ``source_faces`` (each kept face's index among the
+    UDIM tile of each face, 0 outside the UDIM range) as validated; ``source_faces`` (each kept face's index among the
     given ones); ``edges`` (every undirected edge once, sorted, smaller index first);
     ``report`` (a MeshReport); ``source``; ``atlas_info`` (what xatlas did, for a surface made
     by with_atlas, else None).
@@ -466,11 +466,11 @@ def _checked_uvs(uvs, uv_faces, F: np.ndarray, n_vertices: int):
 
 
 def _tiles_of(uvs: np.ndarray, uv_faces: np.ndarray) -> np.ndarray:
-    """UDIM tile number (1001 + u_tile + 10 v_tile) per face, from the uv centroid."""
-    c = uvs[uv_faces].mean(axis=1)
-    tu = np.clip(np.floor(c[:, 0]), 0, 9).astype(np.int64)
-    tv = np.maximum(np.floor(c[:, 1]), 0).astype(np.int64)
-    return 1001 + tu + 10 * tv
+    """UDIM tile number (1001 + u_tile + 10 v_tile) per face; 0 for a face outside the UDIM
+    range (noisepaint.udim.face_tiles)."""
+    from .udim import face_tiles
+
+    return face_tiles(uvs, uv_faces)
 
 
 def _topology(faces: np.ndarray, n_vertices: int):
