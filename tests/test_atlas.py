@@ -155,3 +155,20 @@ def test_faces_xatlas_ignores_stay_in_the_first_tile():
     out = udim_offsets(uvs, atlas, 13)
     assert np.allclose(out, [[0.25, 0.5], [1.5, 0.5], [0.0, 0.0], [2.75, 1.25]])
     assert np.array_equal(udim_offsets(uvs, np.array([0, 0, 0xFFFFFFFF, 0]), 1), uvs)
+
+
+def test_an_elongated_chart_keeps_square_texels():
+    """xatlas packs a flat 8 x 1.4 strip into a tall rectangle; in the square texture its texels
+    must stay square: as many per unit along the strip as across it."""
+    ys, xs = np.mgrid[0:8, 0:33]
+    V = np.c_[xs.ravel() * 0.25, ys.ravel() * 0.2, np.zeros(xs.size)]
+    idx = np.arange(V.shape[0]).reshape(ys.shape)
+    a, b, c, d = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel(), idx[1:, 1:].ravel(), idx[1:, :-1].ravel()
+    strip = nzp.Surface(V, np.r_[np.c_[a, b, c], np.c_[a, c, d]], name="strip").with_atlas(resolution=512)
+    info = strip.atlas_info
+    assert max(info["width"], info["height"]) > 3 * min(info["width"], info["height"])  # the case at hand
+    J, _ = strip.uv_jacobians()  # d(position)/d(u, v) per face: columns along u and v
+    lengths = np.linalg.norm(J, axis=1)  # world units per uv unit, along u and along v
+    assert np.allclose(lengths[:, 0], lengths[:, 1], rtol=0.01), np.percentile(lengths[:, 0] / lengths[:, 1], [0, 100])
+    check_atlas_covers(strip)
+    assert 0.1 < info["utilization"] < 0.35  # the square's share the strip fills, honestly reported

@@ -25,7 +25,7 @@ import numpy as np
 
 from .io_util import atomic_path, cache_dir
 
-ATLAS_VERSION = 2                       # bump when the stored atlas changes meaning (2: ignored faces)
+ATLAS_VERSION = 3  # bump when the stored atlas changes meaning (2: ignored faces; 3: square texel density)
 PERTURBATIONS = (0.0, 1e-5, 1e-4, 1e-3)  # relative to the bounding-box diagonal
 
 
@@ -117,6 +117,15 @@ def _run_worker(vertices: np.ndarray, faces: np.ndarray, options: dict, workdir:
         return {k: z[k] for k in z.files}, "ok"
 
 
+def square_texels(uvs: np.ndarray, width: int, height: int) -> np.ndarray:
+    """xatlas packs into a width x height rectangle and gives uvs divided by each: in a square
+    texture that stretches texels (a 374 x 2130 packing of a flat strip gave 5.7 times more
+    texels per unit along one axis than the other). Scaled by the rectangle's sides over its
+    longer side, every chart keeps xatlas's uniform texel density in the square."""
+    side = max(width, height, 1)
+    return uvs * np.array([width / side, height / side])
+
+
 def udim_offsets(uvs: np.ndarray, atlas_of_vertex: np.ndarray, atlas_count: int) -> np.ndarray:
     """Several atlases -> UDIM tiles: the uvs of atlas k move to (k % 10, k // 10). Vertices xatlas
     put in no atlas (the faces it ignores, reported as atlas -1, i.e. 0xFFFFFFFF as unsigned)
@@ -179,10 +188,14 @@ def compute_atlas(surface, *, resolution=2048, texels_per_unit=None, padding=Non
     if indices.shape != F.shape or not np.array_equal(vmap[indices], F):
         raise AtlasError(f"{surface.name}: xatlas returned faces that do not match the mesh's "
                          f"({indices.shape} for {F.shape})")
+    width, height = int(result["width"]), int(result["height"])
+    uvs = square_texels(uvs, width, height)
     uvs = udim_offsets(uvs, atlas_of_vertex, int(result["atlas_count"]))
     info = {"atlases": int(result["atlas_count"]), "charts": int(result["chart_count"]),
-            "width": int(result["width"]), "height": int(result["height"]),
-            "utilization": float(result["utilization"]), "seconds": time.perf_counter() - t0,
+            "width": width, "height": height,
+            # of the square texture the bake fills: the packed rectangle's share of it
+            "utilization": float(result["utilization"]) * width * height / max(width, height, 1) ** 2,
+            "seconds": time.perf_counter() - t0,
             "worker_peak_mb": float(result["peak_mb"]) if "peak_mb" in result else None,
             "attempts": outcomes, "cached": False, **options}
     if cache:

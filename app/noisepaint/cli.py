@@ -46,6 +46,10 @@ def _inspect(args, outputs):
         print(f"  warning: {w.message}")
     lo, hi = surface.vertices.min(axis=0), surface.vertices.max(axis=0)
     print(f"  bounds {np.round(lo, 4).tolist()} .. {np.round(hi, 4).tolist()}, area {surface.area:.6g}")
+    from .upaxis import up_axis
+
+    axis, why = up_axis(surface)
+    print(f"  up: {axis} ({why}; previews and the viewer frame it so, --up overrides)")
     if args.atlas:
         surface = surface.with_atlas(resolution=args.resolution, progress=not args.quiet)
         info = surface.atlas_info
@@ -100,6 +104,23 @@ def _direction_of(text):
     if len(axis) != 3:
         raise ValueError(f"--direction must be 'curvature' or an axis 'x,y,z', got {text!r}")
     return axis
+
+
+def _up_of(args):
+    """--up as Camera.framing takes it ("auto" or an axis), checked before any work."""
+    from .upaxis import parse_up
+
+    if args.up == "auto":
+        return "auto"
+    if getattr(args, "camera", None):
+        raise ValueError("--camera gives its own view-up: drop --up")
+    return parse_up(args.up)
+
+
+def _up_argument(parser):
+    parser.add_argument("--up", default="auto", metavar="AXIS",
+                        help="the mesh's up axis for the camera: x, y, z, -x, -y, -z, or auto (default: glTF "
+                             "files are y-up; else the side the mesh stands on, a flat mesh's normal, or y)")
 
 
 def _field_of(direction, surface):
@@ -252,6 +273,7 @@ def _preview(args, outputs):
         raise ValueError(f"-o {out}: a preview is a .png, .tif or .tiff image")
     if args.exr and Path(args.exr).suffix.lower() != ".exr":
         raise ValueError(f"--exr {args.exr}: must end in .exr")
+    up = _up_of(args)
     layers = _layers_from_args(args)
     direction = _direction_of(args.direction)
     colormaps.apply([0.0], cmap=args.colormap)
@@ -262,7 +284,7 @@ def _preview(args, outputs):
     if args.domain == "uv" and not surface.has_uvs:
         surface = surface.with_atlas(progress=not args.quiet)
     camera = (Camera.parse(args.camera, args.width, args.height) if args.camera
-              else Camera.framing(surface, args.width, args.height))
+              else Camera.framing(surface, args.width, args.height, up=up))
     start = time.perf_counter()
     result = preview(surface, layers, camera, mode=args.mode, spp=args.spp, domain=args.domain, directions=direction,
                      compensate=not args.no_compensation,
@@ -300,12 +322,13 @@ def _view(args, outputs):
     surface = load_surface(path)
     direction = _direction_of(args.direction)
     direction = _field_of(direction, surface)
+    up = _up_of(args)
     if not args.screenshot:
-        show(surface, _layers_from_args(args), directions=direction)
+        show(surface, _layers_from_args(args), directions=direction, up=up)
         return
     with outputs:
         plotter = show(surface, _layers_from_args(args), off_screen=True, screenshot=args.screenshot,
-                       directions=direction)
+                       directions=direction, up=up)
     plotter.close()
     print(f"wrote {args.screenshot}")
 
@@ -447,6 +470,7 @@ def build_parser():
     prev.add_argument("--camera", metavar='"px,py,pz;fx,fy,fz;ux,uy,uz;fov"',
                       help="position; focal point; view-up; vertical field of view in degrees (pyvista's camera "
                            "model; default: frame the whole mesh)")
+    _up_argument(prev)
     prev.add_argument("--domain", choices=("surface", "solid", "uv"), default="surface",
                       help="(default: %(default)s)")
     prev.add_argument("--colormap", default="YlOrBr_r", help="a matplotlib name, 'threshold' or 'bands'")
@@ -467,6 +491,7 @@ def build_parser():
                     "the preview of the current view. Needs a display; --screenshot renders once off screen.")
     view.add_argument("mesh", nargs="?", default="straw_hat", help="a mesh file or a bundled mesh name")
     view.add_argument("--screenshot", metavar="PNG", help="render the window once off screen into this file")
+    _up_argument(view)
     _layer_arguments(view)
     view.set_defaults(func=_view)
 

@@ -37,6 +37,11 @@ from .samples import Samples
 __all__ = ["Camera", "Hits", "cast", "pixels"]
 
 
+def _numbers(v) -> str:
+    """3 numbers as a user typed them: "1, 0, -2.5" (not numpy's np.float64(...) reprs)."""
+    return ", ".join(f"{float(x):g}" for x in v)
+
+
 def _vec3(name, value) -> np.ndarray:
     try:
         arr = np.asarray(value, dtype=np.float64)
@@ -65,14 +70,17 @@ class Camera:
         pos = _vec3("position", self.position)
         foc = _vec3("focal point", self.focal_point)
         up = _vec3("view-up", self.up)
-        object.__setattr__(self, "position", tuple(pos))
-        object.__setattr__(self, "focal_point", tuple(foc))
-        object.__setattr__(self, "up", tuple(up))
+        object.__setattr__(self, "position", tuple(float(x) for x in pos))
+        object.__setattr__(self, "focal_point", tuple(float(x) for x in foc))
+        object.__setattr__(self, "up", tuple(float(x) for x in up))
         if not np.linalg.norm(foc - pos) > 0:
-            raise ValueError("camera position and focal point must differ")
+            raise ValueError(f"camera position and focal point must differ (both are {_numbers(pos)})")
+        if not np.linalg.norm(up) > 0:
+            raise ValueError("camera view-up must not be zero (0, 0, 0): give the direction that is up in the image")
         f = (foc - pos) / np.linalg.norm(foc - pos)
-        if not np.linalg.norm(np.cross(f, up)) > 1e-9 * max(np.linalg.norm(up), 1e-300):
-            raise ValueError(f"camera view-up {tuple(up)} must not be parallel to the view direction")
+        if not np.linalg.norm(np.cross(f, up)) > 1e-9 * np.linalg.norm(up):
+            raise ValueError(f"camera view-up ({_numbers(up)}) must not be parallel to the view direction "
+                             f"({_numbers(f)})")
         fov = self.fov
         if isinstance(fov, bool) or not isinstance(fov, (numbers.Real, np.floating, np.integer)) or \
                 not math.isfinite(float(fov)) or not 0.0 < float(fov) < 180.0:
@@ -96,16 +104,30 @@ class Camera:
 
     @classmethod
     def framing(cls, surface, width: int = 640, height: int = 480, direction=(0.45, 0.55, 1.0),
-                up=(0.0, 1.0, 0.0), fov: float = 30.0) -> "Camera":
+                up="auto", fov: float = 30.0) -> "Camera":
         """A camera looking at the centre of the mesh's bounding box from `direction`, far
         enough that the sphere around that centre through the farthest vertex fits the narrower
-        field of view."""
+        field of view.
+
+        up : "auto" (:func:`noisepaint.upaxis.up_axis`: the file's convention, else the mesh's
+            shape), an axis "+z", "-y", ..., or a view-up vector
+        direction : in the mesh's own frame — x right, y up, z its front — so the default looks
+            from the front, above and to the right whichever axis is up (with a view-up vector,
+            in world axes)
+        """
+        from . import upaxis
+
         cls((0.0, 0.0, 1.0), (0.0, 0.0, 0.0), (0.0, 1.0, 0.0), fov, width, height)  # size and fov checks first
         lo, hi = surface.vertices.min(axis=0), surface.vertices.max(axis=0)
         centre = 0.5 * (lo + hi)
         radius = float(np.linalg.norm(surface.vertices - centre, axis=1).max())
         d = _vec3("direction", direction)
         d /= np.linalg.norm(d)
+        if isinstance(up, str):
+            axis = upaxis.up_axis(surface)[0] if up == "auto" else upaxis.parse_up(up)
+            u, front = np.array(upaxis.AXES[axis]), np.array(upaxis.AXES[upaxis.front_of(axis)])
+            d = d[0] * np.cross(u, front) + d[1] * u + d[2] * front
+            up = tuple(u)
         half = math.radians(fov) / 2
         half_narrow = min(half, math.atan(math.tan(half) * width / height))
         dist = radius / math.sin(half_narrow) * 1.05

@@ -78,9 +78,9 @@ def attach_preview(plotter, surface, layers: Layers | None = None, *, key: str =
 
 
 def show(surface, layers: Layers | None = None, *, window_size=(1400, 700), off_screen: bool = False,
-         screenshot=None, cmap: str = "YlOrBr_r", **kwargs):
+         screenshot=None, cmap: str = "YlOrBr_r", up="auto", **kwargs):
     """Open the viewer (or, with ``off_screen``, render it once and return the Plotter; with
-    ``screenshot`` a path, save the window there)."""
+    ``screenshot`` a path, save the window there). ``up``: as for Camera.framing."""
     import pyvista as pv
 
     from . import fields
@@ -98,7 +98,7 @@ def show(surface, layers: Layers | None = None, *, window_size=(1400, 700), off_
     plotter.subplot(0, 0)
     plotter.add_text("3D view (noise per vertex) — press p for the filtered preview", font_size=9)
     plotter.add_mesh(poly, scalars="noise", cmap=cmap, clim=(-2.5, 2.5), smooth_shading=True, show_scalar_bar=False)
-    cam = Camera.framing(surface, window_size[0] // 2, window_size[1])
+    cam = Camera.framing(surface, window_size[0] // 2, window_size[1], up=up)
     plotter.camera.position, plotter.camera.focal_point = cam.position, cam.focal_point
     plotter.camera.up, plotter.camera.view_angle = cam.up, cam.fov
     plotter.renderer.camera_set = True  # keep this view: no automatic reset on the first render
