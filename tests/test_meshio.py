@@ -113,7 +113,8 @@ def test_obj_with_uvs_on_some_faces_only_warns_and_drops_them(tmp_path):
     ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n", "line 4: vertex index 7 is past the last of the 3 'v' lines"),
     ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 -4\n", "line 4: vertex index -4 counts back past the first 'v' line"),
     ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 0\n", "line 4: a face corner must start with a vertex index"),
-    ("v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/1 3/2\n", "uv index 2 is past the last of the 1 'vt' lines"),
+    ("v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/1 3/2\n", "line 5: uv index 2 is past the last of the 1 'vt' lines"),
+    ("f 1 2 3\nf 1 2 4\nv 0 0 0\nv 1 0 0\nv 0 1 0\n", "line 2: vertex index 4 is past the last of the 3 'v' lines"),
     ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3x\n", "line 4: unexpected 'x' in a face corner"),
 ])
 def test_obj_errors_name_the_line_and_the_reason(tmp_path, content, message):
@@ -245,3 +246,27 @@ def test_corrupt_files_name_the_file_and_reason(tmp_path, name, content, message
     with pytest.raises(nzp.SurfaceError, match=message) as exc:
         nzp.load_surface(path)
     assert name in str(exc.value)
+
+
+def test_vertices_after_the_faces_that_use_them_are_read(tmp_path):
+    path = tmp_path / "late.obj"
+    path.write_text("f 1/1 2/2 3/3\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\n")
+    s = nzp.load_surface(path)
+    assert s.faces.tolist() == [[0, 1, 2]] and s.uvs[s.uv_faces].tolist() == [[[0, 0], [1, 0], [0, 1]]]
+
+
+def test_an_index_error_of_a_0_based_format_says_so(tmp_path):
+    path = tmp_path / "bad.off"
+    path.write_text("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 3\n")
+    with pytest.raises(nzp.SurfaceError) as caught:
+        nzp.load_surface(path)
+    assert str(caught.value) == (f"{path}: triangle 1 uses vertex index 3, but the file has 3 vertices "
+                                 "(0-based: 0..2); 1 triangle(s) so")
+
+
+def test_the_file_name_is_said_once(tmp_path):
+    path = tmp_path / "flat.obj"
+    path.write_text("v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n")
+    with pytest.raises(nzp.SurfaceError) as caught:
+        nzp.load_surface(path)
+    assert str(caught.value) == f"{path}: all 1 faces have zero area: nothing to texture"

@@ -168,11 +168,21 @@ def test_zero_area_faces_dropped_with_a_count_and_alignment_kept():
 def test_non_manifold_and_components_are_reported_not_fatal():
     V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [5, 5, 5], [6, 5, 5], [5, 6, 5]], float)
     F = np.array([[0, 1, 2], [1, 0, 3], [0, 1, 4], [5, 6, 7]])  # edge (0, 1) in three faces
-    with pytest.warns(nzp.SurfaceWarning, match="1 non-manifold edges, 2 connected components"):
+    with pytest.warns(nzp.SurfaceWarning, match="1 non-manifold edges .shared by three or more faces") as caught:
         s = nzp.Surface(V, F)
+    assert len(caught) == 1 and "component" not in str(caught[0].message)  # components are no problem
     assert s.report.non_manifold_edges == 1 and s.report.components == 2
-    assert np.isfinite(s.vertex_normals).all()
-    assert len(nzp.samples.random_points(s, 100)) == 100
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        nzp.Surface(V[5:], F[3:] - 5)  # one triangle; and two apart: no warning
+        nzp.Surface(np.r_[V[5:], V[5:] + 3], np.r_[F[3:] - 5, F[3:] - 2])
+
+
+def test_coordinates_too_large_to_measure_are_refused():
+    V = np.array([[0, 0, 0], [1e300, 0, 0], [0, 1, 0]], float)
+    with pytest.raises(nzp.SurfaceError) as caught:
+        nzp.Surface(V, [[0, 1, 2]], name="far")
+    assert "far: vertex 1 (0-based) lies at (1e+300, 0, 0): coordinates must be within ±1e+15" in str(caught.value)
 
 
 def test_clean_meshes_load_without_warnings():

@@ -50,8 +50,11 @@ def load_surface(path, *, normal_weighting: str = "angle") -> Surface:
         V = _validate.real_rows("vertices", V, 3, SurfaceError)
     except SurfaceError as exc:
         raise SurfaceError(f"{path}: {exc}") from None
-    if F.min() < 0 or F.max() >= len(V):
-        raise SurfaceError(f"{path}: face index out of range ({int(F.min())}..{int(F.max())} for {len(V)} vertices)")
+    bad = np.flatnonzero(((F < 0) | (F >= len(V))).any(axis=1))
+    if len(bad):  # a file format of 0-based indices (OFF; STL and glTF through trimesh)
+        index = int(F[bad[0]][(F[bad[0]] < 0) | (F[bad[0]] >= len(V))][0])
+        raise SurfaceError(f"{path}: triangle {bad[0] + 1} uses vertex index {index}, but the file has {len(V)} "
+                           f"vertices (0-based: 0..{len(V) - 1}); {len(bad)} triangle(s) so")
     V, F, welded = _weld_exact(V, F)
     try:
         with warnings.catch_warnings(record=True) as caught:
@@ -59,7 +62,9 @@ def load_surface(path, *, normal_weighting: str = "angle") -> Surface:
             surface = Surface(V, F, UV, UVF, name=path.name, normal_weighting=normal_weighting, source=path,
                               _welded=welded)
     except SurfaceError as exc:
-        raise SurfaceError(f"{path}: {exc}") from None
+        text = str(exc)  # the Surface's own messages begin with its name, the file's name
+        raise SurfaceError(f"{path}: {text[len(path.name) + 2:] if text.startswith(path.name + ': ') else text}") \
+            from None
     for w in caught:
         warnings.warn(w.message, w.category, stacklevel=2)
     return surface

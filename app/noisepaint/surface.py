@@ -115,6 +115,8 @@ class frozen_property(cached_property):
 
 
 # what the geometry determines: a new atlas (with_uvs) keeps these
+_FARTHEST = 1e15  # the largest coordinate: squared lengths stay finite in float32 (embree) and areas exact
+
 _GEOMETRY_CACHES = ("face_areas", "area", "diagonal", "face_normals", "vertex_normals", "hash", "_aabb", "bvh")
 
 
@@ -151,6 +153,12 @@ class Surface:
         F = _validate.index_rows("faces", faces, len(V), "vertices", SurfaceError)
         UV, UVF = _checked_uvs(uvs, uv_faces, F, len(V))
 
+        # coordinates whose squares overflow cannot be measured, let alone rendered in float32
+        far = np.flatnonzero(np.abs(V).max(axis=1) > _FARTHEST)
+        if len(far):
+            raise SurfaceError(f"{name}: vertex {far[0]} (0-based) lies at ({', '.join(f'{x:g}' for x in V[far[0]])}): "
+                               f"coordinates must be within ±{_FARTHEST:g}; {len(far)} vertices are beyond; rescale "
+                               "the mesh")
         # zero-area faces (including repeated indices): dropped, counted
         scale = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0)))
         dbl = np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1)
@@ -181,9 +189,9 @@ class Surface:
         d["report"] = MeshReport(vertices=len(V), faces=len(self.faces), dropped_faces=dropped, welded_vertices=_welded,
                                  unreferenced_vertices=int((~used).sum()), non_manifold_edges=int((counts > 2).sum()),
                                  boundary_edges=int((counts == 1).sum()), components=components)
-        if self.report.non_manifold_edges or self.report.components > 1:
-            warnings.warn(f"{name}: {self.report.non_manifold_edges} non-manifold edges, "
-                          f"{self.report.components} connected components (still usable)",
+        if self.report.non_manifold_edges:  # several components are no problem: the report counts them
+            warnings.warn(f"{name}: {self.report.non_manifold_edges} non-manifold edges (shared by three or more "
+                          "faces): vertex normals there average all of them; the mesh is still usable",
                           SurfaceWarning, stacklevel=2)
 
     def __setattr__(self, name, value):

@@ -15,6 +15,7 @@
 #include <cstring>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace noisepaint {
@@ -58,7 +59,9 @@ inline ObjMesh read_obj(const char* data, size_t size) {
     const char* p = data;
     const char* const end = data + size;
     int64_t line = 0, nv = 0, nt = 0;
-    int64_t bad_line = 0, bad_index = 0;  // the first face corner past the end of the 'v' lines
+    // corners past the 'v' / 'vt' lines read so far, as (line, 1-based index): a later line may
+    // still define them, so they are judged at the end (empty for a file in the usual order)
+    std::vector<std::pair<int64_t, int64_t>> ahead_v, ahead_t;
     std::vector<int64_t> vi, ti;
     while (p < end) {
         ++line;
@@ -105,10 +108,7 @@ inline ObjMesh read_obj(const char* data, size_t size) {
                     a += nv;
                 } else {
                     a -= 1;
-                    if (a >= nv && bad_line == 0) {  // may be defined further down: checked at the end
-                        bad_line = line;
-                        bad_index = a + 1;
-                    }
+                    if (a >= nv) ahead_v.emplace_back(line, a + 1);
                 }
                 vi.push_back(a);
                 int64_t t = -1;
@@ -121,6 +121,7 @@ inline ObjMesh read_obj(const char* data, size_t size) {
                             t += nt;
                         } else {
                             t -= 1;
+                            if (t >= nt) ahead_t.emplace_back(line, t + 1);
                         }
                     }
                     if (s < eol && *s == '/') {  // a normal index: skipped
@@ -144,14 +145,15 @@ inline ObjMesh read_obj(const char* data, size_t size) {
         }
     }
     if (m.faces.empty()) throw MeshError(0, "the file holds no faces");
-    if (bad_line)
-        throw MeshError(bad_line, "vertex index " + std::to_string(bad_index) + " is past the last of the " +
-                                      std::to_string(nv) + " 'v' lines");
-    if (m.uv_complete) {
-        for (int64_t t : m.uv_faces)
-            if (t >= nt) throw MeshError(0, "uv index " + std::to_string(t + 1) + " is past the last of the " +
-                                                std::to_string(nt) + " 'vt' lines");
-    }
+    for (const auto& [at, index] : ahead_v)
+        if (index > nv)
+            throw MeshError(at, "vertex index " + std::to_string(index) + " is past the last of the " +
+                                    std::to_string(nv) + " 'v' lines");
+    if (m.uv_complete)
+        for (const auto& [at, index] : ahead_t)
+            if (index > nt)
+                throw MeshError(at, "uv index " + std::to_string(index) + " is past the last of the " +
+                                        std::to_string(nt) + " 'vt' lines");
     return m;
 }
 
