@@ -91,15 +91,18 @@ def test_overlapping_uvs_are_detected_and_warn():
     V = np.concatenate([quad, quad + [0, 0, 2.0]])
     F = np.array([[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 6, 7]])
     uv = np.array([[0.1, 0.1], [0.9, 0.1], [0.9, 0.9], [0.1, 0.9]])
-    with pytest.warns(nzp.SurfaceWarning, match="components"):
-        surface = nzp.Surface(V, F, uvs=np.concatenate([uv, uv]), uv_faces=F, name="stacked")
+    surface = nzp.Surface(V, F, uvs=np.concatenate([uv, uv]), uv_faces=F, name="stacked")
     with pytest.warns(nzp.SurfaceWarning, match="overlapping uv triangles"):
         nzp.bake(surface, nzp.Layers.single(frequency=2.0), size=64)
+    # an atlas made by noisepaint is not sent back to make a fresh one
+    ours = surface.with_uvs(surface.uvs, surface.uv_faces, atlas_info={"resolution": 1024, "padding": 2})
+    with pytest.warns(nzp.SurfaceWarning, match="reached from two charts: the atlas was packed for 1024") as caught:
+        nzp.bake(ours, nzp.Layers.single(frequency=2.0), size=64)
+    assert not any("fresh atlas" in str(w.message) for w in caught)
     _, _, _, overlaps = _core.rasterize(nzp.samples.texel_triangles(surface, 64, 64), 0, 0, 64, 64)
     assert overlaps > 0.5 * 51 * 51
     # apart in uv space: no overlap counted, not even along the shared diagonal of each square
-    with pytest.warns(nzp.SurfaceWarning, match="components"):
-        surface = nzp.Surface(V, F, uvs=np.concatenate([uv * 0.5, uv * 0.5 + 0.5]), uv_faces=F, name="apart")
+    surface = nzp.Surface(V, F, uvs=np.concatenate([uv * 0.5, uv * 0.5 + 0.5]), uv_faces=F, name="apart")
     _, _, _, overlaps = _core.rasterize(nzp.samples.texel_triangles(surface, 64, 64), 0, 0, 64, 64)
     assert overlaps == 0
 

@@ -76,9 +76,9 @@ def _run_worker(vertices: np.ndarray, faces: np.ndarray, options: dict, workdir:
     # the worker must import this same package, wherever it was imported from
     env["PYTHONPATH"] = os.pathsep.join([str(Path(__file__).resolve().parent.parent)]
                                         + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
-    from tqdm import tqdm
+    from .progress import bar as progress_bar
 
-    bar = tqdm(desc=progress_label, unit="s", disable=progress_label is None, leave=False,
+    bar = progress_bar(desc=progress_label, unit="s", disable=progress_label is None, leave=False,
                bar_format="{desc}: {elapsed} elapsed")
     with open(workdir / "stderr.txt", "w+") as err:
         proc = subprocess.Popen([sys.executable, "-m", "noisepaint._atlas_worker", str(src), str(dst)],

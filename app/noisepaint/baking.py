@@ -39,6 +39,7 @@ import numpy as np
 from . import _core
 from . import _validate as V
 from . import fields
+from . import resources
 from . import samples as S
 from .noise.layers import DOMAINS, Layers
 from .udim import layout as _udim_layout
@@ -145,11 +146,14 @@ def bake(surface, layers=None, *, size=2048, domain: str = "surface", filtered: 
     A surface without uvs is baked with an xatlas atlas (``surface.with_atlas``), which the
     result's ``surface`` carries.
     """
-    from tqdm import tqdm
+    from .progress import bar as progress_bar
 
     if domain not in DOMAINS:
         raise ValueError(f"domain must be one of {DOMAINS}, got {domain!r}")
     width, height = _size_of(size)
+    resources.require(resources.bake_bytes(width, height, mipmaps=mipmaps, variance=variance),
+                      f"a {width} x {height} bake" + (" with its mip levels" if mipmaps else ""),
+                      "bake a smaller size" + ("" if not variance else ", or without the variance"))
     aa = V.integer("aa", aa, 1, 16)
     if aa > 1 and filtered:
         raise ValueError("aa (supersampling) compares point samples with the analytic filter: use it with "
@@ -174,7 +178,7 @@ def bake(surface, layers=None, *, size=2048, domain: str = "surface", filtered: 
         w, h = sizes[-1]
         sizes.append((max(1, w // 2), max(1, h // 2)))
     total = sum(w * h for w, h in sizes)
-    bar = tqdm(total=total, desc=f"bake {domain}", unit="texel", unit_scale=True, disable=not progress,
+    bar = progress_bar(total=total, desc=f"bake {domain}", unit="texel", unit_scale=True, disable=not progress,
                smoothing=0.1)
     levels = []
     try:
@@ -207,11 +211,18 @@ def bake(surface, layers=None, *, size=2048, domain: str = "surface", filtered: 
 
                 from .surface import SurfaceWarning
 
-                warnings.warn(f"{surface.name}: {overlapping} texels ({100 * overlapping / filled.sum():.1f} % of the "
-                              f"covered ones) lie in overlapping uv triangles (mirrored or stacked charts): a "
-                              f"{domain} bake holds one side's noise there; make a fresh atlas "
-                              "(surface.with_atlas(), `noisepaint bake --atlas`) for both",
-                              SurfaceWarning, stacklevel=2)
+                share = f"{overlapping} texels ({100 * overlapping / filled.sum():.1f} % of the covered ones)"
+                info = surface.atlas_info
+                if info is None:  # the file's own uvs
+                    why = ("lie in overlapping uv triangles (mirrored or stacked charts): a "
+                           f"{domain} bake holds one side's noise there; make a fresh atlas (surface.with_atlas(), "
+                           "`noisepaint bake --atlas`) for both")
+                else:  # an atlas made here: charts closer than the texels of this size reach
+                    why = (f"are reached from two charts: the atlas was packed for {info['resolution']} texels with "
+                           f"{info['padding']} of padding, and at {w} x {h} its charts lie closer than a texel; "
+                           f"bake at {info['resolution']} or more, or make the atlas for this size "
+                           f"(surface.with_atlas(resolution={max(w, h)}))")
+                warnings.warn(f"{surface.name}: {share} {why}", SurfaceWarning, stacklevel=2)
             pad([value] + ([var] if variance else []), filled, padding)
             levels.append(BakeLevel(value, var, cover))
     finally:

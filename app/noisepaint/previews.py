@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _validate as V
-from . import fields
+from . import fields, resources
 from .noise.layers import DOMAINS, Layers
 from .raycast import Camera, pixels
 
@@ -95,7 +95,7 @@ def preview(surface, layers: Layers | None = None, camera: Camera | None = None,
     progress: a progress bar over the passes (one per reference sample, or the primary rays and
     the silhouette samples).
     """
-    from tqdm import tqdm
+    from .progress import bar as progress_bar
 
     from . import colormaps
 
@@ -117,6 +117,8 @@ def preview(surface, layers: Layers | None = None, camera: Camera | None = None,
     if not isinstance(camera, Camera):
         raise ValueError(f"camera must be a noisepaint.Camera, got {type(camera).__name__}")
     colormaps.apply(np.zeros(1), cmap=cmap)
+    resources.require(resources.preview_bytes(camera.width, camera.height, mode),
+                      f"a {camera.width} x {camera.height} {mode} preview", "render a smaller image")
     # plain uv noise lives in uv units: a preset's "per diagonal" is then the uv square's diagonal
     layers = layers.resolve(math.sqrt(2.0) if domain == "uv" and not compensate else surface.diagonal)
     field = fields.for_layers(surface, directions, layers, domain)
@@ -159,7 +161,7 @@ def preview(surface, layers: Layers | None = None, camera: Camera | None = None,
     npx = W * H
     rng = np.random.default_rng(seed)
     passes = spp if mode == "reference" else 1 + edge_samples ** 2
-    bar = tqdm(total=passes, desc=f"preview {mode}", unit="pass", disable=not progress)
+    bar = progress_bar(total=passes, desc=f"preview {mode}", unit="pass", disable=not progress)
     if mode == "reference":
         acc_v = np.zeros(npx)
         acc_c = np.zeros((npx, 3))

@@ -1,0 +1,72 @@
+"""Memory: estimated before a large allocation, refused with a sentence rather than an
+out-of-memory kill.
+
+The estimates are per texel and per pixel, measured as peak resident memory less the process's
+start (``/usr/bin/time -v``): a bake holds, per texel of every level, the noise (4 bytes), its
+surviving variance (4, when a colour output or --variance-channel asks for it) and the coverage
+(1), and the padding's pull-push pyramid about as much again while it runs — 14.5 bytes per texel
+measured at 8192² with variance, 6.2 without. A filtered preview holds the hits, their
+footprints and the image: 210 bytes per pixel at 2048 x 1536; a reference one 440.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+__all__ = ["NotEnoughMemory", "available", "require", "bake_bytes", "preview_bytes", "gigabytes"]
+
+_BAKE_TEXEL = {False: 7, True: 16}        # bytes per texel, without and with the variance
+_PREVIEW_PIXEL = {"filtered": 250, "unfiltered": 250, "reference": 500}
+_HEADROOM = 0.9                             # of what is available: the rest for everything else
+
+
+class NotEnoughMemory(RuntimeError):
+    """The work would need more memory than the machine has available."""
+
+
+def gigabytes(nbytes: float) -> str:
+    return f"{nbytes / 1e9:.2f} GB" if nbytes < 10e9 else f"{nbytes / 1e9:.0f} GB"
+
+
+def _read_int(path: str) -> int | None:
+    try:
+        text = Path(path).read_text().strip()
+    except OSError:
+        return None
+    return int(text) if text.isdigit() else None
+
+
+def available() -> int | None:
+    """Bytes this process can still allocate without swapping: the kernel's MemAvailable, or
+    less where a cgroup (a container, a CI job) caps the memory; None where neither is known."""
+    found = None
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                found = int(line.split()[1]) * 1024
+                break
+    except (OSError, ValueError, IndexError):
+        pass
+    limit, used = _read_int("/sys/fs/cgroup/memory.max"), _read_int("/sys/fs/cgroup/memory.current")
+    if limit is not None and used is not None:
+        found = limit - used if found is None else min(found, limit - used)
+    return found
+
+
+def require(nbytes: float, what: str, advice: str) -> None:
+    """Raise NotEnoughMemory, saying what needs how much, what is available and what to do,
+    when `nbytes` exceed 90 % of what is available."""
+    have = available()
+    if have is not None and nbytes > _HEADROOM * have:
+        raise NotEnoughMemory(f"{what} needs about {gigabytes(nbytes)} of memory and {gigabytes(have)} is "
+                              f"available: {advice}")
+
+
+def bake_bytes(width: int, height: int, *, mipmaps: bool = False, variance: bool = False) -> int:
+    """The peak memory of a bake of width x height (every mip level with ``mipmaps``)."""
+    texels = width * height * (4 / 3 if mipmaps else 1)
+    return int(texels * _BAKE_TEXEL[bool(variance)])
+
+
+def preview_bytes(width: int, height: int, mode: str = "filtered") -> int:
+    """The peak memory of a preview of width x height pixels."""
+    return int(width * height * _PREVIEW_PIXEL.get(mode, 500))
