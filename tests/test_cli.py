@@ -9,16 +9,67 @@ from noisepaint import cli
 from noisepaint.data import bundled_mesh, bundled_meshes
 
 
-def test_help_explains_the_commands(capsys):
-    with pytest.raises(SystemExit) as exc:
-        cli.main(["--help"])
-    assert exc.value.code == 0
+COMMANDS = ("demo", "inspect", "bake", "preview", "view", "meshes")
+
+
+def test_help_explains_the_commands_in_80_columns(capsys, monkeypatch):
+    monkeypatch.setenv("COLUMNS", "200")  # a wide terminal: help stays readable at 80
+    assert cli.main(["--help"]) == 0
     out = capsys.readouterr().out
-    assert "demo" in out and "meshes" in out
-    with pytest.raises(SystemExit):
-        cli.main(["demo", "--help"])
+    assert all(f"    {c}" in out for c in COMMANDS)
+    for command in COMMANDS:
+        assert cli.main([command, "--help"]) == 0
+        out = capsys.readouterr().out
+        lines = out.splitlines()
+        assert max(map(len, lines)) <= 80, (command, max(lines, key=len))
+        description = out.split("\n\n")[1]  # after the usage block
+        assert len(description.split()) >= 8 and not description.lstrip().startswith(("options", "positional")), \
+            (command, description)
+    assert cli.main(["demo", "--help"]) == 0
     out = capsys.readouterr().out
-    assert "--frequency" in out and "cycles per world unit" in out
+    assert "--frequency" in out and "cycles per world unit" in out and "MESH" in out.upper()
+    assert cli.main(["preview", "--help"]) == 0
+    assert "(default: YlOrBr_r)" in " ".join(capsys.readouterr().out.split())
+
+
+def test_bare_noisepaint_prints_help_and_fails(capsys):
+    assert cli.main([]) == 2
+    captured = capsys.readouterr()
+    assert "COMMAND" in captured.err and captured.out == ""
+
+
+def test_python_dash_m_runs_the_command():
+    done = subprocess.run([sys.executable, "-m", "noisepaint", "--version"], capture_output=True, text=True)
+    assert done.returncode == 0 and done.stdout.startswith("noisepaint "), done
+
+
+def test_bad_arguments_get_one_line_naming_the_option(capsys):
+    cases = [
+        (["bake", "--size", "0"], "argument --size: must be from 1 to 65536 texels per side, got 0"),
+        (["bake", "--size", "big"], "argument --size: must be a whole number from 1 to 65536"),
+        (["bake", "--threads", "0"], "argument --threads: must be from 1 to 4096, got 0"),
+        (["bake", "--frequency", "nan"], "argument --frequency: must be a number > 0, got 'nan'"),
+        (["bake", "--isotropy", "2"], "argument --isotropy: must be a number >= 0 and <= 1, got '2'"),
+        (["bake", "--padding", "-2"], "argument --padding: must be 'infinite' or a whole number of texels"),
+        (["preview", "--width", "0"], "argument --width: must be from 1 to 16384 pixels, got 0"),
+        (["bake", "--aa", "4"], "--aa 4 averages 4 x 4 point samples per texel, for comparison with the analytic "
+                                "filter: add --no-filter"),
+        (["bake", "--preset", "marble"], "argument --preset: invalid choice: 'marble'"),
+        (["bake", "--nope"], "unrecognized arguments: --nope"),
+    ]
+    for argv, message in cases:
+        assert cli.main(argv + ["-q"]) == 2, argv
+        err = capsys.readouterr().err
+        assert len(err.strip().splitlines()) == 1 and message in err, (argv, err)
+        assert "Traceback" not in err and "np.float64" not in err and "filtered=False" not in err
+
+
+def test_values_may_begin_with_a_dash(tmp_path, capsys):
+    out = tmp_path / "p.png"
+    assert cli.main(["preview", "sphere", "-q", "--width", "32", "--height", "24", "--camera", "-4,0,0;0,0,0;0,1,0;30",
+                     "--direction", "-1,0,0", "-o", str(out)]) == 0
+    assert out.is_file()
+    assert cli.main(["preview", "sphere", "-q", "--up", "-y", "--width", "8", "--height", "6", "-o", str(out)]) == 0
 
 
 def test_bundled_meshes_are_installed():
@@ -52,7 +103,7 @@ def test_demo_errors_leave_nothing_behind(tmp_path, capsys):
     assert cli.main(["demo", "-o", str(existing), "--mesh", str(tmp_path / "missing.obj"), "-q"]) == 2
     assert "not found" in capsys.readouterr().err
     assert cli.main(["demo", "-o", str(existing), "--frequency", "-3", "-q"]) == 2
-    assert "frequency must be > 0" in capsys.readouterr().err
+    assert "argument --frequency: must be a number > 0" in capsys.readouterr().err
     assert existing.read_bytes() == b"precious"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.png"]
 
@@ -117,8 +168,7 @@ def test_bake_writes_textures_and_a_mesh_that_reload(tmp_path):
 
 
 def test_bake_help_lists_presets_and_outputs(capsys):
-    with pytest.raises(SystemExit):
-        cli.main(["bake", "--help"])
+    assert cli.main(["bake", "--help"]) == 0
     out = capsys.readouterr().out
     for word in ("granite", "--mipmaps", "--padding", "--normal-map", "--mesh-out", ".exr", "sRGB"):
         assert word in out, word
@@ -131,9 +181,9 @@ def test_bake_errors_leave_nothing_behind(tmp_path, capsys):
         (["bake", str(tmp_path / "missing.obj"), "-o", str(existing)], "not found"),
         (["bake", "capsule_uv", "-o", str(tmp_path / "x.jpg")], "extension picks the output"),
         (["bake", "capsule_uv", "-o", str(existing), "--padding", "lots"], "padding"),
-        (["bake", "capsule_uv", "-o", str(existing), "--frequency", "0"], "frequency must be > 0"),
+        (["bake", "capsule_uv", "-o", str(existing), "--frequency", "0"], "argument --frequency: must be a number > 0"),
         (["bake", "capsule_uv", "-o", str(existing), "--preset", "granite", "--frequency", "3"], "drop --frequency"),
-        (["bake", "capsule_uv", "-o", str(existing), "--size", "0"], "texture size"),
+        (["bake", "capsule_uv", "-o", str(existing), "--size", "0"], "argument --size: must be from 1"),
         (["bake", "capsule_uv", "-o", str(existing), "--colormap", "nope"], "unknown colour map"),
         (["bake", "capsule_uv", "-o", str(tmp_path / "t.tx")], "--mipmaps"),
         (["bake", "capsule_uv", "-o", str(existing), "--layers", str(tmp_path / "none.json")], "does not exist"),
@@ -221,3 +271,44 @@ def test_preview_errors_leave_nothing_behind(tmp_path, capsys):
         assert message in err, (argv, err)
     assert existing.read_bytes() == b"precious"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.png"]
+
+
+def test_progress_in_a_log_is_plain_lines_and_warnings_are_one_line(tmp_path):
+    """With stderr a file (a CI log), progress is a few whole lines, no carriage returns; a
+    warning is the command's own line, not Python's file:line form."""
+    mesh = tmp_path / "fin.obj"  # a fin on a square: one edge shared by three faces
+    mesh.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0.5 0.5 1\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvt 0.5 0.5\n"
+                    "f 1/1 2/2 3/3\nf 1/1 3/3 4/4\nf 1/1 3/3 5/5\n")
+    log = tmp_path / "log.txt"
+    with open(log, "w") as err:
+        done = subprocess.run([sys.executable, "-m", "noisepaint", "bake", str(mesh), "--size", "64",
+                               "-o", str(tmp_path / "t.exr")], stderr=err, stdout=subprocess.PIPE, text=True)
+    text = log.read_text()
+    assert done.returncode == 0, text
+    assert "\r" not in text and "bake surface: started, 4.1k texels" in text and "bake surface: done in" in text
+    warning = [line for line in text.splitlines() if "warning" in line]
+    assert warning == [f"noisepaint bake: warning: fin.obj: 1 non-manifold edges (shared by three or more faces): "
+                       "vertex normals there average all of them; the mesh is still usable"], text
+
+
+def test_work_beyond_the_memory_is_refused_before_it_starts(tmp_path, capsys, monkeypatch):
+    """With 2 GB available, a 16384² bake (about 4.3 GB with its colour output) and an
+    8000² preview are refused in one line before any work; nothing is written."""
+    import time
+
+    import noisepaint as nzp
+    from noisepaint import resources
+
+    monkeypatch.setattr(resources, "available", lambda: 2_000_000_000)
+    start = time.perf_counter()
+    code = cli.main(["bake", "sphere", "--size", "16384", "-o", str(tmp_path / "big.png")])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1, err
+    assert "16384 x 16384 bake needs about 4.29 GB" in err and "2.00 GB is available" in err and "--size" in err
+    assert time.perf_counter() - start < 5 and not list(tmp_path.iterdir())
+    surface = nzp.load_surface(bundled_mesh("sphere"))
+    with pytest.raises(resources.NotEnoughMemory, match="needs about"):
+        nzp.bake(surface, size=16384, variance=True)
+    with pytest.raises(resources.NotEnoughMemory, match="8000 x 8000 filtered preview"):
+        nzp.preview(surface, camera=nzp.Camera.framing(surface, 8000, 8000))
+    assert resources.bake_bytes(1024, 1024, variance=True) < 2_000_000_000 < resources.bake_bytes(16384, 16384, variance=True)

@@ -29,22 +29,23 @@ def _load(path: Path, min_faces: int):
     v, f = surface.vertices, surface.faces
     while len(f) < min_faces:
         v, f = trimesh.remesh.subdivide(v, f)
-    return Surface(v, f, name=surface.name)
+    return Surface(v, f, name=surface.name, source=surface.source)
 
 
-def _azimuthal(points, normals):
-    """Directions around the mesh's vertical axis (a straw-like flow); a fixed direction where
-    that one has no tangential part (on the axis, or along the normal)."""
-    d = np.c_[-points[:, 2], np.zeros(len(points)), points[:, 0]]
+def _azimuthal(points, normals, up=(0.0, 1.0, 0.0), centre=(0.0, 0.0, 0.0)):
+    """Directions around the vertical axis through `centre` (a straw-like flow); a fixed
+    direction where that one has no tangential part (on the axis, or along the normal)."""
+    d = np.cross(points - np.asarray(centre), np.asarray(up, np.float64))
     for fallback in ([1.0, 0.0, 0.3], [0.3, 1.0, 0.0]):
         tangential = d - np.sum(d * normals, axis=1, keepdims=True) * normals
         d[np.linalg.norm(tangential, axis=1) < 1e-3] = fallback
     return d
 
 
-def render_offscreen(poly, size, view=(0.0, 1.5, 2.2), **mesh_kwargs):
+def render_offscreen(poly, size, view=(0.0, 1.5, 2.2), up=(0.0, 1.0, 0.0), **mesh_kwargs):
     """A white-background off-screen pyvista render (size x size, RGB array) of `poly`, looking
-    at its bounding box's centre from `view` times the half-diagonal; mesh_kwargs go to add_mesh."""
+    at its bounding box's centre from `view` (world axes) times the half-diagonal, `up` the
+    view-up; mesh_kwargs go to add_mesh."""
     import pyvista as pv
     from vtkmodules.vtkCommonCore import vtkLogger
 
@@ -57,44 +58,60 @@ def render_offscreen(poly, size, view=(0.0, 1.5, 2.2), **mesh_kwargs):
     radius = 0.5 * np.linalg.norm(hi - lo)
     plotter.camera.focal_point = centre
     plotter.camera.position = centre + radius * np.array(view)
-    plotter.camera.up = (0.0, 1.0, 0.0)
+    plotter.camera.up = tuple(up)
     plotter.camera.view_angle = 30.0
     image = plotter.screenshot(return_img=True)
     plotter.close()
     return image
 
 
-def _render(mesh, scalars, cmap, size):
+def _render(mesh, scalars, cmap, size, frame):
     import pyvista as pv
 
     faces = np.c_[np.full(len(mesh.faces), 3), mesh.faces].ravel()
     poly = pv.PolyData(np.asarray(mesh.vertices), faces)
     poly.point_data["noise"] = scalars
-    return render_offscreen(poly, size, scalars="noise", cmap=cmap, clim=(-2.5, 2.5), smooth_shading=True,
+    right, up, front = frame
+    return render_offscreen(poly, size, view=1.5 * up + 2.2 * front, up=tuple(up), scalars="noise", cmap=cmap,
+                            clim=(-2.5, 2.5), smooth_shading=True,
                             show_scalar_bar=False, ambient=0.25, diffuse=0.8, specular=0.1)
 
 
-def run_demo(out="noisepaint-demo.png", mesh="straw_hat", frequency=9.0, bandwidth=1.0, seed=0, size=480,
-             progress=True):
+DEMO_FREQUENCY = 45.0  # cycles per bounding-box diagonal: 9 per unit on the straw hat
+
+
+def run_demo(out="noisepaint-demo.png", mesh="straw_hat", frequency=None, bandwidth=1.0, seed=0, size=480,
+             progress=True, up="auto"):
     """Render the demo picture to `out` (PNG). Returns the output path.
 
     Top row: the mesh with isotropic solid noise, isotropic surface noise, and surface noise
     along a direction field around the vertical axis. Bottom row: anisotropic and isotropic 2D
     noise swatches and the measured power spectrum of the first against the analytic lobes.
     Vertex colours are filtered analytically to the vertex spacing.
+
+    frequency : cycles per world unit on the mesh (default: DEMO_FREQUENCY per bounding-box
+        diagonal, so any mesh shows the same number of features)
+    up : the mesh's up axis, as for Camera.framing ("auto": noisepaint.upaxis)
     """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from tqdm import tqdm
+    from .progress import bar as progress_bar
+
+    from . import upaxis
 
     out = Path(out)
     if out.suffix.lower() != ".png":
         raise ValueError(f"the demo writes a PNG picture; got {out}")
     path = mesh_path(mesh)
-    steps = tqdm(total=7, desc="noisepaint demo", unit="step", disable=not progress)
+    steps = progress_bar(total=7, desc="noisepaint demo", unit="step", disable=not progress)
     m = _load(path, 100_000)
+    axis = upaxis.up_axis(m)[0] if up == "auto" else upaxis.parse_up(up)
+    u, front = np.array(upaxis.AXES[axis]), np.array(upaxis.AXES[upaxis.front_of(axis)])
+    frame = (np.cross(u, front), u, front)
+    if frequency is None:
+        frequency = DEMO_FREQUENCY / m.diagonal
     at = vertices(m)  # filtered to the vertex spacing
     steps.update()
     iso = Layers.single(frequency=frequency, bandwidth=bandwidth, isotropy=1.0, seed=seed)
@@ -102,11 +119,13 @@ def run_demo(out="noisepaint-demo.png", mesh="straw_hat", frequency=9.0, bandwid
     straw = Layers.single(frequency=frequency, bandwidth=bandwidth, orientation=math.pi / 2, isotropy=0.08, seed=seed)
     solid = iso.evaluate(at, "solid")
     surface = iso.evaluate(at, "surface")
-    flow = straw.evaluate(dataclasses.replace(at, directions=_azimuthal(at.positions, at.normals)), "surface")
+    centre = 0.5 * (m.vertices.min(axis=0) + m.vertices.max(axis=0))
+    flow = straw.evaluate(dataclasses.replace(at, directions=_azimuthal(at.positions, at.normals, u, centre)),
+                          "surface")
     steps.update()
     renders = []
     for values in (solid, surface, flow):
-        renders.append(_render(m, values, "YlOrBr_r", size))
+        renders.append(_render(m, values, "YlOrBr_r", size, frame))
         steps.update()
     # 2D swatches and a spectrum
     n = 256
@@ -146,7 +165,7 @@ def run_demo(out="noisepaint-demo.png", mesh="straw_hat", frequency=9.0, bandwid
     for ax in axes.ravel()[:5]:
         ax.set_xticks([])
         ax.set_yticks([])
-    fig.suptitle(f"noisepaint — Gabor noise on {path.stem}: F0 = {frequency:g} cycles/unit, "
+    fig.suptitle(f"noisepaint — Gabor noise on {path.stem}: F0 = {frequency:.3g} cycles/unit, "
                  f"{bandwidth:g} octave, filtered per vertex", fontsize=13)
     fig.tight_layout()
     with atomic_path(out) as tmp:

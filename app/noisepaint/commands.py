@@ -1,0 +1,338 @@
+"""What each `noisepaint` command does, given its parsed arguments (noisepaint.cli parses them).
+
+Each command takes the arguments and the command's :class:`~noisepaint.io_util.Outputs`: every
+file it writes goes through that transaction, and it prints "wrote" only for what the
+transaction wrote. Imports are local so that `noisepaint --help` starts fast.
+"""
+from __future__ import annotations
+
+import sys
+
+def demo(args, outputs):
+    from .demo import run_demo
+    from .io_util import check_outputs
+
+    if args.mesh_option and args.mesh:
+        raise ValueError("give the mesh once: as MESH or with --mesh")
+    mesh = args.mesh or args.mesh_option or "straw_hat"
+    up = _up_of(args)
+    check_outputs([(args.output, "-o")])
+    with outputs:
+        out = run_demo(args.output, mesh=mesh, frequency=args.frequency, bandwidth=args.bandwidth,
+                       seed=args.seed, size=args.size, progress=not args.quiet, up=up)
+    print(f"wrote {out}")
+
+
+def meshes(args, outputs):
+    from .data import bundled_meshes
+
+    for name, path in bundled_meshes().items():
+        print(f"{name:14s} {path}")
+
+
+def inspect(args, outputs):
+    import warnings
+
+    import numpy as np
+
+    from .data import mesh_path
+    from .meshio import load_surface
+    from .surface import SurfaceWarning
+
+    path = mesh_path(args.mesh)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", SurfaceWarning)
+        surface = load_surface(path)
+    print(f"{path}")
+    print(f"  {surface.report}")
+    for w in caught:
+        print(f"  warning: {w.message}")
+    lo, hi = surface.vertices.min(axis=0), surface.vertices.max(axis=0)
+    print(f"  bounds {np.round(lo, 4).tolist()} .. {np.round(hi, 4).tolist()}, area {surface.area:.6g}")
+    from .upaxis import up_axis
+
+    axis, why = up_axis(surface)
+    print(f"  up: {axis} ({why}; previews and the viewer frame it so, --up overrides)")
+    if args.atlas:
+        surface = surface.with_atlas(resolution=args.resolution, progress=not args.quiet)
+        info = surface.atlas_info
+        took = "from the cache" if info["cached"] else f"{info['seconds']:.1f} s"
+        print(f"  atlas: {info['charts']} charts in {info['atlases']} atlas(es), utilisation "
+              f"{100 * info['utilization']:.0f} %, {took}")
+        for line in info["attempts"]:
+            print(f"    {line}")
+    if surface.has_uvs:
+        from . import udim
+
+        d = surface.uv_distortion()
+        area, angle = d["area"], d["angle"]
+        lay = udim.layout(surface)
+        print(f"  uvs: {len(surface.uvs)} coordinates spanning u {lay.lo[0]:.4g}..{lay.hi[0]:.4g}, "
+              f"v {lay.lo[1]:.4g}..{lay.hi[1]:.4g}; UDIM tiles {lay.tiles}, "
+              f"{int(d['mirrored'].sum())} mirrored faces, {int(np.isnan(area).sum())} faces without uv area")
+        for line in lay.lines():
+            print(f"  warning: {line}")
+        print(f"  uv distortion: area ratio 5/50/95 % {np.nanpercentile(area, [5, 50, 95]).round(3).tolist()}, "
+              f"angle (sigma max/min) 50/95 % {np.nanpercentile(angle, [50, 95]).round(3).tolist()}")
+    else:
+        print("  uvs: none (add --atlas to make an xatlas atlas)")
+
+
+def _layers_from_args(args):
+    from .noise.layers import Layers
+
+    single = {k: getattr(args, k) for k in ("frequency", "bandwidth", "isotropy", "orientation", "seed")
+              if getattr(args, k) is not None}
+    if (args.preset or args.layers) and single:
+        raise ValueError(f"--{'preset' if args.preset else 'layers'} describes the layers already; drop "
+                         + ", ".join("--" + k for k in single))
+    if args.layers:
+        return Layers.load(args.layers)
+    if args.preset:
+        return Layers.preset(args.preset)
+    if not single:
+        return Layers.preset("granite")
+    if "frequency" in single:
+        return Layers.single(**single)
+    return Layers.single(frequency=24.0, units="diagonal", **single)
+
+
+def _direction_of(text):
+    if text is None or text == "curvature":
+        return text
+    try:
+        axis = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        axis = ()
+    if len(axis) != 3:
+        raise ValueError(f"--direction must be 'curvature' or an axis 'x,y,z', got {text!r}")
+    return axis
+
+
+def _up_of(args):
+    """--up as Camera.framing takes it ("auto" or an axis), checked before any work."""
+    from .upaxis import parse_up
+
+    if args.up == "auto":
+        return "auto"
+    if getattr(args, "camera", None):
+        raise ValueError("--camera gives its own view-up: drop --up")
+    return parse_up(args.up)
+
+
+def _field_of(direction, surface):
+    """--direction as parsed by _direction_of, made a field on `surface` where it names one."""
+    if direction == "curvature":
+        from .fields import curvature_directions
+
+        return curvature_directions(surface)
+    return direction
+
+
+def _tile_path(path, tile, tiles):
+    """The file of one UDIM tile: <UDIM> in the name replaced, or .NNNN before the extension
+    (the name itself when the uvs lie in one tile)."""
+    from pathlib import Path
+
+    path = Path(path)
+    if len(tiles) == 1 and "<UDIM>" not in path.name:
+        return path
+    name = path.name.replace("<UDIM>", str(tile)) if "<UDIM>" in path.name else f"{path.stem}.{tile}{path.suffix}"
+    return path.with_name(name)
+
+
+def _bake_targets(args, images, tiles):
+    """Every file the bake writes, as (path, option) pairs: the images of each tile, the normal
+    maps, the mesh (with its .mtl, and the colour PNG it needs when -o names none)."""
+    from pathlib import Path
+
+    targets = [(_tile_path(o, t, tiles), "-o") for t in tiles for o in images]
+    if args.normal_map:
+        targets += [(_tile_path(args.normal_map, t, tiles), "--normal-map") for t in tiles]
+    if args.mesh_out:
+        mesh_out = Path(args.mesh_out)
+        targets.append((mesh_out, "--mesh-out"))
+        if mesh_out.suffix.lower() == ".obj":
+            targets.append((mesh_out.with_suffix(".mtl"), "--mesh-out (its .mtl)"))
+        if not any(o.suffix.lower() == ".png" for o in images):
+            targets.append((mesh_out.with_name(mesh_out.stem + "-color.png"), "--mesh-out (its texture)"))
+    return targets
+
+
+def bake(args, outputs):
+    import time
+    from pathlib import Path
+
+    from . import baking, colormaps, meshio, resources, texio, udim
+    from .data import mesh_path
+    from .io_util import check_outputs
+
+    images = [Path(p) for p in (args.output or ["noisepaint-bake.exr", "noisepaint-bake.png"])]
+    for out in images:
+        if out.suffix.lower() not in texio.DATA_EXTS + texio.COLOR_EXTS:
+            raise ValueError(f"-o {out}: the extension picks the output: {', '.join(texio.DATA_EXTS)} for raw noise, "
+                             f"{', '.join(texio.COLOR_EXTS)} for a colour-mapped image")
+        if out.suffix.lower() == ".tx" and not args.mipmaps:
+            raise ValueError(f"-o {out}: a .tx texture is mip-mapped: add --mipmaps (or write .exr)")
+    if args.mesh_out and Path(args.mesh_out).suffix.lower() not in meshio.MESH_EXTS:
+        raise ValueError(f"--mesh-out {args.mesh_out}: must end in .glb or .obj")
+    if args.normal_map and Path(args.normal_map).suffix.lower() not in texio.COLOR_EXTS:
+        raise ValueError(f"--normal-map {args.normal_map}: must end in .png, .tif or .tiff")
+    if args.wrap_uvs and args.atlas:
+        raise ValueError("--wrap-uvs moves the file's uvs and --atlas replaces them: give one of them")
+    if args.aa > 1 and not args.no_filter:
+        raise ValueError(f"--aa {args.aa} averages {args.aa} x {args.aa} point samples per texel, for comparison "
+                         "with the analytic filter: add --no-filter")
+    layers = _layers_from_args(args)
+    direction = _direction_of(args.direction)
+    colormaps.apply([0.0], cmap=args.colormap)  # an unknown name fails before the bake, not after
+    path = mesh_path(args.mesh)
+    check_outputs(_bake_targets(args, images, [1001]), inputs=[(path, "mesh")])
+    colour_out = [o for o in images if o.suffix.lower() in texio.COLOR_EXTS]
+    variance = bool(colour_out) or args.variance_channel
+    each = resources.bake_bytes(args.size, args.size, mipmaps=args.mipmaps, variance=variance)
+    resources.require(each, f"a {args.size} x {args.size} bake", "give a smaller --size")  # before the atlas
+    surface = meshio.load_surface(path)
+    start = time.perf_counter()
+    if args.atlas or not surface.has_uvs:
+        surface = surface.with_atlas(resolution=args.size, progress=not args.quiet)
+    elif args.wrap_uvs:
+        surface, (du, dv) = udim.wrap(surface)
+        if (du, dv) != (0, 0):
+            print(f"moved the uvs by ({du:+d}, {dv:+d}) tiles into the UDIM range: tile 1001 holds what lay at "
+                  f"u {-du}..{1 - du}, v {-dv}..{1 - dv}")
+    for line in udim.layout(surface).lines():
+        print(f"noisepaint bake: warning: {line}", file=sys.stderr)
+    direction = _field_of(direction, surface)
+    tiles = udim.tiles(surface)
+    if not tiles:
+        raise ValueError(f"{path.name}: no face's uvs lie in the UDIM range (u 0..10, v >= 0): --wrap-uvs moves "
+                         "them into it, --atlas makes a new atlas")
+    if len(tiles) > 1 and args.mesh_out:
+        raise ValueError(f"the uvs span UDIM tiles {tiles}: GLB and OBJ materials take one texture each; bake one "
+                         "atlas (--atlas) for --mesh-out")
+    check_outputs(_bake_targets(args, images, tiles), inputs=[(path, "mesh")])  # the tiles' names too
+    if len(tiles) > 1:  # every tile's result is held until the files are written together
+        resources.require(len(tiles) * each, f"a {args.size} x {args.size} bake of {len(tiles)} UDIM tiles",
+                          "give a smaller --size")
+    results, normals = {}, {}
+    for tile in tiles:
+        results[tile] = baking.bake(surface, layers, size=args.size, domain=args.domain, filtered=not args.no_filter,
+                             aa=args.aa, padding=args.padding, mipmaps=args.mipmaps, directions=direction,
+                             compensate=not args.no_compensation,
+                             variance=variance, filter_width=args.filter_width,
+                             threads=args.threads, udim=tile, progress=not args.quiet)
+        if args.normal_map:
+            normals[tile] = baking.normal_map(results[tile], args.bump_strength, threads=args.threads)
+    took = time.perf_counter() - start
+    covered = udim.coverage(surface, results)
+
+    # everything is computed: now the files, renamed over their targets together at the end
+    with outputs:
+        for tile, result in results.items():
+            for out in images:
+                target = _tile_path(out, tile, tiles)
+                if out.suffix.lower() in texio.DATA_EXTS:
+                    texio.write_data(target, result, half=not args.float, variance=args.variance_channel)
+                else:
+                    texio.write_color(target, result, args.colormap, bits=args.bits)
+            if args.normal_map:
+                texio.write_normal_map(_tile_path(args.normal_map, tile, tiles), normals[tile], bits=args.bits)
+        result = results[tiles[0]]
+        if args.mesh_out:
+            mesh_out = Path(args.mesh_out)
+            colour = next((o for o in colour_out if o.suffix.lower() == ".png"), None)
+            if colour is None:
+                colour = mesh_out.with_name(mesh_out.stem + "-color.png")
+                texio.write_color(colour, result, args.colormap, bits=8)
+            normal_path = _tile_path(args.normal_map, tiles[0], tiles) if args.normal_map else None
+            meshio.write_mesh(mesh_out, surface, colour, normal_path)
+    w, h = result.options["size"]
+    freqs = ", ".join(f"{layer.frequency:.4g}" for layer in result.layers.layers)
+    udims = f" x {len(tiles)} UDIM tiles" if len(tiles) > 1 else ""
+    print(f"baked {path.name}: {w} x {h}{udims}, {args.domain} noise, "
+          f"{'filtered' if not args.no_filter else 'unfiltered'}"
+          f"{', %d mip levels' % len(result.levels) if args.mipmaps else ''}, frequencies {freqs} cycles/unit, "
+          f"{took:.2f} s; the textures cover {100 * covered:.1f} % of the surface")
+    if covered < 0.99:
+        print(f"noisepaint bake: warning: {100 * (1 - covered):.1f} % of the surface has no baked texel under it "
+              "(uvs outside the UDIM range or past their tile, or faces without uv area); see `noisepaint inspect "
+              f"{args.mesh}`", file=sys.stderr)
+    for out in outputs.written:
+        print(f"wrote {out}")
+
+
+def preview(args, outputs):
+    import time
+    from pathlib import Path
+
+    from . import colormaps, texio
+    from .data import mesh_path
+    from .io_util import check_outputs
+    from .meshio import load_surface
+    from . import previews
+    from .raycast import Camera
+
+    out = Path(args.output)
+    if out.suffix.lower() not in texio.COLOR_EXTS:
+        raise ValueError(f"-o {out}: a preview is a .png, .tif or .tiff image")
+    if args.exr and Path(args.exr).suffix.lower() != ".exr":
+        raise ValueError(f"--exr {args.exr}: must end in .exr")
+    up = _up_of(args)
+    layers = _layers_from_args(args)
+    direction = _direction_of(args.direction)
+    colormaps.apply([0.0], cmap=args.colormap)
+    path = mesh_path(args.mesh)
+    check_outputs([(out, "-o"), (args.exr, "--exr")], inputs=[(path, "mesh")])
+    surface = load_surface(path)
+    direction = _field_of(direction, surface)
+    if args.domain == "uv" and not surface.has_uvs:
+        surface = surface.with_atlas(progress=not args.quiet)
+    camera = (Camera.parse(args.camera, args.width, args.height) if args.camera
+              else Camera.framing(surface, args.width, args.height, up=up))
+    start = time.perf_counter()
+    result = previews.preview(surface, layers, camera, mode=args.mode, spp=args.spp, domain=args.domain, directions=direction,
+                     compensate=not args.no_compensation,
+                     filter_width=args.filter_width, cmap=args.colormap, threads=args.threads,
+                     progress=not args.quiet)
+    took = time.perf_counter() - start
+    with outputs:
+        texio.write_rgb(out, result.image)
+        if args.exr:
+            texio.write_channels(args.exr, {"noise": result.noise, "coverage": result.coverage,
+                                            "footprint": result.footprint})
+    print(f"{args.mode} preview of {Path(args.mesh).name}: {args.width} x {args.height}, {args.domain} noise, "
+          f"{took:.2f} s")
+    for written in outputs.written:
+        print(f"wrote {written}")
+
+
+def view(args, outputs):
+    import os
+    from pathlib import Path
+
+    from . import texio
+    from .data import mesh_path
+    from .io_util import check_outputs
+    from .meshio import load_surface
+    from .viewer import show
+
+    if not args.screenshot and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise RuntimeError("no display to open a window on (DISPLAY is not set): use --screenshot FILE, or "
+                           "`noisepaint preview` for an image, or run under Xvfb (xvfb-run noisepaint view ...)")
+    if args.screenshot and Path(args.screenshot).suffix.lower() not in texio.COLOR_EXTS:
+        raise ValueError(f"--screenshot {args.screenshot}: a screenshot is a .png, .tif or .tiff image")
+    path = mesh_path(args.mesh)
+    check_outputs([(args.screenshot, "--screenshot")], inputs=[(path, "mesh")])
+    surface = load_surface(path)
+    direction = _direction_of(args.direction)
+    direction = _field_of(direction, surface)
+    up = _up_of(args)
+    if not args.screenshot:
+        show(surface, _layers_from_args(args), directions=direction, up=up)
+        return
+    with outputs:
+        plotter = show(surface, _layers_from_args(args), off_screen=True, screenshot=args.screenshot,
+                       directions=direction, up=up)
+    plotter.close()
+    print(f"wrote {args.screenshot}")
