@@ -41,3 +41,22 @@ def test_damaged_or_unwritable_cache_still_gives_the_table(tmp_path, monkeypatch
 def test_unknown_map_names_are_refused():
     with pytest.raises(ValueError, match="unknown colour map 'nope'"):
         colormaps.apply(np.zeros(3), cmap="nope")
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_fast_lookup_is_the_reference(dtype):
+    """The C++ lookup against the NumPy one, on random values and the edge cases: NaN, ±inf,
+    values beyond the table, surviving variance NaN, above 1 and below 0."""
+    rng = np.random.default_rng(3)
+    v = (rng.standard_normal(200_000) * 3).astype(dtype)
+    s = rng.random(200_000).astype(dtype)
+    v[:10] = [np.nan, np.inf, -np.inf, 7, -7, 0, 2.5, -2.5, 6, -6]
+    s[:5] = [np.nan, 2, -1, 0, 1]
+    for cmap in ("threshold", "bands", "YlOrBr_r"):
+        for var in (s, None):
+            fast, slow = colormaps.apply(v, var, cmap), colormaps.apply_reference(v, var, cmap)
+            assert fast.shape == slow.shape == (len(v), 3)
+            assert np.array_equal(np.isnan(fast), np.isnan(slow)) and np.isnan(fast[0]).all()
+            assert np.nanmax(np.abs(fast - slow)) < 1e-6, cmap  # float32 rounding of the output
+    image = rng.standard_normal((7, 5))  # shapes are kept
+    assert colormaps.apply(image, cmap="gray").shape == (7, 5, 3)

@@ -25,7 +25,7 @@ from functools import lru_cache
 
 import numpy as np
 
-__all__ = ["apply", "names", "VALUE_RANGE", "srgb_to_linear", "linear_to_srgb"]
+__all__ = ["apply", "apply_reference", "names", "VALUE_RANGE", "srgb_to_linear", "linear_to_srgb"]
 
 VALUE_RANGE = (-2.5, 2.5)  # the noise values mapped onto the colour map's [0, 1]
 _SPAN = 6.0                # the table covers |value| <= 6
@@ -128,8 +128,27 @@ def _make_table(cmap: str) -> np.ndarray:
 
 
 def apply(values, variance=None, cmap: str = "gray") -> np.ndarray:
-    """sRGB colours (n, 3) in [0, 1] for noise `values`; `variance` is the surviving variance
-    fraction per value (None: unfiltered, nothing lost). NaN values give NaN colours."""
+    """sRGB colours (..., 3) in [0, 1] (float32) for noise `values`; `variance` is the surviving
+    variance fraction per value (None: unfiltered, nothing lost). NaN values give NaN colours.
+    The C++ lookup (``_core.colormap``), in parallel; :func:`apply_reference` is the same in NumPy."""
+    from . import _core
+
+    v = np.asarray(values)
+    dtype = np.float32 if v.dtype == np.float32 else np.float64
+    shape = v.shape
+    v = np.ascontiguousarray(v.ravel(), dtype=dtype)
+    table = _table(cmap)
+    s = None
+    if variance is not None:
+        s = np.ascontiguousarray(np.asarray(variance).ravel(), dtype=dtype)
+        if s.shape != v.shape:
+            raise ValueError(f"variance must have the shape of values {shape}, got {np.shape(variance)}")
+    return _core.colormap(v, s, table, _SPAN).reshape(shape + (3,))
+
+
+def apply_reference(values, variance=None, cmap: str = "gray") -> np.ndarray:
+    """:func:`apply` in NumPy, float64: the readable version the C++ one is tested against.
+    A bilinear lookup in the (sigma, value) table, in linear light, then the sRGB encoding."""
     v = np.asarray(values, dtype=np.float64)
     shape = v.shape
     v = v.ravel()

@@ -222,6 +222,9 @@ def _write_rgb_rows(path: Path, what: str, width: int, height: int, colour_space
     spec = oiio.ImageSpec(width, height, 3, fmt)
     spec.attribute("oiio:ColorSpace", colour_space)
     spec.attribute("Software", "noisepaint")
+    # zlib level 3 instead of 6: noise hardly compresses; measured on a 2048² colour bake, 37 %
+    # less time for 2.6 % more bytes
+    spec.attribute("png:compressionLevel", 3)
     scale = 255.0 if bits == 8 else 65535.0
     dtype = np.uint8 if bits == 8 else np.uint16
     with _image(path, spec) as image:

@@ -8,6 +8,7 @@
 #include <thread>
 #include <vector>
 
+#include "noisepaint/colormap.h"
 #include "noisepaint/parallel.h"
 #include "noisepaint/raster.h"
 
@@ -27,9 +28,52 @@ nb::ndarray<nb::numpy, T> owned(const size_t (&shape)[N], T fill, bool init = tr
     return nb::ndarray<nb::numpy, T>(data, N, shape, owner);
 }
 
+// colour-map lookups of n values (float or double), in parallel, Ctrl-C between chunks
+template <class T>
+nb::ndarray<nb::numpy, float> colormap_lookup(nb::ndarray<const T, nb::ndim<1>, nb::c_contig, nb::device::cpu> values,
+                                             std::optional<nb::ndarray<const T, nb::ndim<1>, nb::c_contig, nb::device::cpu>> variance,
+                                             nb::ndarray<const double, nb::ndim<3>, nb::c_contig, nb::device::cpu> table,
+                                             double span, std::optional<int> threads) {
+    namespace C = noisepaint::colormap;
+    const size_t n = values.shape(0);
+    if (variance && variance->shape(0) != n) throw nb::value_error("variance must have one entry per value");
+    if (table.shape(2) != 3 || table.shape(0) < 2 || table.shape(1) < 2)
+        throw nb::value_error("table must be (sigma levels >= 2, values >= 2, 3)");
+    auto out = owned<float>({n, size_t(3)}, 0.0f, false);
+    const C::Table t{table.data(), table.shape(0), table.shape(1), span};
+    const T* v = values.data();
+    const T* s = variance ? variance->data() : nullptr;
+    float* o = out.data();
+    int workers = threads && *threads > 0 ? *threads : static_cast<int>(std::thread::hardware_concurrency());
+    bool finished;
+    {
+        nb::gil_scoped_release release;
+        finished = noisepaint::parallel_for(
+            n, std::max(1, workers), 1 << 16,
+            [&](size_t begin, size_t end, int) {
+                for (size_t i = begin; i < end; ++i) C::lookup(t, double(v[i]), s ? double(s[i]) : 1.0, o + 3 * i);
+            },
+            [] {
+                nb::gil_scoped_acquire acquire;
+                return PyErr_CheckSignals() != 0;
+            });
+    }
+    if (!finished) throw nb::python_error();
+    return out;
+}
+
 }  // namespace
 
 void bind_raster(nb::module_& m) {
+    const char* colormap_doc =
+        "sRGB colours (n, 3) float32 of values (n,) through a variance-blurred colour-map table (sigma levels, values, 3; "
+        "linear light, values on [-span, span]); variance: the surviving fraction per value, or None. The readable "
+        "version is noisepaint.colormaps.apply_reference.";
+    m.def("colormap", &colormap_lookup<float>, "values"_a, "variance"_a.none(), "table"_a, "span"_a,
+          "threads"_a.none() = nb::none(), colormap_doc);
+    m.def("colormap", &colormap_lookup<double>, "values"_a, "variance"_a.none(), "table"_a, "span"_a,
+          "threads"_a.none() = nb::none(), colormap_doc);
+
     m.def(
         "rasterize",
         [](nb::ndarray<const double, nb::shape<-1, 3, 2>, nb::c_contig, nb::device::cpu> tris, int64_t x0, int64_t y0,
