@@ -260,8 +260,10 @@ def test_an_index_error_of_a_0_based_format_says_so(tmp_path):
     path.write_text("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 3\n")
     with pytest.raises(nzp.SurfaceError) as caught:
         nzp.load_surface(path)
-    assert str(caught.value) == (f"{path}: triangle 1 uses vertex index 3, but the file has 3 vertices "
-                                 "(0-based: 0..2); 1 triangle(s) so")
+    assert str(caught.value) == f"{path}: triangle 1 uses vertex index 3, but the file has 3 vertices (0-based: 0..2)"
+    path.write_text("OFF\n3 3 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n3 0 1 3\n3 4 1 2\n")
+    with pytest.raises(nzp.SurfaceError, match=r"triangle 2 uses vertex index 3, .*; 1 more triangle is out"):
+        nzp.load_surface(path)
 
 
 def test_the_file_name_is_said_once(tmp_path):

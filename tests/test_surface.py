@@ -182,7 +182,7 @@ def test_coordinates_too_large_to_measure_are_refused():
     V = np.array([[0, 0, 0], [1e300, 0, 0], [0, 1, 0]], float)
     with pytest.raises(nzp.SurfaceError) as caught:
         nzp.Surface(V, [[0, 1, 2]], name="far")
-    assert "far: vertex 1 (0-based) lies at (1e+300, 0, 0): coordinates must be within ±1e+15" in str(caught.value)
+    assert "far: vertex number 2 of 3 lies at (1e+300, 0, 0): coordinates must be within ±1e+15" in str(caught.value)
 
 
 def test_clean_meshes_load_without_warnings():

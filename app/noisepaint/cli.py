@@ -142,7 +142,7 @@ def build_parser():
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
     demo = sub.add_parser(
-        "demo", help="render solid vs surface noise on a bundled mesh, with 2D swatches and a spectrum",
+        "demo", help="render solid vs surface noise on a mesh, with 2D swatches and a spectrum",
         description="Render one picture: a mesh with isotropic solid noise, isotropic surface noise and "
                     "surface noise along a direction field, plus 2D swatches and their measured power "
                     "spectrum against the analytic one. Vertex colours are filtered analytically.")

@@ -53,8 +53,11 @@ def load_surface(path, *, normal_weighting: str = "angle") -> Surface:
     bad = np.flatnonzero(((F < 0) | (F >= len(V))).any(axis=1))
     if len(bad):  # a file format of 0-based indices (OFF; STL and glTF through trimesh)
         index = int(F[bad[0]][(F[bad[0]] < 0) | (F[bad[0]] >= len(V))][0])
+        more = ""
+        if len(bad) > 1:
+            more = f"; {len(bad) - 1} more triangle{' is' if len(bad) == 2 else 's are'} out of range"
         raise SurfaceError(f"{path}: triangle {bad[0] + 1} uses vertex index {index}, but the file has {len(V)} "
-                           f"vertices (0-based: 0..{len(V) - 1}); {len(bad)} triangle(s) so")
+                           f"vertices (0-based: 0..{len(V) - 1}){more}")
     V, F, welded = _weld_exact(V, F)
     try:
         with warnings.catch_warnings(record=True) as caught:

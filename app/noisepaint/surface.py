@@ -156,9 +156,10 @@ class Surface:
         # coordinates whose squares overflow cannot be measured, let alone rendered in float32
         far = np.flatnonzero(np.abs(V).max(axis=1) > _FARTHEST)
         if len(far):
-            raise SurfaceError(f"{name}: vertex {far[0]} (0-based) lies at ({', '.join(f'{x:g}' for x in V[far[0]])}): "
-                               f"coordinates must be within ±{_FARTHEST:g}; {len(far)} vertices are beyond; rescale "
-                               "the mesh")
+            where = ", ".join(f"{x:g}" for x in V[far[0]])
+            others = "" if len(far) == 1 else f" ({len(far) - 1} more {'is' if len(far) == 2 else 'are'})"
+            raise SurfaceError(f"{name}: vertex number {far[0] + 1} of {len(V)} lies at ({where}){others}: coordinates "
+                               f"must be within ±{_FARTHEST:g}; rescale the mesh")
         # zero-area faces (including repeated indices): dropped, counted
         scale = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0)))
         dbl = np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1)
