@@ -20,6 +20,15 @@ import pytest
 from noisepaint import cli, io_util, texio
 
 
+@pytest.fixture(autouse=True)
+def ctrl_c_raises():
+    """A test run started in the background (`cmd &` in a script) inherits SIGINT ignored, and
+    Python then installs no handler; these tests need Ctrl-C's, as a terminal's process has."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
 def _snapshot(folder: Path) -> dict:
     """Every file in `folder` (hidden ones too) with its bytes."""
     return {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.is_file()}
