@@ -29,8 +29,8 @@ _NAMES = {
     "PreviewResult": "previews",
     "Camera": "raycast",
 }
-_MODULES = ("analysis", "atlas", "baking", "colormaps", "data", "demo", "fields", "meshio", "noise", "previews",
-            "raycast", "samples", "surface", "texio", "viewer")
+_MODULES = ("analysis", "atlas", "baking", "colormaps", "data", "demo", "fields", "meshio", "noise", "paramfields",
+            "previews", "raycast", "samples", "surface", "texio", "viewer")
 
 __all__ = sorted(_NAMES) + list(_MODULES) + ["__version__"]
 

@@ -168,7 +168,7 @@ def bake(surface, layers=None, *, size=2048, domain: str = "surface", filtered: 
         surface = surface.with_atlas(resolution=max(width, height), progress=progress)
     udim = _check_tile(surface, udim)
     # plain uv noise lives in uv units: a preset's "per diagonal" is then the uv square's diagonal
-    layers = layers.resolve(math.sqrt(2.0) if domain == "uv" and not compensate else surface.diagonal)
+    layers = layers.resolve(math.sqrt(2.0) if domain == "uv" and not compensate else surface.diagonal).bind(surface)
     field_ = fields.for_layers(surface, directions, layers, domain)
     jacobians = domain == "uv" and compensate  # uv noise compensated by the uv Jacobians
     J = fields.uv_jacobians(surface, field_) if jacobians else None

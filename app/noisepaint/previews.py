@@ -120,7 +120,7 @@ def preview(surface, layers: Layers | None = None, camera: Camera | None = None,
     resources.require(resources.preview_bytes(camera.width, camera.height, mode),
                       f"a {camera.width} x {camera.height} {mode} preview", "render a smaller image")
     # plain uv noise lives in uv units: a preset's "per diagonal" is then the uv square's diagonal
-    layers = layers.resolve(math.sqrt(2.0) if domain == "uv" and not compensate else surface.diagonal)
+    layers = layers.resolve(math.sqrt(2.0) if domain == "uv" and not compensate else surface.diagonal).bind(surface)
     field = fields.for_layers(surface, directions, layers, domain)
     compensate = compensate and domain == "uv"
     J = None

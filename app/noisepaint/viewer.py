@@ -183,7 +183,7 @@ def show(surface, layers: Layers | None = None, *, window_size=(1400, 700), off_
 
     if layers is None:
         layers = Layers.preset("granite")
-    resolved = layers.resolve(surface.diagonal)
+    resolved = layers.resolve(surface.diagonal).bind(surface)
     field = fields.for_layers(surface, kwargs.get("directions"), resolved, "surface")
     values = resolved.evaluate(S.vertices(surface, field=field), "surface")
     faces = np.c_[np.full(len(surface.faces), 3), surface.faces].ravel()

@@ -9,6 +9,10 @@ Frequencies are in cycles per world unit, or — for presets and files with
 ``"units": "diagonal"`` — in cycles per bounding-box diagonal of the mesh, so a preset looks the
 same on a mesh of any size. :meth:`Layers.resolve` turns the latter into the former.
 
+A layer may carry parameter fields (:mod:`noisepaint.paramfields`), per vertex of a surface. A
+``mask`` m multiplies the layer's weight at each sample; the stack stays unit-variance where
+any layer shows, ``Σ wᵢ mᵢ nᵢ / sqrt(Σ (wᵢ mᵢ)²)``, and is 0 (the mean) where none does.
+
 >>> stack = Layers.preset("granite")
 >>> [round(layer.frequency) for layer in stack.resolve(diagonal=2.0).layers]
 [10, 20, 40]
@@ -18,7 +22,7 @@ from __future__ import annotations
 import json
 import math
 import numbers
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from pathlib import Path
 
@@ -76,12 +80,19 @@ class Layers:
 
     layers: tuple[Layer, ...]
     units: str = "world"
+    # per layer, {field name: ScalarField, or per-vertex values not yet bound to a surface};
+    # arrays: not compared, not hashed
+    fields: tuple = field(default=(), compare=False, hash=False)
 
     def __post_init__(self):
         if self.units not in ("world", "diagonal"):
             raise ValueError(f"units must be 'world' or 'diagonal', got {self.units!r}")
         if not self.layers:
             raise ValueError("a layer stack needs at least one layer")
+        if not self.fields:
+            object.__setattr__(self, "fields", tuple({} for _ in self.layers))
+        if len(self.fields) != len(self.layers):
+            raise ValueError(f"fields must hold one mapping per layer ({len(self.layers)}), got {len(self.fields)}")
         for k, layer in enumerate(self.layers):
             w = V.real(f"layers[{k}].weight", layer.weight)
             if w <= 0.0:
@@ -100,22 +111,42 @@ class Layers:
         return cls(tuple(Layer(**kw) for kw in PRESETS[name][1]), units="diagonal")
 
     @classmethod
-    def from_dict(cls, data, source: str = "layers") -> "Layers":
+    def from_dict(cls, data, source: str = "layers", arrays=None) -> "Layers":
+        """A stack from a layers file's object; a layer's ``"fields": {"mask": NAME}`` names an
+        array of `arrays` (a mapping, the file's .npz)."""
+        from .. import paramfields
+
         if not isinstance(data, dict) or "layers" not in data or not isinstance(data["layers"], list):
             raise ValueError(f'{source}: expected an object {{"units": ..., "layers": [{{...}}, ...]}}')
-        layers = []
+        layers, fields = [], []
         for k, entry in enumerate(data["layers"]):
             if not isinstance(entry, dict) or "frequency" not in entry:
                 raise ValueError(f"{source}: layers[{k}] must be an object with at least a 'frequency'")
-            unknown = set(entry) - _KEYS
+            unknown = set(entry) - _KEYS - {"fields"}
             if unknown:
-                raise ValueError(f"{source}: layers[{k}] has unknown keys {sorted(unknown)}; allowed: {sorted(_KEYS)}")
+                raise ValueError(f"{source}: layers[{k}] has unknown keys {sorted(unknown)}; allowed: "
+                                 f"{sorted(_KEYS | {'fields'})}")
+            named = entry.get("fields", {})
+            if not isinstance(named, dict) or not all(isinstance(v, str) for v in named.values()):
+                raise ValueError(f'{source}: layers[{k}].fields must map field names to array names, '
+                                 f'e.g. {{"mask": "layer{k}_mask"}}')
+            own = {}
+            for name, array in named.items():
+                try:
+                    paramfields.check_name(name)
+                except ValueError as exc:
+                    raise ValueError(f"{source}: layers[{k}].fields: {exc}") from None
+                if arrays is None or array not in arrays:
+                    raise ValueError(f"{source}: layers[{k}].fields.{name} names array {array!r}, which the "
+                                     f"arrays file {'(none given)' if arrays is None else 'does not hold'}")
+                own[name] = paramfields.check_values(name, arrays[array], where=f"{source}: layers[{k}].fields.")
+            fields.append(own)
             try:
-                layers.append(Layer(**entry))
+                layers.append(Layer(**{key: v for key, v in entry.items() if key != "fields"}))
             except (TypeError, ValueError) as exc:
                 raise ValueError(f"{source}: layers[{k}]: {exc}") from None
         try:
-            return cls(tuple(layers), units=data.get("units", "world"))
+            return cls(tuple(layers), units=data.get("units", "world"), fields=tuple(fields))
         except ValueError as exc:
             raise ValueError(f"{source}: {exc}") from None
 
@@ -123,7 +154,11 @@ class Layers:
     def load(cls, path) -> "Layers":
         """Read a JSON layers file: ``{"units": "world"|"diagonal", "layers": [{"frequency": ...,
         "bandwidth": ..., "orientation": ..., "isotropy": ..., "impulses": ..., "seed": ...,
-        "weight": ...}, ...]}`` (every key but ``frequency`` optional)."""
+        "weight": ..., "fields": {"mask": NAME}}, ...]}`` (every key but ``frequency`` optional).
+        Fields are per-vertex arrays in the .npz of the same name beside it (``"arrays":
+        "other.npz"`` names another, relative to the JSON file)."""
+        import numpy as np
+
         path = Path(path)
         if not path.is_file():
             raise FileNotFoundError(f"layers file {path} does not exist")
@@ -131,9 +166,45 @@ class Layers:
             data = json.loads(path.read_text())
         except (UnicodeDecodeError, json.JSONDecodeError) as exc:
             raise ValueError(f"{path}: not valid JSON: {exc}") from None
-        return cls.from_dict(data, str(path))
+        arrays = None
+        wants = isinstance(data, dict) and any(isinstance(e, dict) and e.get("fields")
+                                               for e in data.get("layers", []) or [])
+        if wants:
+            npz = path.parent / data.get("arrays", path.with_suffix(".npz").name)
+            if not npz.is_file():
+                raise FileNotFoundError(f"{path}: its fields are in {npz}, which does not exist")
+            try:
+                with np.load(npz, allow_pickle=False) as held:
+                    arrays = {name: held[name] for name in held.files}
+            except (OSError, ValueError) as exc:
+                raise ValueError(f"{npz}: not a NumPy .npz file of arrays: {exc}") from None
+        return cls.from_dict({k: v for k, v in data.items() if k != "arrays"} if isinstance(data, dict) else data,
+                             str(path), arrays)
+
+    def save(self, path) -> Path:
+        """Write the stack as a JSON layers file, and its fields (the values per vertex) in the
+        .npz of the same name beside it; both atomically."""
+        import numpy as np
+
+        from ..io_util import atomic_path
+
+        path = Path(path)
+        data = self.to_dict()
+        arrays = {}
+        for k, own in enumerate(self.fields):
+            if own:
+                data["layers"][k]["fields"] = {name: f"layer{k}_{name}" for name in own}
+                arrays.update({f"layer{k}_{name}": np.asarray(getattr(f, "values", f)) for name, f in own.items()})
+        if arrays:
+            with atomic_path(path.with_suffix(".npz")) as tmp:
+                with open(tmp, "wb") as fh:
+                    np.savez_compressed(fh, **arrays)
+        with atomic_path(path) as tmp:
+            Path(tmp).write_text(json.dumps(data, indent=2) + "\n")
+        return path
 
     def to_dict(self) -> dict:
+        """The layers file's object, without fields (:meth:`save` writes those)."""
         return {"units": self.units,
                 "layers": [{k: getattr(layer, k) for k in ("frequency", "bandwidth", "orientation", "isotropy",
                                                           "impulses", "seed", "weight")}
@@ -143,7 +214,51 @@ class Layers:
         """The same stack with frequencies in cycles per world unit."""
         if self.units == "world":
             return self
-        return Layers(tuple(replace(layer, frequency=layer.frequency / diagonal) for layer in self.layers), "world")
+        return Layers(tuple(replace(layer, frequency=layer.frequency / diagonal) for layer in self.layers), "world",
+                      self.fields)
+
+    def with_field(self, index: int, name: str, values) -> "Layers":
+        """The stack with layer `index`'s field `name` set: a ScalarField, per-vertex values (bound
+        to a surface by :meth:`bind`), or None to remove it."""
+        from .. import paramfields
+
+        if not (isinstance(index, numbers.Integral) and 0 <= index < len(self.layers)):
+            raise ValueError(f"layer index must be in [0, {len(self.layers) - 1}], got {index!r}")
+        paramfields.check_name(name)
+        own = dict(self.fields[index])
+        if values is None:
+            own.pop(name, None)
+        elif isinstance(values, paramfields.ScalarField):
+            if values.name != name:
+                raise ValueError(f"a {values.name!r} field given as {name!r}")
+            own[name] = values
+        else:
+            own[name] = paramfields.check_values(name, values, where=f"layers[{index}].")
+        fields = self.fields[:index] + (own,) + self.fields[index + 1:]
+        return Layers(self.layers, self.units, fields)
+
+    def bind(self, surface) -> "Layers":
+        """The stack with its per-vertex fields on `surface` (their length checked against its
+        vertices), as the evaluator needs them."""
+        from .. import paramfields
+
+        if not any(self.fields):
+            return self
+        bound = []
+        for k, own in enumerate(self.fields):
+            mine = {}
+            for name, f in own.items():
+                values = f.values if isinstance(f, paramfields.ScalarField) else f
+                if isinstance(f, paramfields.ScalarField) and f.surface is surface:
+                    mine[name] = f
+                    continue
+                if len(values) != len(surface.vertices):
+                    raise ValueError(f"layers[{k}].fields.{name} has {len(values)} values, the mesh "
+                                     f"{surface.name} has {len(surface.vertices)} vertices (noisepaint inspect "
+                                     "counts them, after welding)")
+                mine[name] = paramfields.ScalarField(surface, values, name)
+            bound.append(mine)
+        return Layers(self.layers, self.units, tuple(bound))
 
     @property
     def anisotropic(self) -> bool:
@@ -169,6 +284,9 @@ class Layers:
         call = _domain_call(samples, domain, filtered, compensate, self.anisotropic)
         import numpy as np
 
+        if any("mask" in own for own in self.fields):
+            return self._evaluate_masked(samples, domain, filtered, compensate, filter_width, return_variance,
+                                         threads)
         total_w2 = sum(layer.weight ** 2 for layer in self.layers)
         value = var = None
         for layer in self.layers:
@@ -181,6 +299,46 @@ class Layers:
         value = (value / math.sqrt(total_w2)).astype(np.float32)
         if return_variance:
             return value, (var / total_w2).astype(np.float32)
+        return value
+
+    def _evaluate_masked(self, samples, domain, filtered, compensate, filter_width, return_variance, threads):
+        """evaluate with masks: per-sample weights wᵢ mᵢ; a layer is evaluated only where its mask
+        is above zero. Where no layer shows, the value is 0 and the variance 1 (nothing lost)."""
+        import numpy as np
+
+        from .. import paramfields
+
+        if samples.face is None or samples.barycentrics is None:
+            raise ValueError("masked layers need the samples' face and barycentrics (where on the surface "
+                             "they are)")
+        n = len(samples)
+        value, w2, var = np.zeros(n), np.zeros(n), np.zeros(n)
+        for k, layer in enumerate(self.layers):
+            mask = self.fields[k].get("mask")
+            if mask is None:
+                w = np.full(n, layer.weight)
+            elif isinstance(mask, paramfields.ScalarField):
+                w = layer.weight * mask.at(samples.face, samples.barycentrics)
+            else:
+                raise ValueError(f"layers[{k}].fields.mask is per vertex: bind the stack to its surface first "
+                                 "(layers.bind(surface))")
+            rows = np.flatnonzero(w > 0.0)
+            if not len(rows):
+                continue
+            part = samples if len(rows) == n else samples.take(rows)
+            call = _domain_call(part, domain, filtered, compensate, layer.isotropy < 1.0)
+            out = call(layer.noise(filter_width), threads, return_variance)
+            v, s = out if return_variance else (out, None)
+            wr = w[rows]
+            value[rows] += wr * v
+            w2[rows] += wr * wr
+            if return_variance:
+                var[rows] += wr * wr * s
+        shown = w2 > 0.0
+        norm = np.sqrt(np.where(shown, w2, 1.0))
+        value = (value / norm).astype(np.float32)
+        if return_variance:
+            return value, np.where(shown, var / np.where(shown, w2, 1.0), 1.0).astype(np.float32)
         return value
 
 

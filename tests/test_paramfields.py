@@ -1,0 +1,157 @@
+"""Parameter fields on layers: a painted mask decides where a layer shows.
+
+The stack with masks is Σ wᵢ mᵢ nᵢ / sqrt(Σ (wᵢ mᵢ)²): measured here as the layers' own noises
+where the masks are 0 or 1, unit variance in every region, continuity across the mask's edge,
+and the same through bake, files and the command line.
+"""
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+import noisepaint as nzp
+from noisepaint import cli, paramfields
+from noisepaint.data import bundled_mesh
+
+BASE = nzp.Layer(frequency=6.0, isotropy=1.0, seed=1)  # the plane is 8 x 8: 48 and 128 cycles across
+DETAIL = nzp.Layer(frequency=16.0, isotropy=1.0, seed=2, weight=0.8)
+
+
+@pytest.fixture(scope="module")
+def plane():
+    return nzp.load_surface(bundled_mesh("tilted_plane"))
+
+
+def disc(surface, radius=0.2, edge=0.1):
+    """1 inside `radius` diagonals of the plane's centre, 0 beyond radius + edge, smoothstep
+    between."""
+    centre = surface.vertices.mean(axis=0)
+
+    def mask(p):
+        t = np.clip((np.linalg.norm(p - centre, axis=1) / surface.diagonal - radius) / edge, 0.0, 1.0)
+        return 1.0 - t * t * (3.0 - 2.0 * t)
+
+    return paramfields.from_function(surface, mask, "mask")
+
+
+def test_a_mask_shows_the_layer_inside_and_nothing_outside(plane):
+    field = disc(plane)
+    masked = nzp.Layers((BASE, DETAIL)).with_field(1, "mask", field)
+    s = nzp.samples.random_points(plane, 100_000, seed=4)
+    m = field.at(s.face, s.barycentrics)
+    got = masked.evaluate(s, "surface", filtered=False)
+    base = nzp.Layers((BASE,)).evaluate(s, "surface", filtered=False)
+    detail = nzp.Layers((DETAIL,)).evaluate(s, "surface", filtered=False)
+    both = nzp.Layers((BASE, DETAIL)).evaluate(s, "surface", filtered=False)
+    outside, inside, between = m < 1e-12, m > 1 - 1e-12, (m > 0.05) & (m < 0.95)
+    assert outside.sum() > 30_000 and inside.sum() > 10_000 and between.sum() > 5_000
+    assert np.abs(got[outside] - base[outside]).max() < 1e-5   # the detail adds nothing outside
+    assert np.abs(got[inside] - both[inside]).max() < 1e-5     # and its full weight inside
+    # between: the blend of the two layers' own noises, with the per-sample weights
+    w = DETAIL.weight * m
+    expect = (BASE.weight * base + w * detail) / np.sqrt(BASE.weight ** 2 + w * w)
+    assert np.abs(got - expect).max() < 1e-5
+
+
+def test_a_masked_stack_keeps_unit_variance_in_every_region(plane):
+    """Over 8 realisations (seeds), the variance inside, outside and in the transition is 1
+    within 5 % (one realisation's estimate over a region scatters by about 4 %)."""
+    field = disc(plane)
+    s = nzp.samples.random_points(plane, 100_000, seed=6)
+    m = field.at(s.face, s.barycentrics)
+    regions = {"outside": m < 1e-12, "inside": m > 1 - 1e-12, "between": (m > 0.05) & (m < 0.95)}
+    found = {name: [] for name in regions}
+    for seed in range(8):
+        stack = nzp.Layers((replace(BASE, seed=10 + seed), replace(DETAIL, seed=20 + seed)))
+        v = stack.with_field(1, "mask", field).evaluate(s, "surface", filtered=False)
+        for name, region in regions.items():
+            found[name].append(v[region].var())
+    for name, variances in found.items():
+        assert abs(np.mean(variances) - 1.0) < 0.05, (name, variances)
+
+
+def test_the_mask_edge_is_continuous(plane):
+    """Along a line across the soft edge, the masked stack steps no more between neighbours
+    than the unmasked stack does (band-limited noise: steps scale with the spacing)."""
+    field = disc(plane, radius=0.2, edge=0.15)
+    centre = plane.vertices.mean(axis=0)
+    ends = plane.vertices[np.argsort(np.linalg.norm(plane.vertices - centre, axis=1))[[0, -1]]]
+    points = ends[0] + np.linspace(0.0, 1.0, 4000)[:, None] * (ends[1] - ends[0])
+    loc = plane.locate(points)
+    face, bary = loc.face, loc.barycentrics
+    s = nzp.Samples(face=face, barycentrics=bary, positions=points, normals=plane.shading_normals(face, bary))
+    masked = nzp.Layers((BASE, DETAIL)).with_field(1, "mask", field).evaluate(s, "surface", filtered=False)
+    plain = nzp.Layers((BASE, DETAIL)).evaluate(s, "surface", filtered=False)
+    m = field.at(face, bary)
+    assert m.max() > 1 - 1e-9 and m.min() < 1e-9  # the line crosses the whole edge
+    assert np.abs(np.diff(masked)).max() < 1.5 * np.abs(np.diff(plain)).max()
+
+
+def test_a_single_masked_layer_is_the_mean_where_hidden(plane):
+    field = disc(plane)
+    s = nzp.samples.random_points(plane, 50_000, seed=5)
+    m = field.at(s.face, s.barycentrics)
+    v, var = nzp.Layers((DETAIL,)).with_field(0, "mask", field).evaluate(s, "surface", return_variance=True,
+                                                                         filtered=False)
+    hidden = m <= 0.0
+    assert hidden.sum() > 10_000 and np.all(v[hidden] == 0.0) and np.all(var[hidden] == 1.0)
+    assert abs(v[~hidden].var() - 1.0) < 0.1  # one realisation over the disc
+
+
+def test_a_masked_bake_is_the_base_bake_outside_the_mask(plane):
+    field = disc(plane)
+    masked = nzp.bake(plane, nzp.Layers((BASE, DETAIL)).with_field(1, "mask", field), size=128)
+    base = nzp.bake(plane, nzp.Layers((BASE,)), size=128)
+    both = nzp.bake(plane, nzp.Layers((BASE, DETAIL)), size=128)
+    tex = nzp.samples.texels(plane, 128, 128)
+    m = np.full(128 * 128, np.nan)
+    m[tex.index] = field.at(tex.samples.face, tex.samples.barycentrics)
+    m = m.reshape(128, 128)
+    assert np.abs(masked.value - base.value)[m == 0.0].max() < 1e-5
+    assert np.abs(masked.value - both.value)[m == 1.0].max() < 1e-5
+    assert (m == 0.0).sum() > 4000 and (m == 1.0).sum() > 1000
+
+
+def test_fields_go_through_layers_files_and_the_command_line(plane, tmp_path):
+    stack = nzp.Layers((BASE, DETAIL)).with_field(1, "mask", disc(plane))
+    path = stack.save(tmp_path / "stack.json")
+    assert json.loads(path.read_text())["layers"][1]["fields"] == {"mask": "layer1_mask"}
+    back = nzp.Layers.load(path).bind(plane)
+    assert np.array_equal(back.fields[1]["mask"].values, stack.fields[1]["mask"].values) and not back.fields[0]
+    code = cli.main(["bake", "tilted_plane", "--layers", str(path), "--size", "64", "-q",
+                     "-o", str(tmp_path / "masked.exr")])
+    assert code == 0
+    from noisepaint import texio
+
+    baked = texio.read_image(tmp_path / "masked.exr")[..., 0]
+    expect = nzp.bake(plane, stack, size=64).value
+    assert np.abs(baked - expect).max() < 2e-3  # half floats in the EXR
+
+
+def test_bad_fields_are_refused_naming_them(plane, tmp_path):
+    n = len(plane.vertices)
+    stack = nzp.Layers((BASE, DETAIL))
+    cases = [
+        (lambda: stack.with_field(1, "mask", np.ones((n, 2))), r"layers\[1\]\.mask must be one value per vertex"),
+        (lambda: stack.with_field(1, "mask", np.r_[np.nan, np.ones(n - 1)]), r"mask must be finite: vertex 0"),
+        (lambda: stack.with_field(1, "mask", np.full(n, 1.5)), r"mask must lie in \[0, 1\]"),
+        (lambda: stack.with_field(1, "frequency", np.ones(n)), r"unknown parameter field 'frequency'"),
+        (lambda: stack.with_field(2, "mask", np.ones(n)), r"layer index must be in \[0, 1\]"),
+        (lambda: stack.with_field(1, "mask", np.ones(n - 1)).bind(plane), r"has %d values, the mesh" % (n - 1)),
+        (lambda: stack.with_field(1, "mask", np.ones(n)).evaluate(nzp.samples.random_points(plane, 10), "surface",
+                                                                  filtered=False),
+         r"bind the stack to its surface first"),
+        (lambda: stack.with_field(1, "mask", disc(plane)).evaluate(
+            nzp.Samples(positions=plane.vertices, normals=plane.vertex_normals), "surface", filtered=False),
+         "need the samples' face and barycentrics"),
+    ]
+    for make, message in cases:
+        with pytest.raises(ValueError, match=message):
+            make()
+    (tmp_path / "s.json").write_text(json.dumps({"layers": [{"frequency": 4, "fields": {"mask": "m"}}]}))
+    with pytest.raises(FileNotFoundError, match=r"s\.npz, which does not exist"):
+        nzp.Layers.load(tmp_path / "s.json")
+    np.savez(tmp_path / "s.npz", other=np.ones(n))
+    with pytest.raises(ValueError, match=r"names array 'm', which the arrays file does not hold"):
+        nzp.Layers.load(tmp_path / "s.json")
