@@ -155,3 +155,22 @@ def test_bad_fields_are_refused_naming_them(plane, tmp_path):
     np.savez(tmp_path / "s.npz", other=np.ones(n))
     with pytest.raises(ValueError, match=r"names array 'm', which the arrays file does not hold"):
         nzp.Layers.load(tmp_path / "s.json")
+
+
+def test_saving_a_stack_writes_both_files_or_neither(plane, tmp_path, monkeypatch):
+    old = nzp.Layers((BASE, DETAIL)).with_field(1, "mask", disc(plane))
+    path = old.save(tmp_path / "stack.json")
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    assert sorted(before) == ["stack.json", "stack.npz"]
+    new = nzp.Layers((BASE, DETAIL)).with_field(1, "mask", disc(plane, radius=0.1))
+    real = type(path).write_text
+
+    def full(self, *args, **kwargs):  # the JSON, written after the arrays, meets a full disk
+        if self.suffix == ".json":
+            raise OSError(28, "No space left on device")
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(type(path), "write_text", full)
+    with pytest.raises(OSError, match=r"cannot write .*stack\.json: no space left on device"):
+        new.save(path)
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before  # no temporary left either

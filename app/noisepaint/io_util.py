@@ -157,6 +157,12 @@ def _test_pause() -> None:
             time.sleep(0.05)
 
 
+def transaction():
+    """An :class:`Outputs` block, or, inside one already, a block that joins it: for a function
+    that writes several files as one (a layers file and its arrays)."""
+    return contextlib.nullcontext() if _CURRENT.get() is not None else Outputs()
+
+
 class Outputs:
     """The files one command writes, all or nothing.
 

@@ -183,10 +183,10 @@ class Layers:
 
     def save(self, path) -> Path:
         """Write the stack as a JSON layers file, and its fields (the values per vertex) in the
-        .npz of the same name beside it; both atomically."""
+        .npz of the same name beside it: both or neither, each atomically."""
         import numpy as np
 
-        from ..io_util import atomic_path
+        from ..io_util import atomic_path, transaction
 
         path = Path(path)
         data = self.to_dict()
@@ -195,12 +195,13 @@ class Layers:
             if own:
                 data["layers"][k]["fields"] = {name: f"layer{k}_{name}" for name in own}
                 arrays.update({f"layer{k}_{name}": np.asarray(getattr(f, "values", f)) for name, f in own.items()})
-        if arrays:
-            with atomic_path(path.with_suffix(".npz")) as tmp:
-                with open(tmp, "wb") as fh:
-                    np.savez_compressed(fh, **arrays)
-        with atomic_path(path) as tmp:
-            Path(tmp).write_text(json.dumps(data, indent=2) + "\n")
+        with transaction():
+            if arrays:
+                with atomic_path(path.with_suffix(".npz")) as tmp:
+                    with open(tmp, "wb") as fh:
+                        np.savez_compressed(fh, **arrays)
+            with atomic_path(path) as tmp:
+                Path(tmp).write_text(json.dumps(data, indent=2) + "\n")
         return path
 
     def to_dict(self) -> dict:
