@@ -53,6 +53,8 @@ CASES = [  # (GaborNoise keywords, domain)
     (dict(frequency=5.0, isotropy=1.0), "projected"),
     (dict(frequency=5.0, isotropy=1.0, process="poisson", impulses=32.0, seed=7), "uv"),
     (dict(frequency=5.0, orientation=0.5, process="poisson", seed=9), "solid"),
+    (dict(frequency=5.0, orientation=0.2, isotropy=0.3, phase="zero"), "surface"),  # line-field kernels
+    (dict(frequency=5.0, orientation=0.4, phase="zero", process="poisson", seed=3), "uv+J"),
 ]
 
 

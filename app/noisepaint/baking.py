@@ -170,6 +170,7 @@ def bake(surface, layers=None, *, size=2048, domain: str = "surface", filtered: 
     # plain uv noise lives in uv units: a preset's "per diagonal" is then the uv square's diagonal
     layers = layers.resolve(math.sqrt(2.0) if domain == "uv" and not compensate else surface.diagonal).bind(surface)
     field_ = fields.for_layers(surface, directions, layers, domain)
+    layers = layers.for_field(field_)
     jacobians = domain == "uv" and compensate  # uv noise compensated by the uv Jacobians
     J = fields.uv_jacobians(surface, field_) if jacobians else None
 

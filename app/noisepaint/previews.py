@@ -122,6 +122,7 @@ def preview(surface, layers: Layers | None = None, camera: Camera | None = None,
     # plain uv noise lives in uv units: a preset's "per diagonal" is then the uv square's diagonal
     layers = layers.resolve(math.sqrt(2.0) if domain == "uv" and not compensate else surface.diagonal).bind(surface)
     field = fields.for_layers(surface, directions, layers, domain)
+    layers = layers.for_field(field)
     compensate = compensate and domain == "uv"
     J = None
     if domain == "uv":  # per face, once: the passes below all use them

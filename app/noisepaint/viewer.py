@@ -185,6 +185,7 @@ def show(surface, layers: Layers | None = None, *, window_size=(1400, 700), off_
         layers = Layers.preset("granite")
     resolved = layers.resolve(surface.diagonal).bind(surface)
     field = fields.for_layers(surface, kwargs.get("directions"), resolved, "surface")
+    resolved = resolved.for_field(field)
     values = resolved.evaluate(S.vertices(surface, field=field), "surface")
     faces = np.c_[np.full(len(surface.faces), 3), surface.faces].ravel()
     poly = pv.PolyData(surface.vertices, faces)

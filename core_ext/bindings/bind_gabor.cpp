@@ -31,6 +31,7 @@ void bind_gabor(nb::module_& m) {
         .def_rw("process", &Params::process)
         .def_rw("seed", &Params::seed)
         .def_rw("filter_sigma", &Params::filter_sigma)
+        .def_rw("zero_phase", &Params::zero_phase)
         .def("set_axis", [](Params& p, double x, double y, double z) {
             p.axis[0] = x; p.axis[1] = y; p.axis[2] = z;
         });

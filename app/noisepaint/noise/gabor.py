@@ -60,6 +60,15 @@ class GaborNoise:
     filter_width : float, default 0.5
         Standard deviation of the Gaussian pixel filter, in units of the footprint (pixels or
         texels). Used only where footprints are given.
+    phase : {"random", "zero"}, default "random"
+        ``"zero"``: kernels ``w · φ(q) · cos(2π f·δ)``, which do not change when the direction
+        turns to its opposite — for line fields (symmetry 2), whose combed directions flip
+        along cuts: the noise stays continuous there. The variance formula gains the
+        envelope's spectrum at 2·F0, ``exp(−2π F0² / a²)`` (4·10⁻⁶ at 1 octave, 0.02 at 2),
+        which the normalisation includes; the filtered variance is the random-phase one
+        (the lobes' overlap near zero frequency is left out: a relative error of
+        ``exp(−2π F0² p² / (a² (a² + p²)))`` for a filter of frequency width p, small until
+        the filter has removed most of the variance).
 
     Output
     ------
@@ -86,7 +95,7 @@ class GaborNoise:
     DEFAULT_IMPULSES = (24.0, 16.0)  # 2D, 3D
 
     def __init__(self, frequency=8.0, bandwidth=1.0, orientation=0.0, isotropy=0.0, impulses=None,
-                 seed=0, process="stratified", filter_width=0.5):
+                 seed=0, process="stratified", filter_width=0.5, phase="random"):
         self.frequency = V.positive("frequency", frequency, upper=1e9)
         self.bandwidth = V.in_range("bandwidth", bandwidth, 0.0, 8.0)
         if self.bandwidth <= 0.0:
@@ -103,6 +112,9 @@ class GaborNoise:
         if self.filter_width < 0.0:
             raise ValueError(f"filter_width must be >= 0 (pixels), got {filter_width!r}")
         self.orientation, self.axis = _orientation(orientation)
+        if phase not in ("random", "zero"):
+            raise ValueError(f"phase must be 'random' or 'zero' (line fields), got {phase!r}")
+        self.phase = phase
 
         p = _core.GaborParams()
         p.frequency = self.frequency
@@ -114,6 +126,7 @@ class GaborNoise:
         p.process = PROCESSES[process]
         p.seed = self.seed
         p.filter_sigma = self.filter_width
+        p.zero_phase = phase == "zero"
         self._params = p  # the raw parameters (the tests build variants of the model from them)
         self._model = _core.GaborModel(p)
 
@@ -131,7 +144,7 @@ class GaborNoise:
     def __repr__(self) -> str:
         return (f"GaborNoise(frequency={self.frequency:g}, bandwidth={self.bandwidth:g}, "
                 f"orientation={self.orientation:g}, isotropy={self.isotropy:g}, impulses={self.impulses}, "
-                f"seed={self.seed}, process={self.process!r})")
+                f"seed={self.seed}, process={self.process!r}" + (", phase='zero')" if self.phase == "zero" else ")"))
 
     # -- evaluation ----------------------------------------------------------------------
     def uv(self, uv, jacobians=None, footprints=None, threads=None, return_variance=False):

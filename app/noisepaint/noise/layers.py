@@ -45,6 +45,7 @@ class Layer:
     impulses: float | None = None
     seed: int = 0
     weight: float = 1.0
+    phase: str = "random"  # or "zero": kernels unchanged when a line field's direction flips
 
     def __post_init__(self):
         if not isinstance(self.orientation, numbers.Real):  # a 3-vector: a tuple, so the layer hashes
@@ -68,10 +69,11 @@ def _noise(layer: Layer, filter_width: float):
     from .gabor import GaborNoise
 
     return GaborNoise(frequency=layer.frequency, bandwidth=layer.bandwidth, orientation=layer.orientation,
-                      isotropy=layer.isotropy, impulses=layer.impulses, seed=layer.seed, filter_width=filter_width)
+                      isotropy=layer.isotropy, impulses=layer.impulses, seed=layer.seed, filter_width=filter_width,
+                      phase=layer.phase)
 
 
-_KEYS = {"frequency", "bandwidth", "orientation", "isotropy", "impulses", "seed", "weight"}
+_KEYS = {"frequency", "bandwidth", "orientation", "isotropy", "impulses", "seed", "weight", "phase"}
 
 
 @dataclass(frozen=True)
@@ -206,10 +208,14 @@ class Layers:
 
     def to_dict(self) -> dict:
         """The layers file's object, without fields (:meth:`save` writes those)."""
-        return {"units": self.units,
-                "layers": [{k: getattr(layer, k) for k in ("frequency", "bandwidth", "orientation", "isotropy",
-                                                          "impulses", "seed", "weight")}
-                           for layer in self.layers]}
+        def entry(layer):
+            out = {k: getattr(layer, k) for k in ("frequency", "bandwidth", "orientation", "isotropy", "impulses",
+                                                  "seed", "weight")}
+            if layer.phase != "random":
+                out["phase"] = layer.phase
+            return out
+
+        return {"units": self.units, "layers": [entry(layer) for layer in self.layers]}
 
     def resolve(self, diagonal: float) -> "Layers":
         """The same stack with frequencies in cycles per world unit."""
@@ -217,6 +223,15 @@ class Layers:
             return self
         return Layers(tuple(replace(layer, frequency=layer.frequency / diagonal) for layer in self.layers), "world",
                       self.fields)
+
+    def for_field(self, field) -> "Layers":
+        """The stack as direction field `field` needs it: along a line field (symmetry 2, whose
+        combed directions flip sign along cuts) anisotropic layers take zero-phase kernels, which
+        a flip leaves unchanged, so the noise has no seam there."""
+        if field is None or getattr(field, "symmetry", 1) != 2:
+            return self
+        layers = tuple(replace(layer, phase="zero") if layer.isotropy < 1.0 else layer for layer in self.layers)
+        return Layers(layers, self.units, self.fields)
 
     def with_field(self, index: int, name: str, values) -> "Layers":
         """The stack with layer `index`'s field `name` set: a ScalarField, per-vertex values (bound

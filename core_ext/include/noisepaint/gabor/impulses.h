@@ -47,7 +47,7 @@ struct Batch {
 };
 
 template <int D>
-inline void generate(bool poisson, Batch& b) {
+inline void generate(bool poisson, bool zero_phase, Batch& b) {
     const int n = static_cast<int>(b.n);
     const uint32_t* __restrict keys = b.key.data();
     const uint32_t* __restrict js = b.j.data();
@@ -73,6 +73,7 @@ inline void generate(bool poisson, Batch& b) {
         v0[i] = unit_bits(r3 >> 1, 15);  // orientation uniforms, turned into a direction in the
         v1[i] = unit_bits(r3 >> 16, 16); // inner loop (impulse_direction)
     }
+    if (zero_phase) std::fill_n(ph, n, 0.0f);  // kernels that do not change when d -> -d
     if (poisson) {  // the paper's weights: uniform in [-1, 1]
 #pragma omp simd
         for (int i = 0; i < n; ++i) {
@@ -261,7 +262,7 @@ inline void gather(const Model& model, const Grid& g, const double* x, const dou
                 b.key[at] = C.key[c];
                 b.j[at] = static_cast<uint32_t>(j);
             }
-        generate<D>(true, b);
+        generate<D>(true, model.p.zero_phase, b);
         sc.resize(count);
         for (int c = 0, at = 0; c < nc; ++c)
             for (int j = 0; j < C.count[c]; ++j, ++at) {
@@ -289,7 +290,7 @@ inline void gather(const Model& model, const Grid& g, const double* x, const dou
                 bj[c] = static_cast<uint32_t>(j);
             }
         }
-        generate<D>(false, b);
+        generate<D>(false, model.p.zero_phase, b);
         for (int j = 0; j < pc; ++j) {
             const size_t off = static_cast<size_t>(j) * nc;
             for (int k = 0; k < 3; ++k) {
@@ -327,7 +328,7 @@ inline void gather(const Model& model, const Grid& g, const double* x, const dou
                 b.key[C.batch[c] + j] = C.key[c];
                 b.j[C.batch[c] + j] = static_cast<uint32_t>(j);
             }
-    generate<D>(false, b);
+    generate<D>(false, model.p.zero_phase, b);
     // 3. assemble in slot order (hits first read the cache, which is written only after)
     for (int c = 0; c < nc; ++c) {
         if (C.cached[c]) {
