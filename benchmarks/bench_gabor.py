@@ -1,6 +1,7 @@
 """Throughput of Gabor noise evaluation, against the paper's algorithm measured in the same run.
 
     python benchmarks/bench_gabor.py [--size 1024] [--random 200000] [--isotropy 0 1] [--repeat 5]
+                                     [--varying 20000]
 
 For uv (plain, and "uv+J" with a constant sheared Jacobian of det 1.71: two impulse-density
 levels per sample), solid and surface noise, unfiltered and filtered, on 1 and 2 threads, for a coherent
@@ -20,7 +21,9 @@ absolute rate alone means little):
             working on average (2.00 = no serial part, no idle worker). Other load on the machine
             slows the CPU time with the wall time, so this reads the same when rates do not
 
-It also prints the amplitude statistics of both on the random points (equal or better quality
+Then, for surface noise whose frequency follows a field taken at each impulse (a ramp x1 -> x4,
+GaborNoise.varying), "cost": its time over the same noise at a constant frequency (1 thread),
+and its 2-thread ratio. It also prints the amplitude statistics of both on the random points (equal or better quality
 is the condition for a fair speed comparison). The best of --repeat runs is kept, and the
 runs of one row's four timings (unfiltered and filtered, 1 and 2 threads) are interleaved, so
 that a burst of other load on the machine slows one run of each rather than every run of one
@@ -143,6 +146,7 @@ def run(args):
                           f"{r1 / 1e6:8.2f} M {r2 / 1e6:8.2f} M {b / 1e6:8.3f} M {r1 / b:8.1f} "
                           f"{times[(True, 1)] / times[(False, 1)]:7.2f} {r2 / r1:6.2f} {mach:5.2f} "
                           f"{cpu[(fp, 2)] / times[(fp, 2)]:5.2f}")
+    varying_rows(sets, args)
     # quality on random points: ours (default impulses) against the baseline
     p2, p3 = sets["random"]["p2"], sets["random"]["p3"]
     print("\n# amplitude statistics on the random points")
@@ -160,6 +164,38 @@ def run(args):
                   f"{st['excess_kurtosis']:+.4f}  KS {st['ks']:.4f}")
 
 
+def varying_rows(sets, args):
+    """Surface noise whose frequency follows a field taken at each impulse (GaborNoise.varying):
+    a ramp x1 -> x4 across the samples, against the same noise at a constant frequency, on the
+    first --varying samples of each set (it is slow)."""
+    from noisepaint.paramfields import VoxelGrid
+
+    print(f"\n# varying frequency: a ramp x1 -> x4 along x, taken at each impulse, surface noise, "
+          f"{args.varying} samples per set")
+    print(f"{'iso':>3s} {'set':6s} {'mode':10s} {'const':>10s} {'varying':>10s} {'cost':>6s} {'2 thr':>6s}")
+    for iso in args.isotropy:
+        noise = nzp.GaborNoise(frequency=F0, isotropy=float(iso))
+        for name, s in sets.items():
+            k = min(args.varying, len(s["p3"]))
+            p3, normals = s["p3"][:k], s["normals"][:k]
+            dirs = None if iso == 1 else s["dirs"][:k]
+            lo, hi = p3.min(axis=0) - 0.2, p3.max(axis=0) + 0.2
+            width = hi[0] - lo[0]
+            ramp = VoxelGrid.from_function(lambda q: 1.0 + 3.0 * (q[:, 0] - lo[0]) / width, lo, hi,
+                                           max(width / 64, (hi - lo).prod() ** (1 / 3) / 128), reach=noise.radius)
+            for fp in (False, True):
+                f3 = s["f3"][:k] if fp else None
+                runs = {
+                    "const": lambda: noise.surface(p3, normals, dirs, footprints=f3, threads=1),
+                    ("varying", 1): lambda: noise.varying(p3, normals, dirs, f3, field=ramp, threads=1),
+                    ("varying", 2): lambda: noise.varying(p3, normals, dirs, f3, field=ramp, threads=2),
+                }
+                times, _ = best_times(runs, max(1, args.repeat // 2))
+                r_const, r1, r2 = k / times["const"], k / times[("varying", 1)], k / times[("varying", 2)]
+                print(f"{iso:3g} {name:6s} {'filtered' if fp else 'unfiltered':10s} {r_const / 1e6:8.3f} M "
+                      f"{r1 / 1e6:8.3f} M {r_const / r1:6.1f} {r2 / r1:6.2f}")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--size", type=int, default=1024, help="coherent grid is size x size (default 1024)")
@@ -168,6 +204,8 @@ def main():
                     help="samples timed for the slow baseline (default 100000)")
     ap.add_argument("--isotropy", type=float, nargs="+", default=[0.0, 1.0], help="isotropy values (default 0 1)")
     ap.add_argument("--repeat", type=int, default=5, help="runs per measurement, best kept (default 5)")
+    ap.add_argument("--varying", type=int, default=20_000,
+                    help="samples timed for the varying-frequency rows (default 20000)")
     run(ap.parse_args())
 
 

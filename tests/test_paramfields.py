@@ -136,7 +136,7 @@ def test_bad_fields_are_refused_naming_them(plane, tmp_path):
         (lambda: stack.with_field(1, "mask", np.ones((n, 2))), r"layers\[1\]\.mask must be one value per vertex"),
         (lambda: stack.with_field(1, "mask", np.r_[np.nan, np.ones(n - 1)]), r"mask must be finite: vertex 0"),
         (lambda: stack.with_field(1, "mask", np.full(n, 1.5)), r"mask must lie in \[0, 1\]"),
-        (lambda: stack.with_field(1, "frequency", np.ones(n)), r"unknown parameter field 'frequency'"),
+        (lambda: stack.with_field(1, "orientation", np.ones(n)), r"unknown parameter field 'orientation'"),
         (lambda: stack.with_field(2, "mask", np.ones(n)), r"layer index must be in \[0, 1\]"),
         (lambda: stack.with_field(1, "mask", np.ones(n - 1)).bind(plane), r"has %d values, the mesh" % (n - 1)),
         (lambda: stack.with_field(1, "mask", np.ones(n)).evaluate(nzp.samples.random_points(plane, 10), "surface",

@@ -10,12 +10,16 @@ subdivided copy.
 
 The fields a layer takes (``Layers.with_field``):
 
-=========  ===========  ==========================================================================
-name       range        meaning
-=========  ===========  ==========================================================================
-``mask``   [0, 1]       where the layer shows: its weight is multiplied by the mask at each
-                        sample (it blends, it changes no phase, so it is taken at the sample)
-=========  ===========  ==========================================================================
+=============  ===========  ======================================================================
+name           range        meaning
+=============  ===========  ======================================================================
+``mask``       [0, 1]       where the layer shows: its weight is multiplied by the mask at each
+                            sample (it blends, it changes no phase, so it is taken at the sample)
+``frequency``  [1/16, 16]   a multiplier of the layer's frequency, taken at each impulse: every
+                            kernel keeps its own frequency (:meth:`GaborNoise.varying`), read
+                            from the field splatted into voxels around the surface
+                            (:meth:`ScalarField.voxels`); surface and solid domains
+=============  ===========  ======================================================================
 
 >>> import numpy as np, noisepaint as nzp
 >>> surface = nzp.load_surface(nzp.data.bundled_mesh("tilted_plane"))
@@ -28,10 +32,12 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["ScalarField", "from_function", "FIELDS"]
+__all__ = ["ScalarField", "VoxelGrid", "from_function", "FIELDS"]
+
+_MAX_VOXELS = 1_000_000
 
 # name: (lowest, highest) value; what each field means is in the module doc
-FIELDS = {"mask": (0.0, 1.0)}
+FIELDS = {"mask": (0.0, 1.0), "frequency": (1.0 / 16.0, 16.0)}
 
 
 def check_name(name: str) -> None:
@@ -73,12 +79,44 @@ class ScalarField:
 
     def at(self, face, barycentrics) -> np.ndarray:
         """(k,) values at the samples (face (k,), barycentrics (k, 3))."""
+        face, bary = self._where(face, barycentrics)
+        corners = self.values[self.surface.faces[face]]  # (k, 3)
+        return np.einsum("kc,kc->k", bary, corners)
+
+    @property
+    def range(self) -> tuple[float, float]:
+        """(lowest, highest) value over the vertices: what every interpolated value lies within."""
+        return float(self.values.min()), float(self.values.max())
+
+    def _where(self, face, barycentrics):
         face = np.asarray(face, dtype=np.int64)
         bary = np.asarray(barycentrics, dtype=np.float64)
         if face.ndim != 1 or bary.shape != (len(face), 3):
             raise ValueError(f"face must be (k,) and barycentrics (k, 3); got {face.shape} and {bary.shape}")
-        corners = self.values[self.surface.faces[face]]  # (k, 3)
-        return np.einsum("kc,kc->k", bary, corners)
+        return face, bary
+
+    def voxels(self, reach: float, spacing: float | None = None) -> "VoxelGrid":
+        """The field in 3D, for values at impulses off the surface: voxels over the bounding box
+        grown by `reach`, each holding the field at its closest surface point (cached per reach
+        and spacing). `spacing` default: the mean edge length (a per-vertex field has no finer
+        detail), coarsened to keep the grid within about a million voxels."""
+        key = (round(float(reach), 12), None if spacing is None else round(float(spacing), 12))
+        cache = self.__dict__.setdefault("_voxels", {})
+        if key not in cache:
+            s = self.surface
+            lower = s.vertices.min(axis=0) - reach
+            upper = s.vertices.max(axis=0) + reach
+            if spacing is None:
+                edges = s.vertices[s.faces[:, [1, 2, 0]]] - s.vertices[s.faces]
+                spacing = max(float(np.linalg.norm(edges, axis=2).mean()),
+                              float(np.prod(upper - lower) / _MAX_VOXELS) ** (1.0 / 3.0))
+
+            def closest(points):
+                loc = s.locate(points)
+                return self.at(loc.face, loc.barycentrics)
+
+            cache[key] = VoxelGrid.from_function(closest, lower, upper, spacing, reach, self.range)
+        return cache[key]
 
     def __repr__(self) -> str:
         return (f"ScalarField({self.name!r}, {len(self.values)} vertices, "
@@ -89,3 +127,59 @@ def from_function(surface, function, name: str = "mask") -> ScalarField:
     """Field `name` from ``function(positions (n, 3)) -> (n,)`` at the surface's vertices."""
     values = np.asarray(function(np.asarray(surface.vertices)), dtype=np.float64)
     return ScalarField(surface, values, name)
+
+
+class VoxelGrid:
+    """A scalar field on voxels (what :meth:`GaborNoise.varying` reads at each impulse):
+    ``values[i, j, k]`` at ``origin + spacing · (i, j, k)``, read trilinearly, and its dilated
+    minimum and maximum, which bound the field within `reach` of any point (so that a sample
+    knows which scales its impulses can have)."""
+
+    def __init__(self, origin, spacing: float, values, reach: float, value_range=None):
+        self.origin = np.asarray(origin, dtype=np.float64).reshape(3)
+        self.spacing = float(spacing)
+        self.values = np.ascontiguousarray(values, dtype=np.float32)
+        if self.values.ndim != 3:
+            raise ValueError(f"voxel values must be a 3D array, got shape {self.values.shape}")
+        if not (self.spacing > 0 and np.isfinite(self.spacing)):
+            raise ValueError(f"voxel spacing must be > 0, got {spacing!r}")
+        if not np.isfinite(self.values).all() or not (self.values > 0).all():
+            raise ValueError("voxel values must be finite and > 0")
+        self.reach = float(reach)
+        self.lo, self.hi = (float(self.values.min()), float(self.values.max())) if value_range is None \
+            else (float(value_range[0]), float(value_range[1]))
+        from scipy.ndimage import maximum_filter, minimum_filter
+
+        # a point within `reach` of p lies within reach + 2 sqrt(3) h of the corners of p's cell
+        r = int(np.ceil(self.reach / self.spacing + 2.0 * np.sqrt(3.0)))
+        self.low = np.ascontiguousarray(minimum_filter(self.values, size=2 * r + 1, mode="nearest"))
+        self.high = np.ascontiguousarray(maximum_filter(self.values, size=2 * r + 1, mode="nearest"))
+
+    @classmethod
+    def from_function(cls, function, lower, upper, spacing: float, reach: float, value_range=None) -> "VoxelGrid":
+        """Voxels from ``function(points (k, 3)) -> (k,)`` over the box `lower`..`upper`."""
+        lower, upper = np.asarray(lower, np.float64), np.asarray(upper, np.float64)
+        if not (spacing > 0):
+            raise ValueError(f"voxel spacing must be > 0, got {spacing!r}")
+        n = np.maximum(np.ceil((upper - lower) / spacing).astype(np.int64) + 1, 1)
+        if int(np.prod(n)) > 64_000_000:
+            raise ValueError(f"a voxel grid of {' x '.join(map(str, n))} is too large: give a larger spacing")
+        axes = [lower[a] + spacing * np.arange(n[a]) for a in range(3)]
+        points = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+        values = np.asarray(function(points), dtype=np.float64).reshape(tuple(n))
+        return cls(lower, spacing, values, reach, value_range)
+
+    def at(self, points) -> np.ndarray:
+        """Trilinear values at `points` (k, 3), clamped to the grid (as the C++ lookup reads)."""
+        P = np.asarray(points, dtype=np.float64)
+        u = np.clip((P - self.origin) / self.spacing, 0, np.array(self.values.shape) - 1)
+        c = np.minimum(u.astype(np.int64), np.maximum(np.array(self.values.shape) - 2, 0))
+        f = u - c
+        out = np.zeros(len(P))
+        for a in (0, 1):
+            for b in (0, 1):
+                for e in (0, 1):
+                    idx = np.minimum(c + [a, b, e], np.array(self.values.shape) - 1)
+                    w = (f[:, 0] if a else 1 - f[:, 0]) * (f[:, 1] if b else 1 - f[:, 1]) * (f[:, 2] if e else 1 - f[:, 2])
+                    out += w * self.values[idx[:, 0], idx[:, 1], idx[:, 2]]
+        return np.clip(out, self.lo, self.hi)

@@ -95,7 +95,58 @@ void bind_gabor(nb::module_& m) {
                      false, &coords);
              },
              "points"_a, "normals"_a, "directions"_a.none(), "footprints"_a.none(), "threads"_a.none(),
-             "want_variance"_a);
+             "want_variance"_a)
+        .def("varying",
+             [](const Model& md, In<-1, 3> pts, std::optional<In<-1, 3>> nrm, std::optional<In<-1, 3>> dirs,
+                std::optional<In<-1, 3, 2>> fp,
+                nb::ndarray<const float, nb::ndim<3>, nb::c_contig, nb::device::cpu> value,
+                nb::ndarray<const float, nb::ndim<3>, nb::c_contig, nb::device::cpu> low,
+                nb::ndarray<const float, nb::ndim<3>, nb::c_contig, nb::device::cpu> high, In<3> origin, double h,
+                double reach, double lo, double hi, std::optional<int> threads, bool want_var) {
+                 const size_t count = pts.shape(0);
+                 if ((nrm && nrm->shape(0) != count) || (dirs && dirs->shape(0) != count) ||
+                     (fp && fp->shape(0) != count))
+                     throw nb::value_error("every per-sample array must have one row per point");
+                 for (int a = 0; a < 3; ++a)
+                     if (low.shape(a) != value.shape(a) || high.shape(a) != value.shape(a) || value.shape(a) < 1)
+                         throw nb::value_error("the field's value, low and high grids must have one shape");
+                 if (!(h > 0.0) || !std::isfinite(h) || !(reach >= 0.0) || !(lo > 0.0) || !(hi >= lo) || !std::isfinite(hi))
+                     throw nb::value_error("the field needs h > 0, reach >= 0 and 0 < lo <= hi < inf");
+                 noisepaint::gabor::VoxelField field;
+                 field.value = value.data();
+                 field.low = low.data();
+                 field.high = high.data();
+                 for (int a = 0; a < 3; ++a) {
+                     field.n[a] = static_cast<int64_t>(value.shape(a));
+                     field.origin[a] = origin.data()[a];
+                 }
+                 field.h = h;
+                 field.reach = reach;
+                 field.lo = lo;
+                 field.hi = hi;
+                 const double* x = pts.data();
+                 const double* n = nrm ? nrm->data() : nullptr;
+                 const double* d = dirs ? dirs->data() : nullptr;
+                 const double* F = fp ? fp->data() : nullptr;
+                 // the largest frequency decides how far a coordinate may lie
+                 const Coords coords{"points", x, 3, md.p.frequency * hi};
+                 return run(
+                     count, threads, want_var,
+                     [&](size_t begin, size_t end, uint64_t, Scratch&, float* values, float* var, Scratch*) {
+                         for (size_t i = begin; i < end; ++i) {
+                             double v = 0.0;
+                             values[i] = static_cast<float>(noisepaint::gabor::eval_varying(
+                                 md, x + 3 * i, n ? n + 3 * i : nullptr, d ? d + 3 * i : nullptr,
+                                 F ? F + 6 * i : nullptr, field, var ? &v : nullptr));
+                             if (var) var[i] = static_cast<float>(v);
+                         }
+                     },
+                     false, &coords);
+             },
+             "points"_a, "normals"_a.none(), "directions"_a.none(), "footprints"_a.none(), "value"_a, "low"_a,
+             "high"_a, "origin"_a, "h"_a, "reach"_a, "lo"_a, "hi"_a, "threads"_a.none(), "want_variance"_a,
+             "Noise whose frequency is scaled by a voxel field taken at each impulse (gabor/varying.h): surface "
+             "noise with normals, solid without.");
 
     m.def(
         "degenerate_frames",

@@ -138,7 +138,8 @@ class GaborNoise:
 
     @property
     def radius(self) -> float:
-        """Support radius R = sqrt(ln 20 / π) / a, where the envelope falls to 5 %."""
+        """Support radius R = sqrt(ln 100 / π) / a, where the tapered envelope reaches zero (the
+        Gaussian's 1 %); the paper's kernel radius, where it falls to 5 %, is sqrt(ln 20 / π) / a."""
         return self._model.radius
 
     def __repr__(self) -> str:
@@ -227,6 +228,59 @@ class GaborNoise:
         values, var = self._model.surface(pts, nrm, dirs, fp, V.threads(threads), bool(return_variance))
         if np.isnan(values).any():
             # degenerate frames give NaN; find them only then (NaN samples give NaN too)
+            zero_n, first_n, bad_d, first_d = _core.degenerate_frames(nrm, dirs)
+            if zero_n:
+                raise ValueError(f"normals must be nonzero: {zero_n} zero-length normal(s), first at index {first_n}")
+            if bad_d:
+                raise ValueError(
+                    f"directions must have a tangential part: {bad_d} direction(s) are zero or parallel "
+                    f"to the normal, first at index {first_d}")
+        return (values, var) if return_variance else values
+
+    def varying(self, points, normals=None, directions=None, footprints=None, *, field, threads=None,
+                return_variance=False):
+        """Noise whose frequency is scaled by a field, taken at each impulse: every kernel is a
+        rigid Gabor kernel of frequency ``F0 · s(xᵢ)`` and width ``a · s(xᵢ)`` (the bandwidth in
+        octaves kept), so the local spectrum follows the field without a chirp, and the impulse
+        density follows s³ so that the noise keeps unit variance. Surface noise with
+        `normals` (and `directions` for anisotropic kernels), solid noise without.
+
+        Parameters
+        ----------
+        points, normals, directions, footprints : as in :meth:`surface` (normals None: solid).
+        field : noisepaint.paramfields.VoxelGrid
+            The frequency multiplier s (> 0) in 3D, read trilinearly where each impulse lies
+            (:meth:`noisepaint.paramfields.ScalarField.voxels` splats a surface field); its
+            `reach` should cover a kernel's support at the lowest scale, ``radius / lo``
+            (samples farther from what it bounds fall back to the field's whole range: right,
+            slower).
+        threads, return_variance : as in :meth:`uv`. The surviving variance is that of the
+            kernel at the sample's own scale.
+
+        This is the plain evaluation (double precision, each kernel filtered with its own lobe):
+        some 25 times the cost of :meth:`surface` with a constant frequency.
+        """
+        from ..paramfields import VoxelGrid
+
+        pts = V.as_samples("points", points, (3,))
+        n = pts.shape[0]
+        nrm = None if normals is None else V.as_samples("normals", normals, (3,), n)
+        dirs = None if directions is None else V.as_samples("directions", directions, (3,), n)
+        if nrm is None and dirs is not None:
+            raise ValueError("directions need normals (surface noise); solid noise takes neither")
+        if nrm is not None and dirs is None and self.isotropy < 1.0:
+            raise ValueError(
+                f"surface noise with isotropy {self.isotropy:g} < 1 needs directions (n, 3): a direction "
+                "field to orient the kernels; pass isotropy=1 for isotropic noise without one")
+        fp = None if footprints is None else V.as_samples("footprints", footprints, (3, 2), n)
+        if not isinstance(field, VoxelGrid):
+            raise ValueError(f"field must be a noisepaint.paramfields.VoxelGrid, got {type(field).__name__}")
+        if field.hi / field.lo > 2.0 ** 12:
+            raise ValueError(f"the field spans {math.log2(field.hi / field.lo):.1f} octaves; at most 12 are supported")
+        values, var = self._model.varying(pts, nrm, dirs, fp, field.values, field.low, field.high, field.origin,
+                                          field.spacing, field.reach, field.lo, field.hi, V.threads(threads),
+                                          bool(return_variance))
+        if nrm is not None and np.isnan(values).any():
             zero_n, first_n, bad_d, first_d = _core.degenerate_frames(nrm, dirs)
             if zero_n:
                 raise ValueError(f"normals must be nonzero: {zero_n} zero-length normal(s), first at index {first_n}")

@@ -300,8 +300,8 @@ class Layers:
         call = _domain_call(samples, domain, filtered, compensate, self.anisotropic)
         import numpy as np
 
-        if any("mask" in own for own in self.fields):
-            return self._evaluate_masked(samples, domain, filtered, compensate, filter_width, return_variance,
+        if any(self.fields):
+            return self._evaluate_fields(samples, domain, filtered, compensate, filter_width, return_variance,
                                          threads)
         total_w2 = sum(layer.weight ** 2 for layer in self.layers)
         value = var = None
@@ -317,33 +317,38 @@ class Layers:
             return value, (var / total_w2).astype(np.float32)
         return value
 
-    def _evaluate_masked(self, samples, domain, filtered, compensate, filter_width, return_variance, threads):
-        """evaluate with masks: per-sample weights wᵢ mᵢ; a layer is evaluated only where its mask
-        is above zero. Where no layer shows, the value is 0 and the variance 1 (nothing lost)."""
+    def _evaluate_fields(self, samples, domain, filtered, compensate, filter_width, return_variance, threads):
+        """evaluate with parameter fields. A mask gives per-sample weights wᵢ mᵢ, and a layer is
+        evaluated only where its mask is above zero; where no layer shows, the value is 0 and the
+        variance 1 (nothing lost). A frequency field makes the layer's kernels take the field
+        where their impulses lie (GaborNoise.varying)."""
         import numpy as np
 
         from .. import paramfields
 
         if samples.face is None or samples.barycentrics is None:
-            raise ValueError("masked layers need the samples' face and barycentrics (where on the surface "
-                             "they are)")
+            raise ValueError("layers with parameter fields need the samples' face and barycentrics (where on "
+                             "the surface they are)")
         n = len(samples)
         value, w2, var = np.zeros(n), np.zeros(n), np.zeros(n)
         for k, layer in enumerate(self.layers):
-            mask = self.fields[k].get("mask")
-            if mask is None:
-                w = np.full(n, layer.weight)
-            elif isinstance(mask, paramfields.ScalarField):
-                w = layer.weight * mask.at(samples.face, samples.barycentrics)
-            else:
-                raise ValueError(f"layers[{k}].fields.mask is per vertex: bind the stack to its surface first "
-                                 "(layers.bind(surface))")
+            own = self.fields[k]
+            for name, f in own.items():
+                if not isinstance(f, paramfields.ScalarField):
+                    raise ValueError(f"layers[{k}].fields.{name} is per vertex: bind the stack to its surface first "
+                                     "(layers.bind(surface))")
+            mask = own.get("mask")
+            w = np.full(n, layer.weight) if mask is None else layer.weight * mask.at(samples.face, samples.barycentrics)
             rows = np.flatnonzero(w > 0.0)
             if not len(rows):
                 continue
             part = samples if len(rows) == n else samples.take(rows)
-            call = _domain_call(part, domain, filtered, compensate, layer.isotropy < 1.0)
-            out = call(layer.noise(filter_width), threads, return_variance)
+            if "frequency" in own:
+                out = _varying_call(part, domain, filtered, layer.isotropy < 1.0, own["frequency"], k)(
+                    layer.noise(filter_width), threads, return_variance)
+            else:
+                out = _domain_call(part, domain, filtered, compensate, layer.isotropy < 1.0)(
+                    layer.noise(filter_width), threads, return_variance)
             v, s = out if return_variance else (out, None)
             wr = w[rows]
             value[rows] += wr * v
@@ -356,6 +361,32 @@ class Layers:
         if return_variance:
             return value, np.where(shown, var / np.where(shown, w2, 1.0), 1.0).astype(np.float32)
         return value
+
+
+def _varying_call(samples, domain: str, filtered: bool, anisotropic: bool, field, index: int):
+    """As _domain_call, for a layer whose frequency follows `field` (GaborNoise.varying)."""
+    if domain not in ("surface", "solid"):
+        raise ValueError(f"layers[{index}] has a frequency field, which surface and solid noise take; "
+                         f"the {domain} domain does not")
+
+    def need(name, why):
+        if getattr(samples, name) is None:
+            raise ValueError(f"{domain} noise needs the samples' {name} ({why})")
+        return getattr(samples, name)
+
+    pts = need("positions", f"{domain} noise is 3D")
+    nrm = need("normals", "surface kernels live in the tangent planes") if domain == "surface" else None
+    dirs = None
+    if domain == "surface" and anisotropic:
+        dirs = need("directions", "a direction field for anisotropic layers")
+    fp = need("footprints", "filtering; or filtered=False") if filtered else None
+
+    def call(noise, threads, rv):
+        # voxels that reach as far as a kernel at the field's lowest scale
+        voxels = field.voxels(reach=noise._model.radius / field.range[0])
+        return noise.varying(pts, nrm, dirs, fp, field=voxels, threads=threads, return_variance=rv)
+
+    return call
 
 
 def _domain_call(samples, domain: str, filtered: bool, compensate: bool, anisotropic: bool):

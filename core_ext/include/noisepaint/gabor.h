@@ -24,8 +24,10 @@
 //   gabor/sums.h         the sums over the impulses near a sample
 //   gabor/staging.h      a worker's state, the set-up memo, a sample in two steps
 //   gabor/domains.h      uv, solid and surface samples, one by one and in runs
-// gabor/reference.h (tests only) evaluates a sample the plain way, in double, to check them all.
+// gabor/reference.h evaluates a sample the plain way, in double, to check them all;
+// gabor/varying.h, in the same way, noise whose frequency varies over space (taken at each impulse).
 // ------------------------------------------------------------------------------------------
 #pragma once
 
 #include "gabor/domains.h"
+#include "gabor/varying.h"

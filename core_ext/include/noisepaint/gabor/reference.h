@@ -8,7 +8,8 @@
 //   uv_jacobian_lobe(model, J, lobe)               uv with a Jacobian: a sample's lobe (uv_lobe) and
 //                                                  its two density levels and weights, from libm
 //
-// Tests only (the noisepaint._verify module). A sample is evaluated as the paper describes it
+// For the tests (the noisepaint._verify module), and for varying.h, which evaluates noise with
+// parameters that vary over space the same plain way. A sample is evaluated as the paper describes it
 // (Lagae et al. 2009, sections 3-4; filtering as Lagae and Drettakis 2011): the domain gives the
 // lobe and the frequency basis, filter.h's filtered_kernel (the reference algebra) the filtered
 // kernel in double, and the sum runs over every impulse of every cell that the support's bounding

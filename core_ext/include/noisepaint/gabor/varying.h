@@ -1,0 +1,298 @@
+// noisepaint/gabor/varying.h — Gabor noise whose frequency varies over space, taken at each impulse.
+//
+//   VoxelField                        a frequency scale field on a grid of voxels (trilinear), with
+//                                     per-voxel bounds of the field within `reach` of it
+//   eval_varying(model, x, n, d, F, field, var, reach)
+//                                     surface noise (n given; d the direction or null) or solid
+//                                     noise (n null) whose kernels take the scale where each
+//                                     impulse lies; F null or 3 x 2; var: the surviving variance
+//
+// Every kernel stays a rigid Gabor kernel: impulse i at x_i has frequency F0 s(x_i) and width
+// a s(x_i) (the bandwidth in octaves kept), s read from the field at the impulse, so every sample
+// sees the same kernel — a painted change of frequency gives noise whose local spectrum follows
+// it, without chirps and without seams. The field lives in 3D because impulses lie off the
+// surface (within a kernel's reach): the caller splats a surface field into voxels
+// (noisepaint.paramfields), and a trilinear lookup is continuous everywhere.
+//
+// So that a kernel overlaps as many others as at a constant frequency, the impulse density
+// follows s^3, as uv noise's follows |det J|: octave grid L has cells 2^-L times the plain ones
+// (8^L times the density); an impulse of grid L at scale s_i = 2^(L + t), |t| < 1, weighs
+// cos(pi t / 2) (the two grids around any scale: cos^2 + sin^2 = 1) and (s_i / 2^L)^(3/2), which
+// makes its variance, density times kernel energy (s_i^-3), the plain noise's. Every weight is
+// a continuous function of s_i: where the field changes, no impulse appears or vanishes.
+// Each kernel is filtered exactly with its own lobe, in the footprint's eigenbasis (below),
+// summed in double, one sample at a time. `reach` (may be null) counts the kernels evaluated.
+// ------------------------------------------------------------------------------------------
+#pragma once
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+
+#include "reference.h"
+
+namespace noisepaint::gabor {
+
+// A scale field on voxels: value[(i * n1 + j) * n2 + k] at origin + h (i, j, k), read
+// trilinearly (clamped at the grid's border). low / high bound the value within `reach` of
+// each voxel (a dilated minimum and maximum); lo, hi bound it everywhere.
+struct VoxelField {
+    const float* value = nullptr;
+    const float* low = nullptr;
+    const float* high = nullptr;
+    int64_t n[3] = {1, 1, 1};
+    double origin[3] = {0.0, 0.0, 0.0};
+    double h = 1.0;
+    double reach = 0.0;
+    double lo = 1.0, hi = 1.0;
+
+    // the cell of p: its lower corner (clamped) and the fractions within it
+    void locate(const double* p, int64_t* c, double* f) const {
+        for (int a = 0; a < 3; ++a) {
+            double u = (p[a] - origin[a]) / h;
+            u = std::min(std::max(u, 0.0), static_cast<double>(n[a] - 1));
+            c[a] = std::min(static_cast<int64_t>(u), std::max<int64_t>(n[a] - 2, 0));
+            f[a] = n[a] > 1 ? u - static_cast<double>(c[a]) : 0.0;
+        }
+    }
+    float corner(const float* grid, const int64_t* c, int a, int b, int e) const {
+        const int64_t i = std::min(c[0] + a, n[0] - 1), j = std::min(c[1] + b, n[1] - 1), k = std::min(c[2] + e, n[2] - 1);
+        return grid[(i * n[1] + j) * n[2] + k];
+    }
+    double at(const double* p) const {
+        int64_t c[3];
+        double f[3];
+        locate(p, c, f);
+        double v = 0.0;
+        for (int a = 0; a < 2; ++a)
+            for (int b = 0; b < 2; ++b)
+                for (int e = 0; e < 2; ++e)
+                    v += (a ? f[0] : 1 - f[0]) * (b ? f[1] : 1 - f[1]) * (e ? f[2] : 1 - f[2]) * corner(value, c, a, b, e);
+        return std::min(hi, std::max(lo, v));
+    }
+    // bounds of the field within `reach` of p: over the corners of p's cell
+    void bounds(const double* p, double& low_out, double& high_out) const {
+        int64_t c[3];
+        double f[3];
+        locate(p, c, f);
+        low_out = hi;
+        high_out = lo;
+        for (int a = 0; a < 2; ++a)
+            for (int b = 0; b < 2; ++b)
+                for (int e = 0; e < 2; ++e) {
+                    low_out = std::min(low_out, static_cast<double>(corner(low, c, a, b, e)));
+                    high_out = std::max(high_out, static_cast<double>(corner(high, c, a, b, e)));
+                }
+        low_out = std::max(lo, low_out);
+        high_out = std::min(hi, high_out);
+    }
+};
+
+// The pixel filter in the footprint's eigenbasis: B = 4 pi^2 sigma^2 F F^T = sum b_k e_k e_k^T
+// (b_3 = 0 along the normal of the footprint's plane). A kernel at scale s_i has an isotropic
+// lobe, A = alpha I with alpha = 1 / (model.s s_i^2), so P = A + B shares that basis and every
+// quantity of filter.h's algebra is a sum over it (no inverse per kernel):
+//   q = 2 pi^2 d^T P^-1 d        = 2 pi^2 sum (e_k.d)^2 / (alpha + b_k)
+//   sqrt(det A / det P)          = prod sqrt(alpha / (alpha + b_k))
+//   m = P^-1 A mu, so m.d        = sum (e_k.d) (e_k.mu) alpha / (alpha + b_k)
+//   mu^T (A - A P^-1 A) mu       = sum (e_k.mu)^2 alpha b_k / (alpha + b_k)
+// tests/test_varying.py checks it against the plain noise (filter.h through the fast path).
+struct FootprintBasis {
+    double e[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+    double b[3] = {0, 0, 0};
+};
+
+inline FootprintBasis footprint_basis(const double* F, double sigma) {
+    FootprintBasis out;
+    if (!F || !reference_finite(F, 6)) return out;  // a non-finite footprint filters nothing
+    // G = F^T F (2 x 2) = V diag(l1, l2) V^T; e_k = F v_k / sqrt(l_k)
+    const double p = F[0] * F[0] + F[2] * F[2] + F[4] * F[4];
+    const double q = F[1] * F[1] + F[3] * F[3] + F[5] * F[5];
+    const double r = F[0] * F[1] + F[2] * F[3] + F[4] * F[5];
+    const double mid = 0.5 * (p + q), half = std::sqrt(0.25 * (p - q) * (p - q) + r * r);
+    const double l1 = mid + half, l2 = std::max(0.0, mid - half);
+    if (!(l1 > 0.0)) return out;  // a zero footprint
+    double v1[2];
+    if (r == 0.0) {
+        v1[0] = p >= q ? 1.0 : 0.0;
+        v1[1] = p >= q ? 0.0 : 1.0;
+    } else {
+        const double a[2] = {r, l1 - p}, b[2] = {l1 - q, r};
+        const double* v = (a[0] * a[0] + a[1] * a[1] >= b[0] * b[0] + b[1] * b[1]) ? a : b;
+        const double len = std::sqrt(v[0] * v[0] + v[1] * v[1]);
+        v1[0] = v[0] / len;
+        v1[1] = v[1] / len;
+    }
+    const double v2[2] = {-v1[1], v1[0]};
+    double* e1 = out.e[0];
+    double* e2 = out.e[1];
+    double* e3 = out.e[2];
+    for (int a = 0; a < 3; ++a) e1[a] = (F[2 * a] * v1[0] + F[2 * a + 1] * v1[1]) / std::sqrt(l1);
+    if (l2 > 1e-24 * l1) {
+        for (int a = 0; a < 3; ++a) e2[a] = (F[2 * a] * v2[0] + F[2 * a + 1] * v2[1]) / std::sqrt(l2);
+    } else {  // a rank-1 footprint: any unit vector across e1
+        const int least = std::fabs(e1[0]) <= std::fabs(e1[1]) && std::fabs(e1[0]) <= std::fabs(e1[2]) ? 0
+                          : (std::fabs(e1[1]) <= std::fabs(e1[2]) ? 1 : 2);
+        double axis[3] = {0, 0, 0};
+        axis[least] = 1.0;
+        const double c[3] = {e1[1] * axis[2] - e1[2] * axis[1], e1[2] * axis[0] - e1[0] * axis[2],
+                             e1[0] * axis[1] - e1[1] * axis[0]};
+        const double len = std::sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
+        for (int a = 0; a < 3; ++a) e2[a] = c[a] / len;
+    }
+    e3[0] = e1[1] * e2[2] - e1[2] * e2[1];
+    e3[1] = e1[2] * e2[0] - e1[0] * e2[2];
+    e3[2] = e1[0] * e2[1] - e1[1] * e2[0];
+    const double c = 4.0 * kPi * kPi * sigma * sigma;
+    out.b[0] = c * l1;
+    out.b[1] = l2 > 1e-24 * l1 ? c * l2 : 0.0;
+    out.b[2] = 0.0;
+    return out;
+}
+
+namespace detail {
+
+// The kernel at scale si through filter.h (the readable algebra): the plain lobe A / si^2,
+// SG si^2, frequency F0 si, filtered by F — for a sample's surviving variance.
+inline void scaled_kernel(const Model& model, Model& scratch, const GenSpec& spec, const Frequency<3>& fr, double si,
+                          double cell, const double* F, bool want_var, FilteredKernel<3>& k) {
+    scratch.p.frequency = model.p.frequency * si;
+    double A[9], SG[9];
+    for (int j = 0; j < 9; ++j) {
+        A[j] = model.A3[j] / (si * si);
+        SG[j] = model.SG3[j] * si * si;
+    }
+    filtered_kernel<3>(scratch, spec, cell, A, SG, F, fr, want_var, k);
+}
+
+}  // namespace detail
+
+inline double eval_varying(const Model& model, const double* x, const double* n, const double* d, const double* F,
+                           const VoxelField& field, double* var, uint64_t* reach = nullptr) {
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    if (var) *var = nan;
+    if (!reference_finite(x, 3) || (n && !reference_finite(n, 3)) || (d && !reference_finite(d, 3))) return nan;
+    Frequency<3> fr;
+    GenSpec spec;
+    double norm = model.g3.norm;
+    if (n) {
+        if (!surface_basis(model, n, d, fr, spec)) return nan;
+        if (!d) norm /= std::sqrt(8.0 / 15.0);  // projected isotropic kernels (sums.h)
+    } else {
+        fr = model.fr_solid;
+        spec = model.spec_solid;
+    }
+    const double s = field.at(x);
+    Model scratch = model;  // its frequency is set per kernel
+    FilteredKernel<3> k;
+    // the surviving variance: that of the kernel at the sample's own scale (filter.h); a sample
+    // filtered to its mean there gives the mean
+    detail::scaled_kernel(model, scratch, spec, fr, s, model.g3.cell, F, true, k);
+    if (var) *var = k.surviving;
+    if (k.zero) return 0.0;
+    FootprintBasis fb = footprint_basis(F, model.p.filter_sigma);
+    // the support's bounding box at scale si: half-extents sqrt(kExtent2 P_aa), P = alpha I + B
+    const auto extents = [&](double si, double* ext) {
+        const double alpha = 1.0 / (model.s * si * si);
+        for (int a = 0; a < 3; ++a) {
+            double Paa = alpha;
+            for (int kk = 0; kk < 3; ++kk) Paa += fb.b[kk] * fb.e[kk][a] * fb.e[kk][a];
+            ext[a] = std::sqrt(kExtent2 * Paa);
+        }
+    };
+    // huge footprints: the work is bounded by weakening the filter (as filtered_kernel does)
+    double ext[3];
+    for (int attempt = 0; attempt < 40; ++attempt) {
+        extents(field.lo, ext);
+        double cells = 1.0;
+        for (int a = 0; a < 3; ++a) cells *= 2.0 * ext[a] / model.g3.cell + 1.0;
+        if (cells <= 4096.0) break;
+        for (double& b : fb.b) b *= 0.5;
+    }
+    // the scales within reach: no kernel reaches farther than the support at the smallest scale;
+    // within the field's reach its local bounds hold, beyond it the field's range
+    const double far = std::sqrt(ext[0] * ext[0] + ext[1] * ext[1] + ext[2] * ext[2]);
+    double s_low = field.lo, s_high = field.hi;
+    if (far <= field.reach) field.bounds(x, s_low, s_high);
+    // the frequency direction of aligned kernels, u0 = E v0 (mu = F0 s_i u0)
+    double u0[3];
+    for (int a = 0; a < 3; ++a) u0[a] = fr.E[a * 3] * fr.v0[0] + fr.E[a * 3 + 1] * fr.v0[1] + fr.E[a * 3 + 2] * fr.v0[2];
+    const bool poisson = model.p.process == int(Process::Poisson);
+    // octave grid L serves the scales 2^(L-1) .. 2^(L+1); grid 0 is the plain noise's
+    const int first = static_cast<int>(std::floor(std::log2(s_low)));
+    const int last = static_cast<int>(std::ceil(std::log2(s_high)));
+    double sum = 0.0;
+    for (int L = first; L <= last; ++L) {
+        const double base = std::ldexp(1.0, L);
+        const double cell = model.g3.cell / base;
+        // the box: the support at the smallest scale this grid serves within reach
+        extents(std::max(s_low, 0.5 * base), ext);
+        const double far2 = ext[0] * ext[0] + ext[1] * ext[1] + ext[2] * ext[2];
+        int64_t lo[3], hi[3];
+        for (int a = 0; a < 3; ++a) {
+            lo[a] = static_cast<int64_t>(std::floor((x[a] - ext[a]) / cell)) - 1;
+            hi[a] = static_cast<int64_t>(std::floor((x[a] + ext[a]) / cell)) + 1;
+        }
+        for (int64_t c2 = lo[2]; c2 <= hi[2]; ++c2)
+            for (int64_t c1 = lo[1]; c1 <= hi[1]; ++c1)
+                for (int64_t c0 = lo[0]; c0 <= hi[0]; ++c0) {
+                    const int64_t idx[3] = {c0, c1, c2};
+                    const uint64_t tag = cell_key(c0, c1, c2, L, model.seed_k);
+                    const uint32_t key = fold32(tag);
+                    const int count = poisson ? reference_poisson_count(tag, model.g3.mean_per_cell) : model.g3.per_cell;
+                    for (int j = 0; j < count; ++j) {
+                        const ReferenceImpulse im = reference_impulse(key, static_cast<uint32_t>(j), 3, poisson);
+                        double dx[3];  // from the impulse to the sample
+                        for (int a = 0; a < 3; ++a) dx[a] = x[a] - (static_cast<double>(idx[a]) + im.jit[a]) * cell;
+                        if (dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2] > far2) continue;  // beyond any support
+                        // the impulse's scale, and its weight on this grid
+                        const double xi[3] = {x[0] - dx[0], x[1] - dx[1], x[2] - dx[2]};
+                        const double si = field.at(xi);
+                        const double t = std::log2(si) - L;
+                        if (!(std::fabs(t) < 1.0)) continue;
+                        const double alpha = 1.0 / (model.s * si * si);
+                        double pd[3], shrink[3], q = 0.0;  // e_k.d, alpha / (alpha + b_k)
+                        for (int kk = 0; kk < 3; ++kk) {
+                            pd[kk] = fb.e[kk][0] * dx[0] + fb.e[kk][1] * dx[1] + fb.e[kk][2] * dx[2];
+                            shrink[kk] = alpha / (alpha + fb.b[kk]);
+                            q += pd[kk] * pd[kk] * shrink[kk] / alpha;
+                        }
+                        q *= 2.0 * kPi * kPi;
+                        const double envelope = phi_exact(q);
+                        if (envelope == 0.0) continue;
+                        if (reach) ++*reach;
+                        double weight = im.w, mu[3];
+                        const double Fi = model.p.frequency * si;
+                        if (!fr.var) {
+                            for (int a = 0; a < 3; ++a) mu[a] = Fi * u0[a];
+                        } else {
+                            double v[3];
+                            reference_direction(spec, im.u0, im.u1, v);
+                            if (fr.project) {  // isotropic surface noise: v in the tangent plane, weighted |Pv|^2
+                                const double vn = v[0] * fr.n[0] + v[1] * fr.n[1] + v[2] * fr.n[2];
+                                for (int a = 0; a < 3; ++a) v[a] -= vn * fr.n[a];
+                                const double len2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+                                if (!(len2 > 0.0)) continue;
+                                weight *= len2;
+                                for (int a = 0; a < 3; ++a) v[a] /= std::sqrt(len2);
+                            }
+                            for (int a = 0; a < 3; ++a)
+                                mu[a] = Fi * (fr.E[a * 3] * v[0] + fr.E[a * 3 + 1] * v[1] + fr.E[a * 3 + 2] * v[2]);
+                        }
+                        double phase = model.p.zero_phase ? 0.0 : im.ph, e = 0.0, amplitude = 1.0;
+                        for (int kk = 0; kk < 3; ++kk) {
+                            const double pm = fb.e[kk][0] * mu[0] + fb.e[kk][1] * mu[1] + fb.e[kk][2] * mu[2];
+                            phase += pd[kk] * pm * shrink[kk];
+                            e += pm * pm * shrink[kk] * fb.b[kk];
+                            amplitude *= std::sqrt(shrink[kk]);
+                        }
+                        const double grid_weight = std::cos(0.5 * kPi * t) * std::pow(si / base, 1.5);
+                        sum += grid_weight * amplitude * weight * envelope * std::exp(-0.5 * e) *
+                               std::cos(2.0 * kPi * phase);
+                    }
+                }
+    }
+    return norm * sum;
+}
+
+}  // namespace noisepaint::gabor

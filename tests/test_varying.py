@@ -1,0 +1,227 @@
+"""Frequency fields taken at each impulse (GaborNoise.varying, Layers frequency fields).
+
+Measured: the local spectrum's frequency along a ramp ×1 → ×4 on a plane and on a sphere,
+continuity along the ramp and across a sharp step, unit variance on both sides of the step,
+filtering against Gaussian supersampling, and the refusals.
+"""
+import numpy as np
+import pytest
+
+import noisepaint as nzp
+from noisepaint import paramfields
+from noisepaint.data import bundled_mesh
+
+F0 = 6.0
+W = 12.0  # the plane ramp: s = 1 + 3 x / W on [0, W], x4 at x = W
+UP, ALONG = np.array([0.0, 0.0, 1.0]), np.array([1.0, 0.0, 0.0])
+
+
+def ramp_scale(P):
+    return 1.0 + 3.0 * np.clip(P[:, 0] / W, 0.0, 1.0)
+
+
+def grid(function, lower, upper, spacing, value_range=None):
+    """The field as voxels, reaching a kernel's support at scale 1 (the lowest used here)."""
+    return paramfields.VoxelGrid.from_function(function, lower, upper, spacing,
+                                               reach=nzp.GaborNoise(frequency=F0).radius, value_range=value_range)
+
+
+RAMP = grid(ramp_scale, (-1.0, -1.0, -0.5), (W + 1.0, 70.0, 0.5), 0.25)  # linear: exact at any spacing
+
+
+def centroid(img, h):
+    """The local frequency of aligned noise along the grid's first axis: the power-weighted mean
+    of |f_x| of a Hann-windowed periodogram (a lobe's centre, finer than the bins)."""
+    n = img.shape[0]
+    w = np.hanning(n)
+    spec = np.abs(np.fft.fft2((img - img.mean()) * np.outer(w, w))) ** 2
+    f = np.fft.fftfreq(n, h)
+    fx = np.abs(np.broadcast_to(f[None, :], spec.shape))
+    return float((fx * spec).sum() / spec.sum())
+
+
+def plane_patch(noise, cx, cy, size, field, n=64):
+    u = (np.arange(n) - n / 2 + 0.5) * (size / n)
+    X, Y = np.meshgrid(cx + u, cy + u)
+    P = np.c_[X.ravel(), Y.ravel(), np.zeros(n * n)]
+    v = noise.varying(P, np.tile(UP, (n * n, 1)), np.tile(ALONG, (n * n, 1)), field=field)
+    return v.reshape(n, n), size / n
+
+
+@pytest.mark.parametrize("kwargs, solid", [(dict(orientation=0.2), False), (dict(orientation=0.2, isotropy=0.5), False),
+                                          (dict(isotropy=1.0), False), (dict(orientation=(1.0, 2.0, 3.0)), True)])
+def test_a_field_of_ones_is_the_plain_noise(kwargs, solid):
+    """At scale 1 everywhere only octave grid 0 — the plain noise's impulses — has weight, so the
+    varying evaluation (each kernel filtered in the footprint's eigenbasis) must equal the plain
+    one (filter.h's algebra through the fast path), unfiltered and filtered."""
+    rng = np.random.default_rng(0)
+    n = 1500
+    P = rng.random((n, 3)) * 4
+    normals = None if solid else rng.normal(size=(n, 3))
+    dirs = None if solid or kwargs.get("isotropy") == 1.0 else np.cross(normals, rng.normal(size=(n, 3)))
+    F = rng.normal(size=(n, 3, 2)) * np.exp(rng.uniform(np.log(1e-3), np.log(0.5), n))[:, None, None]
+    ones = grid(lambda Q: np.ones(len(Q)), (-1.0, -1.0, -1.0), (5.0, 5.0, 5.0), 1.0)
+    noise = nzp.GaborNoise(frequency=5.0, **kwargs)
+    for fp in (None, F):
+        plain = noise.solid(P, footprints=fp, return_variance=True) if solid else \
+            noise.surface(P, normals, dirs, footprints=fp, return_variance=True)
+        varying = noise.varying(P, normals, dirs, fp, field=ones, return_variance=True)
+        assert np.abs(plain[0] - varying[0]).max() < 1e-5 and np.abs(plain[1] - varying[1]).max() < 1e-5
+
+
+def test_a_constant_field_scales_the_frequency_and_keeps_unit_variance():
+    rng = np.random.default_rng(0)
+    P = np.c_[rng.random((8_000, 2)) * 40, np.zeros(8_000)]
+    for s in (0.5, 2.5):
+        field = grid(lambda Q: np.full(len(Q), s), (-1.0, -1.0, -1.0), (41.0, 41.0, 1.0), 1.0)
+        values, found = [], []
+        for seed in range(3):
+            noise = nzp.GaborNoise(frequency=F0, seed=seed)
+            v = noise.varying(P, np.tile(UP, (len(P), 1)), np.tile(ALONG, (len(P), 1)), field=field)
+            values.append(v.var())
+            found.append(centroid(*plane_patch(noise, 20.0, 10.0 + 7 * seed, 10 / (F0 * s), field)))
+        assert abs(np.mean(found) / (F0 * s) - 1) < 0.1, (s, found)
+        assert abs(np.mean(values) - 1.0) < 0.06, (s, values)
+
+
+def test_the_local_frequency_follows_a_ramp_on_a_plane():
+    """Patches of ten local periods along the ramp: the measured frequency within 10 % of
+    F0 s(x) everywhere (averaged over three realisations)."""
+    for cx in (1.0, 4.0, 7.0, 10.0, 11.5):
+        s = 1.0 + 3.0 * cx / W
+        found = np.mean([centroid(*plane_patch(nzp.GaborNoise(frequency=F0, seed=k), cx, 15.0 * k + 5.0,
+                                               10 / (F0 * s), RAMP, n=48)) for k in range(3)])
+        assert abs(found / (F0 * s) - 1.0) < 0.1, (cx, found, F0 * s)
+
+
+def test_the_local_frequency_follows_a_ramp_on_a_sphere():
+    """A per-vertex field x1 at the sphere's bottom to x4 at its top; tangent patches of ten
+    periods at several heights, mapped onto the surface, through Layers with the field."""
+    sphere = nzp.load_surface(bundled_mesh("sphere"))
+    field = paramfields.from_function(sphere, lambda p: 2.5 + 1.5 * p[:, 2], "frequency")
+    axis = nzp.fields.from_axis(sphere, (0.0, 0.0, 1.0))
+    f0 = 24.0
+    n = 48
+    for z in (-0.6, 0.0, 0.6):
+        s = 2.5 + 1.5 * z
+        size = 10 / (f0 * s)
+        p = np.array([np.sqrt(1 - z * z), 0.0, z])
+        t = np.array([-z, 0.0, np.sqrt(1 - z * z)])  # the field's direction there (towards the pole)
+        b = np.cross(p, t)
+        u = (np.arange(n) - n / 2 + 0.5) * (size / n)
+        grid = p + u[None, :, None] * t + u[:, None, None] * b
+        loc = sphere.locate(grid.reshape(-1, 3))
+        samples = nzp.Samples(face=loc.face, barycentrics=loc.barycentrics, positions=loc.points,
+                              normals=sphere.shading_normals(loc.face, loc.barycentrics),
+                              directions=axis.at(loc.face, loc.barycentrics))
+        found = []
+        for seed in range(3):
+            layers = nzp.Layers.single(frequency=f0, seed=seed).with_field(0, "frequency", field).bind(sphere)
+            img = layers.evaluate(samples, "surface", filtered=False).reshape(n, n)
+            found.append(centroid(img, size / n))
+        centre = n * n // 2 + n // 2
+        assert abs(field.at(loc.face[centre:centre + 1], loc.barycentrics[centre:centre + 1])[0] - s) < 0.05
+        assert abs(np.mean(found) / (f0 * s) - 1) < 0.1, (z, found, f0 * s)
+
+
+def _max_step(noise, P, field, normals, dirs=None):
+    return float(np.abs(np.diff(noise.varying(P, normals, dirs, field=field))).max())
+
+
+def test_the_noise_is_continuous_along_a_ramp():
+    """Along a dense line up the ramp the steps between neighbours stay below those of plain
+    noise at the ramp's top frequency: band-limited, no seam where octave grids hand over."""
+    x = np.linspace(2.0, 3.0, 10_001)  # s 1.5 .. 1.75; then 2 .. 2.25, through s = 2 (grid 1 alone)
+    for y0, x0 in ((0.3, 0.0), (1.3, 2.0)):
+        P = np.c_[x + x0, np.full_like(x, y0), np.zeros_like(x)]
+        noise = nzp.GaborNoise(frequency=F0, seed=3)
+        normals, dirs = np.tile(UP, (len(x), 1)), np.tile(ALONG, (len(x), 1))
+        top = nzp.GaborNoise(frequency=F0 * ramp_scale(P).max(), seed=3).surface(P, normals, dirs)
+        assert _max_step(noise, P, RAMP, normals, dirs) < 1.5 * np.abs(np.diff(top)).max()
+
+
+def step_scale(P, width=0.05):
+    """x1 below x = 0, x2 above, a smoothstep of `width` between: far narrower than a kernel."""
+    t = np.clip(P[:, 0] / width + 0.5, 0.0, 1.0)
+    return 1.0 + t * t * (3 - 2 * t)
+
+
+def test_a_sharp_step_is_continuous_with_unit_variance_on_both_sides():
+    field = grid(step_scale, (-3.5, -0.5, -0.5), (3.5, 10.5, 0.5), 0.02)
+    x = np.linspace(-0.5, 0.5, 10_001)
+    P = np.c_[x, np.full_like(x, 5.0), np.zeros_like(x)]
+    normals = np.tile(UP, (len(x), 1))
+    noise = nzp.GaborNoise(frequency=F0, isotropy=1.0, seed=4)
+    top = nzp.GaborNoise(frequency=2 * F0, isotropy=1.0, seed=4).surface(P, normals)
+    assert _max_step(noise, P, field, normals) < 1.5 * np.abs(np.diff(top)).max()
+    rng = np.random.default_rng(1)
+    regions = {"below": (-3.0, -0.5), "step": (-0.15, 0.15), "above": (0.5, 3.0)}
+    for name, (a, b) in regions.items():
+        Q = np.c_[rng.uniform(a, b, 8_000), rng.uniform(0, 10, 8_000), np.zeros(8_000)]
+        variances = [nzp.GaborNoise(frequency=F0, isotropy=1.0, seed=10 + k).varying(
+            Q, np.tile(UP, (len(Q), 1)), field=field).var() for k in range(6)]
+        assert abs(np.mean(variances) - 1.0) < 0.05, (name, variances)
+
+
+def test_filtered_varying_noise_equals_gaussian_supersampling():
+    """Each kernel is rigid and filtered with its own lobe: through affine footprints the
+    filtered value is the Gaussian average of point samples (as for constant frequencies)."""
+    rng = np.random.default_rng(5)
+    n, spp, sigma = 60, 400, 0.5
+    P = np.c_[rng.uniform(0, W, n), rng.uniform(0, 10, n), np.zeros(n)]
+    size = np.repeat([0.1, 0.3, 1.0], n // 3) / (F0 * ramp_scale(P))
+    F = np.zeros((n, 3, 2))
+    F[:, 0, 0], F[:, 1, 1] = size, size * 0.5
+    noise = nzp.GaborNoise(frequency=F0, isotropy=0.3, seed=6)
+    N, D = np.tile(UP, (n, 1)), np.tile(ALONG, (n, 1))
+    filt = noise.varying(P, N, D, F, field=RAMP)
+    acc, acc2 = np.zeros(n), np.zeros(n)
+    for _ in range(spp):
+        Q = P + np.einsum("nij,nj->ni", F, rng.normal(0.0, sigma, (n, 2)))
+        v = noise.varying(Q, N, D, field=RAMP).astype(np.float64)
+        acc += v
+        acc2 += v * v
+    ref = acc / spp
+    stderr = np.sqrt(np.maximum(acc2 / spp - ref ** 2, 0.0) / spp)
+    err = filt - ref
+    assert np.sqrt(np.mean(err ** 2)) < 2.0 * np.sqrt(np.mean(stderr ** 2)) + 0.015
+    assert np.abs(err).max() < 6.0 * stderr.max() + 0.05
+
+
+def test_frequency_fields_through_layers_bake_and_files(tmp_path):
+    plane = nzp.load_surface(bundled_mesh("tilted_plane"))
+    field = paramfields.from_function(plane, lambda p: 1.0 + 3.0 * (p[:, 0] + 4.0) / 8.0, "frequency")
+    stack = nzp.Layers.single(frequency=0.5, isotropy=1.0, seed=2).with_field(0, "frequency", field)
+    baked = nzp.bake(plane, stack, size=48)
+    back = nzp.Layers.load(stack.save(tmp_path / "ramp.json"))
+    again = nzp.bake(plane, back, size=48)
+    assert np.array_equal(baked.value, again.value) and baked.value.std() > 0.3
+    tex = nzp.samples.texels(plane, 48, 48)
+    direct = stack.bind(plane).evaluate(tex.samples, "surface")
+    assert np.abs(baked.value.ravel()[tex.index] - direct).max() < 1e-6
+    with pytest.raises(ValueError, match=r"frequency field, which surface and solid noise take; the uv domain"):
+        nzp.bake(plane, stack, size=16, domain="uv")
+
+
+def test_bad_frequency_fields_are_refused_naming_them():
+    plane = nzp.load_surface(bundled_mesh("tilted_plane"))
+    n = len(plane.vertices)
+    noise = nzp.GaborNoise(frequency=F0, isotropy=1.0)
+    P = np.zeros((4, 3))
+    N = np.tile(UP, (4, 1))
+    box = ((-1, -1, -1), (1, 1, 1))
+    cases = [
+        (lambda: nzp.Layers.single(4.0).with_field(0, "frequency", np.full(n, -1.0)), r"frequency must lie in"),
+        (lambda: nzp.Layers.single(4.0).with_field(0, "frequency", np.zeros(n)), r"frequency must lie in"),
+        (lambda: noise.varying(P, N, field=np.ones((3, 3, 3))), r"field must be a noisepaint.paramfields.VoxelGrid"),
+        (lambda: grid(lambda Q: np.where(Q[:, 0] > 0, np.nan, 1.0), *box, 0.5), r"voxel values must be finite"),
+        (lambda: grid(lambda Q: -np.ones(len(Q)), *box, 0.5), r"voxel values must be finite and > 0"),
+        (lambda: grid(lambda Q: np.ones(len(Q)), *box, 0.0), r"voxel spacing must be > 0"),
+        (lambda: grid(lambda Q: np.ones(len(Q)), *box, 1e-4), r"too large: give a larger spacing"),
+        (lambda: noise.varying(P, N, field=grid(lambda Q: 1e-3 + (Q[:, 0] > 0) * 10, *box, 0.5)),
+         r"at most 12 are supported"),
+        (lambda: noise.varying(P, None, np.tile(ALONG, (4, 1)), field=RAMP), r"directions need normals"),
+    ]
+    for make, message in cases:
+        with pytest.raises(ValueError, match=message):
+            make()
