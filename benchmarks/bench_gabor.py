@@ -1,7 +1,7 @@
 """Throughput of Gabor noise evaluation, against the paper's algorithm measured in the same run.
 
     python benchmarks/bench_gabor.py [--size 1024] [--random 200000] [--isotropy 0 1] [--repeat 5]
-                                     [--varying 20000]
+                                     [--varying 4000]
 
 For uv (plain, and "uv+J" with a constant sheared Jacobian of det 1.71: two impulse-density
 levels per sample), solid and surface noise, unfiltered and filtered, on 1 and 2 threads, for a coherent
@@ -204,8 +204,8 @@ def main():
                     help="samples timed for the slow baseline (default 100000)")
     ap.add_argument("--isotropy", type=float, nargs="+", default=[0.0, 1.0], help="isotropy values (default 0 1)")
     ap.add_argument("--repeat", type=int, default=5, help="runs per measurement, best kept (default 5)")
-    ap.add_argument("--varying", type=int, default=20_000,
-                    help="samples timed for the varying-frequency rows (default 20000)")
+    ap.add_argument("--varying", type=int, default=4_000,
+                    help="samples timed for the varying-frequency rows (default 4000)")
     run(ap.parse_args())
 
 

@@ -258,7 +258,7 @@ class GaborNoise:
             kernel at the sample's own scale.
 
         This is the plain evaluation (double precision, each kernel filtered with its own lobe):
-        some 25 times the cost of :meth:`surface` with a constant frequency.
+        20 to 250 times the cost of :meth:`surface` with a constant frequency.
         """
         from ..paramfields import VoxelGrid
 

@@ -286,7 +286,8 @@ inline double eval_varying(const Model& model, const double* x, const double* n,
                             e += pm * pm * shrink[kk] * fb.b[kk];
                             amplitude *= std::sqrt(shrink[kk]);
                         }
-                        const double grid_weight = std::cos(0.5 * kPi * t) * std::pow(si / base, 1.5);
+                        const double rel = si / base;  // (s_i / 2^L)^(3/2) without pow
+                        const double grid_weight = std::cos(0.5 * kPi * t) * rel * std::sqrt(rel);
                         sum += grid_weight * amplitude * weight * envelope * std::exp(-0.5 * e) *
                                std::cos(2.0 * kPi * phase);
                     }
