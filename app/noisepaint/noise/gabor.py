@@ -226,15 +226,7 @@ class GaborNoise:
                 "field to orient the kernels; pass isotropy=1 for isotropic noise without one")
         fp = None if footprints is None else V.as_samples("footprints", footprints, (3, 2), n)
         values, var = self._model.surface(pts, nrm, dirs, fp, V.threads(threads), bool(return_variance))
-        if np.isnan(values).any():
-            # degenerate frames give NaN; find them only then (NaN samples give NaN too)
-            zero_n, first_n, bad_d, first_d = _core.degenerate_frames(nrm, dirs)
-            if zero_n:
-                raise ValueError(f"normals must be nonzero: {zero_n} zero-length normal(s), first at index {first_n}")
-            if bad_d:
-                raise ValueError(
-                    f"directions must have a tangential part: {bad_d} direction(s) are zero or parallel "
-                    f"to the normal, first at index {first_d}")
+        _check_frames(values, nrm, dirs)
         return (values, var) if return_variance else values
 
     def varying(self, points, normals=None, directions=None, footprints=None, *, field, threads=None,
@@ -280,15 +272,23 @@ class GaborNoise:
         values, var = self._model.varying(pts, nrm, dirs, fp, field.values, field.low, field.high, field.origin,
                                           field.spacing, field.reach, field.lo, field.hi, V.threads(threads),
                                           bool(return_variance))
-        if nrm is not None and np.isnan(values).any():
-            zero_n, first_n, bad_d, first_d = _core.degenerate_frames(nrm, dirs)
-            if zero_n:
-                raise ValueError(f"normals must be nonzero: {zero_n} zero-length normal(s), first at index {first_n}")
-            if bad_d:
-                raise ValueError(
-                    f"directions must have a tangential part: {bad_d} direction(s) are zero or parallel "
-                    f"to the normal, first at index {first_d}")
+        if nrm is not None:
+            _check_frames(values, nrm, dirs)
         return (values, var) if return_variance else values
+
+
+def _check_frames(values, normals, directions):
+    """Surface noise gives NaN for degenerate frames: find them only then (NaN samples give NaN
+    too) and say which."""
+    if not np.isnan(values).any():
+        return
+    zero_n, first_n, bad_d, first_d = _core.degenerate_frames(normals, directions)
+    if zero_n:
+        raise ValueError(f"normals must be nonzero: {zero_n} zero-length normal(s), first at index {first_n}")
+    if bad_d:
+        raise ValueError(
+            f"directions must have a tangential part: {bad_d} direction(s) are zero or parallel "
+            f"to the normal, first at index {first_d}")
 
 
 def _orientation(value):

@@ -80,6 +80,20 @@ inline void reference_direction(const GenSpec& spec, double u0, double u1, doubl
     for (int k = 0; k < 3; ++k) v[k] = ct * spec.axis[k] + st * (c * spec.perp1[k] + s * spec.perp2[k]);
 }
 
+// An isotropic surface kernel's direction: v projected into the tangent plane and made unit,
+// the kernel's weight multiplied by |Pv|^2 (so that directions along the normal fade out).
+// False when nothing is left of v.
+template <int D>
+inline bool project_direction(const Frequency<D>& fr, double* v, double& weight) {
+    const double vn = v[0] * fr.n[0] + v[1] * fr.n[1] + v[2] * fr.n[2];
+    for (int a = 0; a < 3; ++a) v[a] -= vn * fr.n[a];
+    const double len2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+    if (!(len2 > 0.0)) return false;
+    weight *= len2;
+    for (int a = 0; a < 3; ++a) v[a] /= std::sqrt(len2);
+    return true;
+}
+
 // The sum over every impulse near x of a kernel filtered as k describes, before normalisation.
 // cell, level: the impulse grid; fr, spec: the frequency basis and the orientations.
 template <int D>
@@ -117,14 +131,7 @@ inline double reference_sum(const Model& model, const Grid& g, const double* x, 
                     } else {
                         double v[3];
                         reference_direction(spec, im.u0, im.u1, v);
-                        if (fr.project) {  // isotropic surface noise: v in the tangent plane, weighted |Pv|^2
-                            const double vn = v[0] * fr.n[0] + v[1] * fr.n[1] + v[2] * fr.n[2];
-                            for (int a = 0; a < 3; ++a) v[a] -= vn * fr.n[a];
-                            const double len2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
-                            if (!(len2 > 0.0)) continue;
-                            weight *= len2;
-                            for (int a = 0; a < 3; ++a) v[a] /= std::sqrt(len2);
-                        }
+                        if (fr.project && !project_direction(fr, v, weight)) continue;
                         for (int a = 0; a < D; ++a)
                             m[a] = F0 * (k.LE[a * 3] * v[0] + k.LE[a * 3 + 1] * v[1] + k.LE[a * 3 + 2] * v[2]);
                         double e = 0.0;

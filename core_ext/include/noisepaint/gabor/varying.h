@@ -268,14 +268,7 @@ inline double eval_varying(const Model& model, const double* x, const double* n,
                         } else {
                             double v[3];
                             reference_direction(spec, im.u0, im.u1, v);
-                            if (fr.project) {  // isotropic surface noise: v in the tangent plane, weighted |Pv|^2
-                                const double vn = v[0] * fr.n[0] + v[1] * fr.n[1] + v[2] * fr.n[2];
-                                for (int a = 0; a < 3; ++a) v[a] -= vn * fr.n[a];
-                                const double len2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
-                                if (!(len2 > 0.0)) continue;
-                                weight *= len2;
-                                for (int a = 0; a < 3; ++a) v[a] /= std::sqrt(len2);
-                            }
+                            if (fr.project && !project_direction(fr, v, weight)) continue;  // isotropic surface
                             for (int a = 0; a < 3; ++a)
                                 mu[a] = Fi * (fr.E[a * 3] * v[0] + fr.E[a * 3 + 1] * v[1] + fr.E[a * 3 + 2] * v[2]);
                         }
