@@ -174,3 +174,25 @@ def test_saving_a_stack_writes_both_files_or_neither(plane, tmp_path, monkeypatc
     with pytest.raises(OSError, match=r"cannot write .*stack\.json: no space left on device"):
         new.save(path)
     assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before  # no temporary left either
+
+
+def test_brush_dabs_paint_and_erase_with_a_smooth_falloff(plane):
+    centre = plane.vertices.mean(axis=0)
+    radius = 0.15 * plane.diagonal
+    field = paramfields.constant(plane, 0.0, "mask").with_dab(centre, radius, 1.0)
+    r = np.linalg.norm(plane.vertices - centre, axis=1) / radius
+    assert np.all(field.values[r >= 1] == 0.0) and field.values[np.argmin(r)] > 0.99
+    # the falloff is (1 - t^2)^2: monotone in the distance, with no step at the rim
+    order = np.argsort(r)
+    assert np.all(np.diff(field.values[order]) <= 1e-12)
+    near_rim = (r > 0.95) & (r < 1.0)
+    assert near_rim.any() and field.values[near_rim].max() < 0.01
+    half = field.with_dab(centre, radius, 0.0, strength=0.5)  # erasing at half strength
+    assert abs(half.values[np.argmin(r)] - 0.5 * field.values[np.argmin(r)]) < 0.01
+    finer = paramfields.constant(plane, 1.0, "frequency").with_dab(centre, radius, 4.0)
+    assert finer.range == (1.0, pytest.approx(4.0, abs=0.05))
+    for kwargs, message in [(dict(radius=0.0), "radius must be > 0"), (dict(value=2.0), r"must lie in \[0, 1\]"),
+                            (dict(strength=1.5), r"strength must be in \[0, 1\]")]:
+        args = dict(centre=centre, radius=radius, value=1.0) | kwargs
+        with pytest.raises(ValueError, match=message):
+            field.with_dab(**args)

@@ -3,6 +3,8 @@
 A :class:`ScalarField` is what a layer's painted or computed parameter is stored as: one value
 per vertex of a :class:`~noisepaint.Surface`, interpolated with the barycentrics of any sample
 (every sampler gives the face and barycentrics: texels, camera pixels, vertices, random points).
+It is set from arrays, from functions of position (:func:`from_function`), as a constant
+(:func:`constant`) and by brush dabs (:meth:`ScalarField.with_dab`).
 Per vertex, like the direction fields, because a field then needs no atlas (solid and surface
 noise on meshes without uvs), has no seams and is not shared by mirrored uv charts, and its value
 at a sample is exact and cheap. Its detail is the mesh's: paint finer than the triangles on a
@@ -32,7 +34,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["ScalarField", "VoxelGrid", "from_function", "FIELDS"]
+__all__ = ["ScalarField", "VoxelGrid", "constant", "from_function", "FIELDS"]
 
 _MAX_VOXELS = 1_000_000
 
@@ -83,6 +85,25 @@ class ScalarField:
         corners = self.values[self.surface.faces[face]]  # (k, 3)
         return np.einsum("kc,kc->k", bary, corners)
 
+    def with_dab(self, centre, radius: float, value: float, strength: float = 1.0) -> "ScalarField":
+        """A brush dab: the field moved toward `value` within `radius` (world units) of `centre`,
+        by ``strength · w(r / radius)`` with the smooth falloff ``w = (1 − t²)²`` (1 at the
+        centre, 0 with a zero slope at the rim). Every vertex within the ball is reached; the
+        paint window limits a dab to the connected surface under the cursor."""
+        c = np.asarray(centre, dtype=np.float64)
+        if c.shape != (3,) or not np.isfinite(c).all():
+            raise ValueError(f"centre must be a finite 3-vector, got {centre!r}")
+        if not (np.isfinite(radius) and radius > 0):
+            raise ValueError(f"radius must be > 0 (world units), got {radius!r}")
+        if not (0.0 <= strength <= 1.0):
+            raise ValueError(f"strength must be in [0, 1], got {strength!r}")
+        lo, hi = FIELDS[self.name]
+        if not (lo <= value <= hi):
+            raise ValueError(f"a {self.name} dab's value must lie in [{lo:g}, {hi:g}], got {value!r}")
+        t = np.linalg.norm(self.surface.vertices - c, axis=1) / radius
+        w = strength * np.where(t < 1.0, (1.0 - t * t) ** 2, 0.0)
+        return ScalarField(self.surface, self.values + w * (value - self.values), self.name)
+
     @property
     def range(self) -> tuple[float, float]:
         """(lowest, highest) value over the vertices: what every interpolated value lies within."""
@@ -121,6 +142,11 @@ class ScalarField:
     def __repr__(self) -> str:
         return (f"ScalarField({self.name!r}, {len(self.values)} vertices, "
                 f"range {self.values.min():g}..{self.values.max():g})")
+
+
+def constant(surface, value: float, name: str = "mask") -> ScalarField:
+    """Field `name` equal to `value` everywhere (the canvas a brush starts from)."""
+    return ScalarField(surface, np.full(len(surface.vertices), float(value)), name)
 
 
 def from_function(surface, function, name: str = "mask") -> ScalarField:
