@@ -2,9 +2,12 @@
 
 A field turning 90 degrees across the tilted plane (theta from 0 to pi/2 along it): on patches of
 ten periods, the principal axis of the power spectrum (sign-free second moments of a Hann-
-windowed periodogram), averaged over three seeds, within 5 degrees of the field's angle there.
+windowed periodogram), averaged over three seeds, within 5 degrees of the field's angle there —
+with the field taken at the samples (the fast path) and where each impulse lies (a layer with a
+frequency field follows its stack's direction field so).
 """
 import numpy as np
+import pytest
 
 import noisepaint as nzp
 from noisepaint.data import bundled_mesh
@@ -22,7 +25,8 @@ def lobe_angle(img):
     return 0.5 * np.arctan2(2 * ixy, ixx - iyy)
 
 
-def test_the_spectral_lobe_follows_a_turning_field():
+@pytest.mark.parametrize("where", ["samples", "impulses"])
+def test_the_spectral_lobe_follows_a_turning_field(where):
     plane = nzp.load_surface(bundled_mesh("tilted_plane"))
     normal = plane.vertex_normals.mean(axis=0)
     normal /= np.linalg.norm(normal)
@@ -45,8 +49,13 @@ def test_the_spectral_lobe_follows_a_turning_field():
         s = nzp.Samples(face=loc.face, barycentrics=loc.barycentrics, positions=loc.points,
                         normals=plane.shading_normals(loc.face, loc.barycentrics),
                         directions=field.at(loc.face, loc.barycentrics))
-        angles = [lobe_angle(nzp.Layers.single(frequency=F0, seed=k).evaluate(s, "surface", filtered=False)
-                             .reshape(n, n)) for k in range(3)]
+        angles = []
+        for k in range(3):
+            layers = nzp.Layers.single(frequency=F0, seed=k)
+            if where == "impulses":  # a frequency field of ones: the kernels take the field where they lie
+                ones = nzp.paramfields.constant(plane, 1.0, "frequency")
+                layers = layers.with_field(0, "frequency", ones).for_field(field).bind(plane)
+            angles.append(lobe_angle(layers.evaluate(s, "surface", filtered=False).reshape(n, n)))
         mean = np.angle(np.mean(np.exp(2j * np.array(angles)))) / 2  # lines: averaged in double angles
         error = np.degrees(np.angle(np.exp(2j * (mean - angle_at(x)))) / 2)
         assert abs(error) < 5.0, (x, np.degrees(angles), np.degrees(angle_at(x)))

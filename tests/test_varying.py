@@ -69,6 +69,26 @@ def test_a_field_of_ones_is_the_plain_noise(kwargs, solid):
         assert np.abs(plain[0] - varying[0]).max() < 1e-5 and np.abs(plain[1] - varying[1]).max() < 1e-5
 
 
+def test_a_constant_direction_taken_at_the_impulses_is_the_plain_noise():
+    """Each kernel builds its frame from the direction where its impulse lies; a constant field
+    gives every kernel the sample's frame, so the noise is the plain noise along it."""
+    rng = np.random.default_rng(1)
+    n = 1500
+    P = np.c_[rng.random((n, 2)) * 4, np.full(n, 0.3)]
+    normals = np.tile(UP, (n, 1))
+    d = np.array([1.0, 0.5, 0.0]) / np.sqrt(1.25)
+    along = paramfields.DirectionVoxels.from_function(lambda Q: np.tile(d, (len(Q), 1)), (-1, -1, -1), (5, 5, 2), 0.5)
+    F = rng.normal(size=(n, 3, 2)) * np.exp(rng.uniform(np.log(1e-3), np.log(0.5), n))[:, None, None]
+    F[:, 2, :] = 0.0
+    for kwargs in (dict(orientation=0.2), dict(orientation=0.2, isotropy=0.5)):
+        noise = nzp.GaborNoise(frequency=5.0, **kwargs)
+        for fp in (None, F):
+            plain = noise.surface(P, normals, np.tile(d, (n, 1)), footprints=fp)
+            assert np.abs(plain - noise.varying(P, normals, None, fp, direction_field=along)).max() < 1e-5
+    with pytest.raises(ValueError, match="not both"):
+        noise.varying(P, normals, np.tile(d, (n, 1)), direction_field=along)
+
+
 def test_a_constant_field_scales_the_frequency_and_keeps_unit_variance():
     rng = np.random.default_rng(0)
     P = np.c_[rng.random((8_000, 2)) * 40, np.zeros(8_000)]

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["ScalarField", "VoxelGrid", "constant", "from_function", "FIELDS"]
+__all__ = ["ScalarField", "VoxelGrid", "DirectionVoxels", "constant", "from_function", "FIELDS"]
 
 _MAX_VOXELS = 1_000_000
 
@@ -209,3 +209,56 @@ class VoxelGrid:
                     w = (f[:, 0] if a else 1 - f[:, 0]) * (f[:, 1] if b else 1 - f[:, 1]) * (f[:, 2] if e else 1 - f[:, 2])
                     out += w * self.values[idx[:, 0], idx[:, 1], idx[:, 2]]
         return np.clip(out, self.lo, self.hi)
+
+
+class DirectionVoxels:
+    """A direction field on voxels (what :meth:`GaborNoise.varying` reads where each impulse
+    lies): ``values[i, j, k]`` (3-vectors) at ``origin + spacing · (i, j, k)``, blended
+    trilinearly; for a line field (``lines``) the corners are first turned to one sign."""
+
+    def __init__(self, origin, spacing: float, values, lines: bool = False):
+        self.origin = np.asarray(origin, dtype=np.float64).reshape(3)
+        self.spacing = float(spacing)
+        self.values = np.ascontiguousarray(values, dtype=np.float32)
+        if self.values.ndim != 4 or self.values.shape[3] != 3:
+            raise ValueError(f"direction voxels must be (n0, n1, n2, 3), got shape {self.values.shape}")
+        if not (self.spacing > 0 and np.isfinite(self.spacing)):
+            raise ValueError(f"voxel spacing must be > 0, got {spacing!r}")
+        if not np.isfinite(self.values).all():
+            raise ValueError("direction voxels must be finite")
+        self.lines = bool(lines)
+
+    @classmethod
+    def from_function(cls, function, lower, upper, spacing: float, lines: bool = False) -> "DirectionVoxels":
+        """Voxels from ``function(points (k, 3)) -> (k, 3)`` over the box `lower`..`upper`."""
+        lower, upper = np.asarray(lower, np.float64), np.asarray(upper, np.float64)
+        if not (spacing > 0):
+            raise ValueError(f"voxel spacing must be > 0, got {spacing!r}")
+        n = np.maximum(np.ceil((upper - lower) / spacing).astype(np.int64) + 1, 1)
+        if int(np.prod(n)) > 64_000_000:
+            raise ValueError(f"a voxel grid of {' x '.join(map(str, n))} is too large: give a larger spacing")
+        axes = [lower[a] + spacing * np.arange(n[a]) for a in range(3)]
+        points = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+        values = np.asarray(function(points), dtype=np.float64).reshape(tuple(n) + (3,))
+        return cls(lower, spacing, values, lines)
+
+    @classmethod
+    def of(cls, field, reach: float, spacing: float | None = None) -> "DirectionVoxels":
+        """A :class:`~noisepaint.fields.DirectionField` in 3D: each voxel holds the field at its
+        closest surface point, over the bounding box grown by `reach` (cached on the field)."""
+        key = (round(float(reach), 12), None if spacing is None else round(float(spacing), 12))
+        cache = field.__dict__.setdefault("_voxels", {})
+        if key not in cache:
+            s = field.surface
+            lower, upper = s.vertices.min(axis=0) - reach, s.vertices.max(axis=0) + reach
+            if spacing is None:
+                edges = s.vertices[s.faces[:, [1, 2, 0]]] - s.vertices[s.faces]
+                spacing = max(float(np.linalg.norm(edges, axis=2).mean()),
+                              float(np.prod(upper - lower) / _MAX_VOXELS) ** (1.0 / 3.0))
+
+            def closest(points):
+                loc = s.locate(points)
+                return field.at(loc.face, loc.barycentrics)
+
+            cache[key] = cls.from_function(closest, lower, upper, spacing, lines=field.symmetry == 2)
+        return cache[key]

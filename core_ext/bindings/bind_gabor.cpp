@@ -102,7 +102,9 @@ void bind_gabor(nb::module_& m) {
                 nb::ndarray<const float, nb::ndim<3>, nb::c_contig, nb::device::cpu> value,
                 nb::ndarray<const float, nb::ndim<3>, nb::c_contig, nb::device::cpu> low,
                 nb::ndarray<const float, nb::ndim<3>, nb::c_contig, nb::device::cpu> high, In<3> origin, double h,
-                double reach, double lo, double hi, std::optional<int> threads, bool want_var) {
+                double reach, double lo, double hi,
+                std::optional<nb::ndarray<const float, nb::ndim<4>, nb::c_contig, nb::device::cpu>> dir_value,
+                In<3> dir_origin, double dir_h, bool lines, std::optional<int> threads, bool want_var) {
                  const size_t count = pts.shape(0);
                  if ((nrm && nrm->shape(0) != count) || (dirs && dirs->shape(0) != count) ||
                      (fp && fp->shape(0) != count))
@@ -122,6 +124,19 @@ void bind_gabor(nb::module_& m) {
                  }
                  field.h = h;
                  field.reach = reach;
+                 noisepaint::gabor::DirectionVoxels dirfield;
+                 if (dir_value) {
+                     if (dir_value->shape(3) != 3 || !(dir_h > 0.0) || !std::isfinite(dir_h))
+                         throw nb::value_error("the direction voxels must be (n0, n1, n2, 3) with h > 0");
+                     dirfield.value = dir_value->data();
+                     for (int a = 0; a < 3; ++a) {
+                         dirfield.n[a] = static_cast<int64_t>(dir_value->shape(a));
+                         dirfield.origin[a] = dir_origin.data()[a];
+                     }
+                     dirfield.h = dir_h;
+                     dirfield.lines = lines;
+                 }
+                 const noisepaint::gabor::DirectionVoxels* dirs_at = dir_value && nrm ? &dirfield : nullptr;
                  field.lo = lo;
                  field.hi = hi;
                  const double* x = pts.data();
@@ -137,14 +152,15 @@ void bind_gabor(nb::module_& m) {
                              double v = 0.0;
                              values[i] = static_cast<float>(noisepaint::gabor::eval_varying(
                                  md, x + 3 * i, n ? n + 3 * i : nullptr, d ? d + 3 * i : nullptr,
-                                 F ? F + 6 * i : nullptr, field, var ? &v : nullptr));
+                                 F ? F + 6 * i : nullptr, field, var ? &v : nullptr, dirs_at));
                              if (var) var[i] = static_cast<float>(v);
                          }
                      },
                      false, &coords);
              },
              "points"_a, "normals"_a.none(), "directions"_a.none(), "footprints"_a.none(), "value"_a, "low"_a,
-             "high"_a, "origin"_a, "h"_a, "reach"_a, "lo"_a, "hi"_a, "threads"_a.none(), "want_variance"_a,
+             "high"_a, "origin"_a, "h"_a, "reach"_a, "lo"_a, "hi"_a, "direction_value"_a.none(), "direction_origin"_a,
+             "direction_h"_a, "lines"_a, "threads"_a.none(), "want_variance"_a,
              "Noise whose frequency is scaled by a voxel field taken at each impulse (gabor/varying.h): surface "
              "noise with normals, solid without.");
 

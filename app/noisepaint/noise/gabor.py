@@ -229,8 +229,8 @@ class GaborNoise:
         _check_frames(values, nrm, dirs)
         return (values, var) if return_variance else values
 
-    def varying(self, points, normals=None, directions=None, footprints=None, *, field, threads=None,
-                return_variance=False):
+    def varying(self, points, normals=None, directions=None, footprints=None, *, field=None, direction_field=None,
+                threads=None, return_variance=False):
         """Noise whose frequency is scaled by a field, taken at each impulse: every kernel is a
         rigid Gabor kernel of frequency ``F0 · s(xᵢ)`` and width ``a · s(xᵢ)`` (the bandwidth in
         octaves kept), so the local spectrum follows the field without a chirp, and the impulse
@@ -240,27 +240,40 @@ class GaborNoise:
         Parameters
         ----------
         points, normals, directions, footprints : as in :meth:`surface` (normals None: solid).
-        field : noisepaint.paramfields.VoxelGrid
+        field : noisepaint.paramfields.VoxelGrid, optional
             The frequency multiplier s (> 0) in 3D, read trilinearly where each impulse lies
             (:meth:`noisepaint.paramfields.ScalarField.voxels` splats a surface field); its
             `reach` should cover a kernel's support at the lowest scale, ``radius / lo``
             (samples farther from what it bounds fall back to the field's whole range: right,
-            slower).
+            slower). None: 1 everywhere.
+        direction_field : noisepaint.paramfields.DirectionVoxels, optional
+            Surface noise: the direction field taken where each impulse lies instead of
+            `directions` at the samples (``DirectionVoxels.of(field, reach)`` splats a
+            DirectionField); each kernel turns its direction into the sample's tangent plane,
+            weighted by the squared length of what remains of it there.
         threads, return_variance : as in :meth:`uv`. The surviving variance is that of the
             kernel at the sample's own scale.
 
         This is the plain evaluation (double precision, each kernel filtered with its own lobe):
         20 to 250 times the cost of :meth:`surface` with a constant frequency.
         """
-        from ..paramfields import VoxelGrid
+        from ..paramfields import DirectionVoxels, VoxelGrid
 
         pts = V.as_samples("points", points, (3,))
         n = pts.shape[0]
         nrm = None if normals is None else V.as_samples("normals", normals, (3,), n)
         dirs = None if directions is None else V.as_samples("directions", directions, (3,), n)
-        if nrm is None and dirs is not None:
+        if nrm is None and (dirs is not None or direction_field is not None):
             raise ValueError("directions need normals (surface noise); solid noise takes neither")
-        if nrm is not None and dirs is None and self.isotropy < 1.0:
+        if direction_field is not None:
+            if not isinstance(direction_field, DirectionVoxels):
+                raise ValueError(f"direction_field must be a noisepaint.paramfields.DirectionVoxels, got "
+                                 f"{type(direction_field).__name__}")
+            if dirs is not None:
+                raise ValueError("give directions (at the samples) or direction_field (at the impulses), not both")
+        if field is None:
+            field = VoxelGrid((0.0, 0.0, 0.0), 1.0, np.ones((1, 1, 1)), reach=0.0)
+        if nrm is not None and dirs is None and direction_field is None and self.isotropy < 1.0:
             raise ValueError(
                 f"surface noise with isotropy {self.isotropy:g} < 1 needs directions (n, 3): a direction "
                 "field to orient the kernels; pass isotropy=1 for isotropic noise without one")
@@ -269,8 +282,12 @@ class GaborNoise:
             raise ValueError(f"field must be a noisepaint.paramfields.VoxelGrid, got {type(field).__name__}")
         if field.hi / field.lo > 2.0 ** 12:
             raise ValueError(f"the field spans {math.log2(field.hi / field.lo):.1f} octaves; at most 12 are supported")
+        dv = direction_field
         values, var = self._model.varying(pts, nrm, dirs, fp, field.values, field.low, field.high, field.origin,
-                                          field.spacing, field.reach, field.lo, field.hi, V.threads(threads),
+                                          field.spacing, field.reach, field.lo, field.hi,
+                                          None if dv is None else dv.values,
+                                          np.zeros(3) if dv is None else dv.origin, 1.0 if dv is None else dv.spacing,
+                                          False if dv is None else dv.lines, V.threads(threads),
                                           bool(return_variance))
         if nrm is not None:
             _check_frames(values, nrm, dirs)

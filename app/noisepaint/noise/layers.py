@@ -85,6 +85,9 @@ class Layers:
     # per layer, {field name: ScalarField, or per-vertex values not yet bound to a surface};
     # arrays: not compared, not hashed
     fields: tuple = field(default=(), compare=False, hash=False)
+    # the direction field the stack follows (for_field): layers with a frequency field take it
+    # where their impulses lie
+    direction_field: object = field(default=None, compare=False, hash=False)
 
     def __post_init__(self):
         if self.units not in ("world", "diagonal"):
@@ -222,16 +225,19 @@ class Layers:
         if self.units == "world":
             return self
         return Layers(tuple(replace(layer, frequency=layer.frequency / diagonal) for layer in self.layers), "world",
-                      self.fields)
+                      self.fields, self.direction_field)
 
     def for_field(self, field) -> "Layers":
         """The stack as direction field `field` needs it: along a line field (symmetry 2, whose
         combed directions flip sign along cuts) anisotropic layers take zero-phase kernels, which
-        a flip leaves unchanged, so the noise has no seam there."""
-        if field is None or getattr(field, "symmetry", 1) != 2:
+        a flip leaves unchanged, so the noise has no seam there. The stack keeps the field: layers
+        with a frequency field take it where their impulses lie."""
+        if field is None:
             return self
-        layers = tuple(replace(layer, phase="zero") if layer.isotropy < 1.0 else layer for layer in self.layers)
-        return Layers(layers, self.units, self.fields)
+        layers = self.layers
+        if getattr(field, "symmetry", 1) == 2:
+            layers = tuple(replace(layer, phase="zero") if layer.isotropy < 1.0 else layer for layer in layers)
+        return Layers(layers, self.units, self.fields, field)
 
     def with_field(self, index: int, name: str, values) -> "Layers":
         """The stack with layer `index`'s field `name` set: a ScalarField, per-vertex values (bound
@@ -251,7 +257,7 @@ class Layers:
         else:
             own[name] = paramfields.check_values(name, values, where=f"layers[{index}].")
         fields = self.fields[:index] + (own,) + self.fields[index + 1:]
-        return Layers(self.layers, self.units, fields)
+        return Layers(self.layers, self.units, fields, self.direction_field)
 
     def bind(self, surface) -> "Layers":
         """The stack with its per-vertex fields on `surface` (their length checked against its
@@ -274,7 +280,7 @@ class Layers:
                                      "counts them, after welding)")
                 mine[name] = paramfields.ScalarField(surface, values, name)
             bound.append(mine)
-        return Layers(self.layers, self.units, tuple(bound))
+        return Layers(self.layers, self.units, tuple(bound), self.direction_field)
 
     @property
     def anisotropic(self) -> bool:
@@ -344,8 +350,8 @@ class Layers:
                 continue
             part = samples if len(rows) == n else samples.take(rows)
             if "frequency" in own:
-                out = _varying_call(part, domain, filtered, layer.isotropy < 1.0, own["frequency"], k)(
-                    layer.noise(filter_width), threads, return_variance)
+                out = _varying_call(part, domain, filtered, layer.isotropy < 1.0, own["frequency"], k,
+                                    self.direction_field)(layer.noise(filter_width), threads, return_variance)
             else:
                 out = _domain_call(part, domain, filtered, compensate, layer.isotropy < 1.0)(
                     layer.noise(filter_width), threads, return_variance)
@@ -363,8 +369,10 @@ class Layers:
         return value
 
 
-def _varying_call(samples, domain: str, filtered: bool, anisotropic: bool, field, index: int):
-    """As _domain_call, for a layer whose frequency follows `field` (GaborNoise.varying)."""
+def _varying_call(samples, domain: str, filtered: bool, anisotropic: bool, field, index: int, directions=None):
+    """As _domain_call, for a layer whose frequency follows `field` (GaborNoise.varying); an
+    anisotropic surface layer takes `directions` (a DirectionField, when the stack has one)
+    where its impulses lie, else the samples' directions."""
     if domain not in ("surface", "solid"):
         raise ValueError(f"layers[{index}] has a frequency field, which surface and solid noise take; "
                          f"the {domain} domain does not")
@@ -377,14 +385,19 @@ def _varying_call(samples, domain: str, filtered: bool, anisotropic: bool, field
     pts = need("positions", f"{domain} noise is 3D")
     nrm = need("normals", "surface kernels live in the tangent planes") if domain == "surface" else None
     dirs = None
-    if domain == "surface" and anisotropic:
+    at_impulses = domain == "surface" and anisotropic and directions is not None
+    if domain == "surface" and anisotropic and not at_impulses:
         dirs = need("directions", "a direction field for anisotropic layers")
     fp = need("footprints", "filtering; or filtered=False") if filtered else None
 
     def call(noise, threads, rv):
+        from ..paramfields import DirectionVoxels
+
         # voxels that reach as far as a kernel at the field's lowest scale
-        voxels = field.voxels(reach=noise._model.radius / field.range[0])
-        return noise.varying(pts, nrm, dirs, fp, field=voxels, threads=threads, return_variance=rv)
+        reach = noise._model.radius / field.range[0]
+        along = DirectionVoxels.of(directions, reach) if at_impulses else None
+        return noise.varying(pts, nrm, dirs, fp, field=field.voxels(reach=reach), direction_field=along,
+                             threads=threads, return_variance=rv)
 
     return call
 

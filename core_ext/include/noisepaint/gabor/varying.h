@@ -33,20 +33,13 @@
 
 namespace noisepaint::gabor {
 
-// A scale field on voxels: value[(i * n1 + j) * n2 + k] at origin + h (i, j, k), read
-// trilinearly (clamped at the grid's border). low / high bound the value within `reach` of
-// each voxel (a dilated minimum and maximum); lo, hi bound it everywhere.
-struct VoxelField {
-    const float* value = nullptr;
-    const float* low = nullptr;
-    const float* high = nullptr;
+// Where a point lies on a grid of voxels at origin + h (i, j, k): its cell's lower corner
+// (clamped to the grid) and the fractions within it; the flat index of a corner of that cell.
+struct VoxelGeometry {
     int64_t n[3] = {1, 1, 1};
     double origin[3] = {0.0, 0.0, 0.0};
     double h = 1.0;
-    double reach = 0.0;
-    double lo = 1.0, hi = 1.0;
 
-    // the cell of p: its lower corner (clamped) and the fractions within it
     void locate(const double* p, int64_t* c, double* f) const {
         for (int a = 0; a < 3; ++a) {
             double u = (p[a] - origin[a]) / h;
@@ -55,10 +48,23 @@ struct VoxelField {
             f[a] = n[a] > 1 ? u - static_cast<double>(c[a]) : 0.0;
         }
     }
-    float corner(const float* grid, const int64_t* c, int a, int b, int e) const {
+    int64_t index(const int64_t* c, int a, int b, int e) const {
         const int64_t i = std::min(c[0] + a, n[0] - 1), j = std::min(c[1] + b, n[1] - 1), k = std::min(c[2] + e, n[2] - 1);
-        return grid[(i * n[1] + j) * n[2] + k];
+        return (i * n[1] + j) * n[2] + k;
     }
+};
+
+// A scale field on voxels: value[(i * n1 + j) * n2 + k], read trilinearly (clamped at the
+// grid's border). low / high bound the value within `reach` of each voxel (a dilated minimum
+// and maximum); lo, hi bound it everywhere.
+struct VoxelField : VoxelGeometry {
+    const float* value = nullptr;
+    const float* low = nullptr;
+    const float* high = nullptr;
+    double reach = 0.0;
+    double lo = 1.0, hi = 1.0;
+
+    float corner(const float* grid, const int64_t* c, int a, int b, int e) const { return grid[index(c, a, b, e)]; }
     double at(const double* p) const {
         int64_t c[3];
         double f[3];
@@ -85,6 +91,30 @@ struct VoxelField {
                 }
         low_out = std::max(lo, low_out);
         high_out = std::min(hi, high_out);
+    }
+};
+
+// A direction field on voxels: 3 floats per voxel, blended trilinearly. For a line field
+// (symmetry 2) the corners are first turned to the sign of the cell's first corner: lines have
+// no sign, and zero-phase kernels do not care which one they get.
+struct DirectionVoxels : VoxelGeometry {
+    const float* value = nullptr;
+    bool lines = false;
+
+    void at(const double* p, double* out) const {
+        int64_t c[3];
+        double f[3];
+        locate(p, c, f);
+        const float* ref = value + 3 * index(c, 0, 0, 0);
+        out[0] = out[1] = out[2] = 0.0;
+        for (int a = 0; a < 2; ++a)
+            for (int b = 0; b < 2; ++b)
+                for (int e = 0; e < 2; ++e) {
+                    const float* v = value + 3 * index(c, a, b, e);
+                    double w = (a ? f[0] : 1 - f[0]) * (b ? f[1] : 1 - f[1]) * (e ? f[2] : 1 - f[2]);
+                    if (lines && v[0] * ref[0] + v[1] * ref[1] + v[2] * ref[2] < 0) w = -w;
+                    for (int k = 0; k < 3; ++k) out[k] += w * v[k];
+                }
     }
 };
 
@@ -168,13 +198,19 @@ inline void scaled_kernel(const Model& model, Model& scratch, const GenSpec& spe
 }  // namespace detail
 
 inline double eval_varying(const Model& model, const double* x, const double* n, const double* d, const double* F,
-                           const VoxelField& field, double* var, uint64_t* reach = nullptr) {
+                           const VoxelField& field, double* var, const DirectionVoxels* dirs = nullptr,
+                           uint64_t* reach = nullptr) {
     const double nan = std::numeric_limits<double>::quiet_NaN();
     if (var) *var = nan;
     if (!reference_finite(x, 3) || (n && !reference_finite(n, 3)) || (d && !reference_finite(d, 3))) return nan;
     Frequency<3> fr;
     GenSpec spec;
     double norm = model.g3.norm;
+    double d_here[3];  // with a direction field: the sample's own direction, from it
+    if (n && dirs) {
+        dirs->at(x, d_here);
+        d = d_here;
+    }
     if (n) {
         if (!surface_basis(model, n, d, fr, spec)) return nan;
         if (!d) norm /= std::sqrt(8.0 / 15.0);  // projected isotropic kernels (sums.h)
@@ -263,14 +299,47 @@ inline double eval_varying(const Model& model, const double* x, const double* n,
                         if (reach) ++*reach;
                         double weight = im.w, mu[3];
                         const double Fi = model.p.frequency * si;
-                        if (!fr.var) {
+                        double e1[3], e2[3];  // the kernel's frequency frame
+                        if (dirs && n) {
+                            // the direction where the impulse lies, in the sample's tangent plane;
+                            // weighted |Pd|^2 / |d|^2 so that a kernel fades, not jumps, where it turns
+                            // out of the plane
+                            double di[3];
+                            dirs->at(xi, di);
+                            const double dn = di[0] * fr.n[0] + di[1] * fr.n[1] + di[2] * fr.n[2];
+                            double t[3] = {di[0] - dn * fr.n[0], di[1] - dn * fr.n[1], di[2] - dn * fr.n[2]};
+                            const double tl2 = t[0] * t[0] + t[1] * t[1] + t[2] * t[2];
+                            const double dl2 = di[0] * di[0] + di[1] * di[1] + di[2] * di[2];
+                            if (!(tl2 > 1e-24 * dl2)) continue;
+                            weight *= tl2 / dl2;
+                            const double tl = std::sqrt(tl2);
+                            for (int a = 0; a < 3; ++a) t[a] /= tl;
+                            const double b[3] = {fr.n[1] * t[2] - fr.n[2] * t[1], fr.n[2] * t[0] - fr.n[0] * t[2],
+                                                 fr.n[0] * t[1] - fr.n[1] * t[0]};
+                            for (int a = 0; a < 3; ++a) {
+                                e1[a] = model.cos_o * t[a] + model.sin_o * b[a];
+                                e2[a] = -model.sin_o * t[a] + model.cos_o * b[a];
+                            }
+                        } else {
+                            for (int a = 0; a < 3; ++a) {
+                                e1[a] = fr.E[a * 3];
+                                e2[a] = fr.E[a * 3 + 1];
+                            }
+                        }
+                        if (dirs && n && !fr.var) {
+                            for (int a = 0; a < 3; ++a) mu[a] = Fi * e1[a];
+                        } else if (!fr.var) {
                             for (int a = 0; a < 3; ++a) mu[a] = Fi * u0[a];
                         } else {
                             double v[3];
                             reference_direction(spec, im.u0, im.u1, v);
                             if (fr.project && !project_direction(fr, v, weight)) continue;  // isotropic surface
-                            for (int a = 0; a < 3; ++a)
-                                mu[a] = Fi * (fr.E[a * 3] * v[0] + fr.E[a * 3 + 1] * v[1] + fr.E[a * 3 + 2] * v[2]);
+                            if (dirs && n) {  // angles spread around the impulse's own frame
+                                for (int a = 0; a < 3; ++a) mu[a] = Fi * (e1[a] * v[0] + e2[a] * v[1]);
+                            } else {
+                                for (int a = 0; a < 3; ++a)
+                                    mu[a] = Fi * (fr.E[a * 3] * v[0] + fr.E[a * 3 + 1] * v[1] + fr.E[a * 3 + 2] * v[2]);
+                            }
                         }
                         double phase = model.p.zero_phase ? 0.0 : im.ph, e = 0.0, amplitude = 1.0;
                         for (int kk = 0; kk < 3; ++kk) {
