@@ -124,19 +124,9 @@ class ScalarField:
         key = (round(float(reach), 12), None if spacing is None else round(float(spacing), 12))
         cache = self.__dict__.setdefault("_voxels", {})
         if key not in cache:
-            s = self.surface
-            lower = s.vertices.min(axis=0) - reach
-            upper = s.vertices.max(axis=0) + reach
-            if spacing is None:
-                edges = s.vertices[s.faces[:, [1, 2, 0]]] - s.vertices[s.faces]
-                spacing = max(float(np.linalg.norm(edges, axis=2).mean()),
-                              float(np.prod(upper - lower) / _MAX_VOXELS) ** (1.0 / 3.0))
-
-            def closest(points):
-                loc = s.locate(points)
-                return self.at(loc.face, loc.barycentrics)
-
-            cache[key] = VoxelGrid.from_function(closest, lower, upper, spacing, reach, self.range)
+            lower, upper, spacing = _box(self.surface, reach, spacing)
+            cache[key] = VoxelGrid.from_function(_closest_values(self.surface, self.at), lower, upper, spacing, reach,
+                                                 self.range)
         return cache[key]
 
     def __repr__(self) -> str:
@@ -153,6 +143,39 @@ def from_function(surface, function, name: str = "mask") -> ScalarField:
     """Field `name` from ``function(positions (n, 3)) -> (n,)`` at the surface's vertices."""
     values = np.asarray(function(np.asarray(surface.vertices)), dtype=np.float64)
     return ScalarField(surface, values, name)
+
+
+def _box(surface, reach: float, spacing: float | None):
+    """The voxels' box, the bounding box grown by `reach`, and their spacing: default the mean
+    edge length (a per-vertex field has no finer detail), coarsened to about a million voxels."""
+    lower = surface.vertices.min(axis=0) - reach
+    upper = surface.vertices.max(axis=0) + reach
+    if spacing is None:
+        edges = surface.vertices[surface.faces[:, [1, 2, 0]]] - surface.vertices[surface.faces]
+        spacing = max(float(np.linalg.norm(edges, axis=2).mean()),
+                      float(np.prod(upper - lower) / _MAX_VOXELS) ** (1.0 / 3.0))
+    return lower, upper, spacing
+
+
+def _grid_points(lower, upper, spacing: float):
+    """The voxel centres over `lower`..`upper`: their counts per axis and the points (k, 3)."""
+    lower, upper = np.asarray(lower, np.float64), np.asarray(upper, np.float64)
+    if not (spacing > 0):
+        raise ValueError(f"voxel spacing must be > 0, got {spacing!r}")
+    n = np.maximum(np.ceil((upper - lower) / spacing).astype(np.int64) + 1, 1)
+    if int(np.prod(n)) > 64_000_000:
+        raise ValueError(f"a voxel grid of {' x '.join(map(str, n))} is too large: give a larger spacing")
+    axes = [lower[a] + spacing * np.arange(n[a]) for a in range(3)]
+    return tuple(n), np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+
+
+def _closest_values(surface, at):
+    """function(points) -> `at(face, barycentrics)` at each point's closest surface point."""
+    def values(points):
+        loc = surface.locate(points)
+        return at(loc.face, loc.barycentrics)
+
+    return values
 
 
 class VoxelGrid:
@@ -184,15 +207,8 @@ class VoxelGrid:
     @classmethod
     def from_function(cls, function, lower, upper, spacing: float, reach: float, value_range=None) -> "VoxelGrid":
         """Voxels from ``function(points (k, 3)) -> (k,)`` over the box `lower`..`upper`."""
-        lower, upper = np.asarray(lower, np.float64), np.asarray(upper, np.float64)
-        if not (spacing > 0):
-            raise ValueError(f"voxel spacing must be > 0, got {spacing!r}")
-        n = np.maximum(np.ceil((upper - lower) / spacing).astype(np.int64) + 1, 1)
-        if int(np.prod(n)) > 64_000_000:
-            raise ValueError(f"a voxel grid of {' x '.join(map(str, n))} is too large: give a larger spacing")
-        axes = [lower[a] + spacing * np.arange(n[a]) for a in range(3)]
-        points = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-        values = np.asarray(function(points), dtype=np.float64).reshape(tuple(n))
+        n, points = _grid_points(lower, upper, spacing)
+        values = np.asarray(function(points), dtype=np.float64).reshape(n)
         return cls(lower, spacing, values, reach, value_range)
 
     def at(self, points) -> np.ndarray:
@@ -231,15 +247,8 @@ class DirectionVoxels:
     @classmethod
     def from_function(cls, function, lower, upper, spacing: float, lines: bool = False) -> "DirectionVoxels":
         """Voxels from ``function(points (k, 3)) -> (k, 3)`` over the box `lower`..`upper`."""
-        lower, upper = np.asarray(lower, np.float64), np.asarray(upper, np.float64)
-        if not (spacing > 0):
-            raise ValueError(f"voxel spacing must be > 0, got {spacing!r}")
-        n = np.maximum(np.ceil((upper - lower) / spacing).astype(np.int64) + 1, 1)
-        if int(np.prod(n)) > 64_000_000:
-            raise ValueError(f"a voxel grid of {' x '.join(map(str, n))} is too large: give a larger spacing")
-        axes = [lower[a] + spacing * np.arange(n[a]) for a in range(3)]
-        points = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-        values = np.asarray(function(points), dtype=np.float64).reshape(tuple(n) + (3,))
+        n, points = _grid_points(lower, upper, spacing)
+        values = np.asarray(function(points), dtype=np.float64).reshape(n + (3,))
         return cls(lower, spacing, values, lines)
 
     @classmethod
@@ -249,16 +258,7 @@ class DirectionVoxels:
         key = (round(float(reach), 12), None if spacing is None else round(float(spacing), 12))
         cache = field.__dict__.setdefault("_voxels", {})
         if key not in cache:
-            s = field.surface
-            lower, upper = s.vertices.min(axis=0) - reach, s.vertices.max(axis=0) + reach
-            if spacing is None:
-                edges = s.vertices[s.faces[:, [1, 2, 0]]] - s.vertices[s.faces]
-                spacing = max(float(np.linalg.norm(edges, axis=2).mean()),
-                              float(np.prod(upper - lower) / _MAX_VOXELS) ** (1.0 / 3.0))
-
-            def closest(points):
-                loc = s.locate(points)
-                return field.at(loc.face, loc.barycentrics)
-
-            cache[key] = cls.from_function(closest, lower, upper, spacing, lines=field.symmetry == 2)
+            lower, upper, spacing = _box(field.surface, reach, spacing)
+            cache[key] = cls.from_function(_closest_values(field.surface, field.at), lower, upper, spacing,
+                                           lines=field.symmetry == 2)
         return cache[key]
