@@ -32,18 +32,11 @@ def cut():
     return plane, field, centre, e1, e2
 
 
-def _line(plane, field, points):
-    loc = plane.locate(points)
-    normals = plane.shading_normals(loc.face, loc.barycentrics)
-    return nzp.Samples(face=loc.face, barycentrics=loc.barycentrics, positions=loc.points, normals=normals,
-                       directions=field.at(loc.face, loc.barycentrics))
-
-
 def _steps(plane, field, centre, e1, e2, x, layers):
     """On a segment across y = 0 at x, samples 0.001 apart: the step between neighbours where
     the direction flips, and the largest step elsewhere (None, 0 where it never flips)."""
     y = np.linspace(-0.4, 0.4, 801)
-    s = _line(plane, field, centre + x * e1 + y[:, None] * e2)
+    s = nzp.samples.closest_points(plane, centre + x * e1 + y[:, None] * e2, field)
     flip = np.flatnonzero(np.einsum("kd,kd->k", s.directions[1:], s.directions[:-1]) < 0)
     steps = np.abs(np.diff(layers.evaluate(s, "surface", filtered=False)))
     if len(flip) != 1:

@@ -45,10 +45,7 @@ def test_the_spectral_lobe_follows_a_turning_field(where):
     u = (np.arange(n) - n / 2 + 0.5) * size / n
     for x in (-0.75 * half, -0.4 * half, 0.0, 0.4 * half, 0.75 * half):
         grid = centre + x * e1 + u[None, :, None] * e1 + u[:, None, None] * e2
-        loc = plane.locate(grid.reshape(-1, 3))
-        s = nzp.Samples(face=loc.face, barycentrics=loc.barycentrics, positions=loc.points,
-                        normals=plane.shading_normals(loc.face, loc.barycentrics),
-                        directions=field.at(loc.face, loc.barycentrics))
+        s = nzp.samples.closest_points(plane, grid.reshape(-1, 3), field)
         angles = []
         for k in range(3):
             layers = nzp.Layers.single(frequency=F0, seed=k)

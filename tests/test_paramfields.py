@@ -78,9 +78,8 @@ def test_the_mask_edge_is_continuous(plane):
     centre = plane.vertices.mean(axis=0)
     ends = plane.vertices[np.argsort(np.linalg.norm(plane.vertices - centre, axis=1))[[0, -1]]]
     points = ends[0] + np.linspace(0.0, 1.0, 4000)[:, None] * (ends[1] - ends[0])
-    loc = plane.locate(points)
-    face, bary = loc.face, loc.barycentrics
-    s = nzp.Samples(face=face, barycentrics=bary, positions=points, normals=plane.shading_normals(face, bary))
+    s = nzp.samples.closest_points(plane, points)
+    face, bary = s.face, s.barycentrics
     masked = nzp.Layers((BASE, DETAIL)).with_field(1, "mask", field).evaluate(s, "surface", filtered=False)
     plain = nzp.Layers((BASE, DETAIL)).evaluate(s, "surface", filtered=False)
     m = field.at(face, bary)

@@ -136,3 +136,16 @@ def test_the_evaluator_says_what_the_samples_lack(capsule):
         layers.evaluate(pts, "volume", filtered=False)
     with pytest.raises(ValueError, match="resolve the stack first"):
         nzp.Layers.preset("granite").evaluate(pts, "solid", filtered=False)
+
+
+def test_closest_points_lie_on_the_surface_with_its_normals_and_field(capsule):
+    surface = capsule
+    rng = np.random.default_rng(2)
+    on = nzp.samples.random_points(surface, 500, seed=3)
+    off = on.positions + 0.01 * on.normals * rng.uniform(-1, 1, (500, 1))  # just off the surface
+    field = nzp.fields.from_axis(surface, (0.0, 1.0, 0.0))
+    s = nzp.samples.closest_points(surface, off, field)
+    assert np.abs(s.positions - on.positions).max() < 2e-3  # back onto the surface
+    assert np.allclose(np.linalg.norm(s.normals, axis=1), 1.0)
+    assert (np.einsum("kd,kd->k", s.normals, on.normals) > 0.99).all()
+    assert s.uvs.shape == (500, 2) and np.allclose(s.directions, field.at(s.face, s.barycentrics))

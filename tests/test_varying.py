@@ -130,17 +130,14 @@ def test_the_local_frequency_follows_a_ramp_on_a_sphere():
         b = np.cross(p, t)
         u = (np.arange(n) - n / 2 + 0.5) * (size / n)
         grid = p + u[None, :, None] * t + u[:, None, None] * b
-        loc = sphere.locate(grid.reshape(-1, 3))
-        samples = nzp.Samples(face=loc.face, barycentrics=loc.barycentrics, positions=loc.points,
-                              normals=sphere.shading_normals(loc.face, loc.barycentrics),
-                              directions=axis.at(loc.face, loc.barycentrics))
+        samples = nzp.samples.closest_points(sphere, grid.reshape(-1, 3), axis)
         found = []
         for seed in range(3):
             layers = nzp.Layers.single(frequency=f0, seed=seed).with_field(0, "frequency", field).bind(sphere)
             img = layers.evaluate(samples, "surface", filtered=False).reshape(n, n)
             found.append(centroid(img, size / n))
         centre = n * n // 2 + n // 2
-        assert abs(field.at(loc.face[centre:centre + 1], loc.barycentrics[centre:centre + 1])[0] - s) < 0.05
+        assert abs(field.at(samples.face[centre:centre + 1], samples.barycentrics[centre:centre + 1])[0] - s) < 0.05
         assert abs(np.mean(found) / (f0 * s) - 1) < 0.1, (z, found, f0 * s)
 
 

@@ -10,6 +10,7 @@ footprints? — so there is one record, :class:`Samples`, and one evaluator that
   footprints (previews)
 * :func:`vertices` — the mesh's vertices, filtered to their spacing (quick looks, the viewer)
 * :func:`random_points` — points uniformly distributed by area (tests, statistics)
+* :func:`closest_points` — the surface points closest to given ones (patches, a cursor)
 
 A footprint is the Jacobian of the sample's coordinates with respect to the pixel or texel: (3, 2)
 for positions (solid and surface noise), (2, 2) for uvs. No footprint: point samples.
@@ -33,7 +34,7 @@ import numpy as np
 
 from . import _validate as V
 
-__all__ = ["Samples", "Texels", "texels", "texel_triangles", "vertices", "random_points"]
+__all__ = ["Samples", "Texels", "texels", "texel_triangles", "vertices", "random_points", "closest_points"]
 
 # field: (trailing shape, dtype)
 _FIELDS = {
@@ -284,3 +285,15 @@ def random_points(surface, n: int, seed: int = 0) -> Samples:
     uvs = np.einsum("kc,kcd->kd", bary, surface.uvs[surface.uv_faces[face]]) if surface.has_uvs else None
     return Samples(face=face.astype(np.int64), barycentrics=bary, positions=pos,
                    normals=surface.shading_normals(face, bary), uvs=uvs)
+
+
+def closest_points(surface, points, field=None) -> Samples:
+    """The surface points closest to `points` (k, 3): face, barycentrics, position, interpolated
+    unit normal, uv (when the surface has them) and, with a direction `field`, its directions
+    there. No footprints: a patch of a tangent grid mapped onto the surface, a point under a
+    cursor."""
+    loc = surface.locate(points)
+    face, bary = loc.face, loc.barycentrics
+    uvs = np.einsum("kc,kcd->kd", bary, surface.uvs[surface.uv_faces[face]]) if surface.has_uvs else None
+    return Samples(face=face, barycentrics=bary, positions=loc.points, normals=surface.shading_normals(face, bary),
+                   uvs=uvs, directions=None if field is None else field.at(face, bary))
