@@ -211,21 +211,6 @@ class VoxelGrid:
         values = np.asarray(function(points), dtype=np.float64).reshape(n)
         return cls(lower, spacing, values, reach, value_range)
 
-    def at(self, points) -> np.ndarray:
-        """Trilinear values at `points` (k, 3), clamped to the grid (as the C++ lookup reads)."""
-        P = np.asarray(points, dtype=np.float64)
-        u = np.clip((P - self.origin) / self.spacing, 0, np.array(self.values.shape) - 1)
-        c = np.minimum(u.astype(np.int64), np.maximum(np.array(self.values.shape) - 2, 0))
-        f = u - c
-        out = np.zeros(len(P))
-        for a in (0, 1):
-            for b in (0, 1):
-                for e in (0, 1):
-                    idx = np.minimum(c + [a, b, e], np.array(self.values.shape) - 1)
-                    w = (f[:, 0] if a else 1 - f[:, 0]) * (f[:, 1] if b else 1 - f[:, 1]) * (f[:, 2] if e else 1 - f[:, 2])
-                    out += w * self.values[idx[:, 0], idx[:, 1], idx[:, 2]]
-        return np.clip(out, self.lo, self.hi)
-
 
 class DirectionVoxels:
     """A direction field on voxels (what :meth:`GaborNoise.varying` reads where each impulse

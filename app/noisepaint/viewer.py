@@ -133,17 +133,6 @@ class BackgroundPreview:
             camera, self._queued = self._queued, None
             self._start(camera)
 
-    def wait(self, timeout: float = 120.0):
-        """Run the timer's work until no render is in flight (scripts and tests)."""
-        import time
-
-        deadline = time.monotonic() + timeout
-        while self.busy and time.monotonic() < deadline:
-            if self._future is not None:
-                self._future.exception(timeout=max(0.0, deadline - time.monotonic()))
-            self.poll()
-        return self.last
-
     def close(self) -> None:
         self._pool.shutdown(wait=False, cancel_futures=True)
 

@@ -2,7 +2,7 @@
 //
 //   VoxelField                        a frequency scale field on a grid of voxels (trilinear), with
 //                                     per-voxel bounds of the field within `reach` of it
-//   eval_varying(model, x, n, d, F, field, var, reach)
+//   eval_varying(model, x, n, d, F, field, var, dirs)
 //                                     surface noise (n given; d the direction or null) or solid
 //                                     noise (n null) whose kernels take the scale where each
 //                                     impulse lies; F null or 3 x 2; var: the surviving variance
@@ -21,7 +21,7 @@
 // makes its variance, density times kernel energy (s_i^-3), the plain noise's. Every weight is
 // a continuous function of s_i: where the field changes, no impulse appears or vanishes.
 // Each kernel is filtered exactly with its own lobe, in the footprint's eigenbasis (below),
-// summed in double, one sample at a time. `reach` (may be null) counts the kernels evaluated.
+// summed in double, one sample at a time.
 // ------------------------------------------------------------------------------------------
 #pragma once
 #include <algorithm>
@@ -198,8 +198,7 @@ inline void scaled_kernel(const Model& model, Model& scratch, const GenSpec& spe
 }  // namespace detail
 
 inline double eval_varying(const Model& model, const double* x, const double* n, const double* d, const double* F,
-                           const VoxelField& field, double* var, const DirectionVoxels* dirs = nullptr,
-                           uint64_t* reach = nullptr) {
+                           const VoxelField& field, double* var, const DirectionVoxels* dirs = nullptr) {
     const double nan = std::numeric_limits<double>::quiet_NaN();
     if (var) *var = nan;
     if (!reference_finite(x, 3) || (n && !reference_finite(n, 3)) || (d && !reference_finite(d, 3))) return nan;
@@ -296,7 +295,6 @@ inline double eval_varying(const Model& model, const double* x, const double* n,
                         q *= 2.0 * kPi * kPi;
                         const double envelope = phi_exact(q);
                         if (envelope == 0.0) continue;
-                        if (reach) ++*reach;
                         double weight = im.w, mu[3];
                         const double Fi = model.p.frequency * si;
                         double e1[3], e2[3];  // the kernel's frequency frame
