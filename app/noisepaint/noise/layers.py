@@ -303,12 +303,12 @@ class Layers:
         if self.units != "world":
             raise ValueError("evaluate needs frequencies per world unit: resolve the stack first "
                              "(layers.resolve(bounding-box diagonal))")
+        if any(self.fields):  # each layer checks and evaluates what it needs there
+            return self._evaluate_fields(samples, domain, filtered, compensate, filter_width, return_variance,
+                                         threads)
         call = _domain_call(samples, domain, filtered, compensate, self.anisotropic)
         import numpy as np
 
-        if any(self.fields):
-            return self._evaluate_fields(samples, domain, filtered, compensate, filter_width, return_variance,
-                                         threads)
         total_w2 = sum(layer.weight ** 2 for layer in self.layers)
         value = var = None
         for layer in self.layers:
