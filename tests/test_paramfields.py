@@ -195,3 +195,37 @@ def test_brush_dabs_paint_and_erase_with_a_smooth_falloff(plane):
         args = dict(centre=centre, radius=radius, value=1.0) | kwargs
         with pytest.raises(ValueError, match=message):
             field.with_dab(**args)
+
+
+def test_texel_field_reads_its_texels_and_checks_input(tmp_path):
+    """A painted image read through the corner uvs: at texel centres it gives the texels, at any
+    sample the bilinear blend; through Layers a mask per texel weighs the layer as a vertex mask
+    does. Bad images are refused naming what is wrong; a layers file refuses to hold one."""
+    from noisepaint.paramfields import TexelField, bilinear
+
+    plane = nzp.load_surface(nzp.data.bundled_mesh("tilted_plane"))
+    uvs = plane.uvs[plane.uv_faces]
+    img = np.random.default_rng(0).random((16, 16)).astype(np.float32)
+    f = TexelField(plane, uvs, img, "mask")
+    ys, xs = np.mgrid[0:16, 0:16]
+    uv = np.c_[(xs.ravel() + 0.5) / 16, 1 - (ys.ravel() + 0.5) / 16]
+    assert np.allclose(bilinear(img, uv), img.ravel())
+    s = nzp.samples.random_points(plane, 500, seed=1)
+    direct = bilinear(img, np.einsum("kc,kcd->kd", s.barycentrics, uvs[s.face]))
+    assert np.allclose(f.at(s.face, s.barycentrics), direct)
+    assert f.range == (float(img.min()), float(img.max()))
+    # a constant mask of 0.5 on one of two layers: the same as a vertex mask of 0.5
+    stack = nzp.Layers((nzp.Layer(0.7, isotropy=1.0, seed=1), nzp.Layer(1.3, isotropy=1.0, seed=2)))
+    by_texel = stack.with_field(0, "mask", TexelField(plane, uvs, np.full((8, 8), 0.5), "mask")).bind(plane)
+    by_vertex = stack.with_field(0, "mask", paramfields.constant(plane, 0.5, "mask")).bind(plane)
+    assert np.abs(by_texel.evaluate(s, "surface", filtered=False) -
+                  by_vertex.evaluate(s, "surface", filtered=False)).max() < 1e-6
+    for bad, message in ((img + 2, "mask must lie in"), (np.full((4, 4), np.nan), "finite"),
+                         (np.ones(5), r"an image \(height, width\)")):
+        with pytest.raises(ValueError, match=message):
+            TexelField(plane, uvs, bad, "mask")
+    with pytest.raises(ValueError, match=r"\(faces, 3, 2\)"):
+        TexelField(plane, uvs[:3], img, "mask")
+    with pytest.raises(ValueError, match="painted per texel"):
+        by_texel.save(tmp_path / "never.json")
+    assert not (tmp_path / "never.json").exists()

@@ -220,6 +220,25 @@ def test_frequency_fields_through_layers_bake_and_files(tmp_path):
         nzp.bake(plane, stack, size=16, domain="uv")
 
 
+def test_a_field_of_ones_through_layers_is_the_plain_stack():
+    """A frequency field of ones changes nothing, for every layer of a mixed stack, whether the
+    samples carry directions or not: isotropic surface layers take no direction in either path
+    (their kernels are projected 3D directions), aligned ones the samples'."""
+    plane = nzp.load_surface(bundled_mesh("tilted_plane"))
+    stack = nzp.Layers((nzp.Layer(0.6, isotropy=1.0, seed=1), nzp.Layer(1.1, isotropy=0.0, seed=2)))
+    field = nzp.fields.from_axis(plane, (1.0, 0.2, 0.0))
+    tex = nzp.samples.texels(plane, 40, 40, field=field)
+    plain = stack.evaluate(tex.samples, "surface")
+    ones = paramfields.constant(plane, 1.0, "frequency")
+    for k in range(2):
+        varied = stack.with_field(k, "frequency", ones).bind(plane).evaluate(tex.samples, "surface")
+        assert np.abs(varied - plain).max() < 1e-5, f"layer {k}"
+    # the isotropic layer alone does not depend on the direction field at all
+    other = nzp.samples.texels(plane, 40, 40, field=nzp.fields.from_axis(plane, (0.0, 1.0, 0.3)))
+    iso = nzp.Layers((stack.layers[0],))
+    assert np.array_equal(iso.evaluate(tex.samples, "surface"), iso.evaluate(other.samples, "surface"))
+
+
 def test_bad_frequency_fields_are_refused_naming_them():
     plane = nzp.load_surface(bundled_mesh("tilted_plane"))
     n = len(plane.vertices)

@@ -32,9 +32,11 @@ name           range        meaning
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-__all__ = ["ScalarField", "VoxelGrid", "DirectionVoxels", "constant", "from_function", "FIELDS"]
+__all__ = ["ScalarField", "TexelField", "VoxelGrid", "DirectionVoxels", "constant", "from_function", "FIELDS"]
 
 _MAX_VOXELS = 1_000_000
 
@@ -117,21 +119,128 @@ class ScalarField:
         return face, bary
 
     def voxels(self, reach: float, spacing: float | None = None) -> "VoxelGrid":
-        """The field in 3D, for values at impulses off the surface: voxels over the bounding box
-        grown by `reach`, each holding the field at its closest surface point (cached per reach
-        and spacing). `spacing` default: the mean edge length (a per-vertex field has no finer
-        detail), coarsened to keep the grid within about a million voxels."""
-        key = (round(float(reach), 12), None if spacing is None else round(float(spacing), 12))
-        cache = self.__dict__.setdefault("_voxels", {})
-        if key not in cache:
-            lower, upper, spacing = _box(self.surface, reach, spacing)
-            cache[key] = VoxelGrid.from_function(_closest_values(self.surface, self.at), lower, upper, spacing, reach,
-                                                 self.range)
-        return cache[key]
+        """The field in 3D, for values at impulses off the surface (see :func:`_voxels_of`)."""
+        return _voxels_of(self, reach, spacing)
 
     def __repr__(self) -> str:
         return (f"ScalarField({self.name!r}, {len(self.values)} vertices, "
                 f"range {self.values.min():g}..{self.values.max():g})")
+
+
+class TexelField:
+    """Field `name` painted per texel: an image (height, width) over the uv square, read at a
+    sample through `uvs`, the corner uvs (m, 3, 2) of the surface's faces (the atlas it was
+    painted on, kept with the field so a bake or preview reads it whatever uvs the surface has),
+    bilinearly, texel centres at ((x + ½) / W, 1 − (y + ½) / H) as in a bake.
+
+    What the paint window stores: detail finer than the triangles (a brush smaller than a face
+    of a low-poly mesh). Lookups inside a chart read only texels the paint atlas rasterises
+    (within a texel of a triangle), which a dab reaches like any other."""
+
+    def __init__(self, surface, uvs, image, name: str = "mask"):
+        check_name(name)
+        self.surface = surface
+        self.name = name
+        uv = np.asarray(uvs, dtype=np.float64)
+        if uv.shape != (len(surface.faces), 3, 2):
+            raise ValueError(f"a texel field's uvs must be (faces, 3, 2) = ({len(surface.faces)}, 3, 2), "
+                             f"got shape {uv.shape}")
+        if not np.isfinite(uv).all():
+            raise ValueError("a texel field's uvs must be finite")
+        self.uvs = uv
+        self.image = check_image(name, image)
+        self.uvs.setflags(write=False)
+
+    def at(self, face, barycentrics) -> np.ndarray:
+        """(k,) values at the samples (face (k,), barycentrics (k, 3))."""
+        face = np.asarray(face, dtype=np.int64)
+        bary = np.asarray(barycentrics, dtype=np.float64)
+        if face.ndim != 1 or bary.shape != (len(face), 3):
+            raise ValueError(f"face must be (k,) and barycentrics (k, 3); got {face.shape} and {bary.shape}")
+        uv = np.einsum("kc,kcd->kd", bary, self.uvs[face])
+        return bilinear(self.image, uv)
+
+    @property
+    def range(self) -> tuple[float, float]:
+        return float(self.image.min()), float(self.image.max())
+
+    def voxels(self, reach: float, spacing: float | None = None) -> "VoxelGrid":
+        return _voxels_of(self, reach, spacing)
+
+    def voxel_spacing(self, reach: float) -> float:
+        """The spacing :meth:`voxels` gives by default, without making them."""
+        return _box(self.surface, reach, None, self._detail())[2]
+
+    def _detail(self) -> float:
+        """A texel's size on the surface, were the atlas to fill the uv square."""
+        return math.sqrt(self.surface.area / self.image.size)
+
+    def __repr__(self) -> str:
+        h, w = self.image.shape
+        return f"TexelField({self.name!r}, {w} x {h} texels, range {self.range[0]:g}..{self.range[1]:g})"
+
+
+def check_image(name: str, image) -> np.ndarray:
+    """A texel field's image as float32 (h, w), or ValueError naming what is wrong."""
+    check_name(name)
+    try:
+        v = np.array(image, dtype=np.float32)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be an image of numbers (height, width)") from None
+    if v.ndim != 2 or min(v.shape) < 1:
+        raise ValueError(f"{name} must be an image (height, width), got shape {v.shape}")
+    if not np.isfinite(v).all():
+        raise ValueError(f"{name} must be finite: {int((~np.isfinite(v)).sum())} texels are not")
+    lo, hi = FIELDS[name]
+    if v.min() < np.float32(lo) or v.max() > np.float32(hi):
+        raise ValueError(f"{name} must lie in [{lo:g}, {hi:g}], its texels span {v.min():g}..{v.max():g}")
+    v.setflags(write=False)
+    return v
+
+
+def bilinear(image: np.ndarray, uv: np.ndarray) -> np.ndarray:
+    """`image` (h, w) read bilinearly at uvs (k, 2), clamped at its border; texel (x, y) centred at
+    ((x + ½) / w, 1 − (y + ½) / h): row 0 is the top (v = 1), as bakes store it."""
+    h, w = image.shape
+    x = np.clip(uv[:, 0] * w - 0.5, 0.0, w - 1.0)
+    y = np.clip((1.0 - uv[:, 1]) * h - 0.5, 0.0, h - 1.0)
+    x0 = np.minimum(x.astype(np.int64), max(w - 2, 0))
+    y0 = np.minimum(y.astype(np.int64), max(h - 2, 0))
+    fx, fy = (x - x0) if w > 1 else 0.0 * x, (y - y0) if h > 1 else 0.0 * y
+    x1, y1 = np.minimum(x0 + 1, w - 1), np.minimum(y0 + 1, h - 1)
+    top = image[y0, x0] * (1 - fx) + image[y0, x1] * fx
+    bottom = image[y1, x0] * (1 - fx) + image[y1, x1] * fx
+    return top * (1 - fy) + bottom * fy
+
+
+def _voxels_of(f, reach: float, spacing: float | None) -> "VoxelGrid":
+    """Field `f` in 3D, for values at impulses off the surface: voxels over the bounding box
+    grown by `reach`, each holding the field at its closest surface point (cached on `f` per
+    reach and spacing; the closest points are cached on the surface, so a repainted field costs
+    only its lookups). `spacing` default: the field's detail (a vertex field's mean edge, a
+    texel field's texel), coarsened to keep the grid within about a million voxels."""
+    key = (round(float(reach), 12), None if spacing is None else round(float(spacing), 12))
+    cache = f.__dict__.setdefault("_voxels", {})
+    if key not in cache:
+        detail = f._detail() if isinstance(f, TexelField) else None
+        lower, upper, spacing = _box(f.surface, reach, spacing, detail)
+        n, face, bary = _closest_map(f.surface, lower, upper, spacing)
+        cache[key] = VoxelGrid(lower, spacing, f.at(face, bary).reshape(n), reach, f.range)
+    return cache[key]
+
+
+def _closest_map(surface, lower, upper, spacing):
+    """The closest surface point (face, barycentrics) of every voxel centre of the box, cached on
+    the surface: (counts per axis, face, barycentrics)."""
+    key = tuple(np.round(np.r_[lower, upper, spacing], 12))
+    maps = surface.__dict__.setdefault("_closest_maps", {})
+    if key not in maps:
+        if len(maps) >= 4:
+            maps.pop(next(iter(maps)))
+        n, points = _grid_points(lower, upper, spacing)
+        loc = surface.locate(points)
+        maps[key] = (n, loc.face, loc.barycentrics)
+    return maps[key]
 
 
 def constant(surface, value: float, name: str = "mask") -> ScalarField:
@@ -145,16 +254,18 @@ def from_function(surface, function, name: str = "mask") -> ScalarField:
     return ScalarField(surface, values, name)
 
 
-def _box(surface, reach: float, spacing: float | None):
-    """The voxels' box, the bounding box grown by `reach`, and their spacing: default the mean
-    edge length (a per-vertex field has no finer detail), coarsened to about a million voxels."""
+def _box(surface, reach: float, spacing: float | None, detail: float | None = None):
+    """The voxels' box, the bounding box grown by `reach`, and their spacing: `spacing` if given,
+    else `detail` — default the mean edge length (a per-vertex field has no finer detail) —
+    coarsened to about a million voxels."""
     lower = surface.vertices.min(axis=0) - reach
     upper = surface.vertices.max(axis=0) + reach
-    if spacing is None:
+    if spacing is not None:
+        return lower, upper, float(spacing)
+    if detail is None:
         edges = surface.vertices[surface.faces[:, [1, 2, 0]]] - surface.vertices[surface.faces]
-        spacing = max(float(np.linalg.norm(edges, axis=2).mean()),
-                      float(np.prod(upper - lower) / _MAX_VOXELS) ** (1.0 / 3.0))
-    return lower, upper, spacing
+        detail = float(np.linalg.norm(edges, axis=2).mean())
+    return lower, upper, max(float(detail), float(np.prod(upper - lower) / _MAX_VOXELS) ** (1.0 / 3.0))
 
 
 def _grid_points(lower, upper, spacing: float):
@@ -167,15 +278,6 @@ def _grid_points(lower, upper, spacing: float):
         raise ValueError(f"a voxel grid of {' x '.join(map(str, n))} is too large: give a larger spacing")
     axes = [lower[a] + spacing * np.arange(n[a]) for a in range(3)]
     return tuple(n), np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-
-
-def _closest_values(surface, at):
-    """function(points) -> `at(face, barycentrics)` at each point's closest surface point."""
-    def values(points):
-        loc = surface.locate(points)
-        return at(loc.face, loc.barycentrics)
-
-    return values
 
 
 class VoxelGrid:
@@ -244,6 +346,6 @@ class DirectionVoxels:
         cache = field.__dict__.setdefault("_voxels", {})
         if key not in cache:
             lower, upper, spacing = _box(field.surface, reach, spacing)
-            cache[key] = cls.from_function(_closest_values(field.surface, field.at), lower, upper, spacing,
-                                           lines=field.symmetry == 2)
+            n, face, bary = _closest_map(field.surface, lower, upper, spacing)
+            cache[key] = cls(lower, spacing, field.at(face, bary).reshape(n + (3,)), lines=field.symmetry == 2)
         return cache[key]

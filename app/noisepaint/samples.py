@@ -159,10 +159,13 @@ class Texels:
         r = V.real("radius", radius)
         if r < 0:
             raise ValueError(f"radius must be >= 0, got {radius!r}")
+        return self.take(self.rows_near(p, r))
+
+    def rows_near(self, point, radius: float) -> np.ndarray:
+        """The rows (sorted) of :meth:`near`, without taking them."""
         if len(self) == 0:
-            return self
-        found = np.sort(np.asarray(self._tree.query_ball_point(p, r), np.int64))
-        return self.take(found)
+            return np.empty(0, np.int64)
+        return np.sort(np.asarray(self._tree.query_ball_point(np.asarray(point, np.float64), radius), np.int64))
 
 
 def texel_triangles(surface, width: int, height: int, udim: int = 1001) -> np.ndarray:

@@ -193,10 +193,16 @@ class Layers:
 
         from ..io_util import atomic_path, transaction
 
+        from ..paramfields import TexelField
+
         path = Path(path)
         data = self.to_dict()
         arrays = {}
         for k, own in enumerate(self.fields):
+            painted = [name for name, f in own.items() if isinstance(f, TexelField)]
+            if painted:
+                raise ValueError(f"layers[{k}].fields.{painted[0]} is painted per texel: a layers file holds fields "
+                                 "per vertex; save a paint session instead (noisepaint.paint.session.save)")
             if own:
                 data["layers"][k]["fields"] = {name: f"layer{k}_{name}" for name in own}
                 arrays.update({f"layer{k}_{name}": np.asarray(getattr(f, "values", f)) for name, f in own.items()})
@@ -240,8 +246,8 @@ class Layers:
         return Layers(layers, self.units, self.fields, field)
 
     def with_field(self, index: int, name: str, values) -> "Layers":
-        """The stack with layer `index`'s field `name` set: a ScalarField, per-vertex values (bound
-        to a surface by :meth:`bind`), or None to remove it."""
+        """The stack with layer `index`'s field `name` set: a ScalarField or TexelField, per-vertex
+        values (bound to a surface by :meth:`bind`), or None to remove it."""
         from .. import paramfields
 
         if not (isinstance(index, numbers.Integral) and 0 <= index < len(self.layers)):
@@ -250,7 +256,7 @@ class Layers:
         own = dict(self.fields[index])
         if values is None:
             own.pop(name, None)
-        elif isinstance(values, paramfields.ScalarField):
+        elif isinstance(values, (paramfields.ScalarField, paramfields.TexelField)):
             if values.name != name:
                 raise ValueError(f"a {values.name!r} field given as {name!r}")
             own[name] = values
@@ -270,6 +276,12 @@ class Layers:
         for k, own in enumerate(self.fields):
             mine = {}
             for name, f in own.items():
+                if isinstance(f, paramfields.TexelField):  # per face corner: the faces must be the same
+                    if len(f.uvs) != len(surface.faces):
+                        raise ValueError(f"layers[{k}].fields.{name} was painted on {len(f.uvs)} faces, the mesh "
+                                         f"{surface.name} has {len(surface.faces)}")
+                    mine[name] = f if f.surface is surface else paramfields.TexelField(surface, f.uvs, f.image, name)
+                    continue
                 values = f.values if isinstance(f, paramfields.ScalarField) else f
                 if isinstance(f, paramfields.ScalarField) and f.surface is surface:
                     mine[name] = f
@@ -306,13 +318,15 @@ class Layers:
         if any(self.fields):  # each layer checks and evaluates what it needs there
             return self._evaluate_fields(samples, domain, filtered, compensate, filter_width, return_variance,
                                          threads)
-        call = _domain_call(samples, domain, filtered, compensate, self.anisotropic)
+        # per layer: aligned layers read the samples' directions, isotropic ones none
+        calls = {aligned: _domain_call(samples, domain, filtered, compensate, aligned)
+                 for aligned in {layer.isotropy < 1.0 for layer in self.layers}}
         import numpy as np
 
         total_w2 = sum(layer.weight ** 2 for layer in self.layers)
         value = var = None
         for layer in self.layers:
-            out = call(layer.noise(filter_width), threads, return_variance)
+            out = calls[layer.isotropy < 1.0](layer.noise(filter_width), threads, return_variance)
             v, s = out if return_variance else (out, None)
             w = layer.weight
             value = w * v if value is None else value + w * v
@@ -340,7 +354,7 @@ class Layers:
         for k, layer in enumerate(self.layers):
             own = self.fields[k]
             for name, f in own.items():
-                if not isinstance(f, paramfields.ScalarField):
+                if not isinstance(f, (paramfields.ScalarField, paramfields.TexelField)):
                     raise ValueError(f"layers[{k}].fields.{name} is per vertex: bind the stack to its surface first "
                                      "(layers.bind(surface))")
             mask = own.get("mask")
@@ -386,8 +400,8 @@ def _varying_call(samples, domain: str, filtered: bool, anisotropic: bool, field
     nrm = need("normals", "surface kernels live in the tangent planes") if domain == "surface" else None
     dirs = None
     at_impulses = domain == "surface" and anisotropic and directions is not None
-    if domain == "surface" and anisotropic and not at_impulses:
-        dirs = need("directions", "a direction field for anisotropic layers")
+    if domain == "surface" and not at_impulses:  # as _domain_call: isotropic layers take none
+        dirs = need("directions", "a direction field for anisotropic layers") if anisotropic else None
     fp = need("footprints", "filtering; or filtered=False") if filtered else None
 
     def call(noise, threads, rv):
@@ -423,7 +437,7 @@ def _domain_call(samples, domain: str, filtered: bool, compensate: bool, anisotr
     if domain == "surface":
         pts = need("positions", "surface noise is 3D")
         nrm = need("normals", "surface kernels live in the tangent planes")
-        dirs = need("directions", "a direction field for anisotropic layers") if anisotropic else samples.directions
+        dirs = need("directions", "a direction field for anisotropic layers") if anisotropic else None
         fp = need("footprints", "filtering; or filtered=False") if filtered else None
         return lambda noise, threads, rv: noise.surface(pts, nrm, dirs, footprints=fp, threads=threads,
                                                         return_variance=rv)
