@@ -12,6 +12,7 @@ import noisepaint.fields
 import noisepaint.meshio
 import noisepaint.noise.gabor
 import noisepaint.noise.layers
+import noisepaint.paint.brush
 import noisepaint.paramfields
 import noisepaint.previews
 import noisepaint.raycast
@@ -24,7 +25,7 @@ ROOT = Path(__file__).resolve().parent.parent
 def test_docstring_examples():
     for module in (noisepaint, noisepaint.noise.gabor, noisepaint.surface, noisepaint.fields, noisepaint.baking,
                    noisepaint.colormaps, noisepaint.noise.layers, noisepaint.raycast, noisepaint.previews,
-                   noisepaint.samples, noisepaint.paramfields):
+                   noisepaint.samples, noisepaint.paramfields, noisepaint.paint.brush):
         result = doctest.testmod(module)
         assert result.attempted > 0 and result.failed == 0, module.__name__
 

@@ -6,32 +6,21 @@ while the preview renders, and quits with q; it reports what it measured as JSON
 """
 import json
 import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-pytestmark = pytest.mark.skipif(not (shutil.which("Xvfb") and shutil.which("xdotool")),
-                                reason="needs Xvfb and xdotool (apt-get install xvfb xdotool)")
+from xserver import HAVE_X, xvfb
+
+pytestmark = pytest.mark.skipif(not HAVE_X, reason="needs Xvfb and xdotool (apt-get install xvfb xdotool)")
 
 
 @pytest.fixture(scope="module")
 def display():
-    """A private X server on a free display number (Xvfb picks it and writes it to a pipe)."""
-    read, write = os.pipe()
-    server = subprocess.Popen(["Xvfb", "-displayfd", str(write), "-screen", "0", "1600x1000x24", "-nolisten", "tcp"],
-                              pass_fds=(write,), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    os.close(write)
-    with os.fdopen(read) as pipe:
-        number = pipe.readline().strip()
-    try:
-        assert number, "Xvfb did not start"
-        yield f":{number}"
-    finally:
-        server.terminate()
-        server.wait(10)
+    with xvfb() as name:
+        yield name
 
 
 def test_preview_key_leaves_the_window_live(display):

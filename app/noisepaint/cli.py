@@ -190,13 +190,17 @@ def build_parser():
                + "\n".join(f"  {name:9s} {desc}" for name, (desc, _) in PRESETS.items())
                + "\nlayers file: {\"units\": \"world\"|\"diagonal\", \"layers\": [{\"frequency\": 8, "
                  "\"bandwidth\": 1, \"orientation\": 0, \"isotropy\": 0, \"seed\": 0, \"weight\": 1}, ...]}")
-    bake.add_argument("mesh", nargs="?", default="straw_hat",
-                      help="a mesh file, or a bundled mesh name (default: %(default)s)")
+    bake.add_argument("mesh", nargs="?", default=None,
+                      help="a mesh file, or a bundled mesh name (default: straw_hat; with --session, the "
+                           "session's mesh)")
     bake.add_argument("-o", "--output", action="append", metavar="FILE",
                       help="an output image; repeat for several (default: noisepaint-bake.exr and "
                            "noisepaint-bake.png); uvs on several UDIM tiles give a file per tile: <UDIM> in the "
                            "name is replaced, or .1001 etc. goes before the extension")
     bake.add_argument("--size", type=_integer(1, 65536, " texels per side"), default=2048, help="texels per side (default: %(default)s)")
+    bake.add_argument("--session", metavar="FILE",
+                      help="bake a paint session (.noisepaint, from `noisepaint paint`): its mesh, atlas, layers and "
+                           "painted fields, at --size (the fields resampled)")
     bake.add_argument("--atlas", action="store_true",
                       help="ignore the file's uvs and make an xatlas atlas (for meshes whose uvs overlap, "
                            "tile or spread over UDIM tiles)")
@@ -216,9 +220,9 @@ def build_parser():
                       help="the texel filter's Gaussian standard deviation, in texels (default: %(default)s)")
     bake.add_argument("--mipmaps", action="store_true",
                       help="bake every mip level procedurally (each with its own footprints) into the .exr/.tx")
-    bake.add_argument("--colormap", default="YlOrBr_r",
+    bake.add_argument("--colormap", default=None,
                       help="colour map for .png/.tif outputs: a matplotlib name, 'threshold' or 'bands' "
-                           "(default: %(default)s; noise values -2.5..2.5 span the map)")
+                           "(default: YlOrBr_r, or the session's; noise values -2.5..2.5 span the map)")
     bake.add_argument("--bits", type=int, choices=(8, 16), default=8, help="bits per channel of PNG/TIFF (default: 8)")
     bake.add_argument("--float", action="store_true", help="32-bit float EXR instead of half")
     bake.add_argument("--variance-channel", action="store_true",
@@ -279,6 +283,26 @@ def build_parser():
     _up_argument(view)
     _layer_arguments(view)
     view.set_defaults(func="view")
+
+    paint = sub.add_parser(
+        "paint", help="open the paint window: paint noise layers, masks and directions onto a mesh",
+        description="Open the paint window: the mesh with its noise as a texture at atlas resolution, a panel of "
+                    "layers (noise, weight, visibility, painted fields) and brushes (mask, erase, frequency, "
+                    "comb). Drag on the mesh to paint, beside it to orbit; P shows the filtered preview of the "
+                    "view; Ctrl+S saves a session, which `noisepaint bake --session FILE` bakes. F1 in the "
+                    "window lists every shortcut.")
+    paint.add_argument("mesh", nargs="?", default=None,
+                       help="a mesh file or a bundled mesh name (default: straw_hat; with --session, the "
+                            "session's mesh)")
+    paint.add_argument("--session", metavar="FILE", help="open a saved session (.noisepaint)")
+    paint.add_argument("--atlas", action="store_true",
+                       help="paint on a fresh xatlas atlas, not the file's uvs (uvs that overlap, mirror or span "
+                            "several UDIM tiles)")
+    paint.add_argument("--size", type=_integer(64, 8192, " texels per side"), default=1024,
+                       help="texels per side of the painted texture (default: %(default)s)")
+    paint.add_argument("--threads", type=_integer(1, 1024), default=None,
+                       help="worker threads (default: all cores)")
+    paint.set_defaults(func="paint")
 
     meshes = sub.add_parser("meshes", help="list the bundled meshes",
                             description="List the meshes that come with noisepaint, by name and file: every "

@@ -168,6 +168,10 @@ def bake(args, outputs):
     from .io_util import check_outputs
 
     images = [Path(p) for p in (args.output or ["noisepaint-bake.exr", "noisepaint-bake.png"])]
+    if args.session:
+        return _bake_session(args, outputs, images)
+    args.mesh = args.mesh or "straw_hat"
+    args.colormap = args.colormap or "YlOrBr_r"
     for out in images:
         if out.suffix.lower() not in texio.DATA_EXTS + texio.COLOR_EXTS:
             raise ValueError(f"-o {out}: the extension picks the output: {', '.join(texio.DATA_EXTS)} for raw noise, "
@@ -260,6 +264,90 @@ def bake(args, outputs):
               f"{args.mesh}`", file=sys.stderr)
     for out in outputs.written:
         print(f"wrote {out}")
+
+
+def _bake_session(args, outputs, images):
+    """`noisepaint bake --session FILE`: the painting at --size, to the same outputs."""
+    import time
+    from pathlib import Path
+
+    from . import meshio, resources, texio
+    from .data import mesh_path
+    from .io_util import check_outputs
+    from .paint import session as SF
+    from .paint.bake import bake_canvas
+
+    mixed = [f"--{name.replace('_', '-')}" for name in ("preset", "layers", "frequency", "bandwidth", "isotropy",
+                                                        "orientation", "seed", "atlas", "wrap_uvs", "normal_map",
+                                                        "mipmaps", "direction")
+             if getattr(args, name, None) not in (None, False)]
+    if mixed:
+        raise ValueError(f"--session holds the layers, atlas and directions: drop {', '.join(mixed)}")
+    for out in images:
+        if out.suffix.lower() not in texio.DATA_EXTS + texio.COLOR_EXTS or out.suffix.lower() == ".tx":
+            raise ValueError(f"-o {out}: a session bakes to {', '.join(texio.DATA_EXTS[:1] + texio.COLOR_EXTS)}")
+    if args.mesh_out and Path(args.mesh_out).suffix.lower() not in meshio.MESH_EXTS:
+        raise ValueError(f"--mesh-out {args.mesh_out}: must end in .glb or .obj")
+    session = SF.load(args.session)
+    mesh = mesh_path(args.mesh) if args.mesh else session.mesh_path
+    check_outputs([(o, "-o") for o in images] + [(args.mesh_out, "--mesh-out")],
+                  inputs=[(Path(args.session), "--session"), (mesh, "mesh")])
+    resources.require(resources.bake_bytes(args.size, args.size, variance=True) * 4,
+                      f"a {args.size} x {args.size} bake of a session", "give a smaller --size")
+    surface = SF.surface_for(session, mesh)
+    start = time.perf_counter()
+    canvas = SF.canvas_for(session, surface, threads=args.threads) if args.size == session.size else None
+    if canvas is None:
+        canvas = SF.canvas_for(session, surface, size=args.size, threads=args.threads)
+    result = bake_canvas(canvas)
+    took = time.perf_counter() - start
+    with outputs:
+        for out in images:
+            if out.suffix.lower() in texio.DATA_EXTS:
+                texio.write_data(out, result, half=not args.float, variance=args.variance_channel)
+            else:
+                texio.write_color(out, result, args.colormap or session.colormap, bits=args.bits)
+        if args.mesh_out:
+            mesh_out = Path(args.mesh_out)
+            colour = next((o for o in images if o.suffix.lower() == ".png"), None)
+            if colour is None:
+                colour = mesh_out.with_name(mesh_out.stem + "-color.png")
+                texio.write_color(colour, result, args.colormap or session.colormap, bits=8)
+            meshio.write_mesh(mesh_out, surface, colour, None)
+    print(f"baked session {Path(args.session).name} ({mesh.name}, {len(session.layers)} layers): {args.size} x "
+          f"{args.size}, {took:.2f} s")
+    for written in outputs.written:
+        print(f"wrote {written}")
+
+
+def paint(args, outputs):
+    import os
+
+    from .data import mesh_path
+
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")) and \
+            os.environ.get("QT_QPA_PLATFORM") != "offscreen":
+        raise RuntimeError("no display to open the paint window on (DISPLAY is not set): run it on a desktop, or "
+                           "under Xvfb (xvfb-run noisepaint paint ...); `noisepaint bake --session` bakes a session "
+                           "without one")
+    session = None
+    if args.session:
+        from pathlib import Path
+
+        from .paint import session as SF
+
+        session = Path(args.session)
+        SF.load(session)  # a bad file is refused here, before the window opens
+    mesh = None if session and not args.mesh else mesh_path(args.mesh or "straw_hat")
+    try:
+        from .paint.window import run
+    except ImportError as exc:
+        raise RuntimeError(f"the paint window needs PySide6 and pyvistaqt ({exc}): pip install PySide6 pyvistaqt") \
+            from None
+    if args.atlas and session:
+        raise ValueError("--atlas makes a new atlas for a new painting; a session keeps the atlas it was painted on")
+    run(mesh, session, args.size, args.threads, atlas=args.atlas)
+    return None
 
 
 def preview(args, outputs):

@@ -1,0 +1,542 @@
+"""The painted state: an atlas's texels, each layer's noise there, painted fields, the texture.
+
+A :class:`Canvas` holds one texture of `size`² texels on the surface's atlas (its own uvs, or an
+xatlas atlas). Every covered texel — what a bake evaluates — is a sample, kept with each layer's
+noise and surviving variance there, so that
+
+* a **mask** dab changes only the weights of the texels it reaches: the stack is recombined
+  there (``Σ wᵢ mᵢ nᵢ / sqrt(Σ (wᵢ mᵢ)²)``, as :meth:`Layers.evaluate` does) with no noise
+  evaluated;
+* a **frequency** dab re-evaluates its layer (kernels take the field where their impulses lie)
+  at the texels within the dab's radius plus a kernel's reach;
+* a **comb** stroke re-solves the direction field (:func:`noisepaint.fields.from_strokes`, a
+  line field) and re-evaluates the anisotropic layers at its end.
+
+Painted fields are images over the atlas, one per layer and field (:class:`TexelField`), so a
+brush smaller than a triangle paints what it covers; a bake of any size reads them bilinearly.
+The texture (``rgb``, row 0 at the top) is updated in place; :attr:`Canvas.changed` collects the
+flat pixel indices a display must refresh.
+"""
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from .. import colormaps
+from .. import fields as F
+from .. import samples as S
+from ..noise.layers import DOMAINS, Layer, Layers
+from ..paramfields import FIELDS, TexelField
+from ..udim import tiles as udim_tiles
+from .brush import Reach, falloff
+from .history import Change, History, Recorder
+
+__all__ = ["PaintLayer", "Canvas", "BRUSHES"]
+
+# brush name: (field it paints, the value it moves the field toward; None: the brush's value)
+BRUSHES = {"mask": ("mask", 1.0), "erase": ("mask", 0.0), "frequency": ("frequency", None), "comb": (None, None)}
+
+_uid = itertools.count(1)
+
+
+@dataclass
+class PaintLayer:
+    """One layer of the painting: its noise (frequency in cycles per world unit), the domain it
+    lives in, its name and visibility; ``uid`` names its painted images."""
+
+    layer: Layer
+    domain: str = "surface"
+    name: str = "layer"
+    visible: bool = True
+    uid: int = field(default_factory=lambda: next(_uid))
+
+    def __post_init__(self):
+        if self.domain not in DOMAINS:
+            raise ValueError(f"a layer's domain must be one of {DOMAINS}, got {self.domain!r}")
+
+
+def _rgb8(value, variance, cmap):
+    return np.clip(np.rint(colormaps.apply(value, variance, cmap) * 255.0), 0, 255).astype(np.uint8)
+
+
+class Canvas:
+    """See the module doc. `layers`: PaintLayers, or a :class:`Layers` stack (diagonal units are
+    resolved on the surface); `images`: painted fields, {(layer index, field name): (size, size)};
+    `combs`: comb strokes, polylines (k, 3)."""
+
+    def __init__(self, surface, layers, size: int = 1024, *, colormap: str = "gray", images=None, combs=(),
+                 filtered: bool = True, threads=None, progress=None):
+        if isinstance(layers, Layers):
+            stack = layers.resolve(surface.diagonal)
+            layers = [PaintLayer(l, "surface", f"layer {k + 1}") for k, l in enumerate(stack.layers)]
+        if not layers:
+            raise ValueError("a painting needs at least one layer")
+        colormaps.apply(np.zeros(1), None, colormap)  # an unknown colour map says so now
+        self.size = int(size)
+        if not surface.has_uvs:
+            surface = surface.with_atlas(resolution=self.size)
+        tiles = udim_tiles(surface)
+        if tiles != [1001]:
+            raise ValueError(f"{surface.name}: its uvs span UDIM tiles {tiles}; painting needs one atlas in tile 1001: "
+                             "paint it on a fresh atlas (`noisepaint paint --atlas`, surface.with_atlas())")
+        self.surface = surface
+        self.colormap = colormap
+        self.filtered = filtered
+        self.threads = threads
+        self.layers: list[PaintLayer] = list(layers)
+        self.history = History()
+        # re-evaluations a change needs, {layer uid: texel rows or None (all)}: done at once, or
+        # with `deferred` (the paint window) left for the caller to run on a worker
+        self.pending: dict = {}
+        self.deferred = False
+        self.reach = Reach(surface)
+        n = self.size
+        self.texels = S.texels(surface, n, n, threads=threads)
+        t = self.texels
+        # texel rows by face (a dab's faces -> its texels) and by pixel (a pixel -> its texel)
+        self._by_face = np.argsort(t.samples.face, kind="stable")
+        self._face_start = np.searchsorted(t.samples.face[self._by_face], np.arange(len(surface.faces) + 1))
+        self.row_of_pixel = np.full(n * n, -1, np.int64)
+        self.row_of_pixel[t.index] = np.arange(len(t))
+        self.uv_corners = np.ascontiguousarray(surface.uvs[surface.uv_faces], np.float64)
+        self.images: dict = {}
+        self._fields: dict = {}    # layer uid -> (version, TexelField of its frequency image)
+        self._versions: dict = {}  # layer uid -> how often its frequency image changed
+        for (k, name), image in (images or {}).items():
+            self.images[(self.layers[k].uid, name)] = self._check_image(name, image)
+        self.combs = [np.asarray(c, np.float64) for c in combs]
+        self._set_field()
+        self.noise = [None] * len(self.layers)
+        self.var = [None] * len(self.layers)
+        for k in range(len(self.layers)):
+            if progress:
+                progress(k, len(self.layers))
+            self.store_layer(k, *self.evaluate_layer(k), combine=False)
+        self.rgb = np.zeros((n, n, 3), np.uint8)
+        self.changed: list[np.ndarray] = []
+        self._pad_from = self._padding_sources()
+        self.combine()
+        self.pad()
+
+    # --- state -----------------------------------------------------------------------------
+
+    def _check_image(self, name, image):
+        if name not in FIELDS:
+            raise ValueError(f"unknown painted field {name!r}; fields: {', '.join(FIELDS)}")
+        img = np.array(TexelField(self.surface, self.uv_corners, image, name).image, np.float32)
+        if img.shape != (self.size, self.size):
+            raise ValueError(f"a painted {name} must be {self.size} x {self.size} texels, got {img.shape}")
+        return img
+
+    def image(self, k: int, name: str, create: float | None = None):
+        """Layer k's painted `name` (size, size), or None; created filled with `create` if asked."""
+        key = (self.layers[k].uid, name)
+        if key not in self.images and create is not None:
+            self.images[key] = np.full((self.size, self.size), create, np.float32)
+        return self.images.get(key)
+
+    def _frequency_field(self, pl: PaintLayer):
+        """Layer `pl`'s frequency image as a TexelField (its voxels cached until the image
+        changes), or None."""
+        freq = self.images.get((pl.uid, "frequency"))
+        if freq is None:
+            return None
+        version = self._versions.get(pl.uid, 0)
+        held = self._fields.get(pl.uid)
+        if held is None or held[0] != version:
+            held = self._fields[pl.uid] = (version, TexelField(self.surface, self.uv_corners, freq, "frequency"))
+        return held[1]
+
+    def _frequency_changed(self, k: int) -> None:
+        key = self.layers[k].uid
+        self._versions[key] = self._versions.get(key, 0) + 1
+
+    def stack(self, k) -> Layers:
+        """Layer k (an index or a PaintLayer) alone as a Layers stack with its frequency field,
+        bound to the surface."""
+        pl = self.layers[k] if isinstance(k, (int, np.integer)) else k
+        own = {}
+        freq = self._frequency_field(pl)
+        if freq is not None:
+            own["frequency"] = freq
+        stack = Layers((pl.layer,), "world", (own,)).bind(self.surface)
+        return stack.for_field(self.field) if pl.domain == "surface" else stack
+
+    def layers_stack(self) -> Layers:
+        """The visible layers as one stack with their painted masks and frequency fields, on the
+        surface: what a bake or a preview evaluates (surface-domain layers)."""
+        chosen = [k for k, pl in enumerate(self.layers) if pl.visible] or [0]
+        fields_ = []
+        for k in chosen:
+            own = {name: TexelField(self.surface, self.uv_corners, self.image(k, name), name)
+                   for name in FIELDS if self.image(k, name) is not None}
+            fields_.append(own)
+        return Layers(tuple(self.layers[k].layer for k in chosen), "world", tuple(fields_)).bind(self.surface)
+
+    def _set_field(self):
+        """The direction field: the comb strokes' line field, else the y axis (as bakes default)."""
+        if self.combs:
+            self.field = F.from_strokes(self.surface, self.combs, symmetry=2)
+        else:
+            self.field = F.from_axis(self.surface, (0.0, 1.0, 0.0))
+        s = self.texels.samples
+        self.directions = self.field.at(s.face, s.barycentrics)
+        self.jacobians = F.uv_jacobians(self.surface, self.field)
+
+    def _samples(self, rows):
+        s = self.texels.samples
+        rows = slice(None) if rows is None else rows
+        return S.Samples(face=s.face[rows], barycentrics=s.barycentrics[rows], positions=s.positions[rows],
+                         normals=s.normals[rows], uvs=s.uvs[rows], footprints=s.footprints[rows],
+                         uv_footprints=s.uv_footprints[rows], directions=self.directions[rows],
+                         uv_jacobians=self.jacobians[s.face[rows]])
+
+    # --- evaluation ----------------------------------------------------------------------------
+
+    def evaluate_layer(self, k, rows=None):
+        """Layer k's (an index or a PaintLayer) noise and surviving variance at texel `rows`
+        (all: None). Reads the canvas, changes nothing: a worker thread may run it."""
+        pl = self.layers[k] if isinstance(k, (int, np.integer)) else k
+        v, s = self.stack(pl).evaluate(self._samples(rows), pl.domain, filtered=self.filtered,
+                                       return_variance=True, threads=self.threads)
+        return v, s
+
+    def store_layer(self, k: int, v, s, rows=None, combine: bool = True) -> None:
+        if rows is None:
+            self.noise[k], self.var[k] = np.asarray(v, np.float32), np.asarray(s, np.float32)
+        else:
+            self.noise[k][rows], self.var[k][rows] = v, s
+        if combine:
+            self.combine(rows)
+
+    def combined(self, rows=None):
+        """The stack's value and surviving variance at texel `rows` (all: None), from the layers'
+        cached noise and the masks: ``Σ wᵢ mᵢ nᵢ / sqrt(Σ (wᵢ mᵢ)²)``, 0 (variance 1) where no
+        layer shows."""
+        t = self.texels
+        rows = np.arange(len(t)) if rows is None else np.asarray(rows, np.int64)
+        pix = t.index[rows]
+        num, w2, var = np.zeros(len(rows)), np.zeros(len(rows)), np.zeros(len(rows))
+        for k, pl in enumerate(self.layers):
+            if not pl.visible:
+                continue
+            w = np.full(len(rows), pl.layer.weight)
+            mask = self.image(k, "mask")
+            if mask is not None:
+                w *= mask.reshape(-1)[pix]
+            num += w * self.noise[k][rows]
+            w2 += w * w
+            var += w * w * self.var[k][rows]
+        shown = w2 > 0
+        safe = np.where(shown, w2, 1.0)
+        return (np.where(shown, num / np.sqrt(safe), 0.0).astype(np.float32),
+                np.where(shown, var / safe, 1.0).astype(np.float32))
+
+    def combine(self, rows=None) -> None:
+        """:meth:`combined` at texel `rows` into the texture; their pixels join :attr:`changed`."""
+        rows = np.arange(len(self.texels)) if rows is None else np.asarray(rows, np.int64)
+        pix = self.texels.index[rows]
+        self.rgb.reshape(-1, 3)[pix] = _rgb8(*self.combined(rows), self.colormap)
+        self.changed.append(pix)
+
+    def _padding_sources(self):
+        """For every pixel no texel covers, the nearest covered one (its colour is copied there, so
+        the display's bilinear lookups and mip levels read no black)."""
+        from scipy.ndimage import distance_transform_edt
+
+        n = self.size
+        empty = (self.row_of_pixel < 0).reshape(n, n)
+        if not empty.any() or empty.all():
+            return np.empty(0, np.int64), np.empty(0, np.int64)
+        _, (iy, ix) = distance_transform_edt(empty, return_indices=True)
+        dst = np.flatnonzero(empty)
+        return dst, (iy * n + ix).reshape(-1)[dst]
+
+    def pad(self) -> None:
+        """Refresh the padding pixels from their covered neighbours (after a stroke)."""
+        dst, src = self._pad_from
+        flat = self.rgb.reshape(-1, 3)
+        flat[dst] = flat[src]
+        self.changed.append(dst)
+
+    def take_changed(self) -> np.ndarray:
+        """The flat pixel indices changed since the last call (unique)."""
+        out = np.unique(np.concatenate(self.changed)) if self.changed else np.empty(0, np.int64)
+        self.changed = []
+        return out
+
+    # --- painting ------------------------------------------------------------------------------
+
+    def dab_rows(self, centre, face: int, view, radius: float, eye=None):
+        """The texels a dab reaches and their falloff weights (rows, w): on the connected,
+        front-facing faces within `radius` (world units) of `centre` (facing the camera at `eye`,
+        or along the direction `view`)."""
+        faces = self.reach.faces(centre, face, view, radius, eye)
+        starts, ends = self._face_start[faces], self._face_start[faces + 1]
+        counts = ends - starts
+        rows = self._by_face[np.repeat(starts - np.cumsum(counts) + counts, counts) + np.arange(counts.sum())]
+        d = np.linalg.norm(self.texels.samples.positions[rows] - np.asarray(centre, np.float64), axis=1)
+        inside = d < radius
+        return rows[inside], falloff(d[inside] / radius)
+
+    def dab(self, k: int, brush: str, centre, face: int, view, radius: float, strength: float = 1.0,
+            value: float | None = None, recorder: Recorder | None = None, eye=None) -> int:
+        """One dab of `brush` (mask, erase, frequency) on layer k, seen along `view` or from the
+        camera at `eye`; returns the texels it changed."""
+        name, target = BRUSHES[brush]
+        if name is None:
+            raise ValueError(f"the {brush} brush paints strokes, not dabs (Canvas.comb)")
+        target = float(value if target is None else target)
+        lo, hi = FIELDS[name]
+        if not lo <= target <= hi:
+            raise ValueError(f"a {name} brush's value must lie in [{lo:g}, {hi:g}], got {target:g}")
+        rows, w = self.dab_rows(centre, face, view, radius, eye)
+        if not len(rows):
+            return 0
+        # a layer's first mask stroke paints it in (the rest hidden) or erases it (the rest shown)
+        key = (self.layers[k].uid, name)
+        fill = 1.0 - target if name == "mask" else 1.0
+        fresh = key not in self.images
+        reach_before = self._reach(k) if name == "frequency" and not fresh else 0.0
+        image = self.image(k, name, create=fill)
+        pix = self.texels.index[rows]
+        if recorder is not None:
+            if fresh:
+                recorder.create(key, fill)
+            recorder.touch(key, image, pix)
+        flat = image.reshape(-1)
+        flat[pix] += (strength * w * (target - flat[pix])).astype(np.float32)
+        if fresh and name == "mask":
+            self.combine()  # the whole layer changed
+        elif name == "mask":
+            self.combine(rows)
+        else:
+            self._refresh_frequency(k, pix, reach_before)
+        return len(rows)
+
+    def _reach(self, k: int) -> float:
+        """How far from a changed texel of layer k's frequency field its noise can change: a
+        kernel's radius at the field's lowest scale (the impulses' reach, as the evaluator sets
+        it), plus two voxel diagonals (a voxel takes its closest point's value, and is read
+        trilinearly)."""
+        field = self._frequency_field(self.layers[k])
+        reach = self.layers[k].layer.noise()._model.radius / field.range[0]
+        return reach + 2.0 * math.sqrt(3.0) * field.voxel_spacing(reach)
+
+    def _refresh_frequency(self, k: int, pix, reach_before: float = 0.0) -> None:
+        """Re-evaluate layer k where changed field pixels `pix` can reach its kernels, before
+        (`reach_before`, the :meth:`_reach` of the field before the change) or after it."""
+        self._frequency_changed(k)
+        rows = self.row_of_pixel[pix]
+        rows = rows[rows >= 0]
+        if not len(rows):
+            return
+        pos = self.texels.samples.positions[rows]
+        reach = max(self._reach(k), reach_before)
+        centre = pos.mean(axis=0)
+        span = float(np.linalg.norm(pos - centre, axis=1).max())
+        near = self.texels.rows_near(centre, span + reach)
+        if span > reach:  # a long set (an undone stroke): keep the texels near one of them
+            from scipy.spatial import cKDTree
+
+            d, _ = cKDTree(pos).query(self.texels.samples.positions[near], distance_upper_bound=reach)
+            near = near[np.isfinite(d)]
+        self._schedule(k, near)
+
+    # --- re-evaluation, now or on a worker -------------------------------------------------------
+
+    def _schedule(self, k: int, rows) -> None:
+        """Layer k needs re-evaluating at texel `rows` (None: all of them): now, or — with
+        ``deferred`` (the window) — when the caller runs :meth:`take_pending` on a worker."""
+        uid = self.layers[k].uid
+        if rows is None or (uid in self.pending and self.pending[uid] is None):
+            self.pending[uid] = None
+        else:
+            self.pending[uid] = np.union1d(self.pending.get(uid, np.empty(0, np.int64)), rows)
+        if not self.deferred:
+            self.store_results(self.evaluate_rows(self.take_pending()))
+
+    def take_pending(self) -> dict:
+        """The pending re-evaluations ({layer uid: rows or None}), now no longer pending."""
+        work, self.pending = self.pending, {}
+        return work
+
+    def evaluate_rows(self, work: dict) -> list:
+        """Evaluate `work` (from take_pending); changes nothing, so a worker thread may run it."""
+        layers = {pl.uid: pl for pl in self.layers}  # taken once: the list may change meanwhile
+        return [(uid, rows, *self.evaluate_layer(layers[uid], rows)) for uid, rows in work.items() if uid in layers]
+
+    def store_results(self, results: list) -> None:
+        """Store what evaluate_rows gave (layers removed since are skipped) and recombine."""
+        uids = {pl.uid: k for k, pl in enumerate(self.layers)}
+        everything = False
+        touched = []
+        for uid, rows, v, s in results:
+            if uid not in uids:
+                continue
+            self.store_layer(uids[uid], v, s, rows, combine=False)
+            everything |= rows is None
+            touched.append(rows)
+        if everything:
+            self.combine()
+        elif touched:
+            self.combine(np.unique(np.concatenate(touched)))
+        self.pad()
+
+    def comb(self, stroke) -> Change:
+        """Add a comb stroke (a polyline (k, 3) drawn along the wanted direction), one step of the
+        history: the line field is re-solved and the anisotropic layers re-evaluated everywhere."""
+        p = np.asarray(stroke, np.float64)
+        if p.ndim != 2 or p.shape[1] != 3 or len(p) < 2 or not np.isfinite(p).all():
+            raise ValueError(f"a comb stroke is a finite (k, 3) polyline with k >= 2, got shape {p.shape}")
+        before = list(self.combs)
+        self.set_combs(before + [p])
+        change = Change("comb", {}, (before, list(self.combs)))
+        self.history.push(change)
+        return change
+
+    def set_combs(self, combs) -> None:
+        self.combs = [np.asarray(c, np.float64) for c in combs]
+        self._set_field()
+        for k, pl in enumerate(self.layers):
+            if pl.layer.isotropy < 1.0 and pl.domain != "solid":
+                self._schedule(k, None)
+
+    # --- history -------------------------------------------------------------------------------
+
+    def stroke(self, label: str) -> Recorder:
+        return Recorder(label)
+
+    def end_stroke(self, recorder: Recorder) -> Change:
+        """Close a stroke: its change joins the history; the padding is refreshed."""
+        change = recorder.finish(self.images)
+        self.history.push(change)
+        self.pad()
+        return change
+
+    def undo(self) -> Change | None:
+        change = self.history.undo()
+        if change is not None:
+            self._apply(change, before=True)
+        return change
+
+    def redo(self) -> Change | None:
+        change = self.history.redo()
+        if change is not None:
+            self._apply(change, before=False)
+        return change
+
+    def _apply(self, change: Change, before: bool) -> None:
+        uids = {pl.uid: k for k, pl in enumerate(self.layers)}
+        keys = set(change.images) | set(change.created)
+        for key in keys:
+            uid, name = key
+            if uid not in uids:
+                continue  # the layer was removed since
+            if key in change.created:  # the step made this image: undo removes it, redo remakes it
+                if before:
+                    self.images.pop(key, None)
+                else:
+                    self.images[key] = np.full((self.size, self.size), change.created[key], np.float32)
+            reach_before = self._reach(uids[uid]) if name == "frequency" and key in self.images else 0.0
+            if key in change.images and key in self.images:
+                idx, old, new = change.images[key]
+                self.images[key].reshape(-1)[idx] = old if before else new
+            if name == "mask":
+                if key in change.created:
+                    self.combine()
+                elif key in change.images:
+                    rows = self.row_of_pixel[change.images[key][0]]
+                    self.combine(rows[rows >= 0])
+            elif key in change.created:
+                self._frequency_changed(uids[uid])
+                self._schedule(uids[uid], None)
+            elif key in change.images:
+                self._refresh_frequency(uids[uid], change.images[key][0], reach_before)
+        if change.combs is not None:
+            self.set_combs(change.combs[0] if before else change.combs[1])
+        self.pad()
+
+    # --- layers --------------------------------------------------------------------------------
+
+    def set_layer(self, k: int, layer: Layer | None = None, **changes) -> None:
+        """Change layer k's noise (a Layer, or fields of it) or its domain / name / visibility, and
+        re-evaluate what that changes."""
+        pl = self.layers[k]
+        noise_changes = {key: v for key, v in changes.items() if key not in ("domain", "name", "visible")}
+        new_layer = replace(layer or pl.layer, **noise_changes)
+        new_layer.noise()  # the parameters are checked before anything changes
+        domain = changes.get("domain", pl.domain)
+        if domain not in DOMAINS:
+            raise ValueError(f"a layer's domain must be one of {DOMAINS}, got {domain!r}")
+        if domain != "surface" and self.image(k, "frequency") is not None and domain == "uv":
+            raise ValueError("a layer with a painted frequency lives in the surface or solid domain, not uv")
+        reevaluate = replace(new_layer, weight=1.0) != replace(pl.layer, weight=1.0) or domain != pl.domain
+        self.layers[k] = replace(pl, layer=new_layer, domain=domain, name=changes.get("name", pl.name),
+                                 visible=changes.get("visible", pl.visible), uid=pl.uid)
+        if reevaluate:  # a weight only recombines
+            self._schedule(k, None)
+        if not self.pending:
+            self.combine()
+
+    def add_layer(self, layer: Layer, domain: str = "surface", name: str | None = None, at: int | None = None) -> int:
+        at = len(self.layers) if at is None else int(at)
+        pl = PaintLayer(layer, domain, name or f"layer {len(self.layers) + 1}")
+        self.layers.insert(at, pl)
+        self.noise.insert(at, np.zeros(len(self.texels), np.float32))  # until it is evaluated
+        self.var.insert(at, np.ones(len(self.texels), np.float32))
+        self._schedule(at, None)
+        return at
+
+    def duplicate_layer(self, k: int) -> int:
+        pl = self.layers[k]
+        at = k + 1
+        copy = PaintLayer(pl.layer, pl.domain, f"{pl.name} copy", pl.visible)
+        self.layers.insert(at, copy)
+        self.noise.insert(at, self.noise[k].copy())
+        self.var.insert(at, self.var[k].copy())
+        for name in FIELDS:
+            if self.image(k, name) is not None:
+                self.images[(copy.uid, name)] = self.image(k, name).copy()
+        self.combine()
+        return at
+
+    def remove_layer(self, k: int) -> None:
+        if len(self.layers) == 1:
+            raise ValueError("a painting keeps at least one layer")
+        pl = self.layers.pop(k)
+        self.noise.pop(k)
+        self.var.pop(k)
+        for name in FIELDS:
+            self.images.pop((pl.uid, name), None)
+        self.combine()
+
+    def move_layer(self, k: int, to: int) -> None:
+        for seq in (self.layers, self.noise, self.var):
+            seq.insert(to, seq.pop(k))
+        self.combine()  # the sum does not depend on the order; the display list does
+
+    def set_colormap(self, name: str) -> None:
+        colormaps.apply(np.zeros(1), None, name)
+        self.colormap = name
+        self.combine()
+        self.pad()
+
+    def value_image(self) -> np.ndarray:
+        """The stack's value per pixel (size, size), 0 where no texel is."""
+        out = np.zeros(self.size * self.size, np.float32)
+        out[self.texels.index] = self.combined()[0]
+        return out.reshape(self.size, self.size)
+
+    @property
+    def memory(self) -> int:
+        """Bytes the canvas holds in arrays (texels, caches, images, history)."""
+        s = self.texels.samples
+        total = sum(getattr(s, n).nbytes for n in ("face", "barycentrics", "positions", "normals", "uvs", "footprints"))
+        total += sum(a.nbytes for a in self.noise + self.var if a is not None) + self.rgb.nbytes
+        total += sum(a.nbytes for a in self.images.values()) + self.history.nbytes
+        return int(total)
+

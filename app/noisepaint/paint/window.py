@@ -1,0 +1,1035 @@
+"""The paint window: a 3D view of the mesh with its noise texture, a panel of layers and brushes.
+
+Drag on the mesh to paint with the current brush; drag beside it (or Alt+drag anywhere) to
+orbit, right-drag to zoom, middle-drag to pan. Every key goes to the window, none to VTK (whose
+own bindings — w, s, e, p, v… — would change the view under the artist's hands). Long work (the
+first evaluation, re-evaluating a layer, combing, previews, bakes) runs on worker threads; the
+window stays live and the status bar says what is running.
+
+The texture is the canvas's (:mod:`noisepaint.paint.canvas`): a dab changes its texels in place
+and the view re-renders. F1 or ? lists the shortcuts.
+"""
+from __future__ import annotations
+
+import math
+import sys
+import threading
+import time
+import traceback
+import warnings
+from pathlib import Path
+
+import numpy as np
+from PySide6 import QtCore, QtGui, QtWidgets
+
+from .. import colormaps
+from .. import raycast
+from ..noise.layers import DOMAINS, Layer, Layers, PRESETS
+from . import session as SF
+from .brush import Spacing
+from .canvas import BRUSHES, Canvas, PaintLayer
+
+__all__ = ["PaintWindow", "run", "SHORTCUTS"]
+
+SHORTCUTS = [
+    ("Left-drag on the mesh", "paint with the current brush"),
+    ("Left-drag beside the mesh, Alt+left-drag", "orbit"),
+    ("Right-drag / wheel", "zoom"),
+    ("Middle-drag, Shift+left-drag", "pan"),
+    ("1 2 3 4", "brush: mask, erase, frequency, comb"),
+    ("[ and ]", "brush radius smaller / larger"),
+    ("- and =", "brush strength lower / higher"),
+    ("P", "filtered preview of this view"),
+    ("C", "compare solid and surface noise side by side"),
+    ("R", "reset the camera"),
+    ("Ctrl+Z, Ctrl+Shift+Z (Ctrl+Y)", "undo, redo a stroke"),
+    ("Ctrl+S, Ctrl+Shift+S", "save, save as"),
+    ("Ctrl+O, Ctrl+Shift+O", "open a mesh, open a session"),
+    ("Ctrl+B", "bake textures"),
+    ("Ctrl+Q", "quit"),
+    ("F1, ?", "this list"),
+]
+
+
+class Job:
+    """Work on a worker thread; `done(result)` or `failed(message)` runs on the UI thread."""
+
+    def __init__(self, label, work, done, failed):
+        self.label, self.work, self.done, self.failed = label, work, done, failed
+        self.result = self.error = None
+        self.cancelled = threading.Event()
+        self.thread = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self):
+        try:
+            self.result = self.work(self)
+        except Exception as exc:  # reported on the UI thread
+            self.error = (exc, traceback.format_exc())
+
+
+def _texture_array(texture):
+    """The numpy view of a pyvista Texture's pixels (rows bottom-up, as VTK stores them)."""
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+
+    return vtk_to_numpy(texture.GetInput().GetPointData().GetScalars())
+
+
+class PaintWindow(QtWidgets.QMainWindow):
+    """The window. `mesh_path`: the mesh to paint; `session_path`: a session to open instead."""
+
+    def __init__(self, mesh_path=None, session_path=None, size: int = 1024, threads=None, autosave_seconds=60.0,
+                 atlas: bool = False):
+        super().__init__()
+        from pyvistaqt import QtInteractor
+
+        self.setWindowTitle("noisepaint")
+        self.resize(1400, 860)
+        # message boxes and questions; off where nobody can answer them (tests set `answer`)
+        self.dialogs = QtWidgets.QApplication.platformName() != "offscreen"
+        self.answer = True
+        self.last_message = ""
+        self.threads = threads
+        self.size = int(size)
+        self.canvas: Canvas | None = None
+        self.mesh_path: Path | None = None
+        self.session_path: Path | None = None
+        self.dirty = False
+        self._autosaved_at = None
+        self.jobs: list[Job] = []
+        self.errors: list[str] = []  # every exception a callback raised (tests read it)
+        self._stroke = None
+        self._last_render = 0.0
+        self._previewed = None  # the camera and size of the last preview
+        self.dirty_since_preview = True
+        self.brush = {"mode": "mask", "radius": 0.05, "strength": 0.8, "value": 2.0, "spacing": 0.25}
+        split = QtWidgets.QSplitter(self)
+        # no multisampling: 4 samples cost 4x the frame under software GL (298 against 81 ms)
+        self.view = QtInteractor(split, multi_samples=0)
+        self.view.set_background("#3a3a3a")
+        split.addWidget(self.view)
+        self.panel = self._build_panel()
+        split.addWidget(self.panel)
+        split.setStretchFactor(0, 1)
+        split.setSizes([1050, 350])
+        self.setCentralWidget(split)
+        self._build_menus()
+        self.preview_label = QtWidgets.QLabel(self.view)
+        self.preview_label.hide()
+        self.view.installEventFilter(self)
+        self.statusBar().showMessage("open a mesh (Ctrl+O) or a session (Ctrl+Shift+O)")
+        self._poll = QtCore.QTimer(self)
+        self._poll.timeout.connect(self._guard(self._poll_jobs))
+        self._poll.start(30)
+        self._autosave = QtCore.QTimer(self)
+        self._autosave.timeout.connect(self._guard(self.autosave))
+        self._autosave.start(int(autosave_seconds * 1000))
+        self._rest = QtCore.QTimer(self)
+        self._rest.setSingleShot(True)
+        self._rest.timeout.connect(self._guard(self._view_rests))
+        if session_path:
+            self.open_session(session_path, mesh_path=mesh_path)
+        elif mesh_path:
+            self.open_mesh(mesh_path, atlas=atlas)
+
+    # --- building ------------------------------------------------------------------------------
+
+    def _spin(self, lo, hi, value, step, decimals=3, integer=False):
+        box = QtWidgets.QSpinBox() if integer else QtWidgets.QDoubleSpinBox()
+        box.setRange(lo, hi)
+        if not integer:
+            box.setDecimals(decimals)
+        box.setSingleStep(step)
+        box.setValue(value)
+        box.setKeyboardTracking(False)
+        return box
+
+    def _build_panel(self):
+        panel = QtWidgets.QWidget()
+        out = QtWidgets.QVBoxLayout(panel)
+        # layers
+        group = QtWidgets.QGroupBox("Layers")
+        lay = QtWidgets.QVBoxLayout(group)
+        self.layer_list = QtWidgets.QListWidget()
+        self.layer_list.setObjectName("layers")
+        self.layer_list.currentRowChanged.connect(lambda k: self._call(self._layer_selected, k))
+        self.layer_list.itemChanged.connect(lambda item: self._call(self._layer_item_changed, item))
+        lay.addWidget(self.layer_list)
+        row = QtWidgets.QHBoxLayout()
+        self.layer_buttons = {}
+        for label, slot in (("Add", self.add_layer), ("Duplicate", self.duplicate_layer), ("Remove", self.remove_layer),
+                            ("Up", lambda: self.move_layer(-1)), ("Down", lambda: self.move_layer(1))):
+            b = QtWidgets.QPushButton(label)
+            b.clicked.connect(self._guard(slot))
+            row.addWidget(b)
+            self.layer_buttons[label] = b
+        lay.addLayout(row)
+        out.addWidget(group)
+        # the current layer's noise
+        group = QtWidgets.QGroupBox("Noise")
+        form = QtWidgets.QFormLayout(group)
+        self.controls = {
+            "domain": QtWidgets.QComboBox(),
+            "frequency": self._spin(1e-4, 1e5, 8.0, 0.5, 4),
+            "bandwidth": self._spin(0.1, 4.0, 1.0, 0.1, 2),
+            "isotropy": self._spin(0.0, 1.0, 0.0, 0.1, 2),
+            "orientation": self._spin(-math.pi, math.pi, 0.0, 0.1, 3),
+            "impulses": self._spin(0, 256, 0, 1, integer=True),
+            "seed": self._spin(0, 2 ** 31 - 1, 0, 1, integer=True),
+            "weight": self._spin(0.01, 100.0, 1.0, 0.1, 2),
+        }
+        self.controls["domain"].addItems(DOMAINS)
+        self.controls["impulses"].setSpecialValueText("default")
+        for name, w in self.controls.items():
+            w.setObjectName(name)
+            form.addRow(name if name != "impulses" else "impulses / cell", w)
+            signal = w.currentTextChanged if name == "domain" else w.valueChanged
+            signal.connect(lambda *_, n=name: self._call(self._control_changed, n))
+        self.preset = QtWidgets.QComboBox()
+        self.preset.addItem("add a preset's layers…")
+        self.preset.addItems(sorted(PRESETS))
+        self.preset.activated.connect(lambda i: self._call(self._preset_chosen, i))
+        form.addRow("preset", self.preset)
+        out.addWidget(group)
+        # brush
+        group = QtWidgets.QGroupBox("Brush")
+        form = QtWidgets.QFormLayout(group)
+        self.brush_mode = QtWidgets.QComboBox()
+        self.brush_mode.addItems(list(BRUSHES))
+        self.brush_mode.currentTextChanged.connect(lambda t: self._call(lambda: self.set_brush(mode=t)))
+        self.brush_radius = self._spin(1e-4, 1e4, 0.05, 0.01, 4)
+        self.brush_radius.valueChanged.connect(lambda v: self._call(lambda: self.set_brush(radius=v)))
+        self.brush_strength = self._spin(0.0, 1.0, 0.8, 0.05, 2)
+        self.brush_strength.valueChanged.connect(lambda v: self._call(lambda: self.set_brush(strength=v)))
+        self.brush_value = self._spin(1 / 16, 16.0, 2.0, 0.25, 3)
+        self.brush_value.valueChanged.connect(lambda v: self._call(lambda: self.set_brush(value=v)))
+        for label, w in (("brush", self.brush_mode), ("radius (world units)", self.brush_radius),
+                         ("strength", self.brush_strength), ("frequency scale", self.brush_value)):
+            form.addRow(label, w)
+        self.colormap = QtWidgets.QComboBox()
+        self.colormap.addItems(colormaps.names())
+        self.colormap.textActivated.connect(lambda t: self._call(self._colormap_chosen, t))
+        form.addRow("colour map", self.colormap)
+        out.addWidget(group)
+        out.addStretch(1)
+        return panel
+
+    def _build_menus(self):
+        bar = self.menuBar()
+        self.actions = {}
+
+        def add(menu, name, slot, keys=None, checkable=False):
+            act = QtGui.QAction(name, self)
+            if keys:
+                act.setShortcuts([QtGui.QKeySequence(k) for k in (keys if isinstance(keys, list) else [keys])])
+            act.setCheckable(checkable)
+            act.triggered.connect(self._guard(slot))
+            menu.addAction(act)
+            self.actions[name] = act
+            return act
+
+        m = bar.addMenu("&File")
+        add(m, "Open mesh…", self.ask_open_mesh, "Ctrl+O")
+        add(m, "Open session…", self.ask_open_session, "Ctrl+Shift+O")
+        add(m, "Save session", self.save, "Ctrl+S")
+        add(m, "Save session as…", self.save_as, "Ctrl+Shift+S")
+        m.addSeparator()
+        add(m, "Bake…", self.ask_bake, "Ctrl+B")
+        m.addSeparator()
+        add(m, "Quit", self.close, "Ctrl+Q")
+        m = bar.addMenu("&Edit")
+        add(m, "Undo", self.undo, "Ctrl+Z")
+        add(m, "Redo", self.redo, ["Ctrl+Shift+Z", "Ctrl+Y"])
+        m = bar.addMenu("&View")
+        add(m, "Preview", self.preview, "P")
+        act = add(m, "Preview when the view rests", lambda: None, checkable=True)
+        act.setChecked(True)
+        add(m, "Compare solid and surface", self.compare, "C")
+        add(m, "Reset camera", self.reset_camera, "R")
+        m = bar.addMenu("&Help")
+        add(m, "Shortcuts", self.show_shortcuts, ["F1", "?"])
+
+    def _guard(self, slot):
+        """`slot` (called with no arguments) whose exceptions become a message in the status bar
+        (bugs are also kept in `errors`, which the tests read), never a lost traceback."""
+        def run(*_):
+            self._call(slot)
+        return run
+
+    def _call(self, slot, *args):
+        try:
+            return slot(*args)
+        except (ValueError, OSError) as exc:
+            self._report(str(exc))
+        except Exception as exc:  # a bug: keep it loud
+            self.errors.append(traceback.format_exc())
+            self._report(f"internal error: {exc}")
+
+    def _report(self, message: str) -> None:
+        """Tell the user: the status bar, and a message box unless dialogs are off (tests)."""
+        self.last_message = message
+        self.statusBar().showMessage(message)
+        if self.dialogs:
+            QtWidgets.QMessageBox.warning(self, "noisepaint", message)
+
+    # --- jobs ----------------------------------------------------------------------------------
+
+    def start_job(self, label, work, done, failed=None):
+        job = Job(label, work, done, failed)
+        self.jobs.append(job)
+        job.thread.start()
+        self._show_status()
+        return job
+
+    def _poll_jobs(self):
+        for job in [j for j in self.jobs if not j.thread.is_alive()]:
+            self.jobs.remove(job)
+            try:
+                if job.error is not None:
+                    exc, trace = job.error
+                    if not isinstance(exc, (ValueError, OSError, _Cancelled)):
+                        self.errors.append(trace)
+                    (job.failed or self._report)(f"{job.label}: {exc}" if not isinstance(exc, _Cancelled)
+                                                 else f"{job.label}: cancelled")
+                else:
+                    job.done(job.result)
+            except Exception:
+                self.errors.append(traceback.format_exc())
+            self._show_status()
+
+    def busy(self) -> bool:
+        return bool(self.jobs)
+
+    def wait(self, timeout: float = 120.0) -> None:
+        """Process events until no job runs (tests and scripts)."""
+        end = time.monotonic() + timeout
+        app = QtWidgets.QApplication.instance()
+        while (self.jobs or self._stroke) and time.monotonic() < end:
+            app.processEvents(QtCore.QEventLoop.AllEvents, 20)
+            time.sleep(0.005)
+        app.processEvents()
+
+    # --- opening -------------------------------------------------------------------------------
+
+    def ask_open_mesh(self):
+        if not self._may_discard():
+            return
+        path, _ = QtWidgets.QFileDialog.getOpenFileName(self, "Open mesh", "", "Meshes (*.obj *.ply *.stl *.glb *.gltf *.off)")
+        if path:
+            self.open_mesh(path)
+
+    def ask_open_session(self):
+        if not self._may_discard():
+            return
+        path, _ = QtWidgets.QFileDialog.getOpenFileName(self, "Open session", "", f"Sessions (*{SF.SUFFIX})")
+        if path:
+            self.open_session(path)
+
+    def open_mesh(self, path, layers: Layers | None = None, atlas: bool = False):
+        """Load a mesh and start painting it (the granite preset's layers, a fresh canvas); with
+        `atlas`, on a fresh xatlas atlas instead of the file's uvs."""
+        from ..meshio import load_surface
+
+        path = Path(path)
+        with warnings.catch_warnings(record=True) as said:  # the mesh's report, for the status bar
+            warnings.simplefilter("always")
+            surface = load_surface(path)
+        if said:
+            self.statusBar().showMessage("; ".join(str(w.message) for w in said))
+        if atlas:
+            size = self.size
+
+            def with_atlas(job):
+                return surface.with_atlas(resolution=size)
+        else:
+            def with_atlas(job):
+                return surface
+        stack = (layers or Layers.preset("granite")).resolve(surface.diagonal)
+        paint_layers = [PaintLayer(l, "surface", f"layer {k + 1}") for k, l in enumerate(stack.layers)]
+        size, threads = self.size, self.threads
+
+        def work(job):
+            return Canvas(with_atlas(job), paint_layers, size, colormap="YlOrBr_r", threads=threads)
+
+        self.start_job(f"evaluating {path.name} at {size} x {size} texels", work,
+                       lambda canvas: self._set_canvas(canvas, path, None, None))
+
+    def open_session(self, path, offer_autosave: bool = True, mesh_path=None):
+        path = Path(path)
+        source = path
+        if offer_autosave:
+            auto = SF.newer_autosave(path, path)
+            if auto is not None and self._ask(f"An autosave of {path.name} is newer than the file. Open the autosave?"):
+                source = auto
+        sess = SF.load(source)
+        surface = SF.surface_for(sess, mesh_path)
+        threads = self.threads
+
+        def work(job):
+            return SF.canvas_for(sess, surface, threads=threads)
+
+        self.start_job(f"opening {path.name}", work,
+                       lambda canvas: self._set_canvas(canvas, sess.mesh_path, path, sess.camera, dirty=source != path))
+
+    def _ask(self, question: str) -> bool:
+        if not self.dialogs:
+            self.last_message = question
+            return bool(self.answer)
+        return QtWidgets.QMessageBox.question(self, "noisepaint", question) == QtWidgets.QMessageBox.Yes
+
+    def _set_canvas(self, canvas: Canvas, mesh_path, session_path, camera, dirty=False):
+        import pyvista as pv
+
+        self.canvas = canvas
+        canvas.deferred = True  # re-evaluations run on worker threads (_run_pending)
+        self.mesh_path = Path(mesh_path)
+        self.session_path = Path(session_path) if session_path else None
+        self.dirty = dirty
+        s = canvas.surface
+        corners = s.vertices[s.faces].reshape(-1, 3)
+        faces = np.c_[np.full(len(s.faces), 3), np.arange(3 * len(s.faces)).reshape(-1, 3)].ravel()
+        mesh = pv.PolyData(corners, faces)
+        mesh.point_data["Normals"] = s.vertex_normals[s.faces].reshape(-1, 3)
+        mesh.active_texture_coordinates = canvas.uv_corners.reshape(-1, 2).astype(np.float32)
+        n = canvas.size
+        image = pv.ImageData(dimensions=(n, n, 1))
+        image.point_data["rgb"] = canvas.rgb[::-1].reshape(-1, 3)  # VTK's rows run up (v = 0 first)
+        self.texture = pv.Texture(image)
+        self.texture.interpolate = True
+        self._tex = _texture_array(self.texture)
+        self.view.clear()
+        self.view.add_mesh(mesh, texture=self.texture, smooth_shading=True, name="mesh", show_scalar_bar=False)
+        self.ring = pv.PolyData(np.zeros((64, 3)), lines=np.r_[65, np.arange(64), 0])
+        self.view.add_mesh(self.ring, color="#ffcc33", line_width=2, name="ring", lighting=False, pickable=False,
+                           reset_camera=False)
+        canvas.take_changed()
+        self._frame = raycast.Camera.framing(s, *self.view.window_size)  # the previews' framing, up axis found
+        self.reset_camera()
+        if camera:
+            cam = self.view.camera
+            cam.position, cam.focal_point, cam.up = camera["position"], camera["focal_point"], camera["up"]
+            cam.view_angle = camera.get("fov", cam.view_angle)
+        self.brush_radius.setValue(round(0.04 * s.diagonal, 4))
+        self.colormap.setCurrentText(canvas.colormap)
+        self._refresh_layers(0)
+        self.view.render()
+        self.setWindowTitle(f"noisepaint — {self.mesh_path.name}" + (f" ({self.session_path.name})"
+                                                                      if self.session_path else ""))
+        self._show_status()
+        if canvas.texels.overlaps > 1e-3 * len(canvas.texels):
+            self._report(f"{self.mesh_path.name}: {canvas.texels.overlaps} texels lie in two uv triangles (mirrored or "
+                         "stacked charts): painting one side paints the other too; open it with a fresh atlas "
+                         "(noisepaint paint --atlas) to paint them apart")
+
+    # --- layers panel ----------------------------------------------------------------------------
+
+    @property
+    def current(self) -> int:
+        return max(0, self.layer_list.currentRow())
+
+    def _refresh_layers(self, select=None):
+        c = self.canvas
+        self.layer_list.blockSignals(True)
+        self.layer_list.clear()
+        for pl in c.layers:
+            item = QtWidgets.QListWidgetItem(pl.name)
+            item.setFlags(item.flags() | QtCore.Qt.ItemIsEditable | QtCore.Qt.ItemIsUserCheckable)
+            item.setCheckState(QtCore.Qt.Checked if pl.visible else QtCore.Qt.Unchecked)
+            self.layer_list.addItem(item)
+        self.layer_list.blockSignals(False)
+        self.layer_list.setCurrentRow(min(len(c.layers) - 1, self.current if select is None else select))
+        self._layer_selected(self.current)
+
+    def _layer_selected(self, k):
+        if self.canvas is None or k < 0:
+            return
+        pl = self.canvas.layers[k]
+        for name, w in self.controls.items():
+            w.blockSignals(True)
+            if name == "domain":
+                w.setCurrentText(pl.domain)
+            elif name == "impulses":
+                w.setValue(int(pl.layer.impulses or 0))
+            elif name == "orientation":
+                w.setValue(float(pl.layer.orientation) if np.isscalar(pl.layer.orientation) else 0.0)
+            else:
+                w.setValue(getattr(pl.layer, name))
+            w.blockSignals(False)
+        self._show_status()
+
+    def _layer_item_changed(self, item):
+        if self.canvas is None:
+            return
+        k = self.layer_list.row(item)
+        visible = item.checkState() == QtCore.Qt.Checked
+        pl = self.canvas.layers[k]
+        if item.text() != pl.name or visible != pl.visible:
+            self.canvas.set_layer(k, name=item.text(), visible=visible)
+            self._changed()
+
+    def _control_changed(self, name):
+        if self.canvas is None:
+            return
+        k, w = self.current, self.controls[name]
+        if name == "domain":
+            changes = {"domain": w.currentText()}
+        elif name == "impulses":
+            changes = {"impulses": None if w.value() == 0 else float(w.value())}
+        else:
+            changes = {name: type(getattr(self.canvas.layers[k].layer, name, 0.0))(w.value())
+                       if name == "seed" else float(w.value())}
+        self._reevaluate(k, changes)
+
+    def _reevaluate(self, k, changes):
+        """Apply `changes` to layer k; its noise is re-evaluated on a worker thread."""
+        c = self.canvas
+        domain = changes.get("domain", c.layers[k].domain)
+        c.set_layer(k, domain=domain, **{key: v for key, v in changes.items() if key != "domain"})
+        self._run_pending()
+        self._changed()
+
+    def _run_pending(self):
+        """Run the canvas's pending re-evaluations on a worker thread, one batch at a time (a
+        batch asked for meanwhile starts when this one is stored)."""
+        c = self.canvas
+        if c is None or not c.pending or any(j.label.startswith("re-evaluating") for j in self.jobs):
+            return
+        work = c.take_pending()
+        names = ", ".join(pl.name for pl in c.layers if pl.uid in work)
+
+        def done(results):
+            c.store_results(results)
+            self._changed()
+            self._run_pending()
+
+        self.start_job(f"re-evaluating {names}", lambda job: c.evaluate_rows(work), done)
+
+    def add_layer(self):
+        c = self.canvas
+        base = c.layers[self.current].layer
+        k = c.add_layer(Layer(base.frequency * 2.0, seed=len(c.layers) + base.seed + 1), "surface")
+        self._refresh_layers(k)
+        self._run_pending()
+        self._changed()
+
+    def duplicate_layer(self):
+        k = self.canvas.duplicate_layer(self.current)
+        self._refresh_layers(k)
+        self._changed()
+
+    def remove_layer(self):
+        self.canvas.remove_layer(self.current)
+        self._refresh_layers(max(0, self.current - 1))
+        self._changed()
+
+    def move_layer(self, step):
+        k = self.current
+        to = k + step
+        if 0 <= to < len(self.canvas.layers):
+            self.canvas.move_layer(k, to)
+            self._refresh_layers(to)
+            self._changed()
+
+    def _preset_chosen(self, index):
+        if index <= 0 or self.canvas is None:
+            return
+        name = self.preset.itemText(index)
+        self.preset.setCurrentIndex(0)
+        stack = Layers.preset(name).resolve(self.canvas.surface.diagonal)
+        for layer in stack.layers:
+            k = self.canvas.add_layer(layer, "surface", f"{name} {layer.frequency:.3g}")
+        self._refresh_layers(k)
+        self._run_pending()
+        self._changed()
+
+    def _colormap_chosen(self, name):
+        self.canvas.set_colormap(name)
+        self._changed()
+
+    # --- brushes -------------------------------------------------------------------------------
+
+    def set_brush(self, **changes):
+        self.brush.update(changes)
+        for key, box in (("mode", self.brush_mode), ("radius", self.brush_radius), ("strength", self.brush_strength),
+                         ("value", self.brush_value)):
+            if key in changes:
+                box.blockSignals(True)
+                box.setCurrentText(changes[key]) if key == "mode" else box.setValue(changes[key])
+                box.blockSignals(False)
+        self._show_status()
+
+    def _show_status(self):
+        if self.canvas is None:
+            text = "open a mesh (Ctrl+O) or a session (Ctrl+Shift+O)"
+        else:
+            b, pl = self.brush, self.canvas.layers[self.current]
+            what = {"mask": f"paints “{pl.name}” in", "erase": f"paints “{pl.name}” out",
+                    "frequency": f"scales the frequency of “{pl.name}” toward ×{b['value']:g}",
+                    "comb": "combs the direction the aligned layers follow"}[b["mode"]]
+            text = (f"{b['mode']} brush {what}: radius {b['radius']:g}, strength {b['strength']:g} — "
+                    "drag on the mesh to paint, beside it to orbit; F1: shortcuts")
+        if self.jobs:
+            text = f"{self.jobs[0].label}…  |  {text}"
+        self.statusBar().showMessage(text)
+
+    def pick(self, x: float, y: float):
+        """The surface point under widget position (x, y): (position, face, normal, ray direction,
+        (x, y)) or None."""
+        return self.pick_many(np.array([x]), np.array([y]))[0]
+
+    def pick_many(self, xs, ys) -> list:
+        """:meth:`pick` for many widget positions at once: embree rays through the view's camera
+        (VTK's cell picker is slow on large meshes)."""
+        if self.canvas is None:
+            return [None] * len(xs)
+        ratio = self.view.devicePixelRatioF()
+        cam = raycast.Camera.from_plotter(self.view)
+        xs, ys = np.asarray(xs, np.float64), np.asarray(ys, np.float64)
+        hits = raycast.cast(self.canvas.surface, cam, (xs + 0.5) * ratio, (ys + 0.5) * ratio)
+        out = [None] * len(xs)
+        s = hits.samples
+        for j, i in enumerate(hits.index.tolist()):
+            ray = hits.rays[j] / np.linalg.norm(hits.rays[j])
+            out[i] = (s.positions[j], int(s.face[j]), s.normals[j], ray, (float(xs[i]), float(ys[i])))
+        return out
+
+    def _move_ring(self, hit):
+        if hit is None:
+            self.ring.points = np.zeros((64, 3))
+        else:
+            p, _, n = hit[:3]
+            a = np.cross(n, [1.0, 0, 0] if abs(n[0]) < 0.9 else [0, 1.0, 0])
+            a /= np.linalg.norm(a)
+            b = np.cross(n, a)
+            t = np.linspace(0, 2 * np.pi, 64, endpoint=False)
+            r = self.brush["radius"]
+            self.ring.points = p + 1e-3 * r * n + r * (np.cos(t)[:, None] * a + np.sin(t)[:, None] * b)
+
+    def begin_stroke(self, hit):
+        c = self.canvas
+        mode = self.brush["mode"]
+        if mode in ("frequency", "comb") and self.busy():
+            self._report("wait for the evaluation to finish before a frequency or comb stroke")
+            return False
+        if mode == "frequency" and c.layers[self.current].domain == "uv":
+            self._report("a frequency field needs a surface or solid layer; this one is uv")
+            return False
+        self._stroke = {"points": [hit[0]], "screen": hit[4], "recorder": c.stroke(mode), "mode": mode, "dabs": 0,
+                        "spacing": Spacing(self.brush["spacing"] * self.brush["radius"])}
+        if mode != "comb":
+            self._stroke["spacing"].take(hit[0])
+            self._dab(hit)
+        return True
+
+    def _dab(self, hit):
+        p, face, _, ray, _ = hit
+        b = self.brush
+        self.canvas.dab(self.current, b["mode"], p, face, ray, b["radius"], b["strength"], b["value"],
+                        recorder=self._stroke["recorder"], eye=self.view.camera.position)
+        self._stroke["dabs"] += 1
+
+    def continue_stroke(self, hit):
+        """The mouse moved to `hit`: rays every 2 pixels along the way find the surface it passed
+        over, and a dab goes wherever the distance along it reaches the spacing."""
+        st = self._stroke
+        (x0, y0), (x1, y1) = st["screen"], hit[4]
+        st["screen"] = hit[4]
+        st["points"].append(hit[0])
+        if st["mode"] == "comb":
+            return
+        steps = max(1, int(math.ceil(math.hypot(x1 - x0, y1 - y0) / 2.0)))
+        t = np.arange(1, steps + 1) / steps
+        for h in self.pick_many(x0 + t * (x1 - x0), y0 + t * (y1 - y0)):
+            if h is None:
+                st["spacing"].lift()
+            elif st["spacing"].take(h[0]):
+                self._dab(h)
+
+    def end_stroke(self):
+        st, self._stroke = self._stroke, None
+        if st is None:
+            return
+        c = self.canvas
+        if st["mode"] == "comb":
+            pts = np.array(st["points"])
+            if len(pts) >= 2 and np.linalg.norm(np.diff(pts, axis=0), axis=1).sum() > 0:
+                self._combing(pts)
+            return
+        c.end_stroke(st["recorder"])
+        self._run_pending()  # a frequency stroke's re-evaluation
+        self._changed()
+
+    def _combing(self, pts):
+        c = self.canvas
+
+        def done(_):
+            self._run_pending()
+            self._changed()
+
+        self.start_job("combing the direction field", lambda job: c.comb(pts), done)
+
+    def undo(self):
+        self._step(self.canvas.undo if self.canvas else None, "undo")
+
+    def redo(self):
+        self._step(self.canvas.redo if self.canvas else None, "redo")
+
+    def _step(self, step, what):
+        if step is None:
+            return
+        if self.busy():
+            self.statusBar().showMessage(f"wait for the evaluation to finish to {what}")
+            return
+        if step() is None:
+            self.statusBar().showMessage(f"nothing to {what}")
+        self._run_pending()
+        self._changed()
+
+    def _changed(self, render=True):
+        """Push the canvas's changed texels into the texture and re-render."""
+        self.dirty = True
+        self.dirty_since_preview = True
+        pix = self.canvas.take_changed()
+        if len(pix):
+            n = self.canvas.size
+            y, x = np.divmod(pix, n)
+            self._tex[(n - 1 - y) * n + x] = self.canvas.rgb.reshape(-1, 3)[pix]
+            self.texture.GetInput().GetPointData().GetScalars().Modified()
+            self.texture.GetInput().Modified()
+        if render:
+            self.draw()
+        self._show_status()
+
+    def draw(self):
+        """Render the view now, once. (pyvistaqt's render() also schedules a Qt repaint, which
+        renders a second time: twice the cost of a dab under software OpenGL.)"""
+        self.view.ren_win.Render()
+        self._last_render = time.perf_counter()
+
+    # --- events --------------------------------------------------------------------------------
+
+    def eventFilter(self, obj, event):
+        try:
+            return self._event(obj, event)
+        except Exception:
+            self.errors.append(traceback.format_exc())
+            return False
+
+    def _event(self, obj, event):
+        kind = event.type()
+        E = QtCore.QEvent
+        if kind in (E.MouseButtonPress, E.MouseMove, E.MouseButtonRelease, E.Wheel, E.KeyPress):
+            self.preview_label.hide()
+            self._rest.start(1500)
+        if kind == E.KeyPress:
+            return self._key(event)
+        if self.canvas is None or kind not in (E.MouseButtonPress, E.MouseMove, E.MouseButtonRelease):
+            return False
+        pos = event.position()
+        if kind == E.MouseButtonPress and event.button() == QtCore.Qt.LeftButton:
+            mods = event.modifiers()
+            if mods & (QtCore.Qt.AltModifier | QtCore.Qt.ShiftModifier | QtCore.Qt.ControlModifier):
+                return False  # orbit / pan as VTK does
+            hit = self.pick(pos.x(), pos.y())
+            if hit is None:
+                return False  # beside the mesh: orbit
+            return self.begin_stroke(hit)
+        if kind == E.MouseMove:
+            hit = self.pick(pos.x(), pos.y())
+            self._move_ring(hit)
+            if self._stroke is not None:
+                if hit is not None:
+                    self.continue_stroke(hit)
+                    self._changed(render=False)
+                self.draw()
+                return True
+            if time.perf_counter() - self._last_render > 0.03:  # the ring follows, at most 30 times a second
+                self.draw()
+            return False
+        if kind == E.MouseButtonRelease and event.button() == QtCore.Qt.LeftButton and self._stroke is not None:
+            self.end_stroke()
+            return True
+        return False
+
+    def _key(self, event):
+        key, text = event.key(), event.text()
+        K = QtCore.Qt
+        if event.modifiers() & (K.ControlModifier | K.AltModifier):
+            return False  # menu shortcuts
+        modes = {"1": "mask", "2": "erase", "3": "frequency", "4": "comb"}
+        if text in modes:
+            self.set_brush(mode=modes[text])
+        elif text == "[":
+            self.set_brush(radius=round(self.brush["radius"] / 1.25, 6))
+        elif text == "]":
+            self.set_brush(radius=round(self.brush["radius"] * 1.25, 6))
+        elif text == "-":
+            self.set_brush(strength=max(0.05, round(self.brush["strength"] - 0.1, 2)))
+        elif text in ("=", "+"):
+            self.set_brush(strength=min(1.0, round(self.brush["strength"] + 0.1, 2)))
+        elif text in ("p", "P"):
+            self.preview()
+        elif text in ("c", "C"):
+            self.compare()
+        elif text in ("r", "R"):
+            self.reset_camera()
+        elif text == "?" or key == K.Key_F1:
+            self.show_shortcuts()
+        return True  # no key reaches VTK
+
+    def _view_rests(self):
+        """The view has not moved for a while: its preview, unless this camera has one already."""
+        if not (self.actions["Preview when the view rests"].isChecked() and self.canvas is not None and
+                self._stroke is None and not self.busy()):
+            return
+        if self._previewed == (self.camera_dict(), tuple(self.view.window_size)) and not self.dirty_since_preview:
+            self.preview_label.show()
+            return
+        self.preview()
+
+    # --- preview, compare, bake ---------------------------------------------------------------------
+
+    def preview(self):
+        """The filtered preview of the current camera, shown over the view until it moves."""
+        if self.canvas is None:
+            return
+        from ..previews import preview
+
+        ratio = self.view.devicePixelRatioF()
+        w, h = self.view.width(), self.view.height()
+        cam = raycast.Camera.from_plotter(self.view, int(w * ratio), int(h * ratio))
+        c = self.canvas
+        stack = c.layers_stack().for_field(c.field)
+        domain = c.layers[self.current].domain if c.layers[self.current].domain != "uv" else "surface"
+        threads = self.threads
+
+        def work(job):
+            return preview(c.surface, stack, cam, domain=domain, directions=c.field, cmap=c.colormap,
+                           background=(0.227, 0.227, 0.227), threads=threads).image
+
+        self._previewed = (self.camera_dict(), tuple(self.view.window_size))
+        self.dirty_since_preview = False
+
+        def done(image):
+            rgb = np.ascontiguousarray((np.clip(image, 0, 1) * 255).astype(np.uint8))
+            qimg = QtGui.QImage(rgb.data, rgb.shape[1], rgb.shape[0], 3 * rgb.shape[1], QtGui.QImage.Format_RGB888)
+            pix = QtGui.QPixmap.fromImage(qimg.copy())
+            pix.setDevicePixelRatio(ratio)
+            self.preview_label.setPixmap(pix)
+            self.preview_label.setGeometry(0, 0, w, h)
+            self.preview_label.show()
+            self.last_preview = rgb
+
+        self.start_job("rendering the filtered preview", work, done)
+
+    def compare(self):
+        """Solid and surface noise of the visible layers side by side, cameras linked."""
+        if self.canvas is None:
+            return
+        c = self.canvas
+        threads = self.threads
+
+        def work(job):
+            out = {}
+            for domain in ("solid", "surface"):
+                stack = c.layers_stack().for_field(c.field)
+                v, s = stack.evaluate(c._samples(None), domain, return_variance=True, threads=threads)
+                rgb = np.zeros((c.size * c.size, 3), np.uint8)
+                from .canvas import _rgb8
+
+                rgb[c.texels.index] = _rgb8(v, s, c.colormap)
+                dst, src = c._pad_from
+                rgb[dst] = rgb[src]
+                out[domain] = rgb.reshape(c.size, c.size, 3)
+            return out
+
+        self.start_job("evaluating solid and surface noise", work, self._show_compare)
+
+    def _show_compare(self, images):
+        import pyvista as pv
+        from pyvistaqt import QtInteractor
+
+        dialog = QtWidgets.QDialog(self)
+        dialog.setWindowTitle("solid | surface")
+        dialog.resize(1200, 620)
+        box = QtWidgets.QVBoxLayout(dialog)
+        view = QtInteractor(dialog, shape=(1, 2))
+        box.addWidget(view)
+        s = self.canvas.surface
+        corners = s.vertices[s.faces].reshape(-1, 3)
+        faces = np.c_[np.full(len(s.faces), 3), np.arange(3 * len(s.faces)).reshape(-1, 3)].ravel()
+        for col, domain in enumerate(("solid", "surface")):
+            mesh = pv.PolyData(corners, faces)
+            mesh.point_data["Normals"] = s.vertex_normals[s.faces].reshape(-1, 3)
+            mesh.active_texture_coordinates = self.canvas.uv_corners.reshape(-1, 2).astype(np.float32)
+            view.subplot(0, col)
+            view.add_text(domain, font_size=12)
+            view.add_mesh(mesh, texture=pv.Texture(np.ascontiguousarray(images[domain][::-1])), smooth_shading=True)
+            view.camera_position = self.view.camera_position
+        view.link_views()
+        self.compare_dialog = dialog
+        dialog.show()
+
+    def reset_camera(self):
+        """Frame the mesh as previews do: from the front, above and to the right, its up axis up."""
+        frame = getattr(self, "_frame", None)
+        if frame is None:
+            return
+        cam = self.view.camera
+        cam.position, cam.focal_point, cam.up = frame.position, frame.focal_point, frame.up
+        cam.view_angle = frame.fov
+        self.view.renderer.ResetCameraClippingRange()
+        self.draw()
+
+    def ask_bake(self):
+        if self.canvas is None:
+            return
+        path, _ = QtWidgets.QFileDialog.getSaveFileName(
+            self, "Bake textures", str(self.mesh_path.with_suffix(".exr")),
+            "Noise data (*.exr);;Colour images (*.png *.tif *.tiff);;Textured mesh, with a PNG beside it (*.glb *.obj)")
+        if not path:
+            return
+        size, ok = QtWidgets.QInputDialog.getInt(self, "Bake size", "texels per side", self.canvas.size, 16, 16384)
+        if ok:
+            self.bake(path, size)
+
+    def bake(self, path, size: int | None = None):
+        """Bake the painting to `path` on a worker — an EXR of the noise, a colour-mapped PNG or
+        TIFF, or a GLB / OBJ wearing a colour PNG written beside it (NAME-color.png) — with a
+        progress dialog and Cancel. Each file is written atomically."""
+        from .. import meshio, texio
+        from .bake import bake_canvas
+
+        c = self.canvas
+        size = size or c.size
+        path = Path(path)
+        ext = path.suffix.lower()
+        if ext not in texio.DATA_EXTS + texio.COLOR_EXTS + meshio.MESH_EXTS or ext == ".tx":
+            raise ValueError(f"{path.name}: bake to .exr (noise), .png / .tif (colour) or .glb / .obj (a mesh)")
+        progress = QtWidgets.QProgressDialog(f"baking {path.name}", "Cancel", 0, len(c.layers) + 1, self)
+        progress.setMinimumDuration(0)
+        threads = self.threads
+
+        def work(job):
+            def step(k, total):
+                if job.cancelled.is_set():
+                    raise _Cancelled()
+                job.step = k
+            result = bake_canvas(c, size, threads=threads, progress=step)
+            if job.cancelled.is_set():
+                raise _Cancelled()
+            if ext in texio.DATA_EXTS:
+                texio.write_data(path, result, half=True)
+            elif ext in texio.COLOR_EXTS:
+                texio.write_color(path, result, c.colormap)
+            else:
+                colour = path.with_name(path.stem + "-color.png")
+                texio.write_color(colour, result, c.colormap)
+                meshio.write_mesh(path, c.surface, colour, None)
+            return path
+
+        def done(p):
+            progress.close()
+            self.statusBar().showMessage(f"baked {p}")
+            self.last_bake = Path(p)
+
+        def failed(message):
+            progress.close()
+            self._report(message)
+
+        job = self.start_job(f"baking {Path(path).name}", work, done, failed)
+        job.step = 0
+        progress.canceled.connect(job.cancelled.set)
+        timer = QtCore.QTimer(progress)
+        timer.timeout.connect(lambda: progress.setValue(getattr(job, "step", 0)))
+        timer.start(100)
+        return job
+
+    # --- saving --------------------------------------------------------------------------------
+
+    def camera_dict(self):
+        cam = self.view.camera
+        return {"position": list(cam.position), "focal_point": list(cam.focal_point), "up": list(cam.up),
+                "fov": float(cam.view_angle)}
+
+    def save(self):
+        if self.canvas is None:
+            return False
+        if self.session_path is None:
+            return self.save_as()
+        return self.save_to(self.session_path)
+
+    def save_as(self):
+        if self.canvas is None:
+            return False
+        path, _ = QtWidgets.QFileDialog.getSaveFileName(self, "Save session",
+                                                        str(self.mesh_path.with_suffix(SF.SUFFIX)),
+                                                        f"Sessions (*{SF.SUFFIX})")
+        return self.save_to(path) if path else False
+
+    def save_to(self, path) -> bool:
+        path = Path(path)
+        if path.suffix != SF.SUFFIX:
+            path = path.with_name(path.name + SF.SUFFIX)
+        SF.save(SF.of_canvas(self.canvas, self.mesh_path, self.camera_dict()), path)
+        self.session_path = path
+        self.dirty = False
+        auto = SF.autosave_path(path, self.mesh_path)
+        if auto.exists():
+            auto.unlink()
+        self.statusBar().showMessage(f"saved {path}")
+        self.setWindowTitle(f"noisepaint — {self.mesh_path.name} ({path.name})")
+        return True
+
+    def autosave(self):
+        """Save a copy beside the session (or in the cache folder) when something changed."""
+        if self.canvas is None or not self.dirty or self._stroke is not None:
+            return
+        if self._autosaved_at is not None and self._autosaved_at >= self._dirty_count():
+            return
+        try:
+            SF.save(SF.of_canvas(self.canvas, self.mesh_path, self.camera_dict()),
+                    SF.autosave_path(self.session_path, self.mesh_path))
+            self._autosaved_at = self._dirty_count()
+        except OSError as exc:
+            self.statusBar().showMessage(f"autosave failed: {exc}")
+
+    def _dirty_count(self):
+        return len(self.canvas.history.undo_steps) + 1000 * len(self.canvas.history.redo_steps) + \
+            hash(tuple((pl.layer, pl.domain, pl.visible, pl.name) for pl in self.canvas.layers)) % 997
+
+    def _may_discard(self) -> bool:
+        if self.canvas is None or not self.dirty:
+            return True
+        return self._ask("The painting has unsaved changes. Discard them?")
+
+    def closeEvent(self, event):
+        if not self._may_discard():
+            event.ignore()
+            return
+        for job in self.jobs:
+            job.cancelled.set()
+        self._poll.stop()
+        self._autosave.stop()
+        self._rest.stop()
+        self.view.close()
+        event.accept()
+
+    def show_shortcuts(self):
+        text = "\n".join(f"{keys}:  {what}" for keys, what in SHORTCUTS)
+        self.last_message = text
+        if self.dialogs:
+            QtWidgets.QMessageBox.information(self, "noisepaint shortcuts", text)
+        else:
+            self.statusBar().showMessage(text.splitlines()[0])
+
+
+class _Cancelled(Exception):
+    pass
+
+
+def run(mesh_path=None, session_path=None, size: int = 1024, threads=None, atlas: bool = False) -> int:
+    """Open the window and run until it closes (``noisepaint paint``)."""
+    app = QtWidgets.QApplication.instance() or QtWidgets.QApplication(sys.argv[:1])
+    window = PaintWindow(mesh_path, session_path, size, threads, atlas=atlas)
+    window.show()
+    return app.exec()

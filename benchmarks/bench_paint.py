@@ -1,0 +1,182 @@
+"""Painting speed: a dab to the updated texture on the screen, orbiting, memory over strokes.
+
+    python benchmarks/bench_paint.py [MESH ...] [--size 1024] [--dabs 60] [--strokes 50]
+
+For each mesh (default ../shared/meshes/spot.obj and the bunny), in the real paint window (on an
+Xvfb server of its own when DISPLAY is not set), with the granite preset's three layers at
+--size² texels:
+
+* "mask": a dab of the mask brush along a stroke over the middle of the view — the texels it
+  reaches, their recombination, the texture update and the render — median and 95th percentile
+  over --dabs dabs, and the part of it spent outside the render ("paint");
+* "frequency": one-dab strokes of the frequency brush on the third layer, from the press to the
+  texture on the screen with the layer re-evaluated where the dab reaches (on a worker, kernels
+  taking the field where their impulses lie);
+* "render": one render of the view alone, the baseline every dab pays, measured in the same run;
+* "orbit": frames per second turning the camera 2° a frame;
+* "memory": the process's resident memory after --strokes strokes over that after opening.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+SHARED = HERE.parent.parent / "shared" / "meshes"
+
+
+def _rss() -> int:
+    with open("/proc/self/statm") as fh:
+        return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+
+
+def _own_display():
+    """Start Xvfb on a free display when there is none; returns the server (or None)."""
+    if os.environ.get("DISPLAY"):
+        return None
+    read, write = os.pipe()
+    server = subprocess.Popen(["Xvfb", "-displayfd", str(write), "-screen", "0", "1600x1000x24", "-nolisten", "tcp"],
+                              pass_fds=(write,), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    os.close(write)
+    with os.fdopen(read) as pipe:
+        os.environ["DISPLAY"] = ":" + pipe.readline().strip()
+    return server
+
+
+def bench_mesh(path, args, app):
+    from noisepaint.paint.window import PaintWindow
+
+    rss0 = _rss()
+    start = time.perf_counter()
+    w = PaintWindow(path, size=args.size, threads=args.threads)
+    w.dialogs = False
+    w.resize(1200, 800)
+    w.show()
+    w.wait(600)
+    opened = time.perf_counter() - start
+    c = w.canvas
+    view = w.view
+    app.processEvents()
+    rss_open = _rss()
+    W, H = view.width(), view.height()
+    # stroke positions across the middle of the view, kept where they hit the mesh
+    hits = [h for h in (w.pick(x, H * 0.5) for x in np.linspace(0.3 * W, 0.7 * W, 200)) if h is not None]
+    if len(hits) < 10:
+        raise SystemExit(f"{path}: the view's middle row misses the mesh")
+    radius = 0.04 * c.surface.diagonal
+    rows = {}
+
+    def dabs(mode, count):
+        w.set_brush(mode=mode, radius=radius, strength=0.5, value=2.0)
+        times, paint = [], []
+        w.begin_stroke(hits[0])
+        w._changed()
+        for k in range(count):
+            hit = hits[(k * 7) % len(hits)]
+            t0 = time.perf_counter()
+            w._dab(hit)
+            w._changed(render=False)
+            t1 = time.perf_counter()
+            w.draw()
+            t2 = time.perf_counter()
+            app.processEvents()
+            times.append(t2 - t0)
+            paint.append(t1 - t0)
+        w.end_stroke()
+        return np.array(times) * 1e3, np.array(paint) * 1e3
+
+    # the render alone, in the same run
+    renders = []
+    for _ in range(20):
+        t0 = time.perf_counter()
+        w.draw()
+        renders.append(time.perf_counter() - t0)
+    render_ms = float(np.median(renders) * 1e3)
+    total, paint = dabs("erase", args.dabs)
+    rows["mask"] = (np.median(total), np.percentile(total, 95), np.median(paint), args.dabs)
+    # frequency: a dab paints the field at once; its layer is re-evaluated on a worker when the
+    # stroke ends. Timed: one-dab strokes from the press to the re-evaluated texture on the screen
+    w.set_brush(mode="frequency", radius=radius, strength=0.5, value=2.0)
+    w.layer_list.setCurrentRow(2)
+    freq = []
+    for k in range(args.frequency_strokes):
+        t0 = time.perf_counter()
+        w.begin_stroke(hits[(k * 13) % len(hits)])
+        w.end_stroke()
+        w.wait(600)
+        w.draw()
+        freq.append(time.perf_counter() - t0)
+    freq = np.array(freq) * 1e3
+    rows["frequency"] = (np.median(freq), np.percentile(freq, 95), None, args.frequency_strokes)
+    # orbiting
+    cam = view.camera
+    frames, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < 3.0:
+        cam.Azimuth(2.0)
+        view.renderer.ResetCameraClippingRange()
+        w.draw()
+        app.processEvents()
+        frames += 1
+    fps = frames / (time.perf_counter() - t0)
+    # memory over strokes
+    for s in range(args.strokes):
+        w.set_brush(mode="erase" if s % 2 else "mask")
+        w.begin_stroke(hits[s % len(hits)])
+        for k in range(5):
+            w._dab(hits[(s * 5 + k * 3) % len(hits)])
+        w.end_stroke()
+    w.wait()
+    rss_after = _rss()
+    name = Path(path).name
+    print(f"\n{name}: {len(c.surface.faces)} faces, {len(c.texels)} texels of {args.size}², "
+          f"{len(c.layers)} layers, opened in {opened:.1f} s; view {W} x {H}")
+    print(f"  render alone (baseline)      {render_ms:7.1f} ms")
+    med, p95, paint, count = rows["mask"]
+    print(f"  mask dab to screen           {med:7.1f} ms median, {p95:7.1f} ms p95 ({count} dabs); "
+          f"{paint:.1f} ms of it outside the render")
+    med, p95, _, count = rows["frequency"]
+    print(f"  frequency dab to screen      {med:7.1f} ms median, {p95:7.1f} ms p95 ({count} one-dab strokes, "
+          f"layer 3 re-evaluated where the dab reaches)")
+    print(f"  orbit                        {fps:7.1f} frames/s")
+    print(f"  memory after {args.strokes} strokes       {rss_after / max(rss_open, 1):7.2f} x the opened "
+          f"session's ({(rss_open - rss0) / 1e6:.0f} MB -> {(rss_after - rss0) / 1e6:.0f} MB above start; "
+          f"history {c.history.nbytes / 1e6:.1f} MB)")
+    w.dirty = False
+    w.close()
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("meshes", nargs="*", default=[str(SHARED / "spot.obj"), str(SHARED / "stanford-bunny.obj")])
+    ap.add_argument("--size", type=int, default=1024)
+    ap.add_argument("--dabs", type=int, default=60)
+    ap.add_argument("--strokes", type=int, default=50)
+    ap.add_argument("--frequency-strokes", type=int, default=5)
+    ap.add_argument("--threads", type=int, default=None)
+    args = ap.parse_args()
+    server = _own_display()
+    try:
+        from PySide6 import QtWidgets
+
+        app = QtWidgets.QApplication.instance() or QtWidgets.QApplication([])
+        import platform
+
+        print(f"# noisepaint bench_paint  {args.size}² texels, granite preset (3 layers), "
+              f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, DISPLAY {os.environ['DISPLAY']}")
+        for path in args.meshes:
+            bench_mesh(path, args, app)
+    finally:
+        sys.stdout.flush()
+        if server is not None:  # Qt ends the process (exit 1) when its X server goes: leave first
+            server.terminate()
+            os._exit(0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,210 @@
+"""Drives the real paint window (run under Xvfb by test_paint_window.py) with Qt's injected mouse
+and key events, and prints what it found as JSON on its last line. Not a test module itself.
+
+    python paint_window.py FOLDER     # FOLDER: where the mesh and the sessions are written
+"""
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from PySide6 import QtCore, QtWidgets
+from PySide6.QtTest import QTest
+
+sys.path.insert(0, str(Path(__file__).parent))
+from paint_meshes import coarse_sphere, two_sheets, write_obj  # noqa: E402
+
+from noisepaint import raycast  # noqa: E402
+from noisepaint.paint import session as SF  # noqa: E402
+from noisepaint.paint.window import PaintWindow  # noqa: E402
+
+folder = Path(sys.argv[1])
+out = {}
+app = QtWidgets.QApplication([])
+mesh = write_obj(two_sheets(), folder / "sheets.obj")
+w = PaintWindow(mesh, size=128, threads=2)
+w.dialogs = False  # no message boxes: the driver reads last_message
+w.resize(900, 700)
+w.show()
+w.activateWindow()
+w.wait()
+view = w.view
+c = w.canvas
+out["opened"] = c is not None
+cam = view.camera
+cam.position, cam.focal_point, cam.up = (0.5, 0.5, 2.5), (0.5, 0.5, 0.0), (0.0, 1.0, 0.0)
+view.render()
+app.processEvents()
+
+
+def widget_point(p):
+    """Where world point p shows in the view (widget pixels)."""
+    camera = raycast.Camera.from_plotter(view)
+    f, r, u, s = camera.basis()
+    d = np.asarray(p, float) - np.array(camera.position)
+    ratio = view.devicePixelRatioF()
+    x = camera.width / 2 + (d @ r) / (d @ f) / s
+    y = camera.height / 2 - (d @ u) / (d @ f) / s
+    return QtCore.QPoint(int(round(x / ratio)), int(round(y / ratio)))
+
+
+def drag(points, button=QtCore.Qt.LeftButton):
+    QTest.mousePress(view, button, QtCore.Qt.NoModifier, widget_point(points[0]))
+    for p in points[1:]:
+        QTest.mouseMove(view, widget_point(p))
+        app.processEvents()
+    QTest.mouseRelease(view, button, QtCore.Qt.NoModifier, widget_point(points[-1]))
+    app.processEvents()
+    w.wait()
+
+
+def key(text, modifiers=QtCore.Qt.NoModifier, target=None):
+    QTest.keyClick(target or view, text, modifiers)
+    app.processEvents()
+
+
+def shot():
+    return np.asarray(view.screenshot(return_img=True), np.float64)
+
+
+# --- an erase stroke across the top sheet --------------------------------------------------------
+key("2")
+out["brush_after_key"] = w.brush["mode"]
+w.brush_radius.setValue(0.12)
+w.brush_strength.setValue(1.0)
+out["status"] = w.statusBar().currentMessage()
+before_rgb = c.rgb.copy()
+before_shot = shot()
+path = [(x, 0.5, 0.0) for x in np.linspace(0.3, 0.7, 9)]
+drag(path)
+mask = c.image(0, "mask")
+out["mask_painted"] = mask is not None
+changed = np.flatnonzero(mask.ravel() < 0.999) if mask is not None else np.empty(0, int)
+rows = c.row_of_pixel[changed]
+pos = c.texels.samples.positions[rows[rows >= 0]]
+seg = np.array([0.3, 0.5, 0.0]), np.array([0.7, 0.5, 0.0])
+t = np.clip((pos - seg[0]) @ (seg[1] - seg[0]) / np.sum((seg[1] - seg[0]) ** 2), 0, 1)
+dist = np.linalg.norm(pos - (seg[0] + t[:, None] * (seg[1] - seg[0])), axis=1)
+out["painted_texels"] = int(len(pos))
+out["painted_lowest_z"] = float(pos[:, 2].min()) if len(pos) else None
+out["painted_farthest"] = float(dist.max()) if len(pos) else None
+after_rgb = c.rgb.copy()
+after_shot = shot()
+centre = widget_point((0.5, 0.5, 0.0))
+box = (slice(centre.y() - 15, centre.y() + 15), slice(centre.x() - 15, centre.x() + 15))
+out["shot_change_at_stroke"] = float(np.abs(after_shot[box] - before_shot[box]).mean())
+far = widget_point((0.5, 0.9, 0.0))
+box = (slice(far.y() - 10, far.y() + 10), slice(far.x() - 10, far.x() + 10))
+out["shot_change_away"] = float(np.abs(after_shot[box] - before_shot[box]).mean())
+
+# --- undo and redo from the keyboard (the Edit menu's shortcuts) ----------------------------------------
+key("Z", QtCore.Qt.ControlModifier, w)
+out["undo_exact"] = bool(np.array_equal(c.rgb, before_rgb)) and c.image(0, "mask") is None
+key("Z", QtCore.Qt.ControlModifier | QtCore.Qt.ShiftModifier, w)
+out["redo_exact"] = bool(np.array_equal(c.rgb, after_rgb))
+
+# --- panel edits ----------------------------------------------------------------------------------
+noise_before = c.noise[0].copy()
+w.layer_list.setCurrentRow(0)
+w.controls["frequency"].setValue(round(c.layers[0].layer.frequency * 1.5, 3))
+w.wait()
+out["frequency_set"] = abs(c.layers[0].layer.frequency - w.controls["frequency"].value()) < 1e-9
+out["noise_changed"] = float(np.abs(c.noise[0] - noise_before).max())
+n_layers = len(c.layers)
+w.layer_buttons["Add"].click()
+out["layer_added"] = len(c.layers) == n_layers + 1 and w.layer_list.count() == n_layers + 1
+w.layer_buttons["Remove"].click()
+out["layer_removed"] = len(c.layers) == n_layers
+item = w.layer_list.item(1)
+item.setText("renamed")
+item.setCheckState(QtCore.Qt.Unchecked)
+app.processEvents()
+out["renamed_hidden"] = c.layers[1].name == "renamed" and not c.layers[1].visible
+item.setCheckState(QtCore.Qt.Checked)
+app.processEvents()
+
+# --- combing -------------------------------------------------------------------------------------
+w.controls["isotropy"].setValue(0.0)
+w.wait()
+key("4")
+drag([(x, 0.3, 0.0) for x in np.linspace(0.15, 0.85, 8)])
+w.wait()
+top = c.texels.samples.positions[:, 2] > -0.01
+out["combs"] = len(c.combs)
+out["comb_alignment"] = float(np.median(np.abs(c.directions[top] @ np.array([1.0, 0.0, 0.0]))))
+
+# --- saving: first to a file, then Ctrl+S -----------------------------------------------------------------
+session = folder / "painting.noisepaint"
+w.save_to(session)
+key("1")
+drag([(0.5, y, 0.0) for y in np.linspace(0.3, 0.7, 5)])
+out["dirty_after_stroke"] = w.dirty
+key("S", QtCore.Qt.ControlModifier, w)
+out["clean_after_save"] = not w.dirty
+saved = SF.load(session)
+same = saved.images.keys() == {(k, n) for k in range(len(c.layers)) for n in ("mask", "frequency")
+                                if c.image(k, n) is not None}
+same = same and all(np.array_equal(saved.images[key_], c.image(*key_)) for key_ in saved.images)
+out["saved_equals_canvas"] = bool(same)
+out["saved_layers"] = [pl.name for pl in saved.layers] == [pl.name for pl in c.layers]
+
+# --- opening a corrupt session is refused; the painting stays -------------------------------------
+bad = folder / "bad.noisepaint"
+bad.write_bytes(session.read_bytes()[:500])
+w._call(w.open_session, bad)
+out["corrupt_message"] = w.last_message
+out["canvas_kept"] = w.canvas is c
+
+# --- the reopened session is the same painting ------------------------------------------------------
+w2 = PaintWindow(session_path=session, size=128, threads=2)
+w2.dialogs = False
+w2.show()
+w2.wait()
+out["reopened_equal"] = w2.canvas is not None and bool(np.array_equal(w2.canvas.rgb, c.rgb))
+w2.close()
+
+# --- a stroke over a coarse sphere: every dab on the surface the cursor passed over ----------------------
+w3 = PaintWindow(write_obj(coarse_sphere(), folder / "coarse.obj"), size=128, threads=2)
+w3.dialogs = False
+w3.resize(700, 600)
+w3.show()
+w3.wait()
+c3 = w3.canvas
+W, H = w3.view.width(), w3.view.height()
+w3.set_brush(mode="erase", radius=0.3, strength=1.0)
+QTest.mousePress(w3.view, QtCore.Qt.LeftButton, QtCore.Qt.NoModifier, QtCore.QPoint(int(0.25 * W), H // 2))
+for x in np.linspace(0.25 * W, 0.75 * W, 4)[1:]:  # big jumps: chords between them cut through the sphere
+    QTest.mouseMove(w3.view, QtCore.QPoint(int(x), H // 2))
+    app.processEvents()
+QTest.mouseRelease(w3.view, QtCore.Qt.LeftButton, QtCore.Qt.NoModifier, QtCore.QPoint(int(0.75 * W), H // 2))
+w3.wait()
+m3 = c3.image(0, "mask")
+rows3 = c3.row_of_pixel[np.flatnonzero(m3.ravel() < 0.999)] if m3 is not None else np.empty(0, int)
+rows3 = rows3[rows3 >= 0]
+faces3 = np.unique(c3.texels.samples.face[rows3])
+eye = np.array(w3.view.camera.position)
+centroids = c3.surface.vertices[c3.surface.faces[faces3]].mean(axis=1)
+out["coarse_painted_faces"] = int(len(faces3))
+out["coarse_faces_facing_away"] = int((np.einsum("ij,ij->i", centroids - eye, c3.surface.face_normals[faces3]) > 0).sum())
+w3.dirty = False
+w3.close()
+
+# --- shortcuts, preview, quitting with unsaved work ------------------------------------------------------
+key("?")
+out["shortcuts_listed"] = "Ctrl+Z" in w.last_message and "F1" in w.last_message
+key("p")
+w.wait()
+out["preview_shown"] = w.preview_label.isVisible() and getattr(w, "last_preview", None) is not None
+key("1")
+drag([(0.4, 0.6, 0.0), (0.6, 0.6, 0.0)])
+w.answer = False
+w.close()
+app.processEvents()
+out["kept_open_when_refused"] = w.isVisible()
+w.answer = True
+w.close()
+app.processEvents()
+out["closed"] = not w.isVisible()
+out["errors"] = w.errors + w2.errors + w3.errors
+print(json.dumps(out))

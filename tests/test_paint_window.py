@@ -1,0 +1,137 @@
+"""The paint window, driven as a user drives it.
+
+* Injected Qt events (paint_window.py, a driver run under Xvfb): a drag paints where it went and
+  nowhere else, keys choose brushes, Ctrl+Z / Ctrl+Shift+Z undo and redo exactly, panel edits
+  re-evaluate, combing turns the field, Ctrl+S saves what the canvas holds, a corrupt session is
+  refused, quitting with unsaved work asks. Exceptions in callbacks fail the test.
+* A smoke test with real X events from xdotool on `noisepaint paint --session`: a drag, Ctrl+S,
+  a screenshot of the screen, Ctrl+Q.
+Skipped where Xvfb or xdotool are missing (.ci/run installs them).
+"""
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from xserver import HAVE_X, xvfb
+
+pytestmark = pytest.mark.skipif(not HAVE_X, reason="needs Xvfb and xdotool (apt-get install xvfb xdotool)")
+HERE = Path(__file__).parent
+
+
+@pytest.fixture(scope="module")
+def display():
+    with xvfb() as name:
+        yield name
+
+
+def test_the_window_paints_undoes_saves_and_refuses(display, tmp_path):
+    env = dict(os.environ, DISPLAY=display)
+    run = subprocess.run([sys.executable, str(HERE / "paint_window.py"), str(tmp_path)], env=env,
+                         capture_output=True, text=True, timeout=420)
+    assert run.returncode == 0, run.stderr[-3000:]
+    assert "Traceback" not in run.stderr, run.stderr[-3000:]  # a Qt slot that raised outside the guards
+    r = json.loads(run.stdout.strip().splitlines()[-1])
+    assert r["errors"] == [], "\n".join(r["errors"])
+    assert r["opened"] and r["brush_after_key"] == "erase" and "erase brush paints" in r["status"]
+    # the drag painted along its path, within the radius (0.12) plus the falloff's rim, on the top
+    # sheet only (the lower one, 0.1 below, is a separate part the ball reaches)
+    assert r["mask_painted"] and r["painted_texels"] > 300
+    assert r["painted_lowest_z"] > -1e-6
+    assert r["painted_farthest"] < 0.12
+    assert r["shot_change_at_stroke"] > 5 and r["shot_change_away"] < 0.5  # the screen shows it there only
+    assert r["undo_exact"] and r["redo_exact"]
+    assert r["frequency_set"] and r["noise_changed"] > 0.5
+    assert r["layer_added"] and r["layer_removed"] and r["renamed_hidden"]
+    assert r["combs"] == 1 and r["comb_alignment"] > 0.95
+    assert r["dirty_after_stroke"] and r["clean_after_save"]
+    assert r["saved_equals_canvas"] and r["saved_layers"]
+    assert "not a noisepaint session, or truncated or corrupt" in r["corrupt_message"] and r["canvas_kept"]
+    assert r["reopened_equal"]
+    # on an 80-face sphere, with the mouse jumping a sixth of the view at a time, every painted face
+    # faces the camera (dabs go where rays from the cursor's path hit, not on chords through it)
+    assert r["coarse_painted_faces"] >= 6 and r["coarse_faces_facing_away"] == 0
+    assert r["shortcuts_listed"] and r["preview_shown"]
+    assert r["kept_open_when_refused"] and r["closed"]
+
+
+def _xdotool(*args, env):
+    return subprocess.run(["xdotool", *map(str, args)], env=env, capture_output=True, text=True, timeout=30)
+
+
+def _wait_for_window(name, env, proc, timeout=180.0):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        found = _xdotool("search", "--name", name, env=env).stdout.split()
+        if found:
+            return found[0]
+        assert proc.poll() is None, proc.stderr.read()[-3000:]
+        time.sleep(0.25)
+    raise AssertionError(f"no window named {name!r} after {timeout} s")
+
+
+def test_smoke_real_window_under_xdotool(display, tmp_path):
+    """`noisepaint paint --session S`: drag a stroke with the X server's mouse, Ctrl+S, look at
+    the screen, Ctrl+Q."""
+    sys.path.insert(0, str(HERE))
+    from paint_meshes import two_sheets, write_obj
+
+    from noisepaint.meshio import load_surface
+    from noisepaint.noise.layers import Layer
+    from noisepaint.paint import session as SF
+    from noisepaint.paint.canvas import Canvas, PaintLayer
+
+    mesh = write_obj(two_sheets(), tmp_path / "sheets.obj")
+    canvas = Canvas(load_surface(mesh), [PaintLayer(Layer(12.0, isotropy=1.0), "surface", "one")], 128, threads=2)
+    camera = {"position": [0.5, 0.5, 2.2], "focal_point": [0.5, 0.5, 0.0], "up": [0, 1, 0], "fov": 30.0}
+    session = SF.save(SF.of_canvas(canvas, mesh, camera), tmp_path / "smoke.noisepaint")
+    assert SF.load(session).images == {}
+    env = dict(os.environ, DISPLAY=display)
+    proc = subprocess.Popen([sys.executable, "-m", "noisepaint", "paint", "--session", str(session), "--size", "128",
+                             "--threads", "2"], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        win = _wait_for_window("smoke.noisepaint", env, proc)  # the title names the session once it is open
+        geometry = _xdotool("getwindowgeometry", "--shell", win, env=env).stdout
+        g = dict(line.split("=") for line in geometry.split())
+        x0, y0, width, height = (int(g[k]) for k in ("X", "Y", "WIDTH", "HEIGHT"))
+        _xdotool("windowfocus", "--sync", win, env=env)
+        # the view fills the left of the window; its middle shows the top sheet
+        cx, cy = x0 + int(0.35 * width), y0 + int(0.5 * height)
+        _xdotool("mousemove", cx - 60, cy, env=env)
+        _xdotool("mousedown", 1, env=env)
+        for dx in range(-60, 61, 10):
+            _xdotool("mousemove", cx + dx, cy, env=env)
+            time.sleep(0.05)
+        _xdotool("mouseup", 1, env=env)
+        time.sleep(0.5)
+        before = session.stat().st_mtime_ns
+        _xdotool("key", "ctrl+s", env=env)
+        end = time.monotonic() + 30
+        while session.stat().st_mtime_ns == before and time.monotonic() < end:
+            time.sleep(0.2)
+        saved = SF.load(session)
+        assert (0, "mask") in saved.images, "Ctrl+S did not save a painted mask"
+        mask = saved.images[(0, "mask")]
+        assert mask.max() > 0.5 and mask.min() == 0.0  # painted in along the stroke, hidden elsewhere
+        # a screenshot of the screen: a textured mesh, not an empty window
+        grab = tmp_path / "screen.png"
+        subprocess.run([sys.executable, "-c", "import sys; from PySide6 import QtGui; app = QtGui.QGuiApplication([]); "
+                        "app.primaryScreen().grabWindow(0).save(sys.argv[1])", str(grab)], env=env, check=True,
+                       timeout=60)
+        from noisepaint import texio
+
+        screen = texio.read_image(grab)
+        view = screen[y0 + 60:y0 + height - 60, x0 + 20:x0 + int(0.6 * width)]
+        assert view.std() > 0.02
+        _xdotool("key", "ctrl+q", env=env)
+        assert proc.wait(30) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        err = proc.stderr.read()
+    assert "Traceback" not in err, err[-3000:]
