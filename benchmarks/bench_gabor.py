@@ -182,7 +182,7 @@ def varying_rows(sets, args):
             lo, hi = p3.min(axis=0) - 0.2, p3.max(axis=0) + 0.2
             width = hi[0] - lo[0]
             ramp = VoxelGrid.from_function(lambda q: 1.0 + 3.0 * (q[:, 0] - lo[0]) / width, lo, hi,
-                                           max(width / 64, (hi - lo).prod() ** (1 / 3) / 128), reach=noise.radius)
+                                           max(width / 64, (hi - lo).prod() ** (1 / 3) / 128), reach=noise.field_reach())
             for fp in (False, True):
                 f3 = s["f3"][:k] if fp else None
                 runs = {

@@ -54,10 +54,12 @@ def bench_mesh(path, args, app):
 
     rss0 = _rss()
     start = time.perf_counter()
-    w = PaintWindow(path, size=args.size, threads=args.threads)
-    w.dialogs = False
+    w = PaintWindow(None, size=args.size, threads=args.threads)
+    w.dialogs = False  # no question can block the run (an autosave offered, say)
+    w.answer = False
     w.resize(1200, 800)
     w.show()
+    w.open_mesh(path)
     w.wait(600)
     opened = time.perf_counter() - start
     c = w.canvas
@@ -161,6 +163,7 @@ def main():
     ap.add_argument("--threads", type=int, default=None)
     args = ap.parse_args()
     server = _own_display()
+    code = 0
     try:
         from PySide6 import QtWidgets
 
@@ -171,11 +174,18 @@ def main():
               f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, DISPLAY {os.environ['DISPLAY']}")
         for path in args.meshes:
             bench_mesh(path, args, app)
+    except BaseException:
+        import traceback
+
+        traceback.print_exc()
+        code = 1
     finally:
         sys.stdout.flush()
+        sys.stderr.flush()
         if server is not None:  # Qt ends the process (exit 1) when its X server goes: leave first
             server.terminate()
-            os._exit(0)
+            os._exit(code)
+    return code
 
 
 if __name__ == "__main__":

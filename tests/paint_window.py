@@ -190,6 +190,40 @@ out["coarse_faces_facing_away"] = int((np.einsum("ij,ij->i", centroids - eye, c3
 w3.dirty = False
 w3.close()
 
+# --- autosave: an unsaved painting saved every 0.3 s, offered again after a crash ----------------------
+w4 = PaintWindow(None, size=128, threads=2, autosave_seconds=0.3)
+w4.dialogs = False
+w4.show()
+w4.open_mesh(mesh)
+w4.wait()
+view = w4.view  # widget_point and drag work on this window's view now
+w4.view.camera.position, w4.view.camera.focal_point, w4.view.camera.up = (0.5, 0.5, 2.5), (0.5, 0.5, 0), (0, 1, 0)
+w4.draw()
+w4.set_brush(mode="erase", radius=0.1)
+drag([(0.2, 0.2, 0.0), (0.4, 0.3, 0.0)])
+end = time.monotonic() + 10
+auto = SF.autosave_path(None, mesh)
+while not auto.exists() and time.monotonic() < end:
+    app.processEvents()
+    time.sleep(0.05)
+out["autosaved"] = auto.exists() and (0, "mask") in SF.load(auto).images
+crashed = auto.read_bytes()
+w4.answer = True
+w4.close()  # discarding on purpose removes the autosave
+out["autosave_removed_on_discard"] = not auto.exists()
+auto.write_bytes(crashed)  # as if the window had crashed instead
+w5 = PaintWindow(None, size=128, threads=2)
+w5.dialogs = False
+w5.answer = True
+w5.show()
+w5.open_mesh(mesh)
+w5.wait()
+out["autosave_offered"] = "was autosaved" in w5.last_message
+out["autosave_restored"] = w5.canvas is not None and w5.canvas.image(0, "mask") is not None and w5.dirty
+w5.dirty = False
+w5.close()
+view = w.view
+
 # --- shortcuts, preview, quitting with unsaved work ------------------------------------------------------
 key("?")
 out["shortcuts_listed"] = "Ctrl+Z" in w.last_message and "F1" in w.last_message
@@ -206,5 +240,5 @@ w.answer = True
 w.close()
 app.processEvents()
 out["closed"] = not w.isVisible()
-out["errors"] = w.errors + w2.errors + w3.errors
+out["errors"] = w.errors + w2.errors + w3.errors + w4.errors + w5.errors
 print(json.dumps(out))

@@ -31,7 +31,7 @@ def display():
 
 
 def test_the_window_paints_undoes_saves_and_refuses(display, tmp_path):
-    env = dict(os.environ, DISPLAY=display)
+    env = dict(os.environ, DISPLAY=display, NOISEPAINT_CACHE=str(tmp_path / "cache"))  # autosaves land there
     run = subprocess.run([sys.executable, str(HERE / "paint_window.py"), str(tmp_path)], env=env,
                          capture_output=True, text=True, timeout=420)
     assert run.returncode == 0, run.stderr[-3000:]
@@ -56,6 +56,8 @@ def test_the_window_paints_undoes_saves_and_refuses(display, tmp_path):
     # on an 80-face sphere, with the mouse jumping a sixth of the view at a time, every painted face
     # faces the camera (dabs go where rays from the cursor's path hit, not on chords through it)
     assert r["coarse_painted_faces"] >= 6 and r["coarse_faces_facing_away"] == 0
+    assert r["autosaved"] and r["autosave_removed_on_discard"]
+    assert r["autosave_offered"] and r["autosave_restored"]
     assert r["shortcuts_listed"] and r["preview_shown"]
     assert r["kept_open_when_refused"] and r["closed"]
 
@@ -91,7 +93,7 @@ def test_smoke_real_window_under_xdotool(display, tmp_path):
     camera = {"position": [0.5, 0.5, 2.2], "focal_point": [0.5, 0.5, 0.0], "up": [0, 1, 0], "fov": 30.0}
     session = SF.save(SF.of_canvas(canvas, mesh, camera), tmp_path / "smoke.noisepaint")
     assert SF.load(session).images == {}
-    env = dict(os.environ, DISPLAY=display)
+    env = dict(os.environ, DISPLAY=display, NOISEPAINT_CACHE=str(tmp_path / "cache"))
     proc = subprocess.Popen([sys.executable, "-m", "noisepaint", "paint", "--session", str(session), "--size", "128",
                              "--threads", "2"], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:

@@ -23,7 +23,8 @@ def ramp_scale(P):
 def grid(function, lower, upper, spacing, value_range=None):
     """The field as voxels, reaching a kernel's support at scale 1 (the lowest used here)."""
     return paramfields.VoxelGrid.from_function(function, lower, upper, spacing,
-                                               reach=nzp.GaborNoise(frequency=F0).radius, value_range=value_range)
+                                               reach=nzp.GaborNoise(frequency=F0).field_reach(),
+                                               value_range=value_range)
 
 
 RAMP = grid(ramp_scale, (-1.0, -1.0, -0.5), (W + 1.0, 70.0, 0.5), 0.25)  # linear: exact at any spacing
@@ -237,6 +238,30 @@ def test_a_field_of_ones_through_layers_is_the_plain_stack():
     other = nzp.samples.texels(plane, 40, 40, field=nzp.fields.from_axis(plane, (0.0, 1.0, 0.3)))
     iso = nzp.Layers((stack.layers[0],))
     assert np.array_equal(iso.evaluate(tex.samples, "surface"), iso.evaluate(other.samples, "surface"))
+
+
+def test_samples_where_the_field_is_one_take_the_fast_path():
+    """A bump of x2 on a plane of ones: samples farther than a kernel's reach from it are the
+    plain noise, which varying() evaluates by the fast path; the whole result equals the varying
+    evaluation of every sample, unfiltered and filtered, values and variance."""
+    rng = np.random.default_rng(3)
+    n = 6000
+    P = np.c_[rng.random((n, 2)) * 8.0, np.zeros(n)]
+    N = np.tile(UP, (n, 1))
+    noise = nzp.GaborNoise(frequency=F0, isotropy=1.0)
+    bump = paramfields.VoxelGrid.from_function(
+        lambda q: 1.0 + np.where(np.sum((q[:, :2] - 2.0) ** 2, axis=1) < 1.0, 1.0, 0.0), (-1, -1, -1), (9, 9, 1), 0.1,
+        reach=noise.field_reach())
+    for F in (None, rng.normal(size=(n, 3, 2)) * 0.01):
+        plain = noise._model.varying_plain(P, F, bump.values, bump.low, bump.high, bump.origin, bump.spacing,
+                                           bump.reach, bump.lo, bump.hi)
+        assert 0.3 < plain.mean() < 0.95  # most of the plane is far from the bump
+        far = np.linalg.norm(P[:, :2] - 2.0, axis=1) > 1.0 + 2 * noise.field_reach() + 0.5
+        assert plain[far].all() and not plain[np.linalg.norm(P[:, :2] - 2.0, axis=1) < 1.0].any()
+        routed = noise.varying(P, N, None, F, field=bump, return_variance=True)
+        grid_args = (bump.values, bump.low, bump.high, bump.origin, bump.spacing, bump.reach, bump.lo, bump.hi)
+        direct = noise._model.varying(P, N, None, F, *grid_args, None, np.zeros(3), 1.0, False, None, True)
+        assert np.abs(routed[0] - direct[0]).max() < 1e-5 and np.abs(routed[1] - direct[1]).max() < 1e-5
 
 
 def test_bad_frequency_fields_are_refused_naming_them():

@@ -330,6 +330,10 @@ def paint(args, outputs):
         raise RuntimeError("no display to open the paint window on (DISPLAY is not set): run it on a desktop, or "
                            "under Xvfb (xvfb-run noisepaint paint ...); `noisepaint bake --session` bakes a session "
                            "without one")
+    from . import resources
+
+    resources.require(resources.paint_bytes(args.size, 3), f"a {args.size} x {args.size} painting",
+                      "give a smaller --size")  # before the window opens
     session = None
     if args.session:
         from pathlib import Path

@@ -12,10 +12,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["NotEnoughMemory", "available", "require", "bake_bytes", "preview_bytes", "gigabytes"]
+__all__ = ["NotEnoughMemory", "available", "require", "bake_bytes", "preview_bytes", "paint_bytes", "gigabytes"]
 
 _BAKE_TEXEL = {False: 7, True: 16}        # bytes per texel, without and with the variance
 _PREVIEW_PIXEL = {"filtered": 250, "unfiltered": 250, "reference": 500}
+# a painting, per texel of its size² (an upper bound: every texel covered): the texel samples and
+# their index (~230 bytes), a whole layer's evaluation at once (~100), the texture; per layer
+# its cached noise and variance
+_PAINT_TEXEL, _PAINT_LAYER = 340, 8
 _HEADROOM = 0.9                             # of what is available: the rest for everything else
 
 
@@ -65,6 +69,11 @@ def bake_bytes(width: int, height: int, *, mipmaps: bool = False, variance: bool
     """The peak memory of a bake of width x height (every mip level with ``mipmaps``)."""
     texels = width * height * (4 / 3 if mipmaps else 1)
     return int(texels * _BAKE_TEXEL[bool(variance)])
+
+
+def paint_bytes(size: int, layers: int) -> int:
+    """The memory of a paint canvas of size² texels with `layers` layers."""
+    return int(size * size * (_PAINT_TEXEL + _PAINT_LAYER * layers))
 
 
 def preview_bytes(width: int, height: int, mode: str = "filtered") -> int:

@@ -96,6 +96,44 @@ void bind_gabor(nb::module_& m) {
              },
              "points"_a, "normals"_a, "directions"_a.none(), "footprints"_a.none(), "threads"_a.none(),
              "want_variance"_a)
+        .def("varying_plain",
+             [](const Model& md, In<-1, 3> pts, std::optional<In<-1, 3, 2>> fp,
+                nb::ndarray<const float, nb::ndim<3>, nb::c_contig, nb::device::cpu> value,
+                nb::ndarray<const float, nb::ndim<3>, nb::c_contig, nb::device::cpu> low,
+                nb::ndarray<const float, nb::ndim<3>, nb::c_contig, nb::device::cpu> high, In<3> origin, double h,
+                double reach, double lo, double hi) {
+                 const size_t count = pts.shape(0);
+                 if (fp && fp->shape(0) != count) throw nb::value_error("footprints must have one row per point");
+                 for (int a = 0; a < 3; ++a)
+                     if (low.shape(a) != value.shape(a) || high.shape(a) != value.shape(a) || value.shape(a) < 1)
+                         throw nb::value_error("the field's value, low and high grids must have one shape");
+                 noisepaint::gabor::VoxelField field;
+                 field.value = value.data();
+                 field.low = low.data();
+                 field.high = high.data();
+                 for (int a = 0; a < 3; ++a) {
+                     field.n[a] = static_cast<int64_t>(value.shape(a));
+                     field.origin[a] = origin.data()[a];
+                 }
+                 field.h = h;
+                 field.reach = reach;
+                 field.lo = lo;
+                 field.hi = hi;
+                 auto* out = new bool[count];
+                 const double* x = pts.data();
+                 const double* F = fp ? fp->data() : nullptr;
+                 {
+                     nb::gil_scoped_release release;
+                     for (size_t i = 0; i < count; ++i)
+                         out[i] = noisepaint::gabor::varying_is_plain(md, x + 3 * i, F ? F + 6 * i : nullptr, field);
+                 }
+                 nb::capsule owner(out, [](void* p) noexcept { delete[] static_cast<bool*>(p); });
+                 return nb::ndarray<nb::numpy, bool, nb::ndim<1>>(out, {count}, owner);
+             },
+             "pts"_a, "footprints"_a.none(), "value"_a, "low"_a, "high"_a, "origin"_a, "h"_a, "reach"_a, "lo"_a,
+             "hi"_a,
+             "Whether the varying noise is the plain noise at each point (gabor/varying.h, varying_is_plain): "
+             "the field is 1 wherever a kernel reaching it can lie.")
         .def("varying",
              [](const Model& md, In<-1, 3> pts, std::optional<In<-1, 3>> nrm, std::optional<In<-1, 3>> dirs,
                 std::optional<In<-1, 3, 2>> fp,

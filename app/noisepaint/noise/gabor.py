@@ -142,6 +142,13 @@ class GaborNoise:
         Gaussian's 1 %); the paper's kernel radius, where it falls to 5 %, is sqrt(ln 20 / π) / a."""
         return self._model.radius
 
+    def field_reach(self, lowest_scale: float = 1.0) -> float:
+        """The `reach` a frequency field's voxels should have for :meth:`varying`: the support
+        radius at the field's lowest scale, 1.5 times, so that the support of kernels filtered by
+        footprints up to about a kernel's width stays within it (beyond, a sample falls back to
+        the field's whole range: right, slower)."""
+        return 1.5 * self._model.radius / float(lowest_scale)
+
     def __repr__(self) -> str:
         return (f"GaborNoise(frequency={self.frequency:g}, bandwidth={self.bandwidth:g}, "
                 f"orientation={self.orientation:g}, isotropy={self.isotropy:g}, impulses={self.impulses}, "
@@ -243,9 +250,9 @@ class GaborNoise:
         field : noisepaint.paramfields.VoxelGrid, optional
             The frequency multiplier s (> 0) in 3D, read trilinearly where each impulse lies
             (:meth:`noisepaint.paramfields.ScalarField.voxels` splats a surface field); its
-            `reach` should cover a kernel's support at the lowest scale, ``radius / lo``
-            (samples farther from what it bounds fall back to the field's whole range: right,
-            slower). None: 1 everywhere.
+            `reach` should be :meth:`field_reach` of its lowest scale (samples whose kernels
+            reach farther fall back to the field's whole range: right, slower). None: 1
+            everywhere.
         direction_field : noisepaint.paramfields.DirectionVoxels, optional
             Surface noise: the direction field taken where each impulse lies instead of
             `directions` at the samples (``DirectionVoxels.of(field, reach)`` splats a
@@ -254,7 +261,9 @@ class GaborNoise:
         threads, return_variance : as in :meth:`uv`. The surviving variance is that of the
             kernel at the sample's own scale.
 
-        This is the plain evaluation (double precision, each kernel filtered with its own lobe):
+        Samples where the field is 1 within a kernel's reach (every kernel that reaches them at
+        scale 1) are the plain noise and take :meth:`surface` / :meth:`solid`'s fast path; the
+        others the plain evaluation (double precision, each kernel filtered with its own lobe):
         20 to 250 times the cost of :meth:`surface` with a constant frequency.
         """
         from ..paramfields import DirectionVoxels, VoxelGrid
@@ -283,12 +292,28 @@ class GaborNoise:
         if field.hi / field.lo > 2.0 ** 12:
             raise ValueError(f"the field spans {math.log2(field.hi / field.lo):.1f} octaves; at most 12 are supported")
         dv = direction_field
-        values, var = self._model.varying(pts, nrm, dirs, fp, field.values, field.low, field.high, field.origin,
-                                          field.spacing, field.reach, field.lo, field.hi,
-                                          None if dv is None else dv.values,
-                                          np.zeros(3) if dv is None else dv.origin, 1.0 if dv is None else dv.spacing,
-                                          False if dv is None else dv.lines, V.threads(threads),
-                                          bool(return_variance))
+        grid = (field.values, field.low, field.high, field.origin, field.spacing, field.reach, field.lo, field.hi)
+        # where the field is 1 within a kernel's reach the noise is the plain noise: the fast path's
+        plain = self._model.varying_plain(pts, fp, *grid) if dv is None and n else np.zeros(n, bool)
+        rows = np.flatnonzero(~plain)
+        values = np.empty(n, np.float32)
+        var = np.empty(n, np.float32) if return_variance else None
+        if len(rows) < n:
+            take = (lambda a: None if a is None else np.ascontiguousarray(a[plain])) if len(rows) else (lambda a: a)
+            out = self.surface(take(pts), take(nrm), take(dirs), take(fp), threads, True) if nrm is not None else \
+                self.solid(take(pts), take(fp), threads, True)
+            values[plain] = out[0]
+            if return_variance:
+                var[plain] = out[1]
+        if len(rows):
+            take = (lambda a: None if a is None else np.ascontiguousarray(a[rows])) if len(rows) < n else (lambda a: a)
+            v, s = self._model.varying(take(pts), take(nrm), take(dirs), take(fp), *grid,
+                                       None if dv is None else dv.values,
+                                       np.zeros(3) if dv is None else dv.origin, 1.0 if dv is None else dv.spacing,
+                                       False if dv is None else dv.lines, V.threads(threads), bool(return_variance))
+            values[rows] = v
+            if return_variance:
+                var[rows] = s
         if nrm is not None:
             _check_frames(values, nrm, dirs)
         return (values, var) if return_variance else values

@@ -408,7 +408,7 @@ def _varying_call(samples, domain: str, filtered: bool, anisotropic: bool, field
         from ..paramfields import DirectionVoxels
 
         # voxels that reach as far as a kernel at the field's lowest scale
-        reach = noise._model.radius / field.range[0]
+        reach = noise.field_reach(field.range[0])
         along = DirectionVoxels.of(directions, reach) if at_impulses else None
         return noise.varying(pts, nrm, dirs, fp, field=field.voxels(reach=reach), direction_field=along,
                              threads=threads, return_variance=rv)

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .. import colormaps
+from .. import colormaps, resources
 from .. import fields as F
 from .. import samples as S
 from ..noise.layers import DOMAINS, Layer, Layers
@@ -76,6 +76,10 @@ class Canvas:
             raise ValueError("a painting needs at least one layer")
         colormaps.apply(np.zeros(1), None, colormap)  # an unknown colour map says so now
         self.size = int(size)
+        if not 16 <= self.size <= 16384:
+            raise ValueError(f"a painting's size must be 16 to 16384 texels per side, got {size!r}")
+        resources.require(resources.paint_bytes(self.size, len(layers)), f"a {self.size} x {self.size} painting",
+                          "paint at a smaller --size")
         if not surface.has_uvs:
             surface = surface.with_atlas(resolution=self.size)
         tiles = udim_tiles(surface)
@@ -102,6 +106,12 @@ class Canvas:
         self.row_of_pixel = np.full(n * n, -1, np.int64)
         self.row_of_pixel[t.index] = np.arange(len(t))
         self.uv_corners = np.ascontiguousarray(surface.uvs[surface.uv_faces], np.float64)
+        # footprint sizes: a frequency change reaches as far as a texel's filter widens its kernels;
+        # the few texels wider than nearly all (slivers in uv space) are checked one by one
+        norms = np.linalg.norm(t.samples.footprints, axis=(1, 2)) if len(t) else np.zeros(1)
+        self._footprint_cap = float(np.percentile(norms, 99.9))
+        self._wide = np.flatnonzero(norms > self._footprint_cap)
+        self._wide_norms = norms[self._wide]
         self.images: dict = {}
         self._fields: dict = {}    # layer uid -> (version, TexelField of its frequency image)
         self._versions: dict = {}  # layer uid -> how often its frequency image changed
@@ -317,33 +327,45 @@ class Canvas:
             self._refresh_frequency(k, pix, reach_before)
         return len(rows)
 
-    def _reach(self, k: int) -> float:
-        """How far from a changed texel of layer k's frequency field its noise can change: a
-        kernel's radius at the field's lowest scale (the impulses' reach, as the evaluator sets
-        it), plus two voxel diagonals (a voxel takes its closest point's value, and is read
-        trilinearly)."""
+    def _reach(self, k: int, footprint: float | None = None) -> float:
+        """How far from a changed texel of layer k's frequency field its noise can change, for a
+        texel whose footprint is at most `footprint` (default: nearly every texel's, the 99.9th
+        percentile). A sample x sees kernels within its filtered support R' (sqrt(R² + 2 q_max σ²
+        |F|²) <= R + 3 |F| at σ = 0.5 texels, R at the field's lowest scale); an impulse there
+        reads voxels within a voxel diagonal h√3, each holding the field at its closest surface
+        point, at most h√3 + R' farther (the impulse lies within R' of x, on the surface). So x
+        changes only within 2 R' + 2 h√3 of a changed texel."""
         field = self._frequency_field(self.layers[k])
-        reach = self.layers[k].layer.noise()._model.radius / field.range[0]
-        return reach + 2.0 * math.sqrt(3.0) * field.voxel_spacing(reach)
+        noise = self.layers[k].layer.noise()
+        lowest = field.range[0]
+        base = 2.0 * noise.radius / lowest + 2.0 * math.sqrt(3.0) * field.voxel_spacing(noise.field_reach(lowest))
+        return base + 6.0 * (self._footprint_cap if footprint is None else footprint)
 
     def _refresh_frequency(self, k: int, pix, reach_before: float = 0.0) -> None:
         """Re-evaluate layer k where changed field pixels `pix` can reach its kernels, before
         (`reach_before`, the :meth:`_reach` of the field before the change) or after it."""
+        from scipy.spatial import cKDTree
+
         self._frequency_changed(k)
         rows = self.row_of_pixel[pix]
         rows = rows[rows >= 0]
         if not len(rows):
             return
-        pos = self.texels.samples.positions[rows]
+        positions = self.texels.samples.positions
+        pos = positions[rows]
         reach = max(self._reach(k), reach_before)
         centre = pos.mean(axis=0)
         span = float(np.linalg.norm(pos - centre, axis=1).max())
         near = self.texels.rows_near(centre, span + reach)
+        changed = cKDTree(pos) if span > reach or len(self._wide) else None
         if span > reach:  # a long set (an undone stroke): keep the texels near one of them
-            from scipy.spatial import cKDTree
-
-            d, _ = cKDTree(pos).query(self.texels.samples.positions[near], distance_upper_bound=reach)
+            d, _ = changed.query(positions[near], distance_upper_bound=reach)
             near = near[np.isfinite(d)]
+        if len(self._wide):  # the few texels with wider footprints reach farther
+            d, _ = changed.query(positions[self._wide])
+            base = self._reach(k, 0.0)
+            far = d <= np.maximum(base + 6.0 * self._wide_norms, reach_before)
+            near = np.union1d(near, self._wide[far])
         self._schedule(k, near)
 
     # --- re-evaluation, now or on a worker -------------------------------------------------------

@@ -236,9 +236,12 @@ def autosave_path(path: Path | None, mesh_path: Path) -> Path:
     if path is not None:
         path = Path(path)
         return path.with_name(path.name + ".autosave")
+    import hashlib
+
     folder = cache_dir() / "autosave"
     folder.mkdir(parents=True, exist_ok=True)
-    return folder / (Path(mesh_path).stem + SUFFIX + ".autosave")
+    where = hashlib.sha256(str(Path(mesh_path).resolve()).encode()).hexdigest()[:12]  # one per mesh file
+    return folder / f"{Path(mesh_path).stem}-{where}{SUFFIX}.autosave"
 
 
 def newer_autosave(path: Path | None, mesh_path: Path) -> Path | None:

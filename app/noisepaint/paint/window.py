@@ -24,6 +24,7 @@ from PySide6 import QtCore, QtGui, QtWidgets
 
 from .. import colormaps
 from .. import raycast
+from ..resources import NotEnoughMemory
 from ..noise.layers import DOMAINS, Layer, Layers, PRESETS
 from . import session as SF
 from .brush import Spacing
@@ -54,8 +55,9 @@ SHORTCUTS = [
 class Job:
     """Work on a worker thread; `done(result)` or `failed(message)` runs on the UI thread."""
 
-    def __init__(self, label, work, done, failed):
+    def __init__(self, label, work, done, failed, reads_only=False):
         self.label, self.work, self.done, self.failed = label, work, done, failed
+        self.reads_only = reads_only  # a preview, a comparison, a bake: painting may go on meanwhile
         self.result = self.error = None
         self.cancelled = threading.Event()
         self.thread = threading.Thread(target=self._run, daemon=True)
@@ -258,7 +260,7 @@ class PaintWindow(QtWidgets.QMainWindow):
     def _call(self, slot, *args):
         try:
             return slot(*args)
-        except (ValueError, OSError) as exc:
+        except _EXPECTED as exc:
             self._report(str(exc))
         except Exception as exc:  # a bug: keep it loud
             self.errors.append(traceback.format_exc())
@@ -273,8 +275,8 @@ class PaintWindow(QtWidgets.QMainWindow):
 
     # --- jobs ----------------------------------------------------------------------------------
 
-    def start_job(self, label, work, done, failed=None):
-        job = Job(label, work, done, failed)
+    def start_job(self, label, work, done, failed=None, reads_only=False):
+        job = Job(label, work, done, failed, reads_only)
         self.jobs.append(job)
         job.thread.start()
         self._show_status()
@@ -286,7 +288,7 @@ class PaintWindow(QtWidgets.QMainWindow):
             try:
                 if job.error is not None:
                     exc, trace = job.error
-                    if not isinstance(exc, (ValueError, OSError, _Cancelled)):
+                    if not isinstance(exc, _EXPECTED + (_Cancelled,)):
                         self.errors.append(trace)
                     (job.failed or self._report)(f"{job.label}: {exc}" if not isinstance(exc, _Cancelled)
                                                  else f"{job.label}: cancelled")
@@ -297,13 +299,15 @@ class PaintWindow(QtWidgets.QMainWindow):
             self._show_status()
 
     def busy(self) -> bool:
-        return bool(self.jobs)
+        """Whether work that changes the painting runs (strokes that re-evaluate, undo and redo
+        wait for it); previews, comparisons and bakes only read it."""
+        return any(not j.reads_only for j in self.jobs)
 
     def wait(self, timeout: float = 120.0) -> None:
         """Process events until no job runs (tests and scripts)."""
         end = time.monotonic() + timeout
         app = QtWidgets.QApplication.instance()
-        while (self.jobs or self._stroke) and time.monotonic() < end:
+        while self.jobs and time.monotonic() < end:
             app.processEvents(QtCore.QEventLoop.AllEvents, 20)
             time.sleep(0.005)
         app.processEvents()
@@ -330,6 +334,11 @@ class PaintWindow(QtWidgets.QMainWindow):
         from ..meshio import load_surface
 
         path = Path(path)
+        auto = SF.newer_autosave(None, path)
+        if auto is not None and self._ask(f"An unsaved painting of {path.name} was autosaved "
+                                          f"{time.strftime('%Y-%m-%d %H:%M', time.localtime(auto.stat().st_mtime))}. "
+                                          "Open it?"):
+            return self._open_autosave(auto, path)
         with warnings.catch_warnings(record=True) as said:  # the mesh's report, for the status bar
             warnings.simplefilter("always")
             surface = load_surface(path)
@@ -369,6 +378,15 @@ class PaintWindow(QtWidgets.QMainWindow):
 
         self.start_job(f"opening {path.name}", work,
                        lambda canvas: self._set_canvas(canvas, sess.mesh_path, path, sess.camera, dirty=source != path))
+
+    def _open_autosave(self, auto, mesh_path):
+        """Open an unsaved painting's autosave: it stays unsaved (Ctrl+S asks for a name)."""
+        sess = SF.load(auto)
+        surface = SF.surface_for(sess, mesh_path)
+        threads = self.threads
+        self.start_job(f"opening the autosave of {Path(mesh_path).name}",
+                       lambda job: SF.canvas_for(sess, surface, threads=threads),
+                       lambda canvas: self._set_canvas(canvas, mesh_path, None, sess.camera, dirty=True))
 
     def _ask(self, question: str) -> bool:
         if not self.dialogs:
@@ -779,7 +797,7 @@ class PaintWindow(QtWidgets.QMainWindow):
     def _view_rests(self):
         """The view has not moved for a while: its preview, unless this camera has one already."""
         if not (self.actions["Preview when the view rests"].isChecked() and self.canvas is not None and
-                self._stroke is None and not self.busy()):
+                self._stroke is None and not self.jobs):
             return
         if self._previewed == (self.camera_dict(), tuple(self.view.window_size)) and not self.dirty_since_preview:
             self.preview_label.show()
@@ -819,7 +837,7 @@ class PaintWindow(QtWidgets.QMainWindow):
             self.preview_label.show()
             self.last_preview = rgb
 
-        self.start_job("rendering the filtered preview", work, done)
+        self.start_job("rendering the filtered preview", work, done, reads_only=True)
 
     def compare(self):
         """Solid and surface noise of the visible layers side by side, cameras linked."""
@@ -842,7 +860,7 @@ class PaintWindow(QtWidgets.QMainWindow):
                 out[domain] = rgb.reshape(c.size, c.size, 3)
             return out
 
-        self.start_job("evaluating solid and surface noise", work, self._show_compare)
+        self.start_job("evaluating solid and surface noise", work, self._show_compare, reads_only=True)
 
     def _show_compare(self, images):
         import pyvista as pv
@@ -909,12 +927,15 @@ class PaintWindow(QtWidgets.QMainWindow):
         progress.setMinimumDuration(0)
         threads = self.threads
 
+        # at the canvas's size the bake is its texels, taken now (painting may go on meanwhile)
+        taken = bake_canvas(c) if size == c.size else None
+
         def work(job):
             def step(k, total):
                 if job.cancelled.is_set():
                     raise _Cancelled()
                 job.step = k
-            result = bake_canvas(c, size, threads=threads, progress=step)
+            result = taken or bake_canvas(c, size, threads=threads, progress=step)
             if job.cancelled.is_set():
                 raise _Cancelled()
             if ext in texio.DATA_EXTS:
@@ -936,7 +957,7 @@ class PaintWindow(QtWidgets.QMainWindow):
             progress.close()
             self._report(message)
 
-        job = self.start_job(f"baking {Path(path).name}", work, done, failed)
+        job = self.start_job(f"baking {Path(path).name}", work, done, failed, reads_only=True)
         job.step = 0
         progress.canceled.connect(job.cancelled.set)
         timer = QtCore.QTimer(progress)
@@ -973,9 +994,8 @@ class PaintWindow(QtWidgets.QMainWindow):
         SF.save(SF.of_canvas(self.canvas, self.mesh_path, self.camera_dict()), path)
         self.session_path = path
         self.dirty = False
-        auto = SF.autosave_path(path, self.mesh_path)
-        if auto.exists():
-            auto.unlink()
+        for auto in (SF.autosave_path(path, self.mesh_path), SF.autosave_path(None, self.mesh_path)):
+            auto.unlink(missing_ok=True)  # saved: neither the session's autosave nor an unsaved one is newer
         self.statusBar().showMessage(f"saved {path}")
         self.setWindowTitle(f"noisepaint — {self.mesh_path.name} ({path.name})")
         return True
@@ -1006,6 +1026,8 @@ class PaintWindow(QtWidgets.QMainWindow):
         if not self._may_discard():
             event.ignore()
             return
+        if self.canvas is not None and self.dirty:  # discarded on purpose: no autosave offered next time
+            SF.autosave_path(self.session_path, self.mesh_path).unlink(missing_ok=True)
         for job in self.jobs:
             job.cancelled.set()
         self._poll.stop()
@@ -1025,6 +1047,10 @@ class PaintWindow(QtWidgets.QMainWindow):
 
 class _Cancelled(Exception):
     pass
+
+
+# what a user's input or machine can cause: a message, not a bug report
+_EXPECTED = (ValueError, OSError, NotEnoughMemory)
 
 
 def run(mesh_path=None, session_path=None, size: int = 1024, threads=None, atlas: bool = False) -> int:

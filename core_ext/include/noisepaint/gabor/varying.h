@@ -6,6 +6,9 @@
 //                                     surface noise (n given; d the direction or null) or solid
 //                                     noise (n null) whose kernels take the scale where each
 //                                     impulse lies; F null or 3 x 2; var: the surviving variance
+//   varying_is_plain(model, x, F, field)
+//                                     whether that is the plain noise at x (the field 1 within
+//                                     reach): the fast path's to evaluate
 //
 // Every kernel stays a rigid Gabor kernel: impulse i at x_i has frequency F0 s(x_i) and width
 // a s(x_i) (the bandwidth in octaves kept), s read from the field at the impulse, so every sample
@@ -195,7 +198,48 @@ inline void scaled_kernel(const Model& model, Model& scratch, const GenSpec& spe
     filtered_kernel<3>(scratch, spec, cell, A, SG, F, fr, want_var, k);
 }
 
+// The support's bounding box at scale si: half-extents sqrt(kExtent2 P_aa), P = alpha I + B.
+inline void support_extents(const Model& model, const FootprintBasis& fb, double si, double* ext) {
+    const double alpha = 1.0 / (model.s * si * si);
+    for (int a = 0; a < 3; ++a) {
+        double Paa = alpha;
+        for (int kk = 0; kk < 3; ++kk) Paa += fb.b[kk] * fb.e[kk][a] * fb.e[kk][a];
+        ext[a] = std::sqrt(kExtent2 * Paa);
+    }
+}
+
+// The support at the field's lowest scale: its bounding box (ext), and how far from the sample
+// any kernel reaching it can lie (returned): the support {d : d^T P^-1 d <= kExtent2} reaches
+// sqrt(kExtent2 lambda_max(P)) = sqrt(kExtent2 (alpha + max b_k)) (not the box's half-diagonal,
+// sqrt(3) times more, beyond any field's reach). Huge footprints bound the work by weakening the
+// filter (as filtered_kernel does): fb's b are halved until the box holds at most 4096 cells.
+inline double lowest_scale_support(const Model& model, FootprintBasis& fb, const VoxelField& field, double* ext) {
+    for (int attempt = 0; attempt < 40; ++attempt) {
+        support_extents(model, fb, field.lo, ext);
+        double cells = 1.0;
+        for (int a = 0; a < 3; ++a) cells *= 2.0 * ext[a] / model.g3.cell + 1.0;
+        if (cells <= 4096.0) break;
+        for (double& b : fb.b) b *= 0.5;
+    }
+    const double alpha = 1.0 / (model.s * field.lo * field.lo);
+    return std::sqrt(kExtent2 * (alpha + std::max(fb.b[0], std::max(fb.b[1], fb.b[2]))));
+}
+
 }  // namespace detail
+
+// Whether eval_varying at x is the plain noise: the field is exactly 1 wherever a kernel reaching
+// x can lie (its local bounds, taken as eval_varying takes them), so only octave grid 0 — the
+// plain noise's impulses — has weight, every kernel at scale 1. The fast path evaluates such
+// samples (GaborNoise.varying routes them): a sparsely painted field costs what it paints.
+inline bool varying_is_plain(const Model& model, const double* x, const double* F, const VoxelField& field) {
+    if (!reference_finite(x, 3)) return false;
+    FootprintBasis fb = footprint_basis(F, model.p.filter_sigma);
+    double ext[3];
+    if (detail::lowest_scale_support(model, fb, field, ext) > field.reach) return false;
+    double s_low, s_high;
+    field.bounds(x, s_low, s_high);
+    return s_low == 1.0 && s_high == 1.0;
+}
 
 inline double eval_varying(const Model& model, const double* x, const double* n, const double* d, const double* F,
                            const VoxelField& field, double* var, const DirectionVoxels* dirs = nullptr) {
@@ -226,27 +270,11 @@ inline double eval_varying(const Model& model, const double* x, const double* n,
     if (var) *var = k.surviving;
     if (k.zero) return 0.0;
     FootprintBasis fb = footprint_basis(F, model.p.filter_sigma);
-    // the support's bounding box at scale si: half-extents sqrt(kExtent2 P_aa), P = alpha I + B
-    const auto extents = [&](double si, double* ext) {
-        const double alpha = 1.0 / (model.s * si * si);
-        for (int a = 0; a < 3; ++a) {
-            double Paa = alpha;
-            for (int kk = 0; kk < 3; ++kk) Paa += fb.b[kk] * fb.e[kk][a] * fb.e[kk][a];
-            ext[a] = std::sqrt(kExtent2 * Paa);
-        }
-    };
-    // huge footprints: the work is bounded by weakening the filter (as filtered_kernel does)
     double ext[3];
-    for (int attempt = 0; attempt < 40; ++attempt) {
-        extents(field.lo, ext);
-        double cells = 1.0;
-        for (int a = 0; a < 3; ++a) cells *= 2.0 * ext[a] / model.g3.cell + 1.0;
-        if (cells <= 4096.0) break;
-        for (double& b : fb.b) b *= 0.5;
-    }
+    const double far = detail::lowest_scale_support(model, fb, field, ext);
+    const auto extents = [&](double si, double* out) { detail::support_extents(model, fb, si, out); };
     // the scales within reach: no kernel reaches farther than the support at the smallest scale;
     // within the field's reach its local bounds hold, beyond it the field's range
-    const double far = std::sqrt(ext[0] * ext[0] + ext[1] * ext[1] + ext[2] * ext[2]);
     double s_low = field.lo, s_high = field.hi;
     if (far <= field.reach) field.bounds(x, s_low, s_high);
     // the frequency direction of aligned kernels, u0 = E v0 (mu = F0 s_i u0)
