@@ -19,6 +19,36 @@ using noisepaint::gabor::Model;
 using noisepaint::gabor::Params;
 using noisepaint::gabor::Scratch;
 
+namespace {
+
+using Voxels = nb::ndarray<const float, nb::ndim<3>, nb::c_contig, nb::device::cpu>;
+
+// A frequency field's voxels as varying.h reads them, its arrays checked (one shape; h > 0,
+// reach >= 0, 0 < lo <= hi < inf).
+noisepaint::gabor::VoxelField voxel_field(const Voxels& value, const Voxels& low, const Voxels& high,
+                                          const In<3>& origin, double h, double reach, double lo, double hi) {
+    for (int a = 0; a < 3; ++a)
+        if (low.shape(a) != value.shape(a) || high.shape(a) != value.shape(a) || value.shape(a) < 1)
+            throw nb::value_error("the field's value, low and high grids must have one shape");
+    if (!(h > 0.0) || !std::isfinite(h) || !(reach >= 0.0) || !(lo > 0.0) || !(hi >= lo) || !std::isfinite(hi))
+        throw nb::value_error("the field needs h > 0, reach >= 0 and 0 < lo <= hi < inf");
+    noisepaint::gabor::VoxelField field;
+    field.value = value.data();
+    field.low = low.data();
+    field.high = high.data();
+    for (int a = 0; a < 3; ++a) {
+        field.n[a] = static_cast<int64_t>(value.shape(a));
+        field.origin[a] = origin.data()[a];
+    }
+    field.h = h;
+    field.reach = reach;
+    field.lo = lo;
+    field.hi = hi;
+    return field;
+}
+
+}  // namespace
+
 void bind_gabor(nb::module_& m) {
     nb::class_<Params>(m, "GaborParams", "Raw parameters of the C++ Gabor model (validated in Python).")
         .def(nb::init<>())
@@ -98,27 +128,11 @@ void bind_gabor(nb::module_& m) {
              "want_variance"_a)
         .def("varying_plain",
              [](const Model& md, In<-1, 3> pts, std::optional<In<-1, 3, 2>> fp,
-                nb::ndarray<const float, nb::ndim<3>, nb::c_contig, nb::device::cpu> value,
-                nb::ndarray<const float, nb::ndim<3>, nb::c_contig, nb::device::cpu> low,
-                nb::ndarray<const float, nb::ndim<3>, nb::c_contig, nb::device::cpu> high, In<3> origin, double h,
+                Voxels value, Voxels low, Voxels high, In<3> origin, double h,
                 double reach, double lo, double hi) {
                  const size_t count = pts.shape(0);
                  if (fp && fp->shape(0) != count) throw nb::value_error("footprints must have one row per point");
-                 for (int a = 0; a < 3; ++a)
-                     if (low.shape(a) != value.shape(a) || high.shape(a) != value.shape(a) || value.shape(a) < 1)
-                         throw nb::value_error("the field's value, low and high grids must have one shape");
-                 noisepaint::gabor::VoxelField field;
-                 field.value = value.data();
-                 field.low = low.data();
-                 field.high = high.data();
-                 for (int a = 0; a < 3; ++a) {
-                     field.n[a] = static_cast<int64_t>(value.shape(a));
-                     field.origin[a] = origin.data()[a];
-                 }
-                 field.h = h;
-                 field.reach = reach;
-                 field.lo = lo;
-                 field.hi = hi;
+                 const auto field = voxel_field(value, low, high, origin, h, reach, lo, hi);
                  auto* out = new bool[count];
                  const double* x = pts.data();
                  const double* F = fp ? fp->data() : nullptr;
@@ -137,9 +151,7 @@ void bind_gabor(nb::module_& m) {
         .def("varying",
              [](const Model& md, In<-1, 3> pts, std::optional<In<-1, 3>> nrm, std::optional<In<-1, 3>> dirs,
                 std::optional<In<-1, 3, 2>> fp,
-                nb::ndarray<const float, nb::ndim<3>, nb::c_contig, nb::device::cpu> value,
-                nb::ndarray<const float, nb::ndim<3>, nb::c_contig, nb::device::cpu> low,
-                nb::ndarray<const float, nb::ndim<3>, nb::c_contig, nb::device::cpu> high, In<3> origin, double h,
+                Voxels value, Voxels low, Voxels high, In<3> origin, double h,
                 double reach, double lo, double hi,
                 std::optional<nb::ndarray<const float, nb::ndim<4>, nb::c_contig, nb::device::cpu>> dir_value,
                 In<3> dir_origin, double dir_h, bool lines, std::optional<int> threads, bool want_var) {
@@ -147,21 +159,7 @@ void bind_gabor(nb::module_& m) {
                  if ((nrm && nrm->shape(0) != count) || (dirs && dirs->shape(0) != count) ||
                      (fp && fp->shape(0) != count))
                      throw nb::value_error("every per-sample array must have one row per point");
-                 for (int a = 0; a < 3; ++a)
-                     if (low.shape(a) != value.shape(a) || high.shape(a) != value.shape(a) || value.shape(a) < 1)
-                         throw nb::value_error("the field's value, low and high grids must have one shape");
-                 if (!(h > 0.0) || !std::isfinite(h) || !(reach >= 0.0) || !(lo > 0.0) || !(hi >= lo) || !std::isfinite(hi))
-                     throw nb::value_error("the field needs h > 0, reach >= 0 and 0 < lo <= hi < inf");
-                 noisepaint::gabor::VoxelField field;
-                 field.value = value.data();
-                 field.low = low.data();
-                 field.high = high.data();
-                 for (int a = 0; a < 3; ++a) {
-                     field.n[a] = static_cast<int64_t>(value.shape(a));
-                     field.origin[a] = origin.data()[a];
-                 }
-                 field.h = h;
-                 field.reach = reach;
+                 const auto field = voxel_field(value, low, high, origin, h, reach, lo, hi);
                  noisepaint::gabor::DirectionVoxels dirfield;
                  if (dir_value) {
                      if (dir_value->shape(3) != 3 || !(dir_h > 0.0) || !std::isfinite(dir_h))
@@ -175,8 +173,6 @@ void bind_gabor(nb::module_& m) {
                      dirfield.lines = lines;
                  }
                  const noisepaint::gabor::DirectionVoxels* dirs_at = dir_value && nrm ? &dirfield : nullptr;
-                 field.lo = lo;
-                 field.hi = hi;
                  const double* x = pts.data();
                  const double* n = nrm ? nrm->data() : nullptr;
                  const double* d = dirs ? dirs->data() : nullptr;
