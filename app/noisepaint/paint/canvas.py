@@ -58,7 +58,9 @@ class PaintLayer:
             raise ValueError(f"a layer's domain must be one of {DOMAINS}, got {self.domain!r}")
 
 
-def _rgb8(value, variance, cmap):
+def colours8(value, variance, cmap):
+    """8-bit sRGB colours of noise values through colour map `cmap`, filtered by the surviving
+    variance (what the texture and the comparison show)."""
     return np.clip(np.rint(colormaps.apply(value, variance, cmap) * 255.0), 0, 255).astype(np.uint8)
 
 
@@ -249,7 +251,7 @@ class Canvas:
         """:meth:`combined` at texel `rows` into the texture; their pixels join :attr:`changed`."""
         rows = np.arange(len(self.texels)) if rows is None else np.asarray(rows, np.int64)
         pix = self.texels.index[rows]
-        self.rgb.reshape(-1, 3)[pix] = _rgb8(*self.combined(rows), self.colormap)
+        self.rgb.reshape(-1, 3)[pix] = colours8(*self.combined(rows), self.colormap)
         self.changed.append(pix)
 
     def _padding_sources(self):

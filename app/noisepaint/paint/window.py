@@ -317,7 +317,8 @@ class PaintWindow(QtWidgets.QMainWindow):
     def ask_open_mesh(self):
         if not self._may_discard():
             return
-        path, _ = QtWidgets.QFileDialog.getOpenFileName(self, "Open mesh", "", "Meshes (*.obj *.ply *.stl *.glb *.gltf *.off)")
+        path, _ = QtWidgets.QFileDialog.getOpenFileName(self, "Open mesh", "",
+                                                        "Meshes (*.obj *.ply *.stl *.glb *.gltf *.off)")
         if path:
             self.open_mesh(path)
 
@@ -852,9 +853,9 @@ class PaintWindow(QtWidgets.QMainWindow):
                 stack = c.layers_stack().for_field(c.field)
                 v, s = stack.evaluate(c._samples(None), domain, return_variance=True, threads=threads)
                 rgb = np.zeros((c.size * c.size, 3), np.uint8)
-                from .canvas import _rgb8
+                from .canvas import colours8
 
-                rgb[c.texels.index] = _rgb8(v, s, c.colormap)
+                rgb[c.texels.index] = colours8(v, s, c.colormap)
                 dst, src = c._pad_from
                 rgb[dst] = rgb[src]
                 out[domain] = rgb.reshape(c.size, c.size, 3)
