@@ -76,6 +76,19 @@ def _texture_array(texture):
     return vtk_to_numpy(texture.GetInput().GetPointData().GetScalars())
 
 
+def _display_mesh(canvas):
+    """The canvas's surface as pyvista shows it: one point per face corner (uv seams split), with
+    the shading normals and the atlas's uvs."""
+    import pyvista as pv
+
+    s = canvas.surface
+    faces = np.c_[np.full(len(s.faces), 3), np.arange(3 * len(s.faces)).reshape(-1, 3)].ravel()
+    mesh = pv.PolyData(s.vertices[s.faces].reshape(-1, 3), faces)
+    mesh.point_data["Normals"] = s.vertex_normals[s.faces].reshape(-1, 3)
+    mesh.active_texture_coordinates = canvas.uv_corners.reshape(-1, 2).astype(np.float32)
+    return mesh
+
+
 class PaintWindow(QtWidgets.QMainWindow):
     """The window. `mesh_path`: the mesh to paint; `session_path`: a session to open instead."""
 
@@ -404,11 +417,7 @@ class PaintWindow(QtWidgets.QMainWindow):
         self.session_path = Path(session_path) if session_path else None
         self.dirty = dirty
         s = canvas.surface
-        corners = s.vertices[s.faces].reshape(-1, 3)
-        faces = np.c_[np.full(len(s.faces), 3), np.arange(3 * len(s.faces)).reshape(-1, 3)].ravel()
-        mesh = pv.PolyData(corners, faces)
-        mesh.point_data["Normals"] = s.vertex_normals[s.faces].reshape(-1, 3)
-        mesh.active_texture_coordinates = canvas.uv_corners.reshape(-1, 2).astype(np.float32)
+        mesh = _display_mesh(canvas)
         n = canvas.size
         image = pv.ImageData(dimensions=(n, n, 1))
         image.point_data["rgb"] = canvas.rgb[::-1].reshape(-1, 3)  # VTK's rows run up (v = 0 first)
@@ -873,13 +882,8 @@ class PaintWindow(QtWidgets.QMainWindow):
         box = QtWidgets.QVBoxLayout(dialog)
         view = QtInteractor(dialog, shape=(1, 2))
         box.addWidget(view)
-        s = self.canvas.surface
-        corners = s.vertices[s.faces].reshape(-1, 3)
-        faces = np.c_[np.full(len(s.faces), 3), np.arange(3 * len(s.faces)).reshape(-1, 3)].ravel()
         for col, domain in enumerate(("solid", "surface")):
-            mesh = pv.PolyData(corners, faces)
-            mesh.point_data["Normals"] = s.vertex_normals[s.faces].reshape(-1, 3)
-            mesh.active_texture_coordinates = self.canvas.uv_corners.reshape(-1, 2).astype(np.float32)
+            mesh = _display_mesh(self.canvas)
             view.subplot(0, col)
             view.add_text(domain, font_size=12)
             view.add_mesh(mesh, texture=pv.Texture(np.ascontiguousarray(images[domain][::-1])), smooth_shading=True)
