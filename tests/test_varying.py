@@ -264,6 +264,62 @@ def test_samples_where_the_field_is_one_take_the_fast_path():
         assert np.abs(routed[0] - direct[0]).max() < 1e-5 and np.abs(routed[1] - direct[1]).max() < 1e-5
 
 
+def _readable(noise, P, N, D, F, field, dirs=None):
+    """gabor/varying.h's eval_varying in double: every impulse drawn and its fields read afresh."""
+    from noisepaint import _verify
+    from gabor_params import params_of
+
+    d = (None, np.zeros(3), 1.0, False) if dirs is None else (dirs.values, dirs.origin, dirs.spacing, dirs.lines)
+    return _verify.varying_reference(params_of(noise), P, N, D, F, field.values, field.low, field.high, field.origin,
+                                     field.spacing, field.reach, field.lo, field.hi, *d)
+
+
+@pytest.mark.parametrize("kwargs, domain", [
+    (dict(orientation=0.2), "surface"), (dict(orientation=0.2, isotropy=0.5), "surface"),
+    (dict(isotropy=1.0), "surface"), (dict(orientation=(1.0, 2.0, 3.0)), "solid"),
+    (dict(orientation=(1.0, 2.0, 3.0), isotropy=0.4), "solid"), (dict(isotropy=0.3), "field"),
+    (dict(phase="zero"), "lines"), (dict(isotropy=1.0, process="poisson"), "surface")])
+def test_the_fast_varying_path_equals_the_readable_one(kwargs, domain):
+    """varying_fast.h keeps each impulse's fields per cell, reuses gathered boxes between
+    neighbouring samples and sums in float lanes: it must give eval_varying's values (double,
+    every impulse afresh) to float rounding, on coherent rows (boxes and cells reused) and on the
+    same samples shuffled (every box gathered anew), unfiltered and filtered, with the variance."""
+    rng = np.random.default_rng(7)
+    n = 40
+    u = np.arange(n) * (W / n)
+    X, Y = np.meshgrid(u, u[:20] + 3.0)
+    P = np.c_[X.ravel(), Y.ravel(), 0.05 * np.sin(X.ravel())]
+    m = len(P)
+    solid = domain == "solid"
+    N = None if solid else np.tile(UP, (m, 1)) + 0.1 * rng.normal(size=(m, 3))
+    dirs = None
+    if domain in ("field", "lines"):
+        dirs = paramfields.DirectionVoxels.from_function(
+            lambda Q: np.c_[np.cos(0.3 * Q[:, 1]), np.sin(0.3 * Q[:, 1]), 0.1 * Q[:, 0]], (-1, -1, -1), (W + 1, 30, 1),
+            0.25, lines=domain == "lines")
+    D = None if solid or dirs is not None or kwargs.get("isotropy") == 1.0 else np.cross(N, rng.normal(size=(m, 3)))
+    F = rng.normal(size=(m, 3, 2)) * np.exp(rng.uniform(np.log(1e-3), np.log(0.3), m))[:, None, None]
+    noise = nzp.GaborNoise(frequency=F0, **kwargs)
+    order = rng.permutation(m)
+    for fp in (None, F):
+        want, want_var = _readable(noise, P, N, D, fp, RAMP, dirs)
+        assert want.std() > 0.5  # the samples see the ramp, not a degenerate field
+        got, got_var = noise._model.varying(P, N, D, fp, *_grid_args(RAMP), *_dir_args(dirs), 1, True)
+        assert np.abs(got - want).max() < 2e-4 and np.abs(got_var - want_var).max() < 1e-5
+        rows = lambda a: None if a is None else a[order]
+        shuffled = noise._model.varying(P[order], rows(N), rows(D), rows(fp), *_grid_args(RAMP), *_dir_args(dirs), 2,
+                                        False)[0]
+        assert np.abs(shuffled - want[order]).max() < 2e-4
+
+
+def _grid_args(field):
+    return field.values, field.low, field.high, field.origin, field.spacing, field.reach, field.lo, field.hi
+
+
+def _dir_args(dirs):
+    return (None, np.zeros(3), 1.0, False) if dirs is None else (dirs.values, dirs.origin, dirs.spacing, dirs.lines)
+
+
 def test_bad_frequency_fields_are_refused_naming_them():
     plane = nzp.load_surface(bundled_mesh("tilted_plane"))
     n = len(plane.vertices)

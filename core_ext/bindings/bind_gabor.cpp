@@ -9,6 +9,7 @@
 
 #include "noisepaint/gabor.h"
 #include "run.h"
+#include "voxels.h"
 
 namespace nb = nanobind;
 using namespace nb::literals;
@@ -19,35 +20,10 @@ using noisepaint::gabor::Model;
 using noisepaint::gabor::Params;
 using noisepaint::gabor::Scratch;
 
-namespace {
-
-using Voxels = nb::ndarray<const float, nb::ndim<3>, nb::c_contig, nb::device::cpu>;
-
-// A frequency field's voxels as varying.h reads them, its arrays checked (one shape; h > 0,
-// reach >= 0, 0 < lo <= hi < inf).
-noisepaint::gabor::VoxelField voxel_field(const Voxels& value, const Voxels& low, const Voxels& high,
-                                          const In<3>& origin, double h, double reach, double lo, double hi) {
-    for (int a = 0; a < 3; ++a)
-        if (low.shape(a) != value.shape(a) || high.shape(a) != value.shape(a) || value.shape(a) < 1)
-            throw nb::value_error("the field's value, low and high grids must have one shape");
-    if (!(h > 0.0) || !std::isfinite(h) || !(reach >= 0.0) || !(lo > 0.0) || !(hi >= lo) || !std::isfinite(hi))
-        throw nb::value_error("the field needs h > 0, reach >= 0 and 0 < lo <= hi < inf");
-    noisepaint::gabor::VoxelField field;
-    field.value = value.data();
-    field.low = low.data();
-    field.high = high.data();
-    for (int a = 0; a < 3; ++a) {
-        field.n[a] = static_cast<int64_t>(value.shape(a));
-        field.origin[a] = origin.data()[a];
-    }
-    field.h = h;
-    field.reach = reach;
-    field.lo = lo;
-    field.hi = hi;
-    return field;
-}
-
-}  // namespace
+using noisepaint::bindings::direction_voxels;
+using noisepaint::bindings::DirectionArray;
+using noisepaint::bindings::voxel_field;
+using noisepaint::bindings::Voxels;
 
 void bind_gabor(nb::module_& m) {
     nb::class_<Params>(m, "GaborParams", "Raw parameters of the C++ Gabor model (validated in Python).")
@@ -153,7 +129,7 @@ void bind_gabor(nb::module_& m) {
                 std::optional<In<-1, 3, 2>> fp,
                 Voxels value, Voxels low, Voxels high, In<3> origin, double h,
                 double reach, double lo, double hi,
-                std::optional<nb::ndarray<const float, nb::ndim<4>, nb::c_contig, nb::device::cpu>> dir_value,
+                std::optional<DirectionArray> dir_value,
                 In<3> dir_origin, double dir_h, bool lines, std::optional<int> threads, bool want_var) {
                  const size_t count = pts.shape(0);
                  if ((nrm && nrm->shape(0) != count) || (dirs && dirs->shape(0) != count) ||
@@ -161,17 +137,7 @@ void bind_gabor(nb::module_& m) {
                      throw nb::value_error("every per-sample array must have one row per point");
                  const auto field = voxel_field(value, low, high, origin, h, reach, lo, hi);
                  noisepaint::gabor::DirectionVoxels dirfield;
-                 if (dir_value) {
-                     if (dir_value->shape(3) != 3 || !(dir_h > 0.0) || !std::isfinite(dir_h))
-                         throw nb::value_error("the direction voxels must be (n0, n1, n2, 3) with h > 0");
-                     dirfield.value = dir_value->data();
-                     for (int a = 0; a < 3; ++a) {
-                         dirfield.n[a] = static_cast<int64_t>(dir_value->shape(a));
-                         dirfield.origin[a] = dir_origin.data()[a];
-                     }
-                     dirfield.h = dir_h;
-                     dirfield.lines = lines;
-                 }
+                 if (dir_value) dirfield = direction_voxels(*dir_value, dir_origin, dir_h, lines);
                  const noisepaint::gabor::DirectionVoxels* dirs_at = dir_value && nrm ? &dirfield : nullptr;
                  const double* x = pts.data();
                  const double* n = nrm ? nrm->data() : nullptr;
@@ -181,12 +147,12 @@ void bind_gabor(nb::module_& m) {
                  const Coords coords{"points", x, 3, md.p.frequency * hi};
                  return run(
                      count, threads, want_var,
-                     [&](size_t begin, size_t end, uint64_t, Scratch&, float* values, float* var, Scratch*) {
+                     [&](size_t begin, size_t end, uint64_t call, Scratch& sc, float* values, float* var, Scratch*) {
                          for (size_t i = begin; i < end; ++i) {
                              double v = 0.0;
-                             values[i] = static_cast<float>(noisepaint::gabor::eval_varying(
+                             values[i] = static_cast<float>(noisepaint::gabor::eval_varying_fast(
                                  md, x + 3 * i, n ? n + 3 * i : nullptr, d ? d + 3 * i : nullptr,
-                                 F ? F + 6 * i : nullptr, field, var ? &v : nullptr, dirs_at));
+                                 F ? F + 6 * i : nullptr, field, var ? &v : nullptr, dirs_at, call, sc.varying));
                              if (var) var[i] = static_cast<float>(v);
                          }
                      },
@@ -195,7 +161,7 @@ void bind_gabor(nb::module_& m) {
              "points"_a, "normals"_a.none(), "directions"_a.none(), "footprints"_a.none(), "value"_a, "low"_a,
              "high"_a, "origin"_a, "h"_a, "reach"_a, "lo"_a, "hi"_a, "direction_value"_a.none(), "direction_origin"_a,
              "direction_h"_a, "lines"_a, "threads"_a.none(), "want_variance"_a,
-             "Noise whose frequency is scaled by a voxel field taken at each impulse (gabor/varying.h): surface "
+             "Noise whose frequency is scaled by a voxel field taken at each impulse (gabor/varying_fast.h): surface "
              "noise with normals, solid without.");
 
     m.def(

@@ -2,6 +2,7 @@
 // application; built beside _core so that the tests of a fresh install have it.
 //
 //   reference(params, domain, points, ...)   samples evaluated the plain way (gabor/reference.h)
+//   varying_reference(params, points, ...)   varying noise the readable way (gabor/varying.h)
 //   setups(params, domain, footprints, ...)  each fast set-up beside the reference set-up
 //   impulses(keys, js, dim, poisson)         generate's vectorised draws beside reference_impulse's
 //   lagae2009(points, ...)                   the straightforward algorithm of Lagae et al. 2009
@@ -20,6 +21,7 @@
 #include "noisepaint/gabor/reference.h"
 #include "noisepaint/lagae2009.h"
 #include "run.h"
+#include "voxels.h"
 
 namespace nb = nanobind;
 using namespace nb::literals;
@@ -266,6 +268,46 @@ NB_MODULE(_verify, m) {
         "params"_a, "domain"_a, "points"_a, "jacobians"_a.none() = nb::none(), "footprints"_a.none() = nb::none(),
         "normals"_a.none() = nb::none(), "directions"_a.none() = nb::none(), "threads"_a.none() = nb::none(),
         "(values, surviving variance) in double: every impulse near each sample, summed plainly.");
+
+    m.def(
+        "varying_reference",
+        [](const nb::dict& params, In<-1, 3> pts, std::optional<In<-1, 3>> nrm, std::optional<In<-1, 3>> dirs,
+           std::optional<In<-1, 3, 2>> fp, noisepaint::bindings::Voxels value, noisepaint::bindings::Voxels low,
+           noisepaint::bindings::Voxels high, In<3> origin, double h, double reach, double lo, double hi,
+           std::optional<noisepaint::bindings::DirectionArray> dir_value, In<3> dir_origin, double dir_h, bool lines,
+           std::optional<int> threads) {
+            const gb::Model model(params_of(params));
+            const size_t n = pts.shape(0);
+            if ((nrm && nrm->shape(0) != n) || (dirs && dirs->shape(0) != n) || (fp && fp->shape(0) != n))
+                throw nb::value_error("every per-sample array must have one row per point");
+            const auto field = noisepaint::bindings::voxel_field(value, low, high, origin, h, reach, lo, hi);
+            gb::DirectionVoxels dirfield;
+            if (dir_value) dirfield = noisepaint::bindings::direction_voxels(*dir_value, dir_origin, dir_h, lines);
+            const gb::DirectionVoxels* dirs_at = dir_value && nrm ? &dirfield : nullptr;
+            const double* x = pts.data();
+            const double* N = nrm ? nrm->data() : nullptr;
+            const double* D = dirs ? dirs->data() : nullptr;
+            const double* F = fp ? fp->data() : nullptr;
+            std::vector<double> values(n), var(n);
+            {
+                nb::gil_scoped_release release;
+                noisepaint::parallel_for(
+                    n, noisepaint::bindings::resolve_threads(threads), 16,
+                    [&](size_t begin, size_t end, int) {
+                        for (size_t i = begin; i < end; ++i)
+                            values[i] = gb::eval_varying(model, x + 3 * i, N ? N + 3 * i : nullptr,
+                                                         D ? D + 3 * i : nullptr, F ? F + 6 * i : nullptr, field,
+                                                         &var[i], dirs_at);
+                    },
+                    [] { return false; });
+            }
+            return nb::make_tuple(make_array(std::move(values), {n}), make_array(std::move(var), {n}));
+        },
+        "params"_a, "points"_a, "normals"_a.none(), "directions"_a.none(), "footprints"_a.none(), "value"_a, "low"_a,
+        "high"_a, "origin"_a, "h"_a, "reach"_a, "lo"_a, "hi"_a, "direction_value"_a.none(), "direction_origin"_a,
+        "direction_h"_a, "lines"_a, "threads"_a.none() = nb::none(),
+        "(values, surviving variance) of varying noise in double, every impulse drawn and its fields read afresh "
+        "(gabor/varying.h: what the fast path is checked against).");
 
     m.def(
         "setups",

@@ -263,8 +263,9 @@ class GaborNoise:
 
         Samples where the field is 1 within a kernel's reach (every kernel that reaches them at
         scale 1) are the plain noise and take :meth:`surface` / :meth:`solid`'s fast path; the
-        others the plain evaluation (double precision, each kernel filtered with its own lobe):
-        20 to 250 times the cost of :meth:`surface` with a constant frequency.
+        others the varying path (each kernel filtered with its own lobe, summed in float lanes):
+        about 20 times the cost of :meth:`surface` with a constant frequency on coherent samples
+        (texels, pixels), 80 to 100 times on scattered ones.
         """
         from ..paramfields import DirectionVoxels, VoxelGrid
 

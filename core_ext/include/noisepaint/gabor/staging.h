@@ -17,6 +17,7 @@
 
 #include "fast_setups.h"
 #include "sums.h"
+#include "varying_fast.h"
 
 namespace noisepaint::gabor {
 
@@ -166,6 +167,7 @@ struct alignas(64) Scratch : SumScratch {
         if constexpr (D == 2) return memo2; else return memo3;
     }
     uint64_t lane_runs = 0;  // counts the runs of lane set-ups (take_lane)
+    VaryingScratch varying;  // varying_fast.h's cells and gathered sets, allocated when first used
 };
 
 // One level of a sample in two steps. stage_level: the kernel's set-up, memoised from the

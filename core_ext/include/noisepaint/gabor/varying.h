@@ -185,6 +185,9 @@ inline FootprintBasis footprint_basis(const double* F, double sigma) {
 
 namespace detail {
 
+// The smallest scale grid L serves, 2^(L - 1).
+inline double octave_floor(int L) { return std::ldexp(1.0, L - 1); }
+
 // The kernel at scale si through filter.h (the readable algebra): the plain lobe A / si^2,
 // SG si^2, frequency F0 si, filtered by F — for a sample's surviving variance.
 inline void scaled_kernel(const Model& model, Model& scratch, const GenSpec& spec, const Frequency<3>& fr, double si,
@@ -241,147 +244,227 @@ inline bool varying_is_plain(const Model& model, const double* x, const double* 
     return s_low == 1.0 && s_high == 1.0;
 }
 
-inline double eval_varying(const Model& model, const double* x, const double* n, const double* d, const double* F,
-                           const VoxelField& field, double* var, const DirectionVoxels* dirs = nullptr) {
-    const double nan = std::numeric_limits<double>::quiet_NaN();
-    if (var) *var = nan;
-    if (!reference_finite(x, 3) || (n && !reference_finite(n, 3)) || (d && !reference_finite(d, 3))) return nan;
+namespace detail {
+
+// What a sample of varying noise derives before its impulses: its frame, the filter's basis,
+// the scales that can reach it and the octave grids serving them.
+struct VaryingSample {
     Frequency<3> fr;
     GenSpec spec;
-    double norm = model.g3.norm;
+    FootprintBasis fb;
+    double norm = 1.0;
+    double u0[3] = {0, 0, 0};  // the frequency direction of aligned kernels, E v0 (mu = F0 s_i u0)
+    double s_low = 1.0, s_high = 1.0;
+    int first = 0, last = 0;   // the octave grids serving the scales within reach
+    bool dirs = false, poisson = false;
+    bool zero = false;         // filtered to its mean: the value is 0, no impulse to sum
+};
+
+// The set-up; false (value and var NaN) for a non-finite input or a degenerate frame; st.zero
+// (value 0) for a sample filtered to its mean.
+inline bool varying_sample(const Model& model, const double* x, const double* n, const double* d, const double* F,
+                           const VoxelField& field, const DirectionVoxels* dirs, double* var, double* value,
+                           VaryingSample& st) {
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    if (var) *var = nan;
+    *value = nan;
+    if (!reference_finite(x, 3) || (n && !reference_finite(n, 3)) || (d && !reference_finite(d, 3))) return false;
+    st.norm = model.g3.norm;
+    st.dirs = n && dirs;
     double d_here[3];  // with a direction field: the sample's own direction, from it
-    if (n && dirs) {
+    if (st.dirs) {
         dirs->at(x, d_here);
         d = d_here;
     }
     if (n) {
-        if (!surface_basis(model, n, d, fr, spec)) return nan;
-        if (!d) norm /= std::sqrt(8.0 / 15.0);  // projected isotropic kernels (sums.h)
+        if (!surface_basis(model, n, d, st.fr, st.spec)) return false;
+        if (!d) st.norm /= std::sqrt(8.0 / 15.0);  // projected isotropic kernels (sums.h)
     } else {
-        fr = model.fr_solid;
-        spec = model.spec_solid;
+        st.fr = model.fr_solid;
+        st.spec = model.spec_solid;
     }
-    const double s = field.at(x);
-    Model scratch = model;  // its frequency is set per kernel
-    FilteredKernel<3> k;
     // the surviving variance: that of the kernel at the sample's own scale (filter.h); a sample
     // filtered to its mean there gives the mean
-    detail::scaled_kernel(model, scratch, spec, fr, s, model.g3.cell, F, true, k);
-    if (var) *var = k.surviving;
-    if (k.zero) return 0.0;
-    FootprintBasis fb = footprint_basis(F, model.p.filter_sigma);
+    {
+        Model scratch = model;  // its frequency is set to the sample's
+        FilteredKernel<3> k;
+        scaled_kernel(model, scratch, st.spec, st.fr, field.at(x), model.g3.cell, F, true, k);
+        if (var) *var = k.surviving;
+        *value = 0.0;
+        st.zero = k.zero;
+        if (k.zero) return true;
+    }
+    st.fb = footprint_basis(F, model.p.filter_sigma);
     double ext[3];
-    const double far = detail::lowest_scale_support(model, fb, field, ext);
-    const auto extents = [&](double si, double* out) { detail::support_extents(model, fb, si, out); };
+    const double far = lowest_scale_support(model, st.fb, field, ext);
     // the scales within reach: no kernel reaches farther than the support at the smallest scale;
     // within the field's reach its local bounds hold, beyond it the field's range
-    double s_low = field.lo, s_high = field.hi;
-    if (far <= field.reach) field.bounds(x, s_low, s_high);
-    // the frequency direction of aligned kernels, u0 = E v0 (mu = F0 s_i u0)
-    double u0[3];
-    for (int a = 0; a < 3; ++a) u0[a] = fr.E[a * 3] * fr.v0[0] + fr.E[a * 3 + 1] * fr.v0[1] + fr.E[a * 3 + 2] * fr.v0[2];
-    const bool poisson = model.p.process == int(Process::Poisson);
-    // octave grid L serves the scales 2^(L-1) .. 2^(L+1); grid 0 is the plain noise's
-    const int first = static_cast<int>(std::floor(std::log2(s_low)));
-    const int last = static_cast<int>(std::ceil(std::log2(s_high)));
-    double sum = 0.0;
-    for (int L = first; L <= last; ++L) {
-        const double base = std::ldexp(1.0, L);
-        const double cell = model.g3.cell / base;
-        // the box: the support at the smallest scale this grid serves within reach
-        extents(std::max(s_low, 0.5 * base), ext);
-        const double far2 = ext[0] * ext[0] + ext[1] * ext[1] + ext[2] * ext[2];
-        int64_t lo[3], hi[3];
+    st.s_low = field.lo;
+    st.s_high = field.hi;
+    if (far <= field.reach) field.bounds(x, st.s_low, st.s_high);
+    for (int a = 0; a < 3; ++a)
+        st.u0[a] = st.fr.E[a * 3] * st.fr.v0[0] + st.fr.E[a * 3 + 1] * st.fr.v0[1] + st.fr.E[a * 3 + 2] * st.fr.v0[2];
+    st.poisson = model.p.process == int(Process::Poisson);
+    st.first = static_cast<int>(std::floor(std::log2(st.s_low)));
+    st.last = static_cast<int>(std::ceil(std::log2(st.s_high)));
+    return true;
+}
+
+// Octave grid L around a sample: its cells, the box of them holding every impulse whose kernel
+// can reach the sample, and the test that culls the rest before the field is read.
+struct OctaveBox {
+    double cell = 1.0, base = 1.0;
+    int64_t lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};  // cells (impulses jittered within [0, 1) of one)
+    double inv_p[3] = {1, 1, 1};  // 1 / (alpha_max + b_k): P^-1 at the smallest scale served
+};
+
+inline OctaveBox octave_box(const Model& model, const VaryingSample& st, const double* x, int L) {
+    OctaveBox box;
+    box.base = std::ldexp(1.0, L);
+    box.cell = model.g3.cell / box.base;
+    // the support at the smallest scale this grid serves within reach, s_min: d^T P^-1 d <
+    // kExtent2 there (P = alpha_max I + B) holds every kernel of a larger scale (a smaller lobe)
+    const double s_min = std::max(st.s_low, octave_floor(L));
+    double ext[3];
+    support_extents(model, st.fb, s_min, ext);
+    const double alpha_max = 1.0 / (model.s * s_min * s_min);
+    for (int kk = 0; kk < 3; ++kk) box.inv_p[kk] = 1.0 / (alpha_max + st.fb.b[kk]);
+    for (int a = 0; a < 3; ++a) {
+        box.lo[a] = static_cast<int64_t>(std::floor((x[a] - ext[a]) / box.cell));
+        box.hi[a] = static_cast<int64_t>(std::floor((x[a] + ext[a]) / box.cell));
+    }
+    return box;
+}
+
+// What an impulse of grid L at xi takes from the fields: its scale si and its weight on the grid,
+// cos(pi t / 2) (s_i / 2^L)^(3/2) with t = log2 s_i - L (0 where |t| >= 1: the grid does not
+// serve that scale); with a direction field, the direction there.
+struct ImpulseFields {
+    double si = 1.0, grid_weight = 0.0;
+    double di[3] = {0, 0, 0};
+};
+
+inline void impulse_fields(const VoxelField& field, const DirectionVoxels* dirs, const double* xi, int L,
+                           ImpulseFields& f) {
+    f.si = field.at(xi);
+    const double base = std::ldexp(1.0, L);
+    const double t = std::log2(f.si) - L;
+    if (!(std::fabs(t) < 1.0)) {
+        f.grid_weight = 0.0;
+        return;
+    }
+    const double rel = f.si / base;  // (s_i / 2^L)^(3/2) without pow
+    f.grid_weight = std::cos(0.5 * kPi * t) * rel * std::sqrt(rel);
+    if (dirs) dirs->at(xi, f.di);
+}
+
+// The term of one impulse: dx from the impulse to the sample, pd = e_k . dx, its fields.
+inline double impulse_term(const Model& model, const VaryingSample& st, const double* dx, const double* pd,
+                           const ReferenceImpulse& im, const ImpulseFields& f) {
+    const FootprintBasis& fb = st.fb;
+    const Frequency<3>& fr = st.fr;
+    const double si = f.si;
+    const double alpha = 1.0 / (model.s * si * si);
+    double shrink[3], q = 0.0;  // alpha / (alpha + b_k)
+    for (int kk = 0; kk < 3; ++kk) {
+        shrink[kk] = alpha / (alpha + fb.b[kk]);
+        q += pd[kk] * pd[kk] * shrink[kk] / alpha;
+    }
+    q *= 2.0 * kPi * kPi;
+    const double envelope = phi_exact(q);
+    if (envelope == 0.0) return 0.0;
+    double weight = im.w, mu[3];
+    const double Fi = model.p.frequency * si;
+    double e1[3], e2[3];  // the kernel's frequency frame
+    if (st.dirs) {
+        // the direction where the impulse lies, in the sample's tangent plane; weighted
+        // |Pd|^2 / |d|^2 so that a kernel fades, not jumps, where it turns out of the plane
+        const double* di = f.di;
+        const double dn = di[0] * fr.n[0] + di[1] * fr.n[1] + di[2] * fr.n[2];
+        double t[3] = {di[0] - dn * fr.n[0], di[1] - dn * fr.n[1], di[2] - dn * fr.n[2]};
+        const double tl2 = t[0] * t[0] + t[1] * t[1] + t[2] * t[2];
+        const double dl2 = di[0] * di[0] + di[1] * di[1] + di[2] * di[2];
+        if (!(tl2 > 1e-24 * dl2)) return 0.0;
+        weight *= tl2 / dl2;
+        const double tl = std::sqrt(tl2);
+        for (int a = 0; a < 3; ++a) t[a] /= tl;
+        const double b[3] = {fr.n[1] * t[2] - fr.n[2] * t[1], fr.n[2] * t[0] - fr.n[0] * t[2],
+                             fr.n[0] * t[1] - fr.n[1] * t[0]};
         for (int a = 0; a < 3; ++a) {
-            lo[a] = static_cast<int64_t>(std::floor((x[a] - ext[a]) / cell)) - 1;
-            hi[a] = static_cast<int64_t>(std::floor((x[a] + ext[a]) / cell)) + 1;
+            e1[a] = model.cos_o * t[a] + model.sin_o * b[a];
+            e2[a] = -model.sin_o * t[a] + model.cos_o * b[a];
         }
-        for (int64_t c2 = lo[2]; c2 <= hi[2]; ++c2)
-            for (int64_t c1 = lo[1]; c1 <= hi[1]; ++c1)
-                for (int64_t c0 = lo[0]; c0 <= hi[0]; ++c0) {
+    }
+    if (!fr.var) {
+        for (int a = 0; a < 3; ++a) mu[a] = Fi * (st.dirs ? e1[a] : st.u0[a]);
+    } else {
+        double v[3];
+        reference_direction(st.spec, im.u0, im.u1, v);
+        if (fr.project && !project_direction(fr, v, weight)) return 0.0;  // isotropic surface
+        if (st.dirs) {  // angles spread around the impulse's own frame
+            for (int a = 0; a < 3; ++a) mu[a] = Fi * (e1[a] * v[0] + e2[a] * v[1]);
+        } else {
+            for (int a = 0; a < 3; ++a)
+                mu[a] = Fi * (fr.E[a * 3] * v[0] + fr.E[a * 3 + 1] * v[1] + fr.E[a * 3 + 2] * v[2]);
+        }
+    }
+    double phase = model.p.zero_phase ? 0.0 : im.ph, e = 0.0, amplitude = 1.0;
+    for (int kk = 0; kk < 3; ++kk) {
+        const double pm = fb.e[kk][0] * mu[0] + fb.e[kk][1] * mu[1] + fb.e[kk][2] * mu[2];
+        phase += pd[kk] * pm * shrink[kk];
+        e += pm * pm * shrink[kk] * fb.b[kk];
+        amplitude *= std::sqrt(shrink[kk]);
+    }
+    return f.grid_weight * amplitude * weight * envelope * std::exp(-0.5 * e) * std::cos(2.0 * kPi * phase);
+}
+
+// The impulse at p = (cell + jit) h: dx from it to x and pd = e_k . dx; false when it lies
+// beyond every support the box's grid serves.
+inline void impulse_position(const OctaveBox& box, const int64_t* idx, const float* jit, double* p) {
+    for (int a = 0; a < 3; ++a) p[a] = (static_cast<double>(idx[a]) + jit[a]) * box.cell;
+}
+
+inline bool impulse_offset(const VaryingSample& st, const OctaveBox& box, const double* x, const double* p,
+                           double* dx, double* pd) {
+    for (int a = 0; a < 3; ++a) dx[a] = x[a] - p[a];
+    double reach = 0.0;  // d^T P^-1 d at the smallest scale served
+    for (int kk = 0; kk < 3; ++kk) {
+        pd[kk] = st.fb.e[kk][0] * dx[0] + st.fb.e[kk][1] * dx[1] + st.fb.e[kk][2] * dx[2];
+        reach += pd[kk] * pd[kk] * box.inv_p[kk];
+    }
+    return reach < kExtent2;
+}
+
+}  // namespace detail
+
+inline double eval_varying(const Model& model, const double* x, const double* n, const double* d, const double* F,
+                           const VoxelField& field, double* var, const DirectionVoxels* dirs = nullptr) {
+    detail::VaryingSample st;
+    double value;
+    if (!detail::varying_sample(model, x, n, d, F, field, dirs, var, &value, st) || st.zero) return value;
+    const DirectionVoxels* impulse_dirs = st.dirs ? dirs : nullptr;
+    double sum = 0.0;
+    for (int L = st.first; L <= st.last; ++L) {
+        const detail::OctaveBox box = detail::octave_box(model, st, x, L);
+        for (int64_t c2 = box.lo[2]; c2 <= box.hi[2]; ++c2)
+            for (int64_t c1 = box.lo[1]; c1 <= box.hi[1]; ++c1)
+                for (int64_t c0 = box.lo[0]; c0 <= box.hi[0]; ++c0) {
                     const int64_t idx[3] = {c0, c1, c2};
                     const uint64_t tag = cell_key(c0, c1, c2, L, model.seed_k);
                     const uint32_t key = fold32(tag);
-                    const int count = poisson ? reference_poisson_count(tag, model.g3.mean_per_cell) : model.g3.per_cell;
+                    const int count = st.poisson ? reference_poisson_count(tag, model.g3.mean_per_cell) : model.g3.per_cell;
                     for (int j = 0; j < count; ++j) {
-                        const ReferenceImpulse im = reference_impulse(key, static_cast<uint32_t>(j), 3, poisson);
-                        double dx[3];  // from the impulse to the sample
-                        for (int a = 0; a < 3; ++a) dx[a] = x[a] - (static_cast<double>(idx[a]) + im.jit[a]) * cell;
-                        if (dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2] > far2) continue;  // beyond any support
-                        // the impulse's scale, and its weight on this grid
-                        const double xi[3] = {x[0] - dx[0], x[1] - dx[1], x[2] - dx[2]};
-                        const double si = field.at(xi);
-                        const double t = std::log2(si) - L;
-                        if (!(std::fabs(t) < 1.0)) continue;
-                        const double alpha = 1.0 / (model.s * si * si);
-                        double pd[3], shrink[3], q = 0.0;  // e_k.d, alpha / (alpha + b_k)
-                        for (int kk = 0; kk < 3; ++kk) {
-                            pd[kk] = fb.e[kk][0] * dx[0] + fb.e[kk][1] * dx[1] + fb.e[kk][2] * dx[2];
-                            shrink[kk] = alpha / (alpha + fb.b[kk]);
-                            q += pd[kk] * pd[kk] * shrink[kk] / alpha;
-                        }
-                        q *= 2.0 * kPi * kPi;
-                        const double envelope = phi_exact(q);
-                        if (envelope == 0.0) continue;
-                        double weight = im.w, mu[3];
-                        const double Fi = model.p.frequency * si;
-                        double e1[3], e2[3];  // the kernel's frequency frame
-                        if (dirs && n) {
-                            // the direction where the impulse lies, in the sample's tangent plane;
-                            // weighted |Pd|^2 / |d|^2 so that a kernel fades, not jumps, where it turns
-                            // out of the plane
-                            double di[3];
-                            dirs->at(xi, di);
-                            const double dn = di[0] * fr.n[0] + di[1] * fr.n[1] + di[2] * fr.n[2];
-                            double t[3] = {di[0] - dn * fr.n[0], di[1] - dn * fr.n[1], di[2] - dn * fr.n[2]};
-                            const double tl2 = t[0] * t[0] + t[1] * t[1] + t[2] * t[2];
-                            const double dl2 = di[0] * di[0] + di[1] * di[1] + di[2] * di[2];
-                            if (!(tl2 > 1e-24 * dl2)) continue;
-                            weight *= tl2 / dl2;
-                            const double tl = std::sqrt(tl2);
-                            for (int a = 0; a < 3; ++a) t[a] /= tl;
-                            const double b[3] = {fr.n[1] * t[2] - fr.n[2] * t[1], fr.n[2] * t[0] - fr.n[0] * t[2],
-                                                 fr.n[0] * t[1] - fr.n[1] * t[0]};
-                            for (int a = 0; a < 3; ++a) {
-                                e1[a] = model.cos_o * t[a] + model.sin_o * b[a];
-                                e2[a] = -model.sin_o * t[a] + model.cos_o * b[a];
-                            }
-                        } else {
-                            for (int a = 0; a < 3; ++a) {
-                                e1[a] = fr.E[a * 3];
-                                e2[a] = fr.E[a * 3 + 1];
-                            }
-                        }
-                        if (dirs && n && !fr.var) {
-                            for (int a = 0; a < 3; ++a) mu[a] = Fi * e1[a];
-                        } else if (!fr.var) {
-                            for (int a = 0; a < 3; ++a) mu[a] = Fi * u0[a];
-                        } else {
-                            double v[3];
-                            reference_direction(spec, im.u0, im.u1, v);
-                            if (fr.project && !project_direction(fr, v, weight)) continue;  // isotropic surface
-                            if (dirs && n) {  // angles spread around the impulse's own frame
-                                for (int a = 0; a < 3; ++a) mu[a] = Fi * (e1[a] * v[0] + e2[a] * v[1]);
-                            } else {
-                                for (int a = 0; a < 3; ++a)
-                                    mu[a] = Fi * (fr.E[a * 3] * v[0] + fr.E[a * 3 + 1] * v[1] + fr.E[a * 3 + 2] * v[2]);
-                            }
-                        }
-                        double phase = model.p.zero_phase ? 0.0 : im.ph, e = 0.0, amplitude = 1.0;
-                        for (int kk = 0; kk < 3; ++kk) {
-                            const double pm = fb.e[kk][0] * mu[0] + fb.e[kk][1] * mu[1] + fb.e[kk][2] * mu[2];
-                            phase += pd[kk] * pm * shrink[kk];
-                            e += pm * pm * shrink[kk] * fb.b[kk];
-                            amplitude *= std::sqrt(shrink[kk]);
-                        }
-                        const double rel = si / base;  // (s_i / 2^L)^(3/2) without pow
-                        const double grid_weight = std::cos(0.5 * kPi * t) * rel * std::sqrt(rel);
-                        sum += grid_weight * amplitude * weight * envelope * std::exp(-0.5 * e) *
-                               std::cos(2.0 * kPi * phase);
+                        const ReferenceImpulse im = reference_impulse(key, static_cast<uint32_t>(j), 3, st.poisson);
+                        double p[3], dx[3], pd[3];
+                        detail::impulse_position(box, idx, im.jit, p);
+                        if (!detail::impulse_offset(st, box, x, p, dx, pd)) continue;
+                        detail::ImpulseFields f;
+                        detail::impulse_fields(field, impulse_dirs, p, L, f);
+                        if (f.grid_weight != 0.0) sum += detail::impulse_term(model, st, dx, pd, im, f);
                     }
                 }
     }
-    return norm * sum;
+    return st.norm * sum;
 }
 
 }  // namespace noisepaint::gabor

@@ -1,0 +1,378 @@
+// noisepaint/gabor/varying_fast.h — varying.h's noise, fast.
+//
+//   VaryingScratch                   a worker's cells (each impulse with what it read from the
+//                                    fields) and, per octave grid, the impulses gathered for the
+//                                    last sample
+//   eval_varying_fast(model, x, n, d, F, field, var, dirs, call, scratch)
+//                                    eval_varying's value, the sum in float lanes
+//
+// eval_varying (varying.h) is the readable version: every impulse drawn, its fields read and its
+// kernel filtered in double, one at a time. This one computes the same terms, differing only in
+// rounding (tests/test_varying.py holds them together):
+//   - an impulse's fields (its scale, its grid weight, the direction there) depend on where it
+//     lies, not on the sample: they are read once per cell and call, and kept in a cache;
+//   - the impulses of an octave grid's box are gathered into arrays, positions relative to the
+//     sample's home cell, and reused while the next sample's box is the same (texels in a row);
+//   - the sum runs over those arrays in float with fastmath.h's exp2 and cos, vectorised; an
+//     impulse beyond its kernel's support gets envelope 0 there, as in eval_varying.
+// ------------------------------------------------------------------------------------------
+#pragma once
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include "../fastmath.h"
+#include "impulses.h"
+#include "varying.h"
+
+namespace noisepaint::gabor {
+
+struct VaryingScratch {
+    // what an impulse keeps between samples: its draw, and its fields turned into the constants
+    // of its kernel (alpha = 1 / (model.s si^2), its inverse, F0 si; amp = w x grid weight)
+    struct Impulse {
+        float jit[3], amp, ph, u0, u1, alpha, inv_alpha, freq, di[3];
+    };
+    // A cell's slot is its coordinates mod 16 and its grid mod 4: a box of up to 16 cells a side
+    // never evicts its own cells, and neighbouring cells lie side by side in memory.
+    static constexpr int kSlots = 16 * 16 * 16 * 4;
+    static constexpr int kMax = 4;  // cells with more impulses (Poisson's) bypass the cache
+    static size_t slot(const int64_t* c, int L) {
+        return static_cast<size_t>((c[0] & 15) | (c[1] & 15) << 4 | (c[2] & 15) << 8 | (L & 3) << 12);
+    }
+    struct Entry {
+        // the cell itself, not its tag: cell_key gives mirrored cells one tag (-iA ^ iA depends
+        // only on i's lowest set bit), and their impulses are alike but not their fields
+        int64_t cell[3] = {0, 0, 0};
+        int level = 0, count = 0;
+        uint64_t call = 0;  // call 0 is never used: an empty entry never hits
+        Impulse imp[kMax];
+        bool holds(const int64_t* c, int L, uint64_t k) const {
+            return call == k && cell[0] == c[0] && cell[1] == c[1] && cell[2] == c[2] && level == L;
+        }
+    };
+    std::vector<Entry> entries;  // allocated on first use
+    // the impulses of one grid's box with a nonzero grid weight, padded to kLanes with amp 0:
+    // positions in cells from the home cell's corner
+    struct Set {
+        std::vector<float> pos[3], amp, ph, u0, u1, alpha, inv_alpha, freq, di[3];
+        size_t n = 0;
+        bool valid = false;
+        uint64_t call = 0;
+        int level = 0;
+        int64_t home[3] = {0, 0, 0}, lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
+        void push(float p0, float p1, float p2, const Impulse& im) {
+            if (n == amp.size()) {
+                const size_t cap = std::max<size_t>(256, 2 * n);
+                for (auto* v : {&pos[0], &pos[1], &pos[2], &amp, &ph, &u0, &u1, &alpha, &inv_alpha, &freq, &di[0],
+                                &di[1], &di[2]})
+                    v->resize(cap);
+            }
+            pos[0][n] = p0; pos[1][n] = p1; pos[2][n] = p2;
+            amp[n] = im.amp; ph[n] = im.ph; u0[n] = im.u0; u1[n] = im.u1;
+            alpha[n] = im.alpha; inv_alpha[n] = im.inv_alpha; freq[n] = im.freq;
+            di[0][n] = im.di[0]; di[1][n] = im.di[1]; di[2][n] = im.di[2];
+            ++n;
+        }
+    };
+    static constexpr int kSets = 16;  // by grid level mod 16 (fields span at most 12 octaves)
+    Set sets[kSets];
+};
+
+namespace detail {
+
+// An impulse's constants from its draw and fields (VaryingScratch::Impulse).
+inline VaryingScratch::Impulse varying_impulse(const Model& model, const ReferenceImpulse& im, const ImpulseFields& f) {
+    VaryingScratch::Impulse out;
+    for (int a = 0; a < 3; ++a) {
+        out.jit[a] = im.jit[a];
+        out.di[a] = static_cast<float>(f.di[a]);
+    }
+    out.amp = static_cast<float>(im.w * f.grid_weight);
+    out.ph = model.p.zero_phase ? 0.0f : im.ph;
+    out.u0 = im.u0;
+    out.u1 = im.u1;
+    const double inv_alpha = model.s * f.si * f.si;
+    out.alpha = static_cast<float>(1.0 / inv_alpha);
+    out.inv_alpha = static_cast<float>(inv_alpha);
+    out.freq = static_cast<float>(model.p.frequency * f.si);
+    return out;
+}
+
+// Gather grid L's box around the sample into its set, unless the set already holds that box.
+inline void gather_octave(const Model& model, const VaryingSample& st, const VoxelField& field,
+                          const DirectionVoxels* dirs, const OctaveBox& box, int L, const int64_t* home, uint64_t call,
+                          VaryingScratch& sc, VaryingScratch::Set& set) {
+    bool same = set.valid && set.call == call && set.level == L;
+    for (int a = 0; a < 3; ++a) same = same && set.home[a] == home[a] && set.lo[a] == box.lo[a] && set.hi[a] == box.hi[a];
+    if (same) return;
+    set.valid = true;
+    set.call = call;
+    set.level = L;
+    for (int a = 0; a < 3; ++a) {
+        set.home[a] = home[a];
+        set.lo[a] = box.lo[a];
+        set.hi[a] = box.hi[a];
+    }
+    set.n = 0;
+    if (sc.entries.empty()) sc.entries.resize(VaryingScratch::kSlots);
+    VaryingScratch::Impulse spill;
+    for (int64_t c2 = box.lo[2]; c2 <= box.hi[2]; ++c2)
+        for (int64_t c1 = box.lo[1]; c1 <= box.hi[1]; ++c1)
+            for (int64_t c0 = box.lo[0]; c0 <= box.hi[0]; ++c0) {
+                const int64_t idx[3] = {c0, c1, c2};
+                const float o[3] = {static_cast<float>(c0 - home[0]), static_cast<float>(c1 - home[1]),
+                                    static_cast<float>(c2 - home[2])};
+                const uint64_t tag = cell_key(c0, c1, c2, L, model.seed_k);
+                const uint32_t key = fold32(tag);
+                VaryingScratch::Entry& e = sc.entries[VaryingScratch::slot(idx, L)];
+                if (!e.holds(idx, L, call)) {
+                    const int count = st.poisson ? reference_poisson_count(tag, model.g3.mean_per_cell) : model.g3.per_cell;
+                    const bool keep = count <= VaryingScratch::kMax;
+                    if (keep) {
+                        for (int a = 0; a < 3; ++a) e.cell[a] = idx[a];
+                        e.level = L;
+                        e.call = call;
+                        e.count = count;
+                    }
+                    for (int j = 0; j < count; ++j) {
+                        const ReferenceImpulse im = reference_impulse(key, static_cast<uint32_t>(j), 3, st.poisson);
+                        double p[3];
+                        impulse_position(box, idx, im.jit, p);
+                        ImpulseFields f;
+                        impulse_fields(field, dirs, p, L, f);
+                        VaryingScratch::Impulse& out = keep ? e.imp[j] : spill;
+                        out = varying_impulse(model, im, f);
+                        if (!keep && out.amp != 0.0f) set.push(o[0] + out.jit[0], o[1] + out.jit[1], o[2] + out.jit[2], out);
+                    }
+                    if (!keep) continue;
+                }
+                for (int j = 0; j < e.count; ++j) {
+                    const auto& im = e.imp[j];
+                    if (im.amp != 0.0f) set.push(o[0] + im.jit[0], o[1] + im.jit[1], o[2] + im.jit[2], im);
+                }
+            }
+    // pad to whole lanes with impulses that add nothing
+    const VaryingScratch::Impulse none = {{0, 0, 0}, 0, 0, 0, 0, 1, 1, 0, {0, 0, 0}};
+    while (set.n % kLanes) set.push(0.0f, 0.0f, 0.0f, none);
+}
+
+// Grid L's box as neighbouring samples can share it: every cell an impulse reaching any point of
+// the sample's home cell can lie in (floor(-e) .. floor(1 + e) cells from it), e the support's
+// half-extent in cells at the smallest scale served rounded down to an eighth of an octave (a
+// larger support). It holds octave_box's cells, and changes only with the home cell and at those
+// steps; the envelope is 0 for the impulses it adds. home, f: the home cell, the sample in it.
+inline OctaveBox shared_box(const Model& model, const VaryingSample& st, const double* x, int L, int64_t* home,
+                            float* f) {
+    OctaveBox box;
+    box.base = std::ldexp(1.0, L);
+    box.cell = model.g3.cell / box.base;
+    const double s_min = std::max(st.s_low, octave_floor(L));
+    const double s_step = std::exp2(std::floor(8.0 * std::log2(s_min)) / 8.0);
+    double ext[3];
+    support_extents(model, st.fb, std::min(s_min, s_step), ext);
+    for (int a = 0; a < 3; ++a) {
+        const double u = x[a] / box.cell;
+        home[a] = static_cast<int64_t>(std::floor(u));
+        f[a] = static_cast<float>(u - static_cast<double>(home[a]));
+        const double e = ext[a] / box.cell;
+        box.lo[a] = home[a] + static_cast<int64_t>(std::floor(-e));
+        box.hi[a] = home[a] + static_cast<int64_t>(std::floor(1.0 + e));
+    }
+    return box;
+}
+
+// How the sample turns an impulse's uniforms (and the direction where it lies) into its
+// frequency direction m, mu = F0 s_i m (impulse_term's cases): aligned kernels; aligned with the
+// direction where each impulse lies; spread by an angle around the sample's frame, or on a
+// spherical cap (solid), or on the sphere and projected into the tangent plane (isotropic
+// surface); spread by an angle around the direction where each impulse lies. Each is its own
+// loop: a branch on a loop invariant inside one is unswitched into copies the compiler did not
+// vectorise.
+enum class VaryingDirections { Aligned, Field, SpreadAngle, SpreadCap, SpreadProjected, FieldSpread };
+
+// The sum over one gathered set, in float. f: the sample in cells from the home cell's corner.
+template <VaryingDirections Mode, bool Filtered>
+inline float varying_set_sum(const Model& model, const VaryingSample& st, const VaryingScratch::Set& set,
+                             const float* f, float cell) {
+    // per-sample constants as named scalars: arrays indexed inside the loop keep it from
+    // vectorising
+    const auto fl = [](double v) { return static_cast<float>(v); };
+    const float e00 = fl(st.fb.e[0][0]), e01 = fl(st.fb.e[0][1]), e02 = fl(st.fb.e[0][2]);
+    const float e10 = fl(st.fb.e[1][0]), e11 = fl(st.fb.e[1][1]), e12 = fl(st.fb.e[1][2]);
+    const float e20 = fl(st.fb.e[2][0]), e21 = fl(st.fb.e[2][1]), e22 = fl(st.fb.e[2][2]);
+    const float b0 = Filtered ? fl(st.fb.b[0]) : 0.0f, b1 = Filtered ? fl(st.fb.b[1]) : 0.0f;  // b_2 = 0
+    const float a0 = fl(st.u0[0]), a1 = fl(st.u0[1]), a2 = fl(st.u0[2]);
+    const float n0 = fl(st.fr.n[0]), n1 = fl(st.fr.n[1]), n2 = fl(st.fr.n[2]);
+    const float E0 = fl(st.fr.E[0]), E1 = fl(st.fr.E[1]), E2 = fl(st.fr.E[2]), E3 = fl(st.fr.E[3]),
+                E4 = fl(st.fr.E[4]), E5 = fl(st.fr.E[5]), E6 = fl(st.fr.E[6]), E7 = fl(st.fr.E[7]),
+                E8 = fl(st.fr.E[8]);
+    const float co = fl(model.cos_o), so = fl(model.sin_o);
+    constexpr bool angle = Mode == VaryingDirections::SpreadAngle || Mode == VaryingDirections::FieldSpread;
+    constexpr bool project = Mode == VaryingDirections::SpreadProjected;
+    const float iso = st.spec.iso;
+    const float x0 = st.spec.axis[0], x1 = st.spec.axis[1], x2 = st.spec.axis[2];
+    const float q0 = st.spec.perp1[0], q1 = st.spec.perp1[1], q2 = st.spec.perp1[2];
+    const float w0 = st.spec.perp2[0], w1 = st.spec.perp2[1], w2 = st.spec.perp2[2];
+    const float f0 = f[0], f1 = f[1], f2 = f[2];
+    const float two_pi2 = static_cast<float>(2.0 * kPi * kPi), half_log2e = 0.5f * 1.4426950408889634f;
+    const float* __restrict P0 = set.pos[0].data();
+    const float* __restrict P1 = set.pos[1].data();
+    const float* __restrict P2 = set.pos[2].data();
+    const float* __restrict AMP = set.amp.data();
+    const float* __restrict PH = set.ph.data();
+    const float* __restrict U0 = set.u0.data();
+    const float* __restrict U1 = set.u1.data();
+    const float* __restrict AL = set.alpha.data();
+    const float* __restrict IA = set.inv_alpha.data();
+    const float* __restrict FR = set.freq.data();
+    const float* __restrict D0 = set.di[0].data();
+    const float* __restrict D1 = set.di[1].data();
+    const float* __restrict D2 = set.di[2].data();
+    const int count = static_cast<int>(set.n);
+    float sum = 0.0f;
+#pragma omp simd reduction(+ : sum)
+    for (int i = 0; i < count; ++i) {
+        const float dx0 = (f0 - P0[i]) * cell, dx1 = (f1 - P1[i]) * cell, dx2 = (f2 - P2[i]) * cell;
+        const float pd0 = e00 * dx0 + e01 * dx1 + e02 * dx2;
+        const float pd1 = e10 * dx0 + e11 * dx1 + e12 * dx2;
+        const float pd2 = e20 * dx0 + e21 * dx1 + e22 * dx2;
+        // q = 2 pi^2 sum pd_k^2 / (alpha + b_k); shrink_k = alpha / (alpha + b_k)
+        const float r0 = Filtered ? 1.0f / (AL[i] + b0) : IA[i];
+        const float r1 = Filtered ? 1.0f / (AL[i] + b1) : IA[i];
+        const float q = two_pi2 * (pd0 * pd0 * r0 + pd1 * pd1 * r1 + pd2 * pd2 * IA[i]);
+        const float envelope = window_envelope(q);
+        float weight = AMP[i];
+        // the kernel's frame from the direction where the impulse lies, in the sample's tangent
+        // plane, weighted |Pd|^2 / |d|^2 (Field modes)
+        float g0 = 0.0f, g1 = 0.0f, g2 = 0.0f, h0 = 0.0f, h1 = 0.0f, h2 = 0.0f;
+        if (Mode == VaryingDirections::Field || Mode == VaryingDirections::FieldSpread) {
+            const float dn = D0[i] * n0 + D1[i] * n1 + D2[i] * n2;
+            float t0 = D0[i] - dn * n0, t1 = D1[i] - dn * n1, t2 = D2[i] - dn * n2;
+            const float tl2 = t0 * t0 + t1 * t1 + t2 * t2;
+            const float dl2 = D0[i] * D0[i] + D1[i] * D1[i] + D2[i] * D2[i];
+            const bool ok = tl2 > 1e-24f * dl2;
+            weight = ok ? weight * tl2 / dl2 : 0.0f;
+            const float it = ok ? 1.0f / std::sqrt(tl2) : 0.0f;
+            t0 *= it;
+            t1 *= it;
+            t2 *= it;
+            const float c0 = n1 * t2 - n2 * t1, c1 = n2 * t0 - n0 * t2, c2 = n0 * t1 - n1 * t0;
+            g0 = co * t0 + so * c0; g1 = co * t1 + so * c1; g2 = co * t2 + so * c2;
+            h0 = -so * t0 + co * c0; h1 = -so * t1 + co * c1; h2 = -so * t2 + co * c2;
+        }
+        float m0, m1, m2;  // the frequency direction, mu = F0 s_i m
+        if (Mode == VaryingDirections::Aligned) {
+            m0 = a0; m1 = a1; m2 = a2;
+        } else if (Mode == VaryingDirections::Field) {
+            m0 = g0; m1 = g1; m2 = g2;
+        } else {
+            // reference_direction: an angle spread around the frame's first axis, or a direction
+            // on the spherical cap around spec.axis; project_direction into the tangent plane
+            float v0, v1, v2;
+            if constexpr (angle) {
+                const float y = iso * (2.0f * U0[i] - 1.0f) * 0.25f;
+                v0 = cos2pi(y);
+                v1 = cos2pi(y - 0.25f);
+                v2 = 0.0f;
+            } else {
+                const float ct = 1.0f - iso * U0[i];
+                const float sq = 1.0f - ct * ct;
+                const float sn = std::sqrt(sq > 0.0f ? sq : 0.0f);
+                const float c = cos2pi(U1[i]), s = cos2pi(U1[i] - 0.25f);
+                v0 = ct * x0 + sn * (c * q0 + s * w0);
+                v1 = ct * x1 + sn * (c * q1 + s * w1);
+                v2 = ct * x2 + sn * (c * q2 + s * w2);
+            }
+            if constexpr (project) {
+                const float vn = v0 * n0 + v1 * n1 + v2 * n2;
+                v0 -= vn * n0;
+                v1 -= vn * n1;
+                v2 -= vn * n2;
+                const float len2 = v0 * v0 + v1 * v1 + v2 * v2;
+                const bool ok = len2 > 0.0f;
+                weight = ok ? weight * len2 : 0.0f;
+                const float il = ok ? 1.0f / std::sqrt(len2) : 0.0f;
+                v0 *= il;
+                v1 *= il;
+                v2 *= il;
+            }
+            if (Mode == VaryingDirections::FieldSpread) {
+                m0 = g0 * v0 + h0 * v1; m1 = g1 * v0 + h1 * v1; m2 = g2 * v0 + h2 * v1;
+            } else {
+                m0 = E0 * v0 + E1 * v1 + E2 * v2; m1 = E3 * v0 + E4 * v1 + E5 * v2; m2 = E6 * v0 + E7 * v1 + E8 * v2;
+            }
+        }
+        const float Fi = FR[i];
+        const float pm0 = Fi * (e00 * m0 + e01 * m1 + e02 * m2);
+        const float pm1 = Fi * (e10 * m0 + e11 * m1 + e12 * m2);
+        const float pm2 = Fi * (e20 * m0 + e21 * m1 + e22 * m2);
+        float phase = PH[i], amplitude = 1.0f, decay = 1.0f;
+        if (Filtered) {
+            const float s0 = AL[i] * r0, s1 = AL[i] * r1;
+            phase += pd0 * pm0 * s0 + pd1 * pm1 * s1 + pd2 * pm2;
+            amplitude = std::sqrt(s0 * s1);
+            decay = exp2_neg(-half_log2e * (pm0 * pm0 * s0 * b0 + pm1 * pm1 * s1 * b1));
+        } else {
+            phase += pd0 * pm0 + pd1 * pm1 + pd2 * pm2;
+        }
+        sum += weight * amplitude * envelope * decay * cos2pi(phase);
+    }
+    return sum;
+}
+
+template <VaryingDirections Mode>
+inline float varying_set_sum(const Model& model, const VaryingSample& st, const VaryingScratch::Set& set,
+                             const float* f, float cell, bool filtered) {
+    return filtered ? varying_set_sum<Mode, true>(model, st, set, f, cell)
+                    : varying_set_sum<Mode, false>(model, st, set, f, cell);
+}
+
+}  // namespace detail
+
+// call: the caller's call id (nonzero, one per set of fields): the cache's entries hold one call's.
+inline double eval_varying_fast(const Model& model, const double* x, const double* n, const double* d, const double* F,
+                                const VoxelField& field, double* var, const DirectionVoxels* dirs, uint64_t call,
+                                VaryingScratch& sc) {
+    detail::VaryingSample st;
+    double value;
+    if (!detail::varying_sample(model, x, n, d, F, field, dirs, var, &value, st) || st.zero) return value;
+    const DirectionVoxels* impulse_dirs = st.dirs ? dirs : nullptr;
+    const bool filtered = st.fb.b[0] > 0.0 || st.fb.b[1] > 0.0;
+    using detail::VaryingDirections;
+    VaryingDirections mode = st.dirs ? VaryingDirections::Field : VaryingDirections::Aligned;
+    if (st.fr.var) {
+        const bool angle = st.spec.kind == Kind::Angle;
+        if (st.dirs && angle && !st.fr.project) mode = VaryingDirections::FieldSpread;
+        else if (!st.dirs && angle && !st.fr.project) mode = VaryingDirections::SpreadAngle;
+        else if (!st.dirs && !angle && !st.fr.project) mode = VaryingDirections::SpreadCap;
+        else if (!st.dirs && !angle && st.fr.project) mode = VaryingDirections::SpreadProjected;
+        else return eval_varying(model, x, n, d, F, field, var, dirs);  // no such domain today
+    }
+    double sum = 0.0;
+    for (int L = st.first; L <= st.last; ++L) {
+        int64_t home[3];
+        float f[3];
+        const detail::OctaveBox box = detail::shared_box(model, st, x, L, home, f);
+        auto& set = sc.sets[static_cast<unsigned>(L) % VaryingScratch::kSets];
+        detail::gather_octave(model, st, field, impulse_dirs, box, L, home, call, sc, set);
+        const float cell = static_cast<float>(box.cell);
+        float part;
+        switch (mode) {
+#define NOISEPAINT_VARYING_CASE(M) \
+    case VaryingDirections::M: part = detail::varying_set_sum<VaryingDirections::M>(model, st, set, f, cell, filtered); break;
+            NOISEPAINT_VARYING_CASE(Aligned)
+            NOISEPAINT_VARYING_CASE(Field)
+            NOISEPAINT_VARYING_CASE(SpreadAngle)
+            NOISEPAINT_VARYING_CASE(SpreadCap)
+            NOISEPAINT_VARYING_CASE(SpreadProjected)
+            NOISEPAINT_VARYING_CASE(FieldSpread)
+#undef NOISEPAINT_VARYING_CASE
+            default: part = 0.0f;
+        }
+        sum += part;
+    }
+    return st.norm * sum;
+}
+
+}  // namespace noisepaint::gabor
