@@ -23,7 +23,7 @@ absolute rate alone means little):
 
 Then, for surface noise whose frequency follows a field taken at each impulse (a ramp x1 -> x4,
 GaborNoise.varying), "cost": its time over the same noise at a constant frequency (1 thread),
-and its 2-thread ratio. It also prints the amplitude statistics of both on the random points (equal or better quality
+and its 2-thread ratio; then the same for an isotropy ramp 0 -> 1 at a constant frequency. It also prints the amplitude statistics of both on the random points (equal or better quality
 is the condition for a fair speed comparison). The best of --repeat runs is kept, and the
 runs of one row's four timings (unfiltered and filtered, 1 and 2 threads) are interleaved, so
 that a burst of other load on the machine slows one run of each rather than every run of one
@@ -194,6 +194,30 @@ def varying_rows(sets, args):
                 r_const, r1, r2 = k / times["const"], k / times[("varying", 1)], k / times[("varying", 2)]
                 print(f"{iso:3g} {name:6s} {'filtered' if fp else 'unfiltered':10s} {r_const / 1e6:8.3f} M "
                       f"{r1 / 1e6:8.3f} M {r_const / r1:6.1f} {r2 / r1:6.2f}")
+
+    # an isotropy field (constant frequency): every sample reads each impulse's isotropy
+    print(f"\n# varying isotropy: a ramp 0 -> 1 along x, taken at each impulse, surface noise of isotropy 0, "
+          f"{args.varying} samples per set")
+    print(f"{'set':6s} {'mode':10s} {'const':>10s} {'varying':>10s} {'cost':>6s} {'2 thr':>6s}")
+    noise = nzp.GaborNoise(frequency=F0, isotropy=0.0)
+    for name, s in sets.items():
+        k = min(args.varying, len(s["p3"]))
+        p3, normals, dirs = s["p3"][:k], s["normals"][:k], s["dirs"][:k]
+        lo, hi = p3.min(axis=0) - 0.2, p3.max(axis=0) + 0.2
+        width = hi[0] - lo[0]
+        ramp = VoxelGrid.from_function(lambda q: np.clip((q[:, 0] - lo[0]) / width, 0.0, 1.0), lo, hi,
+                                       max(width / 64, (hi - lo).prod() ** (1 / 3) / 128), reach=noise.field_reach())
+        for fp in (False, True):
+            f3 = s["f3"][:k] if fp else None
+            runs = {
+                "const": lambda: noise.surface(p3, normals, dirs, footprints=f3, threads=1),
+                ("varying", 1): lambda: noise.varying(p3, normals, dirs, f3, isotropy_field=ramp, threads=1),
+                ("varying", 2): lambda: noise.varying(p3, normals, dirs, f3, isotropy_field=ramp, threads=2),
+            }
+            times, _ = best_times(runs, max(1, args.repeat // 2))
+            r_const, r1, r2 = k / times["const"], k / times[("varying", 1)], k / times[("varying", 2)]
+            print(f"{name:6s} {'filtered' if fp else 'unfiltered':10s} {r_const / 1e6:8.3f} M "
+                  f"{r1 / 1e6:8.3f} M {r_const / r1:6.1f} {r2 / r1:6.2f}")
 
 
 def main():

@@ -134,6 +134,31 @@ top = c.texels.samples.positions[:, 2] > -0.01
 out["combs"] = len(c.combs)
 out["comb_alignment"] = float(np.median(np.abs(c.directions[top] @ np.array([1.0, 0.0, 0.0]))))
 
+# --- an isotropy stroke on the now aligned layer: its kernels spread where it passed ---------------------
+key("5")
+out["isotropy_brush"] = w.brush["mode"]
+w.brush_isotropy.setValue(1.0)
+out["isotropy_status"] = w.statusBar().currentMessage()
+k = w.current  # the layer combing made aligned
+out["isotropy_layer_aligned"] = c.layers[k].layer.isotropy == 0.0
+noise_before = c.noise[k].copy()
+drag([(x, 0.7, 0.0) for x in np.linspace(0.35, 0.65, 5)])
+w.wait()
+iso = c.image(k, "isotropy")
+out["isotropy_painted"] = iso is not None
+if iso is not None:
+    at = iso.ravel()[c.texels.index]
+    pos = c.texels.samples.positions
+    near = np.linalg.norm(pos - np.array([0.5, 0.7, 0.0]), axis=1) < 0.05
+    far = (np.abs(pos[:, 1] - 0.7) > 0.12 + c._reach(k)) & top
+    out["isotropy_near"] = float(at[near].min()) if near.any() else None
+    out["isotropy_far"] = float(np.abs(at[far]).max()) if far.any() else None
+    moved = np.abs(c.noise[k] - noise_before)
+    out["isotropy_noise_near"] = float(moved[near].mean()) if near.any() else None
+    out["isotropy_noise_far"] = float(moved[far].max()) if far.any() else None
+    fresh, _ = c.evaluate_layer(k)
+    out["isotropy_cache_exact"] = float(np.abs(fresh - c.noise[k]).max())
+
 # --- saving: first to a file, then Ctrl+S -----------------------------------------------------------------
 session = folder / "painting.noisepaint"
 w.save_to(session)
@@ -143,7 +168,7 @@ out["dirty_after_stroke"] = w.dirty
 key("S", QtCore.Qt.ControlModifier, w)
 out["clean_after_save"] = not w.dirty
 saved = SF.load(session)
-same = saved.images.keys() == {(k, n) for k in range(len(c.layers)) for n in ("mask", "frequency")
+same = saved.images.keys() == {(k, n) for k in range(len(c.layers)) for n in ("mask", "frequency", "isotropy")
                                 if c.image(k, n) is not None}
 same = same and all(np.array_equal(saved.images[key_], c.image(*key_)) for key_ in saved.images)
 out["saved_equals_canvas"] = bool(same)

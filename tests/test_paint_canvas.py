@@ -212,6 +212,40 @@ def test_frequency_dab_reevaluates_everything_it_changes():
     assert np.abs(c.noise[0] - plain).max() < 1e-5
 
 
+def test_isotropy_dab_reevaluates_everything_it_changes_and_bakes_alike():
+    """An isotropy dab on an aligned layer: the painted isotropy starts from the layer's own, only
+    the layer's texels within reach change, the cache equals a fresh evaluation after the dab, a
+    change of the layer's isotropy (which moves the painted one with it) and an undo; a bake of
+    the canvas (Layers.evaluate of layers_stack, the fields read where the impulses lie) gives the
+    same values at the texels."""
+    layer = [PaintLayer(Layer(10.0, isotropy=0.0), "surface", "one")]
+    c = Canvas(two_sheets(n=8), layer, 48, threads=2)
+    s = c.surface
+    plain = c.noise[0].copy()
+    centre = np.array([0.45, 0.5, 0.0])
+    rec = c.stroke("isotropy")
+    c.dab(0, "isotropy", centre, _face_at(s, centre), DOWN, 0.15, 1.0, 1.0, recorder=rec)
+    c.end_stroke(rec)
+    iso = c.image(0, "isotropy").ravel()[c.texels.index]
+    assert iso.max() > 0.95 and iso.min() == 0.0  # painted to 1 at the centre, the layer's 0 elsewhere
+    fresh, _ = c.evaluate_layer(0)
+    assert np.abs(fresh - c.noise[0]).max() < 1e-5
+    moved = np.abs(c.noise[0] - plain) > 1e-6
+    d = np.linalg.norm(c.texels.samples.positions - centre, axis=1)
+    assert moved[d < 0.1].mean() > 0.9 and not moved[d > 0.15 + c._reach(0)].any()
+    baked = c.layers_stack().evaluate(c._samples(None), "surface", filtered=c.filtered)
+    assert np.abs(baked - c.combined()[0]).max() < 1e-5
+    c.set_layer(0, isotropy=0.25)
+    assert abs(float(c.image(0, "isotropy").ravel()[c.texels.index].min()) - 0.25) < 1e-6
+    fresh, _ = c.evaluate_layer(0)
+    assert np.abs(fresh - c.noise[0]).max() < 1e-5
+    with pytest.raises(ValueError, match="painted isotropy lives in the surface or solid domain"):
+        c.set_layer(0, domain="uv")
+    c.undo()
+    fresh, _ = c.evaluate_layer(0)
+    assert np.abs(fresh - c.noise[0]).max() < 1e-5
+
+
 def test_comb_turns_the_field_along_the_stroke():
     c = Canvas(two_sheets(n=12), [PaintLayer(Layer(10.0, isotropy=0.0), "surface", "lines")], 64, threads=2)
     y_before = c.directions.copy()

@@ -49,6 +49,13 @@ def test_the_window_paints_undoes_saves_and_refuses(display, tmp_path):
     assert r["frequency_set"] and r["noise_changed"] > 0.5
     assert r["layer_added"] and r["layer_removed"] and r["renamed_hidden"]
     assert r["combs"] == 1 and r["comb_alignment"] > 0.95
+    # key 5: the isotropy brush paints 1 where it passed over the aligned layer, the layer's 0
+    # elsewhere, and the noise changes there only (the cache equal to a fresh evaluation)
+    assert r["isotropy_brush"] == "isotropy" and "isotropy brush turns the isotropy" in r["isotropy_status"]
+    assert r["isotropy_layer_aligned"]
+    assert r["isotropy_painted"] and r["isotropy_near"] > 0.9 and r["isotropy_far"] == 0.0
+    assert r["isotropy_noise_near"] > 0.1 and r["isotropy_noise_far"] < 1e-6
+    assert r["isotropy_cache_exact"] < 1e-5
     assert r["dirty_after_stroke"] and r["clean_after_save"]
     assert r["saved_equals_canvas"] and r["saved_layers"]
     assert "not a noisepaint session, or truncated or corrupt" in r["corrupt_message"] and r["canvas_kept"]

@@ -254,37 +254,115 @@ def test_samples_where_the_field_is_one_take_the_fast_path():
         reach=noise.field_reach())
     for F in (None, rng.normal(size=(n, 3, 2)) * 0.01):
         plain = noise._model.varying_plain(P, F, bump.values, bump.low, bump.high, bump.origin, bump.spacing,
-                                           bump.reach, bump.lo, bump.hi)
+                                           bump.reach, bump.lo, bump.hi, *_iso_args(None))
         assert 0.3 < plain.mean() < 0.95  # most of the plane is far from the bump
         far = np.linalg.norm(P[:, :2] - 2.0, axis=1) > 1.0 + 2 * noise.field_reach() + 0.5
         assert plain[far].all() and not plain[np.linalg.norm(P[:, :2] - 2.0, axis=1) < 1.0].any()
         routed = noise.varying(P, N, None, F, field=bump, return_variance=True)
         grid_args = (bump.values, bump.low, bump.high, bump.origin, bump.spacing, bump.reach, bump.lo, bump.hi)
-        direct = noise._model.varying(P, N, None, F, *grid_args, None, np.zeros(3), 1.0, False, None, True)
+        direct = noise._model.varying(P, N, None, F, *grid_args, None, np.zeros(3), 1.0, False, *_iso_args(None),
+                                      None, True)
         assert np.abs(routed[0] - direct[0]).max() < 1e-5 and np.abs(routed[1] - direct[1]).max() < 1e-5
 
 
-def _readable(noise, P, N, D, F, field, dirs=None):
+def _concentration(img):
+    """How aligned the spectrum is: |sum P(f) e^{2i theta(f)}| / sum P(f) of a Hann-windowed
+    periodogram (1: a single lobe, 0: every orientation alike)."""
+    n = img.shape[0]
+    w = np.hanning(n)
+    spec = np.abs(np.fft.fft2((img - img.mean()) * np.outer(w, w))) ** 2
+    f = np.fft.fftfreq(n)
+    theta = np.arctan2(*np.meshgrid(f, f)[::-1])
+    return float(np.abs((spec * np.exp(2j * theta)).sum()) / spec.sum())
+
+
+def test_an_isotropy_field_spreads_the_kernels_where_their_impulses_lie():
+    """Isotropy 0 | 0.5 | 1 in three bands across a plane: on each band the spectrum's alignment
+    is that of plain noise of that isotropy (the same impulses, each spread by the field where it
+    lies), and falls from band to band; across the steps the noise stays continuous (no jump
+    larger than the plain noise's largest step along the same line)."""
+    bands = lambda Q: np.select([Q[:, 0] < 4.0, Q[:, 0] < 8.0], [0.0, 0.5], 1.0)
+    n, size = 64, 2.0
+    u = (np.arange(n) - n / 2 + 0.5) * (size / n)
+    found = {}
+    for seed in range(2):
+        noise = nzp.GaborNoise(frequency=F0, orientation=0.3, seed=seed)
+        iso = grid(bands, (-1.0, -1.0, -0.5), (13.0, 13.0, 0.5), 0.05)
+        for cx, level in ((2.0, 0.0), (6.0, 0.5), (10.0, 1.0)):
+            plain = nzp.GaborNoise(frequency=F0, orientation=0.3, seed=seed, isotropy=level)
+            for cy in (2.0, 5.0, 8.0, 11.0):
+                X, Y = np.meshgrid(cx + u, cy + u)
+                P = np.c_[X.ravel(), Y.ravel(), np.zeros(n * n)]
+                up, along = np.tile(UP, (n * n, 1)), np.tile(ALONG, (n * n, 1))
+                got = _concentration(noise.varying(P, up, along, isotropy_field=iso).reshape(n, n))
+                want = _concentration(plain.surface(P, up, along).reshape(n, n))
+                assert abs(got - want) < 1e-3, (cx, cy, got, want)
+                found.setdefault(level, []).append(got)
+    means = [np.mean(found[level]) for level in (0.0, 0.5, 1.0)]
+    assert means[0] > 0.8 and means[0] - means[1] > 0.2 and means[1] - means[2] > 0.3, means
+    noise = nzp.GaborNoise(frequency=F0, orientation=0.3)
+    iso = grid(bands, (-1.0, -1.0, -0.5), (13.0, 13.0, 0.5), 0.05)
+    x = np.linspace(1.0, 11.0, 4001)
+    P = np.c_[x, np.full_like(x, 6.0), np.zeros_like(x)]
+    up, along = np.tile(UP, (len(x), 1)), np.tile(ALONG, (len(x), 1))
+    v = noise.varying(P, up, along, isotropy_field=iso)
+    bound = max(np.abs(np.diff(nzp.GaborNoise(frequency=F0, orientation=0.3, isotropy=a).surface(P, up, along))).max()
+                for a in (0.0, 0.5, 1.0))
+    assert np.abs(np.diff(v)).max() < 1.5 * bound
+    near_step = np.abs(x - 4.0) < 0.3  # kernels from both sides: neither band's noise
+    zero = nzp.GaborNoise(frequency=F0, orientation=0.3).surface(P, up, along)
+    half = nzp.GaborNoise(frequency=F0, orientation=0.3, isotropy=0.5).surface(P, up, along)
+    assert np.abs(v - zero)[near_step].max() > 0.05 and np.abs(v - half)[near_step].max() > 0.05
+
+
+def test_an_isotropy_field_through_layers_and_its_plain_samples():
+    """A layer's isotropy field (per vertex, as a layers file stores it) reaches the kernels;
+    where it equals the layer's isotropy within a kernel's reach the samples take the plain
+    path, and the stack's values there are the plain stack's."""
+    plane = nzp.load_surface(bundled_mesh("tilted_plane"))
+    v = plane.vertices
+    c = v.mean(axis=0)
+    near = np.linalg.norm(v - c, axis=1) < 0.15 * plane.diagonal
+    stack = nzp.Layers.single(3.0, isotropy=0.2).with_field(0, "isotropy", np.where(near, 1.0, 0.2))
+    stack = stack.resolve(plane.diagonal).bind(plane)
+    from noisepaint import fields
+
+    s = nzp.samples.texels(plane, 192, 192, field=fields.from_axis(plane, (1.0, 0.0, 0.0))).samples
+    painted = stack.evaluate(s, "surface")
+    plain = nzp.Layers.single(3.0, isotropy=0.2).resolve(plane.diagonal).evaluate(s, "surface")
+    d = np.linalg.norm(s.positions - c, axis=1)
+    far = d > 0.15 * plane.diagonal + 3 * stack.layers[0].noise().field_reach()
+    assert far.mean() > 0.1
+    assert np.abs(painted - plain)[far].max() < 1e-5
+    assert np.abs(painted - plain)[d < 0.1 * plane.diagonal].mean() > 0.3
+
+
+def _readable(noise, P, N, D, F, field, dirs=None, iso=None):
     """gabor/varying.h's eval_varying in double: every impulse drawn and its fields read afresh."""
     from noisepaint import _verify
     from gabor_params import params_of
 
-    d = (None, np.zeros(3), 1.0, False) if dirs is None else (dirs.values, dirs.origin, dirs.spacing, dirs.lines)
-    return _verify.varying_reference(params_of(noise), P, N, D, F, field.values, field.low, field.high, field.origin,
-                                     field.spacing, field.reach, field.lo, field.hi, *d)
+    return _verify.varying_reference(params_of(noise), P, N, D, F, *_grid_args(field), *_dir_args(dirs),
+                                     *_iso_args(iso))
 
 
 @pytest.mark.parametrize("kwargs, domain", [
     (dict(orientation=0.2), "surface"), (dict(orientation=0.2, isotropy=0.5), "surface"),
     (dict(isotropy=1.0), "surface"), (dict(orientation=(1.0, 2.0, 3.0)), "solid"),
     (dict(orientation=(1.0, 2.0, 3.0), isotropy=0.4), "solid"), (dict(isotropy=0.3), "field"),
-    (dict(phase="zero"), "lines"), (dict(isotropy=1.0, process="poisson"), "surface")])
+    (dict(phase="zero"), "lines"), (dict(isotropy=1.0, process="poisson"), "surface"),
+    (dict(orientation=0.2), "surface+iso"), (dict(orientation=(1.0, 2.0, 3.0)), "solid+iso"),
+    (dict(isotropy=0.3), "field+iso")])
 def test_the_fast_varying_path_equals_the_readable_one(kwargs, domain):
     """varying_fast.h keeps each impulse's fields per cell, reuses gathered boxes between
     neighbouring samples and sums in float lanes: it must give eval_varying's values (double,
     every impulse afresh) to float rounding, on coherent rows (boxes and cells reused) and on the
-    same samples shuffled (every box gathered anew), unfiltered and filtered, with the variance."""
+    same samples shuffled (every box gathered anew), unfiltered and filtered, with the variance;
+    "+iso": an isotropy field 0 -> 1 across the samples, taken at the impulses too."""
     rng = np.random.default_rng(7)
+    domain, _, with_iso = domain.partition("+")
+    iso = grid(lambda Q: np.clip(Q[:, 1] / 20.0, 0.0, 1.0), (-1.0, -1.0, -0.5), (W + 1.0, 30.0, 0.5), 0.25) \
+        if with_iso else None
     n = 40
     u = np.arange(n) * (W / n)
     X, Y = np.meshgrid(u, u[:20] + 3.0)
@@ -302,13 +380,16 @@ def test_the_fast_varying_path_equals_the_readable_one(kwargs, domain):
     noise = nzp.GaborNoise(frequency=F0, **kwargs)
     order = rng.permutation(m)
     for fp in (None, F):
-        want, want_var = _readable(noise, P, N, D, fp, RAMP, dirs)
+        want, want_var = _readable(noise, P, N, D, fp, RAMP, dirs, iso)
         assert want.std() > 0.5  # the samples see the ramp, not a degenerate field
-        got, got_var = noise._model.varying(P, N, D, fp, *_grid_args(RAMP), *_dir_args(dirs), 1, True)
+        got, got_var = noise._model.varying(P, N, D, fp, *_grid_args(RAMP), *_dir_args(dirs), *_iso_args(iso), 1,
+                                            True)
         assert np.abs(got - want).max() < 2e-4 and np.abs(got_var - want_var).max() < 1e-5
+        if iso is not None:  # the field is what is read: without it the values differ
+            assert np.abs(_readable(noise, P, N, D, fp, RAMP, dirs)[0] - want).max() > 0.1
         rows = lambda a: None if a is None else a[order]
-        shuffled = noise._model.varying(P[order], rows(N), rows(D), rows(fp), *_grid_args(RAMP), *_dir_args(dirs), 2,
-                                        False)[0]
+        shuffled = noise._model.varying(P[order], rows(N), rows(D), rows(fp), *_grid_args(RAMP), *_dir_args(dirs),
+                                        *_iso_args(iso), 2, False)[0]
         assert np.abs(shuffled - want[order]).max() < 2e-4
 
 
@@ -318,6 +399,11 @@ def _grid_args(field):
 
 def _dir_args(dirs):
     return (None, np.zeros(3), 1.0, False) if dirs is None else (dirs.values, dirs.origin, dirs.spacing, dirs.lines)
+
+
+def _iso_args(iso):
+    return (None, None, None, np.zeros(3), 1.0, 0.0) if iso is None else \
+        (iso.values, iso.low, iso.high, iso.origin, iso.spacing, iso.reach)
 
 
 def test_bad_frequency_fields_are_refused_naming_them():
@@ -332,7 +418,16 @@ def test_bad_frequency_fields_are_refused_naming_them():
         (lambda: nzp.Layers.single(4.0).with_field(0, "frequency", np.zeros(n)), r"frequency must lie in"),
         (lambda: noise.varying(P, N, field=np.ones((3, 3, 3))), r"field must be a noisepaint.paramfields.VoxelGrid"),
         (lambda: grid(lambda Q: np.where(Q[:, 0] > 0, np.nan, 1.0), *box, 0.5), r"voxel values must be finite"),
-        (lambda: grid(lambda Q: -np.ones(len(Q)), *box, 0.5), r"voxel values must be finite and > 0"),
+        (lambda: grid(lambda Q: -np.ones(len(Q)), *box, 0.5), r"voxel values must be finite and >= 0"),
+        (lambda: noise.varying(P, N, field=grid(lambda Q: np.zeros(len(Q)), *box, 0.5)),
+         r"field \(the frequency scale\) must be > 0"),
+        (lambda: noise.varying(P, N, isotropy_field=grid(lambda Q: np.ones(len(Q)), *box, 0.5)),
+         r"an isotropy field on surface noise needs directions"),
+        (lambda: noise.varying(P, N, np.tile(ALONG, (4, 1)), isotropy_field=grid(lambda Q: np.full(len(Q), 2.0),
+                                                                                  *box, 0.5)),
+         r"isotropy_field must lie in \[0, 1\]"),
+        (lambda: noise.varying(P, N, np.tile(ALONG, (4, 1)), isotropy_field=np.ones((3, 3, 3))),
+         r"isotropy_field must be a noisepaint.paramfields.VoxelGrid"),
         (lambda: grid(lambda Q: np.ones(len(Q)), *box, 0.0), r"voxel spacing must be > 0"),
         (lambda: grid(lambda Q: np.ones(len(Q)), *box, 1e-4), r"too large: give a larger spacing"),
         (lambda: noise.varying(P, N, field=grid(lambda Q: 1e-3 + (Q[:, 0] > 0) * 10, *box, 0.5)),

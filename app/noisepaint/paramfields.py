@@ -21,6 +21,9 @@ name           range        meaning
                             kernel keeps its own frequency (:meth:`GaborNoise.varying`), read
                             from the field splatted into voxels around the surface
                             (:meth:`ScalarField.voxels`); surface and solid domains
+``isotropy``   [0, 1]       the layer's isotropy, taken at each impulse like the frequency: 0
+                            kernels along the direction field, 1 every orientation; replaces the
+                            layer's own; surface (with a direction field) and solid domains
 =============  ===========  ======================================================================
 
 >>> import numpy as np, noisepaint as nzp
@@ -41,7 +44,7 @@ __all__ = ["ScalarField", "TexelField", "VoxelGrid", "DirectionVoxels", "constan
 _MAX_VOXELS = 1_000_000
 
 # name: (lowest, highest) value; what each field means is in the module doc
-FIELDS = {"mask": (0.0, 1.0), "frequency": (1.0 / 16.0, 16.0)}
+FIELDS = {"mask": (0.0, 1.0), "frequency": (1.0 / 16.0, 16.0), "isotropy": (0.0, 1.0)}
 
 
 def check_name(name: str) -> None:
@@ -294,8 +297,8 @@ class VoxelGrid:
             raise ValueError(f"voxel values must be a 3D array, got shape {self.values.shape}")
         if not (self.spacing > 0 and np.isfinite(self.spacing)):
             raise ValueError(f"voxel spacing must be > 0, got {spacing!r}")
-        if not np.isfinite(self.values).all() or not (self.values > 0).all():
-            raise ValueError("voxel values must be finite and > 0")
+        if not np.isfinite(self.values).all() or not (self.values >= 0).all():
+            raise ValueError("voxel values must be finite and >= 0")
         self.reach = float(reach)
         self.lo, self.hi = (float(self.values.min()), float(self.values.max())) if value_range is None \
             else (float(value_range[0]), float(value_range[1]))

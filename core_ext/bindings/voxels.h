@@ -1,11 +1,14 @@
 // Voxel fields from arrays, as gabor/varying.h reads them: shared by _core and _verify.
 //   voxel_field(value, low, high, origin, h, reach, lo, hi)   a frequency field, arrays checked
+//   isotropy_field(value, low, high, origin, h, reach)        an isotropy field (values in [0, 1])
 //   direction_voxels(value, origin, h, lines)                 a direction field (n0, n1, n2, 3)
 #pragma once
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
+#include <nanobind/stl/optional.h>
 
 #include <cmath>
+#include <optional>
 
 #include "noisepaint/gabor/varying.h"
 #include "run.h"
@@ -36,6 +39,25 @@ inline gabor::VoxelField voxel_field(const Voxels& value, const Voxels& low, con
     field.lo = lo;
     field.hi = hi;
     return field;
+}
+
+// Optional: no value array, no field (the model's isotropy everywhere).
+struct IsotropyField {
+    gabor::VoxelField field;
+    bool given = false;
+    const gabor::VoxelField* get() const { return given ? &field : nullptr; }
+};
+
+inline IsotropyField isotropy_field(const std::optional<Voxels>& value, const std::optional<Voxels>& low,
+                                    const std::optional<Voxels>& high, const In<3>& origin, double h, double reach) {
+    IsotropyField out;
+    if (!value) return out;
+    if (!low || !high) throw nanobind::value_error("an isotropy field needs its value, low and high grids");
+    out.field = voxel_field(*value, *low, *high, origin, h, reach, 1.0, 1.0);
+    out.field.lo = 0.0;  // values clamp to [0, 1] where read
+    out.field.hi = 1.0;
+    out.given = true;
+    return out;
 }
 
 inline gabor::DirectionVoxels direction_voxels(const DirectionArray& value, const In<3>& origin, double h, bool lines) {

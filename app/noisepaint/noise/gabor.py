@@ -237,7 +237,7 @@ class GaborNoise:
         return (values, var) if return_variance else values
 
     def varying(self, points, normals=None, directions=None, footprints=None, *, field=None, direction_field=None,
-                threads=None, return_variance=False):
+                isotropy_field=None, threads=None, return_variance=False):
         """Noise whose frequency is scaled by a field, taken at each impulse: every kernel is a
         rigid Gabor kernel of frequency ``F0 · s(xᵢ)`` and width ``a · s(xᵢ)`` (the bandwidth in
         octaves kept), so the local spectrum follows the field without a chirp, and the impulse
@@ -258,6 +258,11 @@ class GaborNoise:
             `directions` at the samples (``DirectionVoxels.of(field, reach)`` splats a
             DirectionField); each kernel turns its direction into the sample's tangent plane,
             weighted by the squared length of what remains of it there.
+        isotropy_field : noisepaint.paramfields.VoxelGrid, optional
+            The isotropy (in [0, 1]) where each impulse lies, replacing the noise's own: 0
+            kernels along the direction, 1 every orientation. Its `reach` as `field`'s. Surface
+            noise needs directions or `direction_field` for it (isotropic kernels without a
+            direction are isotropic already); solid noise spreads around its axis.
         threads, return_variance : as in :meth:`uv`. The surviving variance is that of the
             kernel at the sample's own scale.
 
@@ -281,21 +286,36 @@ class GaborNoise:
                                  f"{type(direction_field).__name__}")
             if dirs is not None:
                 raise ValueError("give directions (at the samples) or direction_field (at the impulses), not both")
+        iso = isotropy_field
+        if iso is not None:
+            if not isinstance(iso, VoxelGrid):
+                raise ValueError(f"isotropy_field must be a noisepaint.paramfields.VoxelGrid, got {type(iso).__name__}")
+            if iso.lo < 0.0 or iso.hi > 1.0:
+                raise ValueError(f"isotropy_field must lie in [0, 1], its voxels span {iso.lo:g}..{iso.hi:g}")
+            if nrm is not None and dirs is None and direction_field is None:
+                raise ValueError("an isotropy field on surface noise needs directions (n, 3) or direction_field: "
+                                 "kernels without a direction are isotropic already")
         if field is None:
-            field = VoxelGrid((0.0, 0.0, 0.0), 1.0, np.ones((1, 1, 1)), reach=0.0)
-        if nrm is not None and dirs is None and direction_field is None and self.isotropy < 1.0:
+            reach = 0.0 if iso is None else iso.reach
+            field = VoxelGrid((0.0, 0.0, 0.0), 1.0, np.ones((1, 1, 1)), reach=reach)
+        if nrm is not None and dirs is None and direction_field is None and self.isotropy < 1.0 and iso is None:
             raise ValueError(
                 f"surface noise with isotropy {self.isotropy:g} < 1 needs directions (n, 3): a direction "
                 "field to orient the kernels; pass isotropy=1 for isotropic noise without one")
         fp = None if footprints is None else V.as_samples("footprints", footprints, (3, 2), n)
         if not isinstance(field, VoxelGrid):
             raise ValueError(f"field must be a noisepaint.paramfields.VoxelGrid, got {type(field).__name__}")
+        if not field.lo > 0.0:
+            raise ValueError(f"field (the frequency scale) must be > 0 everywhere, its voxels reach {field.lo:g}")
         if field.hi / field.lo > 2.0 ** 12:
             raise ValueError(f"the field spans {math.log2(field.hi / field.lo):.1f} octaves; at most 12 are supported")
         dv = direction_field
         grid = (field.values, field.low, field.high, field.origin, field.spacing, field.reach, field.lo, field.hi)
-        # where the field is 1 within a kernel's reach the noise is the plain noise: the fast path's
-        plain = self._model.varying_plain(pts, fp, *grid) if dv is None and n else np.zeros(n, bool)
+        iso_grid = (None, None, None, np.zeros(3), 1.0, 0.0) if iso is None else \
+            (iso.values, iso.low, iso.high, iso.origin, iso.spacing, iso.reach)
+        # where the field is 1 (and the isotropy the noise's) within a kernel's reach the noise is
+        # the plain noise: the fast path's
+        plain = self._model.varying_plain(pts, fp, *grid, *iso_grid) if dv is None and n else np.zeros(n, bool)
         rows = np.flatnonzero(~plain)
         values = np.empty(n, np.float32)
         var = np.empty(n, np.float32) if return_variance else None
@@ -311,7 +331,8 @@ class GaborNoise:
             v, s = self._model.varying(take(pts), take(nrm), take(dirs), take(fp), *grid,
                                        None if dv is None else dv.values,
                                        np.zeros(3) if dv is None else dv.origin, 1.0 if dv is None else dv.spacing,
-                                       False if dv is None else dv.lines, V.threads(threads), bool(return_variance))
+                                       False if dv is None else dv.lines, *iso_grid, V.threads(threads),
+                                       bool(return_variance))
             values[rows] = v
             if return_variance:
                 var[rows] = s

@@ -340,8 +340,8 @@ class Layers:
     def _evaluate_fields(self, samples, domain, filtered, compensate, filter_width, return_variance, threads):
         """evaluate with parameter fields. A mask gives per-sample weights wᵢ mᵢ, and a layer is
         evaluated only where its mask is above zero; where no layer shows, the value is 0 and the
-        variance 1 (nothing lost). A frequency field makes the layer's kernels take the field
-        where their impulses lie (GaborNoise.varying)."""
+        variance 1 (nothing lost). Frequency and isotropy fields make the layer's kernels take
+        them where their impulses lie (GaborNoise.varying)."""
         import numpy as np
 
         from .. import paramfields
@@ -363,9 +363,10 @@ class Layers:
             if not len(rows):
                 continue
             part = samples if len(rows) == n else samples.take(rows)
-            if "frequency" in own:
-                out = _varying_call(part, domain, filtered, layer.isotropy < 1.0, own["frequency"], k,
-                                    self.direction_field)(layer.noise(filter_width), threads, return_variance)
+            if "frequency" in own or "isotropy" in own:
+                out = _varying_call(part, domain, filtered, layer.isotropy < 1.0 or "isotropy" in own,
+                                    own.get("frequency"), k, self.direction_field, own.get("isotropy"))(
+                    layer.noise(filter_width), threads, return_variance)
             else:
                 out = _domain_call(part, domain, filtered, compensate, layer.isotropy < 1.0)(
                     layer.noise(filter_width), threads, return_variance)
@@ -383,12 +384,15 @@ class Layers:
         return value
 
 
-def _varying_call(samples, domain: str, filtered: bool, anisotropic: bool, field, index: int, directions=None):
-    """As _domain_call, for a layer whose frequency follows `field` (GaborNoise.varying); an
-    anisotropic surface layer takes `directions` (a DirectionField, when the stack has one)
-    where its impulses lie, else the samples' directions."""
+def _varying_call(samples, domain: str, filtered: bool, anisotropic: bool, field, index: int, directions=None,
+                  isotropy=None):
+    """As _domain_call, for a layer whose frequency follows `field` and whose isotropy follows
+    `isotropy` (either may be None; GaborNoise.varying); an anisotropic surface layer (one with
+    an isotropy field is) takes `directions` (a DirectionField, when the stack has one) where its
+    impulses lie, else the samples' directions."""
     if domain not in ("surface", "solid"):
-        raise ValueError(f"layers[{index}] has a frequency field, which surface and solid noise take; "
+        which = "a frequency field" if field is not None else "an isotropy field"
+        raise ValueError(f"layers[{index}] has {which}, which surface and solid noise take; "
                          f"the {domain} domain does not")
 
     def need(name, why):
@@ -408,9 +412,11 @@ def _varying_call(samples, domain: str, filtered: bool, anisotropic: bool, field
         from ..paramfields import DirectionVoxels
 
         # voxels that reach as far as a kernel at the field's lowest scale
-        reach = noise.field_reach(field.range[0])
+        reach = noise.field_reach(1.0 if field is None else field.range[0])
         along = DirectionVoxels.of(directions, reach) if at_impulses else None
-        return noise.varying(pts, nrm, dirs, fp, field=field.voxels(reach=reach), direction_field=along,
+        return noise.varying(pts, nrm, dirs, fp, field=None if field is None else field.voxels(reach=reach),
+                             direction_field=along,
+                             isotropy_field=None if isotropy is None else isotropy.voxels(reach=reach),
                              threads=threads, return_variance=rv)
 
     return call

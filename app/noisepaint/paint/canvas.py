@@ -7,8 +7,8 @@ noise and surviving variance there, so that
 * a **mask** dab changes only the weights of the texels it reaches: the stack is recombined
   there (``Σ wᵢ mᵢ nᵢ / sqrt(Σ (wᵢ mᵢ)²)``, as :meth:`Layers.evaluate` does) with no noise
   evaluated;
-* a **frequency** dab re-evaluates its layer (kernels take the field where their impulses lie)
-  at the texels within the dab's radius plus a kernel's reach;
+* a **frequency** or **isotropy** dab re-evaluates its layer (kernels take the field where
+  their impulses lie) at the texels within the dab's radius plus a kernel's reach;
 * a **comb** stroke re-solves the direction field (:func:`noisepaint.fields.from_strokes`, a
   line field) and re-evaluates the anisotropic layers at its end.
 
@@ -37,7 +37,10 @@ from .history import Change, History, Recorder
 __all__ = ["PaintLayer", "Canvas", "BRUSHES"]
 
 # brush name: (field it paints, the value it moves the field toward; None: the brush's value)
-BRUSHES = {"mask": ("mask", 1.0), "erase": ("mask", 0.0), "frequency": ("frequency", None), "comb": (None, None)}
+BRUSHES = {"mask": ("mask", 1.0), "erase": ("mask", 0.0), "frequency": ("frequency", None),
+           "isotropy": ("isotropy", None), "comb": (None, None)}
+# the fields kernels take where their impulses lie: a change re-evaluates the layer around it
+IMPULSE_FIELDS = ("frequency", "isotropy")
 
 _uid = itertools.count(1)
 
@@ -115,8 +118,8 @@ class Canvas:
         self._wide = np.flatnonzero(norms > self._footprint_cap)
         self._wide_norms = norms[self._wide]
         self.images: dict = {}
-        self._fields: dict = {}    # layer uid -> (version, TexelField of its frequency image)
-        self._versions: dict = {}  # layer uid -> how often its frequency image changed
+        self._fields: dict = {}    # (layer uid, field) -> (version, TexelField of that image)
+        self._versions: dict = {}  # (layer uid, field) -> how often that image changed
         for (k, name), image in (images or {}).items():
             self.images[(self.layers[k].uid, name)] = self._check_image(name, image)
         self.combs = [np.asarray(c, np.float64) for c in combs]
@@ -150,30 +153,32 @@ class Canvas:
             self.images[key] = np.full((self.size, self.size), create, np.float32)
         return self.images.get(key)
 
-    def _frequency_field(self, pl: PaintLayer):
-        """Layer `pl`'s frequency image as a TexelField (its voxels cached until the image
-        changes), or None."""
-        freq = self.images.get((pl.uid, "frequency"))
-        if freq is None:
+    def _impulse_field(self, pl: PaintLayer, name: str):
+        """Layer `pl`'s `name` image (frequency, isotropy) as a TexelField (its voxels cached until
+        the image changes), or None."""
+        image = self.images.get((pl.uid, name))
+        if image is None:
             return None
-        version = self._versions.get(pl.uid, 0)
-        held = self._fields.get(pl.uid)
+        key = (pl.uid, name)
+        version = self._versions.get(key, 0)
+        held = self._fields.get(key)
         if held is None or held[0] != version:
-            held = self._fields[pl.uid] = (version, TexelField(self.surface, self.uv_corners, freq, "frequency"))
+            held = self._fields[key] = (version, TexelField(self.surface, self.uv_corners, image, name))
         return held[1]
 
-    def _frequency_changed(self, k: int) -> None:
-        key = self.layers[k].uid
+    def _field_changed(self, k: int, name: str) -> None:
+        key = (self.layers[k].uid, name)
         self._versions[key] = self._versions.get(key, 0) + 1
 
     def stack(self, k) -> Layers:
-        """Layer k (an index or a PaintLayer) alone as a Layers stack with its frequency field,
-        bound to the surface."""
+        """Layer k (an index or a PaintLayer) alone as a Layers stack with its frequency and
+        isotropy fields, bound to the surface."""
         pl = self.layers[k] if isinstance(k, (int, np.integer)) else k
         own = {}
-        freq = self._frequency_field(pl)
-        if freq is not None:
-            own["frequency"] = freq
+        for name in IMPULSE_FIELDS:
+            f = self._impulse_field(pl, name)
+            if f is not None:
+                own[name] = f
         stack = Layers((pl.layer,), "world", (own,)).bind(self.surface)
         return stack.for_field(self.field) if pl.domain == "surface" else stack
 
@@ -296,8 +301,8 @@ class Canvas:
 
     def dab(self, k: int, brush: str, centre, face: int, view, radius: float, strength: float = 1.0,
             value: float | None = None, recorder: Recorder | None = None, eye=None) -> int:
-        """One dab of `brush` (mask, erase, frequency) on layer k, seen along `view` or from the
-        camera at `eye`; returns the texels it changed."""
+        """One dab of `brush` (mask, erase, frequency, isotropy) on layer k, seen along `view` or
+        from the camera at `eye`; returns the texels it changed."""
         name, target = BRUSHES[brush]
         if name is None:
             raise ValueError(f"the {brush} brush paints strokes, not dabs (Canvas.comb)")
@@ -308,11 +313,12 @@ class Canvas:
         rows, w = self.dab_rows(centre, face, view, radius, eye)
         if not len(rows):
             return 0
-        # a layer's first mask stroke paints it in (the rest hidden) or erases it (the rest shown)
+        # a layer's first mask stroke paints it in (the rest hidden) or erases it (the rest shown);
+        # a first isotropy stroke starts from the layer's own
         key = (self.layers[k].uid, name)
-        fill = 1.0 - target if name == "mask" else 1.0
+        fill = {"mask": 1.0 - target, "isotropy": self.layers[k].layer.isotropy}.get(name, 1.0)
         fresh = key not in self.images
-        reach_before = self._reach(k) if name == "frequency" and not fresh else 0.0
+        reach_before = self._reach(k) if name in IMPULSE_FIELDS and not fresh else 0.0
         image = self.image(k, name, create=fill)
         pix = self.texels.index[rows]
         if recorder is not None:
@@ -326,29 +332,32 @@ class Canvas:
         elif name == "mask":
             self.combine(rows)
         else:
-            self._refresh_frequency(k, pix, reach_before)
+            self._refresh_impulse_field(k, name, pix, reach_before)
         return len(rows)
 
     def _reach(self, k: int, footprint: float | None = None) -> float:
-        """How far from a changed texel of layer k's frequency field its noise can change, for a
-        texel whose footprint is at most `footprint` (default: nearly every texel's, the 99.9th
-        percentile). A sample x sees kernels within its filtered support R' (sqrt(R² + 2 q_max σ²
-        |F|²) <= R + 3 |F| at σ = 0.5 texels, R at the field's lowest scale); an impulse there
-        reads voxels within a voxel diagonal h√3, each holding the field at its closest surface
-        point, at most h√3 + R' farther (the impulse lies within R' of x, on the surface). So x
-        changes only within 2 R' + 2 h√3 of a changed texel."""
-        field = self._frequency_field(self.layers[k])
-        noise = self.layers[k].layer.noise()
-        lowest = field.range[0]
-        base = 2.0 * noise.radius / lowest + 2.0 * math.sqrt(3.0) * field.voxel_spacing(noise.field_reach(lowest))
+        """How far from a changed texel of layer k's frequency or isotropy field its noise can
+        change, for a texel whose footprint is at most `footprint` (default: nearly every
+        texel's, the 99.9th percentile). A sample x sees kernels within its filtered support R'
+        (sqrt(R² + 2 q_max σ² |F|²) <= R + 3 |F| at σ = 0.5 texels, R at the frequency field's
+        lowest scale); an impulse there reads voxels within a voxel diagonal h√3, each holding
+        the field at its closest surface point, at most h√3 + R' farther (the impulse lies within
+        R' of x, on the surface). So x changes only within 2 R' + 2 h√3 of a changed texel."""
+        pl = self.layers[k]
+        freq, iso = self._impulse_field(pl, "frequency"), self._impulse_field(pl, "isotropy")
+        noise = pl.layer.noise()
+        lowest = 1.0 if freq is None else freq.range[0]
+        spacing = (freq or iso).voxel_spacing(noise.field_reach(lowest))
+        base = 2.0 * noise.radius / lowest + 2.0 * math.sqrt(3.0) * spacing
         return base + 6.0 * (self._footprint_cap if footprint is None else footprint)
 
-    def _refresh_frequency(self, k: int, pix, reach_before: float = 0.0) -> None:
-        """Re-evaluate layer k where changed field pixels `pix` can reach its kernels, before
-        (`reach_before`, the :meth:`_reach` of the field before the change) or after it."""
+    def _refresh_impulse_field(self, k: int, name: str, pix, reach_before: float = 0.0) -> None:
+        """Re-evaluate layer k where changed pixels `pix` of its `name` field (frequency,
+        isotropy) can reach its kernels, before (`reach_before`, the :meth:`_reach` before the
+        change) or after it."""
         from scipy.spatial import cKDTree
 
-        self._frequency_changed(k)
+        self._field_changed(k, name)
         rows = self.row_of_pixel[pix]
         rows = rows[rows >= 0]
         if not len(rows):
@@ -426,7 +435,8 @@ class Canvas:
         self.combs = [np.asarray(c, np.float64) for c in combs]
         self._set_field()
         for k, pl in enumerate(self.layers):
-            if pl.layer.isotropy < 1.0 and pl.domain != "solid":
+            aligned = pl.layer.isotropy < 1.0 or (pl.uid, "isotropy") in self.images
+            if aligned and pl.domain != "solid":
                 self._schedule(k, None)
 
     # --- history -------------------------------------------------------------------------------
@@ -465,7 +475,7 @@ class Canvas:
                     self.images.pop(key, None)
                 else:
                     self.images[key] = np.full((self.size, self.size), change.created[key], np.float32)
-            reach_before = self._reach(uids[uid]) if name == "frequency" and key in self.images else 0.0
+            reach_before = self._reach(uids[uid]) if name in IMPULSE_FIELDS and key in self.images else 0.0
             if key in change.images and key in self.images:
                 idx, old, new = change.images[key]
                 self.images[key].reshape(-1)[idx] = old if before else new
@@ -476,10 +486,10 @@ class Canvas:
                     rows = self.row_of_pixel[change.images[key][0]]
                     self.combine(rows[rows >= 0])
             elif key in change.created:
-                self._frequency_changed(uids[uid])
+                self._field_changed(uids[uid], name)
                 self._schedule(uids[uid], None)
             elif key in change.images:
-                self._refresh_frequency(uids[uid], change.images[key][0], reach_before)
+                self._refresh_impulse_field(uids[uid], name, change.images[key][0], reach_before)
         if change.combs is not None:
             self.set_combs(change.combs[0] if before else change.combs[1])
         self.pad()
@@ -496,8 +506,15 @@ class Canvas:
         domain = changes.get("domain", pl.domain)
         if domain not in DOMAINS:
             raise ValueError(f"a layer's domain must be one of {DOMAINS}, got {domain!r}")
-        if domain != "surface" and self.image(k, "frequency") is not None and domain == "uv":
-            raise ValueError("a layer with a painted frequency lives in the surface or solid domain, not uv")
+        painted = [name for name in IMPULSE_FIELDS if self.image(k, name) is not None]
+        if painted and domain == "uv":
+            raise ValueError(f"a layer with a painted {painted[0]} lives in the surface or solid domain, not uv")
+        iso_image = self.image(k, "isotropy")
+        if iso_image is not None and new_layer.isotropy != pl.layer.isotropy:
+            # the painted isotropy moves with the layer's: where nothing was painted it is the layer's
+            shifted = np.clip(iso_image + np.float32(new_layer.isotropy - pl.layer.isotropy), 0.0, 1.0)
+            self.images[(pl.uid, "isotropy")] = shifted.astype(np.float32)
+            self._field_changed(k, "isotropy")
         reevaluate = replace(new_layer, weight=1.0) != replace(pl.layer, weight=1.0) or domain != pl.domain
         self.layers[k] = replace(pl, layer=new_layer, domain=domain, name=changes.get("name", pl.name),
                                  visible=changes.get("visible", pl.visible), uid=pl.uid)

@@ -37,7 +37,7 @@ SHORTCUTS = [
     ("Left-drag beside the mesh, Alt+left-drag", "orbit"),
     ("Right-drag / wheel", "zoom"),
     ("Middle-drag, Shift+left-drag", "pan"),
-    ("1 2 3 4", "brush: mask, erase, frequency, comb"),
+    ("1 2 3 4 5", "brush: mask, erase, frequency, comb, isotropy"),
     ("[ and ]", "brush radius smaller / larger"),
     ("- and =", "brush strength lower / higher"),
     ("P", "filtered preview of this view"),
@@ -116,7 +116,7 @@ class PaintWindow(QtWidgets.QMainWindow):
         self._last_render = 0.0
         self._previewed = None  # the camera and size of the last preview
         self.dirty_since_preview = True
-        self.brush = {"mode": "mask", "radius": 0.05, "strength": 0.8, "value": 2.0, "spacing": 0.25}
+        self.brush = {"mode": "mask", "radius": 0.05, "strength": 0.8, "value": 2.0, "isotropy": 1.0, "spacing": 0.25}
         split = QtWidgets.QSplitter(self)
         # no multisampling: 4 samples cost 4x the frame under software GL (298 against 81 ms)
         self.view = QtInteractor(split, multi_samples=0)
@@ -217,8 +217,11 @@ class PaintWindow(QtWidgets.QMainWindow):
         self.brush_strength.valueChanged.connect(lambda v: self._call(lambda: self.set_brush(strength=v)))
         self.brush_value = self._spin(1 / 16, 16.0, 2.0, 0.25, 3)
         self.brush_value.valueChanged.connect(lambda v: self._call(lambda: self.set_brush(value=v)))
+        self.brush_isotropy = self._spin(0.0, 1.0, 1.0, 0.1, 2)
+        self.brush_isotropy.valueChanged.connect(lambda v: self._call(lambda: self.set_brush(isotropy=v)))
         for label, w in (("brush", self.brush_mode), ("radius (world units)", self.brush_radius),
-                         ("strength", self.brush_strength), ("frequency scale", self.brush_value)):
+                         ("strength", self.brush_strength), ("frequency scale", self.brush_value),
+                         ("isotropy", self.brush_isotropy)):
             form.addRow(label, w)
         self.colormap = QtWidgets.QComboBox()
         self.colormap.addItems(colormaps.names())
@@ -578,7 +581,7 @@ class PaintWindow(QtWidgets.QMainWindow):
     def set_brush(self, **changes):
         self.brush.update(changes)
         for key, box in (("mode", self.brush_mode), ("radius", self.brush_radius), ("strength", self.brush_strength),
-                         ("value", self.brush_value)):
+                         ("value", self.brush_value), ("isotropy", self.brush_isotropy)):
             if key in changes:
                 box.blockSignals(True)
                 box.setCurrentText(changes[key]) if key == "mode" else box.setValue(changes[key])
@@ -592,6 +595,8 @@ class PaintWindow(QtWidgets.QMainWindow):
             b, pl = self.brush, self.canvas.layers[self.current]
             what = {"mask": f"paints “{pl.name}” in", "erase": f"paints “{pl.name}” out",
                     "frequency": f"scales the frequency of “{pl.name}” toward ×{b['value']:g}",
+                    "isotropy": f"turns the isotropy of “{pl.name}” toward {b['isotropy']:g} (1: every "
+                                "orientation, 0: along the combed direction)",
                     "comb": "combs the direction the aligned layers follow"}[b["mode"]]
             text = (f"{b['mode']} brush {what}: radius {b['radius']:g}, strength {b['strength']:g} — "
                     "drag on the mesh to paint, beside it to orbit; F1: shortcuts")
@@ -635,11 +640,11 @@ class PaintWindow(QtWidgets.QMainWindow):
     def begin_stroke(self, hit):
         c = self.canvas
         mode = self.brush["mode"]
-        if mode in ("frequency", "comb") and self.busy():
-            self._report("wait for the evaluation to finish before a frequency or comb stroke")
+        if mode in ("frequency", "isotropy", "comb") and self.busy():
+            self._report(f"wait for the evaluation to finish before a {mode} stroke")
             return False
-        if mode == "frequency" and c.layers[self.current].domain == "uv":
-            self._report("a frequency field needs a surface or solid layer; this one is uv")
+        if mode in ("frequency", "isotropy") and c.layers[self.current].domain == "uv":
+            self._report(f"a {mode} field needs a surface or solid layer; this one is uv")
             return False
         self._stroke = {"points": [hit[0]], "screen": hit[4], "recorder": c.stroke(mode), "mode": mode, "dabs": 0,
                         "spacing": Spacing(self.brush["spacing"] * self.brush["radius"])}
@@ -651,7 +656,8 @@ class PaintWindow(QtWidgets.QMainWindow):
     def _dab(self, hit):
         p, face, _, ray, _ = hit
         b = self.brush
-        self.canvas.dab(self.current, b["mode"], p, face, ray, b["radius"], b["strength"], b["value"],
+        value = b["isotropy"] if b["mode"] == "isotropy" else b["value"]
+        self.canvas.dab(self.current, b["mode"], p, face, ray, b["radius"], b["strength"], value,
                         recorder=self._stroke["recorder"], eye=self.view.camera.position)
         self._stroke["dabs"] += 1
 
@@ -783,7 +789,7 @@ class PaintWindow(QtWidgets.QMainWindow):
         K = QtCore.Qt
         if event.modifiers() & (K.ControlModifier | K.AltModifier):
             return False  # menu shortcuts
-        modes = {"1": "mask", "2": "erase", "3": "frequency", "4": "comb"}
+        modes = {"1": "mask", "2": "erase", "3": "frequency", "4": "comb", "5": "isotropy"}
         if text in modes:
             self.set_brush(mode=modes[text])
         elif text == "[":

@@ -2,13 +2,14 @@
 //
 //   VoxelField                        a frequency scale field on a grid of voxels (trilinear), with
 //                                     per-voxel bounds of the field within `reach` of it
-//   eval_varying(model, x, n, d, F, field, var, dirs)
+//   eval_varying(model, x, n, d, F, field, var, dirs, iso)
 //                                     surface noise (n given; d the direction or null) or solid
-//                                     noise (n null) whose kernels take the scale where each
-//                                     impulse lies; F null or 3 x 2; var: the surviving variance
-//   varying_is_plain(model, x, F, field)
-//                                     whether that is the plain noise at x (the field 1 within
-//                                     reach): the fast path's to evaluate
+//                                     noise (n null) whose kernels take the scale (and, with dirs,
+//                                     the direction; with iso, the isotropy) where each impulse
+//                                     lies; F null or 3 x 2; var: the surviving variance
+//   varying_is_plain(model, x, F, field, iso)
+//                                     whether that is the plain noise at x (the field 1 and the
+//                                     isotropy the model's within reach): the fast path's to evaluate
 //
 // Every kernel stays a rigid Gabor kernel: impulse i at x_i has frequency F0 s(x_i) and width
 // a s(x_i) (the bandwidth in octaves kept), s read from the field at the impulse, so every sample
@@ -25,6 +26,11 @@
 // a continuous function of s_i: where the field changes, no impulse appears or vanishes.
 // Each kernel is filtered exactly with its own lobe, in the footprint's eigenbasis (below),
 // summed in double, one sample at a time.
+//
+// An isotropy field (values in [0, 1], voxels like the scale's) replaces the model's isotropy per
+// impulse: the spread of its kernel's angle (or of its direction on the cap, solid) is read where
+// it lies, so kernels stay rigid as under a painted frequency. The noise's variance does not
+// depend on the isotropy (every orientation carries the same energy), so nothing renormalises.
 // ------------------------------------------------------------------------------------------
 #pragma once
 #include <algorithm>
@@ -234,14 +240,22 @@ inline double lowest_scale_support(const Model& model, FootprintBasis& fb, const
 // x can lie (its local bounds, taken as eval_varying takes them), so only octave grid 0 — the
 // plain noise's impulses — has weight, every kernel at scale 1. The fast path evaluates such
 // samples (GaborNoise.varying routes them): a sparsely painted field costs what it paints.
-inline bool varying_is_plain(const Model& model, const double* x, const double* F, const VoxelField& field) {
+inline bool varying_is_plain(const Model& model, const double* x, const double* F, const VoxelField& field,
+                             const VoxelField* iso = nullptr) {
     if (!reference_finite(x, 3)) return false;
     FootprintBasis fb = footprint_basis(F, model.p.filter_sigma);
     double ext[3];
-    if (detail::lowest_scale_support(model, fb, field, ext) > field.reach) return false;
+    const double far = detail::lowest_scale_support(model, fb, field, ext);
+    if (far > field.reach || (iso && far > iso->reach)) return false;
     double s_low, s_high;
     field.bounds(x, s_low, s_high);
-    return s_low == 1.0 && s_high == 1.0;
+    if (!(s_low == 1.0 && s_high == 1.0)) return false;
+    if (!iso) return true;
+    // the isotropy voxels are float: the model's isotropy as they hold it
+    const double own = static_cast<float>(model.p.isotropy);
+    double i_low, i_high;
+    iso->bounds(x, i_low, i_high);
+    return i_low == own && i_high == own;
 }
 
 namespace detail {
@@ -257,14 +271,15 @@ struct VaryingSample {
     double s_low = 1.0, s_high = 1.0;
     int first = 0, last = 0;   // the octave grids serving the scales within reach
     bool dirs = false, poisson = false;
+    bool iso = false;          // an isotropy field: each impulse's spread from it
     bool zero = false;         // filtered to its mean: the value is 0, no impulse to sum
 };
 
 // The set-up; false (value and var NaN) for a non-finite input or a degenerate frame; st.zero
 // (value 0) for a sample filtered to its mean.
 inline bool varying_sample(const Model& model, const double* x, const double* n, const double* d, const double* F,
-                           const VoxelField& field, const DirectionVoxels* dirs, double* var, double* value,
-                           VaryingSample& st) {
+                           const VoxelField& field, const DirectionVoxels* dirs, const VoxelField* iso, double* var,
+                           double* value, VaryingSample& st) {
     const double nan = std::numeric_limits<double>::quiet_NaN();
     if (var) *var = nan;
     *value = nan;
@@ -283,6 +298,10 @@ inline bool varying_sample(const Model& model, const double* x, const double* n,
         st.fr = model.fr_solid;
         st.spec = model.spec_solid;
     }
+    // an isotropy field spreads kernels wherever it is above 0; isotropic surface kernels without
+    // a direction are isotropic already (the caller refuses the field there)
+    st.iso = iso && !st.fr.project;
+    if (st.iso) st.fr.var = true;
     // the surviving variance: that of the kernel at the sample's own scale (filter.h); a sample
     // filtered to its mean there gives the mean
     {
@@ -342,10 +361,11 @@ inline OctaveBox octave_box(const Model& model, const VaryingSample& st, const d
 struct ImpulseFields {
     double si = 1.0, grid_weight = 0.0;
     double di[3] = {0, 0, 0};
+    double iso = -1.0;  // the isotropy there; < 0: the model's
 };
 
-inline void impulse_fields(const VoxelField& field, const DirectionVoxels* dirs, const double* xi, int L,
-                           ImpulseFields& f) {
+inline void impulse_fields(const VoxelField& field, const DirectionVoxels* dirs, const VoxelField* iso,
+                           const double* xi, int L, ImpulseFields& f) {
     f.si = field.at(xi);
     const double base = std::ldexp(1.0, L);
     const double t = std::log2(f.si) - L;
@@ -356,6 +376,7 @@ inline void impulse_fields(const VoxelField& field, const DirectionVoxels* dirs,
     const double rel = f.si / base;  // (s_i / 2^L)^(3/2) without pow
     f.grid_weight = std::cos(0.5 * kPi * t) * rel * std::sqrt(rel);
     if (dirs) dirs->at(xi, f.di);
+    if (iso) f.iso = iso->at(xi);
 }
 
 // The term of one impulse: dx from the impulse to the sample, pd = e_k . dx, its fields.
@@ -399,7 +420,9 @@ inline double impulse_term(const Model& model, const VaryingSample& st, const do
         for (int a = 0; a < 3; ++a) mu[a] = Fi * (st.dirs ? e1[a] : st.u0[a]);
     } else {
         double v[3];
-        reference_direction(st.spec, im.u0, im.u1, v);
+        GenSpec spec = st.spec;
+        if (f.iso >= 0.0) spec.iso = static_cast<float>(f.iso);
+        reference_direction(spec, im.u0, im.u1, v);
         if (fr.project && !project_direction(fr, v, weight)) return 0.0;  // isotropic surface
         if (st.dirs) {  // angles spread around the impulse's own frame
             for (int a = 0; a < 3; ++a) mu[a] = Fi * (e1[a] * v[0] + e2[a] * v[1]);
@@ -438,11 +461,13 @@ inline bool impulse_offset(const VaryingSample& st, const OctaveBox& box, const 
 }  // namespace detail
 
 inline double eval_varying(const Model& model, const double* x, const double* n, const double* d, const double* F,
-                           const VoxelField& field, double* var, const DirectionVoxels* dirs = nullptr) {
+                           const VoxelField& field, double* var, const DirectionVoxels* dirs = nullptr,
+                           const VoxelField* iso = nullptr) {
     detail::VaryingSample st;
     double value;
-    if (!detail::varying_sample(model, x, n, d, F, field, dirs, var, &value, st) || st.zero) return value;
+    if (!detail::varying_sample(model, x, n, d, F, field, dirs, iso, var, &value, st) || st.zero) return value;
     const DirectionVoxels* impulse_dirs = st.dirs ? dirs : nullptr;
+    const VoxelField* impulse_iso = st.iso ? iso : nullptr;
     double sum = 0.0;
     for (int L = st.first; L <= st.last; ++L) {
         const detail::OctaveBox box = detail::octave_box(model, st, x, L);
@@ -459,7 +484,7 @@ inline double eval_varying(const Model& model, const double* x, const double* n,
                         detail::impulse_position(box, idx, im.jit, p);
                         if (!detail::impulse_offset(st, box, x, p, dx, pd)) continue;
                         detail::ImpulseFields f;
-                        detail::impulse_fields(field, impulse_dirs, p, L, f);
+                        detail::impulse_fields(field, impulse_dirs, impulse_iso, p, L, f);
                         if (f.grid_weight != 0.0) sum += detail::impulse_term(model, st, dx, pd, im, f);
                     }
                 }

@@ -3,7 +3,7 @@
 //   VaryingScratch                   a worker's cells (each impulse with what it read from the
 //                                    fields) and, per octave grid, the impulses gathered for the
 //                                    last sample
-//   eval_varying_fast(model, x, n, d, F, field, var, dirs, call, scratch)
+//   eval_varying_fast(model, x, n, d, F, field, var, dirs, iso, call, scratch)
 //                                    eval_varying's value, the sum in float lanes
 //
 // eval_varying (varying.h) is the readable version: every impulse drawn, its fields read and its
@@ -31,7 +31,7 @@ struct VaryingScratch {
     // what an impulse keeps between samples: its draw, and its fields turned into the constants
     // of its kernel (alpha = 1 / (model.s si^2), its inverse, F0 si; amp = w x grid weight)
     struct Impulse {
-        float jit[3], amp, ph, u0, u1, alpha, inv_alpha, freq, di[3];
+        float jit[3], amp, ph, u0, u1, alpha, inv_alpha, freq, di[3], iso;  // iso < 0: the model's
     };
     // A cell's slot is its coordinates mod 16 and its grid mod 4: a box of up to 16 cells a side
     // never evicts its own cells, and neighbouring cells lie side by side in memory.
@@ -55,7 +55,7 @@ struct VaryingScratch {
     // the impulses of one grid's box with a nonzero grid weight, padded to kLanes with amp 0:
     // positions in cells from the home cell's corner
     struct Set {
-        std::vector<float> pos[3], amp, ph, u0, u1, alpha, inv_alpha, freq, di[3];
+        std::vector<float> pos[3], amp, ph, u0, u1, alpha, inv_alpha, freq, di[3], iso;
         size_t n = 0;
         bool valid = false;
         uint64_t call = 0;
@@ -65,13 +65,14 @@ struct VaryingScratch {
             if (n == amp.size()) {
                 const size_t cap = std::max<size_t>(256, 2 * n);
                 for (auto* v : {&pos[0], &pos[1], &pos[2], &amp, &ph, &u0, &u1, &alpha, &inv_alpha, &freq, &di[0],
-                                &di[1], &di[2]})
+                                &di[1], &di[2], &iso})
                     v->resize(cap);
             }
             pos[0][n] = p0; pos[1][n] = p1; pos[2][n] = p2;
             amp[n] = im.amp; ph[n] = im.ph; u0[n] = im.u0; u1[n] = im.u1;
             alpha[n] = im.alpha; inv_alpha[n] = im.inv_alpha; freq[n] = im.freq;
             di[0][n] = im.di[0]; di[1][n] = im.di[1]; di[2][n] = im.di[2];
+            iso[n] = im.iso;
             ++n;
         }
     };
@@ -96,13 +97,14 @@ inline VaryingScratch::Impulse varying_impulse(const Model& model, const Referen
     out.alpha = static_cast<float>(1.0 / inv_alpha);
     out.inv_alpha = static_cast<float>(inv_alpha);
     out.freq = static_cast<float>(model.p.frequency * f.si);
+    out.iso = static_cast<float>(f.iso);
     return out;
 }
 
 // Gather grid L's box around the sample into its set, unless the set already holds that box.
 inline void gather_octave(const Model& model, const VaryingSample& st, const VoxelField& field,
-                          const DirectionVoxels* dirs, const OctaveBox& box, int L, const int64_t* home, uint64_t call,
-                          VaryingScratch& sc, VaryingScratch::Set& set) {
+                          const DirectionVoxels* dirs, const VoxelField* iso, const OctaveBox& box, int L,
+                          const int64_t* home, uint64_t call, VaryingScratch& sc, VaryingScratch::Set& set) {
     bool same = set.valid && set.call == call && set.level == L;
     for (int a = 0; a < 3; ++a) same = same && set.home[a] == home[a] && set.lo[a] == box.lo[a] && set.hi[a] == box.hi[a];
     if (same) return;
@@ -140,7 +142,7 @@ inline void gather_octave(const Model& model, const VaryingSample& st, const Vox
                         double p[3];
                         impulse_position(box, idx, im.jit, p);
                         ImpulseFields f;
-                        impulse_fields(field, dirs, p, L, f);
+                        impulse_fields(field, dirs, iso, p, L, f);
                         VaryingScratch::Impulse& out = keep ? e.imp[j] : spill;
                         out = varying_impulse(model, im, f);
                         if (!keep && out.amp != 0.0f) set.push(o[0] + out.jit[0], o[1] + out.jit[1], o[2] + out.jit[2], out);
@@ -153,7 +155,7 @@ inline void gather_octave(const Model& model, const VaryingSample& st, const Vox
                 }
             }
     // pad to whole lanes with impulses that add nothing
-    const VaryingScratch::Impulse none = {{0, 0, 0}, 0, 0, 0, 0, 1, 1, 0, {0, 0, 0}};
+    const VaryingScratch::Impulse none = {{0, 0, 0}, 0, 0, 0, 0, 1, 1, 0, {0, 0, 0}, -1};
     while (set.n % kLanes) set.push(0.0f, 0.0f, 0.0f, none);
 }
 
@@ -210,7 +212,7 @@ inline float varying_set_sum(const Model& model, const VaryingSample& st, const 
     const float co = fl(model.cos_o), so = fl(model.sin_o);
     constexpr bool angle = Mode == VaryingDirections::SpreadAngle || Mode == VaryingDirections::FieldSpread;
     constexpr bool project = Mode == VaryingDirections::SpreadProjected;
-    const float iso = st.spec.iso;
+    const float own_iso = st.spec.iso;
     const float x0 = st.spec.axis[0], x1 = st.spec.axis[1], x2 = st.spec.axis[2];
     const float q0 = st.spec.perp1[0], q1 = st.spec.perp1[1], q2 = st.spec.perp1[2];
     const float w0 = st.spec.perp2[0], w1 = st.spec.perp2[1], w2 = st.spec.perp2[2];
@@ -229,6 +231,7 @@ inline float varying_set_sum(const Model& model, const VaryingSample& st, const 
     const float* __restrict D0 = set.di[0].data();
     const float* __restrict D1 = set.di[1].data();
     const float* __restrict D2 = set.di[2].data();
+    const float* __restrict ISO = set.iso.data();
     const int count = static_cast<int>(set.n);
     float sum = 0.0f;
 #pragma omp simd reduction(+ : sum)
@@ -270,6 +273,7 @@ inline float varying_set_sum(const Model& model, const VaryingSample& st, const 
             // reference_direction: an angle spread around the frame's first axis, or a direction
             // on the spherical cap around spec.axis; project_direction into the tangent plane
             float v0, v1, v2;
+            const float iso = ISO[i] >= 0.0f ? ISO[i] : own_iso;
             if constexpr (angle) {
                 const float y = iso * (2.0f * U0[i] - 1.0f) * 0.25f;
                 v0 = cos2pi(y);
@@ -332,12 +336,13 @@ inline float varying_set_sum(const Model& model, const VaryingSample& st, const 
 
 // call: the caller's call id (nonzero, one per set of fields): the cache's entries hold one call's.
 inline double eval_varying_fast(const Model& model, const double* x, const double* n, const double* d, const double* F,
-                                const VoxelField& field, double* var, const DirectionVoxels* dirs, uint64_t call,
-                                VaryingScratch& sc) {
+                                const VoxelField& field, double* var, const DirectionVoxels* dirs,
+                                const VoxelField* iso, uint64_t call, VaryingScratch& sc) {
     detail::VaryingSample st;
     double value;
-    if (!detail::varying_sample(model, x, n, d, F, field, dirs, var, &value, st) || st.zero) return value;
+    if (!detail::varying_sample(model, x, n, d, F, field, dirs, iso, var, &value, st) || st.zero) return value;
     const DirectionVoxels* impulse_dirs = st.dirs ? dirs : nullptr;
+    const VoxelField* impulse_iso = st.iso ? iso : nullptr;
     const bool filtered = st.fb.b[0] > 0.0 || st.fb.b[1] > 0.0;
     using detail::VaryingDirections;
     VaryingDirections mode = st.dirs ? VaryingDirections::Field : VaryingDirections::Aligned;
@@ -347,7 +352,7 @@ inline double eval_varying_fast(const Model& model, const double* x, const doubl
         else if (!st.dirs && angle && !st.fr.project) mode = VaryingDirections::SpreadAngle;
         else if (!st.dirs && !angle && !st.fr.project) mode = VaryingDirections::SpreadCap;
         else if (!st.dirs && !angle && st.fr.project) mode = VaryingDirections::SpreadProjected;
-        else return eval_varying(model, x, n, d, F, field, var, dirs);  // no such domain today
+        else return eval_varying(model, x, n, d, F, field, var, dirs, iso);  // no such domain today
     }
     double sum = 0.0;
     for (int L = st.first; L <= st.last; ++L) {
@@ -355,7 +360,7 @@ inline double eval_varying_fast(const Model& model, const double* x, const doubl
         float f[3];
         const detail::OctaveBox box = detail::shared_box(model, st, x, L, home, f);
         auto& set = sc.sets[static_cast<unsigned>(L) % VaryingScratch::kSets];
-        detail::gather_octave(model, st, field, impulse_dirs, box, L, home, call, sc, set);
+        detail::gather_octave(model, st, field, impulse_dirs, impulse_iso, box, L, home, call, sc, set);
         const float cell = static_cast<float>(box.cell);
         float part;
         switch (mode) {
