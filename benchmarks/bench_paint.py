@@ -9,9 +9,11 @@ Xvfb server of its own when DISPLAY is not set), with the granite preset's three
 * "mask": a dab of the mask brush along a stroke over the middle of the view — the texels it
   reaches, their recombination, the texture update and the render — median and 95th percentile
   over --dabs dabs, and the part of it spent outside the render ("paint");
+* "preparing": choosing the frequency brush on the third layer makes its voxels' closest-point
+  map on a worker, before the first dab;
 * "frequency": one-dab strokes of the frequency brush on the third layer, from the press to the
   texture on the screen with the layer re-evaluated where the dab reaches (on a worker, kernels
-  taking the field where their impulses lie);
+  taking the field where their impulses lie), and the memory the painted field holds after them;
 * "render": one render of the view alone, the baseline every dab pays, measured in the same run;
 * "orbit": frames per second turning the camera 2° a frame;
 * "memory": the process's resident memory after --strokes strokes over that after opening.
@@ -104,8 +106,14 @@ def bench_mesh(path, args, app):
     rows["mask"] = (np.median(total), np.percentile(total, 95), np.median(paint), args.dabs)
     # frequency: a dab paints the field at once; its layer is re-evaluated on a worker when the
     # stroke ends. Timed: one-dab strokes from the press to the re-evaluated texture on the screen
-    w.set_brush(mode="frequency", radius=radius, strength=0.5, value=2.0)
+    # Choosing the brush prepares the layer's voxel map on a worker (the seconds a user takes to
+    # reach the mesh); timed apart from the dabs
     w.layer_list.setCurrentRow(2)
+    t0 = time.perf_counter()
+    w.set_brush(mode="frequency", radius=radius, strength=0.5, value=2.0)
+    w.wait(600)
+    rows["prepare"] = time.perf_counter() - t0
+    rss_before_frequency = _rss()
     freq = []
     for k in range(args.frequency_strokes):
         t0 = time.perf_counter()
@@ -116,6 +124,7 @@ def bench_mesh(path, args, app):
         freq.append(time.perf_counter() - t0)
     freq = np.array(freq) * 1e3
     rows["frequency"] = (np.median(freq), np.percentile(freq, 95), None, args.frequency_strokes)
+    rss_frequency = _rss() - rss_before_frequency
     # orbiting
     cam = view.camera
     frames, t0 = 0, time.perf_counter()
@@ -143,8 +152,9 @@ def bench_mesh(path, args, app):
     print(f"  mask dab to screen           {med:7.1f} ms median, {p95:7.1f} ms p95 ({count} dabs); "
           f"{paint:.1f} ms of it outside the render")
     med, p95, _, count = rows["frequency"]
+    print(f"  preparing layer 3's fields   {rows['prepare']:7.2f} s (on a worker, when the brush is chosen)")
     print(f"  frequency dab to screen      {med:7.1f} ms median, {p95:7.1f} ms p95 ({count} one-dab strokes, "
-          f"layer 3 re-evaluated where the dab reaches)")
+          f"layer 3 re-evaluated where the dab reaches; {rss_frequency / 1e6:.0f} MB more memory after them)")
     print(f"  orbit                        {fps:7.1f} frames/s")
     print(f"  memory after {args.strokes} strokes       {rss_after / max(rss_open, 1):7.2f} x the opened "
           f"session's ({(rss_open - rss0) / 1e6:.0f} MB -> {(rss_after - rss0) / 1e6:.0f} MB above start; "

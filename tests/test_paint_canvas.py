@@ -189,27 +189,64 @@ def test_history_keeps_fifty_steps_in_bounded_memory():
 
 def test_frequency_dab_reevaluates_everything_it_changes():
     """After each frequency dab, and after each undo, the cached noise must equal a fresh
-    evaluation of the layer at every texel: the re-evaluated region reaches as far as the changed
-    kernels (farther for a lower frequency, whose kernels are wider)."""
-    layer = [PaintLayer(Layer(10.0, isotropy=1.0), "surface", "one")]
-    c = Canvas(two_sheets(n=8), layer, 48, threads=2)
+    evaluation of the layer at every texel, and a bake's (fields made afresh, their voxels
+    built whole): the re-evaluated region reaches as far as the changed kernels (farther for a
+    lower frequency, whose kernels are wider). Once the field has voxels, a dab re-evaluates only
+    around the voxels it changed, a region smaller than the changed texels grown by the
+    conservative reach."""
+    layer = [PaintLayer(Layer(12.0, isotropy=1.0), "surface", "one")]
+    c = Canvas(two_sheets(n=8), layer, 128, threads=2)
     s = c.surface
     plain = c.noise[0].copy()
-    for x, scale in ((0.4, 2.0), (0.65, 0.5)):
+    scheduled = []
+    schedule = c._schedule
+    c._schedule = lambda k, rows: (scheduled.append(rows), schedule(k, rows))
+
+    def check(when):
+        fresh, _ = c.evaluate_layer(0)
+        assert np.abs(fresh - c.noise[0]).max() < 1e-5, when
+        baked = c.layers_stack().evaluate(c._samples(None), "surface", filtered=c.filtered)
+        assert np.abs(baked - c.combined()[0]).max() < 1e-5, when
+
+    for x, scale, radius in ((0.4, 2.0, 0.15), (0.65, 0.5, 0.15), (0.3, 1.5, 0.1)):
         centre = np.array([x, 0.5, 0.0])
         rec = c.stroke("frequency")
-        c.dab(0, "frequency", centre, _face_at(s, centre), DOWN, 0.15, 1.0, scale, recorder=rec)
+        scheduled.clear()
+        c.dab(0, "frequency", centre, _face_at(s, centre), DOWN, radius, 1.0, scale, recorder=rec)
         c.end_stroke(rec)
-        fresh, _ = c.evaluate_layer(0)
-        assert np.abs(fresh - c.noise[0]).max() < 1e-5, f"after the x{scale} dab"
+        check(f"after the x{scale} dab")
+    d = np.linalg.norm(c.texels.samples.positions - centre, axis=1)
+    conservative = np.count_nonzero(d <= 0.1 + c._reach(0))
+    assert scheduled[-1] is not None and 0 < len(scheduled[-1]) < 0.8 * conservative
     field = c.image(0, "frequency").ravel()[c.texels.index]
     assert field.max() > 1.9 and field.min() < 0.55
-    c.undo()
-    fresh, _ = c.evaluate_layer(0)
-    assert np.abs(fresh - c.noise[0]).max() < 1e-5, "after undoing the x0.5 dab"
+    for step in ("x1.5", "x0.5"):
+        c.undo()
+        check(f"after undoing the {step} dab")
     c.undo()
     assert c.image(0, "frequency") is None
     assert np.abs(c.noise[0] - plain).max() < 1e-5
+
+
+def test_deferred_frequency_strokes_reevaluate_what_all_their_dabs_change():
+    """As the window paints: the canvas defers its re-evaluations, a stroke lays several dabs
+    before they run (the field's voxels not yet made for the dabs after the first), then a
+    second stroke over the evaluated field; after each, running what is pending gives a fresh
+    evaluation's values."""
+    layer = [PaintLayer(Layer(12.0, isotropy=1.0), "surface", "one")]
+    c = Canvas(two_sheets(n=8), layer, 96, threads=2)
+    c.deferred = True
+    s = c.surface
+    for xs, scale in (((0.3, 0.4, 0.5), 2.0), ((0.45, 0.55, 0.7), 0.75)):
+        rec = c.stroke("frequency")
+        for x in xs:
+            centre = np.array([x, 0.5, 0.0])
+            c.dab(0, "frequency", centre, _face_at(s, centre), DOWN, 0.1, 0.7, scale, recorder=rec)
+        c.end_stroke(rec)
+        assert c.pending
+        c.store_results(c.evaluate_rows(c.take_pending()))
+        baked = c.layers_stack().evaluate(c._samples(None), "surface", filtered=c.filtered)
+        assert np.abs(baked - c.combined()[0]).max() < 1e-5, f"after the x{scale} stroke"
 
 
 def test_isotropy_dab_reevaluates_everything_it_changes_and_bakes_alike():

@@ -229,3 +229,41 @@ def test_texel_field_reads_its_texels_and_checks_input(tmp_path):
     with pytest.raises(ValueError, match="painted per texel"):
         by_texel.save(tmp_path / "never.json")
     assert not (tmp_path / "never.json").exists()
+
+
+def test_a_repainted_texel_field_carries_its_voxels_exactly():
+    """TexelField.repainted redoes only the voxels whose lookups read the changed texels and
+    their dilated bounds around them: its voxels must equal a field made afresh from the new
+    image, bit for bit (values, bounds, range), and the voxels it reports changed must be
+    exactly those whose values differ, with their distance to the surface. Two dabs in a row
+    (a stroke) and a new reach (another box size: made afresh from the carried values) too."""
+    from noisepaint.paramfields import TexelField
+
+    plane = nzp.load_surface(bundled_mesh("tilted_plane"))
+    uvs = plane.uvs[plane.uv_faces]
+    image = np.ones((64, 64), np.float32)
+    field = TexelField(plane, uvs, image, "frequency")
+    reach = 0.05 * plane.diagonal
+    assert field.repainted(image, [0])[1] is None  # no voxels made yet: nothing to compare
+    field.voxels(reach)
+    ys, xs = np.mgrid[0:64, 0:64]
+    for cx, cy, value in ((20, 30, 2.0), (28, 34, 0.5)):
+        disc = np.flatnonzero(((xs - cx) ** 2 + (ys - cy) ** 2 < 36).ravel())
+        image = image.copy()
+        image.reshape(-1)[disc] = value
+        old = field.voxels(reach).values.copy()
+        new, points, depths = field.repainted(image, disc)
+        fresh = TexelField(plane, uvs, image, "frequency").voxels(reach)
+        got = new.voxels(reach)
+        for name in ("values", "low", "high"):
+            assert np.array_equal(getattr(got, name), getattr(fresh, name)), name
+        assert (got.lo, got.hi) == (fresh.lo, fresh.hi) == (float(image.min()), float(image.max()))
+        assert np.array_equal(field.voxels(reach).values, old)  # the old field's voxels untouched
+        differ = np.argwhere(got.values != old)
+        assert len(differ) > 0
+        centres = fresh.origin + fresh.spacing * differ
+        assert np.allclose(np.sort(points, axis=0), np.sort(centres, axis=0))
+        assert np.allclose(depths, plane.locate(points).distance, atol=1e-9)
+        field = new
+    wider = 1.7 * reach
+    assert np.array_equal(field.voxels(wider).low, TexelField(plane, uvs, image, "frequency").voxels(wider).low)

@@ -174,6 +174,67 @@ class TexelField:
         """The spacing :meth:`voxels` gives by default, without making them."""
         return _box(self.surface, reach, None, self._detail())[2]
 
+    def voxel_box(self, reach: float) -> tuple:
+        """What identifies the voxels :meth:`voxels` gives by default (their box and spacing):
+        voxels of two reaches with the same box hold the same values."""
+        return _box_key(*_box(self.surface, reach, None, self._detail()))
+
+    def _lookups(self, n, face, bary):
+        """The voxel values at closest points (face, bary) of a grid of `n` voxels, and what
+        :meth:`repainted` needs to redo them: each voxel's uv and the texel its bilinear lookup
+        starts from."""
+        uv = np.einsum("kc,kcd->kd", bary, self.uvs[face])
+        values = np.asarray(bilinear(self.image, uv), np.float32).reshape(n)
+        h, w = self.image.shape
+        x0 = np.minimum(np.clip(uv[:, 0] * w - 0.5, 0.0, w - 1.0).astype(np.int64), max(w - 2, 0))
+        y0 = np.minimum(np.clip((1.0 - uv[:, 1]) * h - 0.5, 0.0, h - 1.0).astype(np.int64), max(h - 2, 0))
+        return values, (uv, (y0 * w + x0).astype(np.int32))
+
+    def repainted(self, image, pixels) -> tuple:
+        """This field with `image`, which differs from this field's image only at the flat texel
+        indices `pixels` (a brush dab): the voxels made so far are carried over, looked up again
+        only where they read those texels (bilinearly: a texel and its three successors) and
+        dilated again only around them. Also returns the voxels whose value changed — their
+        centres (k, 3) and distances to the surface (k,): what the changed texels can reach —
+        or None, None when no voxels had been made (nothing to compare with)."""
+        new = TexelField(self.surface, self.uvs, image, self.name)
+        if new.image.shape != self.image.shape:
+            raise ValueError(f"a repainted field keeps its size {self.image.shape}, got {new.image.shape}")
+        # snapshots: a worker may be making this field's voxels meanwhile
+        held = list(self.__dict__.get("_voxel_values", {}).items())
+        if not held:
+            return new, None, None
+        h, w = self.image.shape
+        mark = np.zeros(h * w, bool)
+        mark[np.asarray(pixels, np.int64)] = True
+        mark = mark.reshape(h, w)
+        starts = mark.copy()  # starts[y, x]: a lookup starting at texel (x, y) reads a marked texel
+        starts[:, :-1] |= mark[:, 1:]
+        starts[:-1, :] |= starts[1:, :]
+        starts = starts.ravel()
+        grids = list(self.__dict__.get("_voxels", {}).items())
+        points, depths = [], []
+        new_values, new_grids = {}, {}
+        for box, (values, (uv, start)) in held:
+            idx = np.flatnonzero(starts[start])
+            looked = np.asarray(bilinear(new.image, uv[idx]), np.float32)
+            changed = idx[looked != values.reshape(-1)[idx]]
+            values = values.copy()
+            values.reshape(-1)[idx] = looked
+            new_values[box] = (values, (uv, start))
+            for key, grid in grids:
+                if key[0] == box:
+                    new_grids[key] = grid.repainted(values, changed, new.range)
+            lower, upper, spacing = np.asarray(box[:3]), np.asarray(box[3:6]), box[6]
+            centres = lower + spacing * np.stack(np.unravel_index(changed, values.shape), axis=1)
+            _, face, bary = _closest_map(self.surface, lower, upper, spacing)
+            closest = np.einsum("kc,kcd->kd", bary[changed], self.surface.vertices[self.surface.faces[face[changed]]])
+            points.append(centres)
+            depths.append(np.linalg.norm(centres - closest, axis=1))
+        new.__dict__["_voxel_values"] = new_values
+        new.__dict__["_voxels"] = new_grids
+        return new, np.concatenate(points), np.concatenate(depths)
+
     def _detail(self) -> float:
         """A texel's size on the surface, were the atlas to fill the uv square."""
         return math.sqrt(self.surface.area / self.image.size)
@@ -218,24 +279,35 @@ def bilinear(image: np.ndarray, uv: np.ndarray) -> np.ndarray:
 
 def _voxels_of(f, reach: float, spacing: float | None) -> "VoxelGrid":
     """Field `f` in 3D, for values at impulses off the surface: voxels over the bounding box
-    grown by `reach`, each holding the field at its closest surface point (cached on `f` per
-    reach and spacing; the closest points are cached on the surface, so a repainted field costs
-    only its lookups). `spacing` default: the field's detail (a vertex field's mean edge, a
-    texel field's texel), coarsened to keep the grid within about a million voxels."""
-    key = (round(float(reach), 12), None if spacing is None else round(float(spacing), 12))
-    cache = f.__dict__.setdefault("_voxels", {})
-    if key not in cache:
-        detail = f._detail() if isinstance(f, TexelField) else None
-        lower, upper, spacing = _box(f.surface, reach, spacing, detail)
-        n, face, bary = _closest_map(f.surface, lower, upper, spacing)
-        cache[key] = VoxelGrid(lower, spacing, f.at(face, bary).reshape(n), reach, f.range)
-    return cache[key]
+    grown by `reach` (see :func:`_box`), each holding the field at its closest surface point,
+    then dilated by `reach` (cached on `f`; the closest points are cached on the surface, so a
+    repainted field costs only its lookups). `spacing` default: the field's detail (a vertex
+    field's mean edge, a texel field's texel), coarsened to keep the grid within about a million
+    voxels."""
+    lower, upper, spacing = _box(f.surface, reach, spacing, _detail_of(f))
+    box = _box_key(lower, upper, spacing)
+    grids = f.__dict__.setdefault("_voxels", {})
+    key = (box, round(float(reach), 12))
+    if key not in grids:
+        values = f.__dict__.setdefault("_voxel_values", {})
+        if box not in values:
+            n, face, bary = _closest_map(f.surface, lower, upper, spacing)
+            if isinstance(f, TexelField):
+                values[box] = f._lookups(n, face, bary)
+            else:
+                values[box] = (np.asarray(f.at(face, bary), np.float32).reshape(n), None)
+        grids[key] = VoxelGrid(lower, spacing, values[box][0], reach, f.range)
+    return grids[key]
+
+
+def _box_key(lower, upper, spacing) -> tuple:
+    return tuple(np.round(np.r_[lower, upper, spacing], 12))
 
 
 def _closest_map(surface, lower, upper, spacing):
     """The closest surface point (face, barycentrics) of every voxel centre of the box, cached on
     the surface: (counts per axis, face, barycentrics)."""
-    key = tuple(np.round(np.r_[lower, upper, spacing], 12))
+    key = _box_key(lower, upper, spacing)
     maps = surface.__dict__.setdefault("_closest_maps", {})
     if key not in maps:
         if len(maps) >= 4:
@@ -244,6 +316,22 @@ def _closest_map(surface, lower, upper, spacing):
         loc = surface.locate(points)
         maps[key] = (n, loc.face, loc.barycentrics)
     return maps[key]
+
+
+def prepare(field, reach: float) -> None:
+    """Make the closest-point map that ``field.voxels(reach)`` reads (cached on the surface),
+    without the voxels: what a worker can do before a field is painted."""
+    _closest_map(field.surface, *_box(field.surface, reach, None, _detail_of(field)))
+
+
+def prepared(field, reach: float) -> bool:
+    """Whether :func:`prepare` has nothing left to do."""
+    box = _box_key(*_box(field.surface, reach, None, _detail_of(field)))
+    return box in field.surface.__dict__.get("_closest_maps", {})
+
+
+def _detail_of(field):
+    return field._detail() if isinstance(field, TexelField) else None
 
 
 def constant(surface, value: float, name: str = "mask") -> ScalarField:
@@ -258,11 +346,15 @@ def from_function(surface, function, name: str = "mask") -> ScalarField:
 
 
 def _box(surface, reach: float, spacing: float | None, detail: float | None = None):
-    """The voxels' box, the bounding box grown by `reach`, and their spacing: `spacing` if given,
-    else `detail` — default the mean edge length (a per-vertex field has no finer detail) —
-    coarsened to about a million voxels."""
-    lower = surface.vertices.min(axis=0) - reach
-    upper = surface.vertices.max(axis=0) + reach
+    """The voxels' box, the bounding box grown by `reach` rounded up to a power of two (so that
+    fields whose reach differs a little, a painted frequency's lowest scale moving, share one
+    box and its closest-point map), and their spacing: `spacing` if given, else `detail` —
+    default the mean edge length (a per-vertex field has no finer detail) — coarsened to about a
+    million voxels."""
+    reach = float(reach)
+    grow = 2.0 ** math.ceil(math.log2(reach)) if reach > 0 else 0.0
+    lower = surface.vertices.min(axis=0) - grow
+    upper = surface.vertices.max(axis=0) + grow
     if spacing is not None:
         return lower, upper, float(spacing)
     if detail is None:
@@ -304,10 +396,38 @@ class VoxelGrid:
             else (float(value_range[0]), float(value_range[1]))
         from scipy.ndimage import maximum_filter, minimum_filter
 
-        # a point within `reach` of p lies within reach + 2 sqrt(3) h of the corners of p's cell
-        r = int(np.ceil(self.reach / self.spacing + 2.0 * np.sqrt(3.0)))
+        r = self._dilation()
         self.low = np.ascontiguousarray(minimum_filter(self.values, size=2 * r + 1, mode="nearest"))
         self.high = np.ascontiguousarray(maximum_filter(self.values, size=2 * r + 1, mode="nearest"))
+
+    def repainted(self, values, changed, value_range) -> "VoxelGrid":
+        """This grid with `values`, which differ from its own only at the flat voxel indices
+        `changed`: the dilated bounds redone only within their reach."""
+        new = object.__new__(VoxelGrid)
+        new.__dict__.update(self.__dict__)
+        new.values = np.ascontiguousarray(values, dtype=np.float32)
+        new.lo, new.hi = float(value_range[0]), float(value_range[1])
+        new.low, new.high = self.low.copy(), self.high.copy()
+        if len(changed):
+            from scipy.ndimage import maximum_filter, minimum_filter
+
+            r = self._dilation()
+            ijk = np.stack(np.unravel_index(changed, self.values.shape))
+            shape = np.array(self.values.shape)
+            a, b = np.maximum(ijk.min(axis=1) - r, 0), np.minimum(ijk.max(axis=1) + r + 1, shape)
+            # the slab around the region holds every voxel a window inside the region reads
+            sa, sb = np.maximum(a - r, 0), np.minimum(b + r, shape)
+            slab = new.values[sa[0]:sb[0], sa[1]:sb[1], sa[2]:sb[2]]
+            inner = tuple(slice(x - y, z - y) for x, y, z in zip(a, sa, b))
+            region = tuple(slice(x, z) for x, z in zip(a, b))
+            new.low[region] = minimum_filter(slab, size=2 * r + 1, mode="nearest")[inner]
+            new.high[region] = maximum_filter(slab, size=2 * r + 1, mode="nearest")[inner]
+        return new
+
+    def _dilation(self) -> int:
+        """The dilation's half-width in voxels: a point within `reach` of p lies within
+        reach + 2 sqrt(3) h of the corners of p's cell."""
+        return int(np.ceil(self.reach / self.spacing + 2.0 * np.sqrt(3.0)))
 
     @classmethod
     def from_function(cls, function, lower, upper, spacing: float, reach: float, value_range=None) -> "VoxelGrid":

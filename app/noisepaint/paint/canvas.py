@@ -29,7 +29,7 @@ from .. import colormaps, resources
 from .. import fields as F
 from .. import samples as S
 from ..noise.layers import DOMAINS, Layer, Layers
-from ..paramfields import FIELDS, TexelField
+from ..paramfields import FIELDS, TexelField, prepare, prepared
 from ..udim import tiles as udim_tiles
 from .brush import Reach, falloff
 from .history import Change, History, Recorder
@@ -116,7 +116,7 @@ class Canvas:
         norms = np.linalg.norm(t.samples.footprints, axis=(1, 2)) if len(t) else np.zeros(1)
         self._footprint_cap = float(np.percentile(norms, 99.9))
         self._wide = np.flatnonzero(norms > self._footprint_cap)
-        self._wide_norms = norms[self._wide]
+        self._footprint_norms = norms
         self.images: dict = {}
         self._fields: dict = {}    # (layer uid, field) -> (version, TexelField of that image)
         self._versions: dict = {}  # (layer uid, field) -> how often that image changed
@@ -166,9 +166,19 @@ class Canvas:
             held = self._fields[key] = (version, TexelField(self.surface, self.uv_corners, image, name))
         return held[1]
 
-    def _field_changed(self, k: int, name: str) -> None:
+    def _field_changed(self, k: int, name: str, pix=None):
+        """Layer k's `name` image changed (at the flat texels `pix`; None: anywhere). Returns the
+        voxels whose values changed (centres, distances to the surface), when the field's voxels
+        so far could be carried over (TexelField.repainted), else None."""
         key = (self.layers[k].uid, name)
-        self._versions[key] = self._versions.get(key, 0) + 1
+        version = self._versions.get(key, 0)
+        self._versions[key] = version + 1
+        held, image = self._fields.get(key), self.images.get(key)
+        if pix is None or image is None or held is None or held[0] != version:
+            return None
+        field, points, depths = held[1].repainted(image, pix)
+        self._fields[key] = (version + 1, field)
+        return None if points is None else (points, depths)
 
     def stack(self, k) -> Layers:
         """Layer k (an index or a PaintLayer) alone as a Layers stack with its frequency and
@@ -273,17 +283,24 @@ class Canvas:
         return dst, (iy * n + ix).reshape(-1)[dst]
 
     def pad(self) -> None:
-        """Refresh the padding pixels from their covered neighbours (after a stroke)."""
+        """Refresh the padding pixels from their covered neighbours (after a stroke); those whose
+        colour changed join :attr:`changed`."""
         dst, src = self._pad_from
         flat = self.rgb.reshape(-1, 3)
-        flat[dst] = flat[src]
-        self.changed.append(dst)
+        colour = flat[src]
+        moved = (flat[dst] != colour).any(axis=1)
+        flat[dst[moved]] = colour[moved]
+        self.changed.append(dst[moved])
 
     def take_changed(self) -> np.ndarray:
-        """The flat pixel indices changed since the last call (unique)."""
-        out = np.unique(np.concatenate(self.changed)) if self.changed else np.empty(0, np.int64)
+        """The flat pixel indices changed since the last call (unique, sorted)."""
+        if not self.changed:
+            return np.empty(0, np.int64)
+        mark = np.zeros(self.size * self.size, bool)  # cheaper than sorting half a million indices
+        for pix in self.changed:
+            mark[pix] = True
         self.changed = []
-        return out
+        return np.flatnonzero(mark)
 
     # --- painting ------------------------------------------------------------------------------
 
@@ -318,7 +335,7 @@ class Canvas:
         key = (self.layers[k].uid, name)
         fill = {"mask": 1.0 - target, "isotropy": self.layers[k].layer.isotropy}.get(name, 1.0)
         fresh = key not in self.images
-        reach_before = self._reach(k) if name in IMPULSE_FIELDS and not fresh else 0.0
+        before = self._kernel_reach(k) if name in IMPULSE_FIELDS else None
         image = self.image(k, name, create=fill)
         pix = self.texels.index[rows]
         if recorder is not None:
@@ -332,8 +349,40 @@ class Canvas:
         elif name == "mask":
             self.combine(rows)
         else:
-            self._refresh_impulse_field(k, name, pix, reach_before)
+            self._refresh_impulse_field(k, name, pix, before)
         return len(rows)
+
+    def _kernel_reach(self, k: int) -> tuple:
+        """(radius, spacing, boxes) of layer k: the support radius of its widest kernels (at its
+        frequency field's lowest scale), the spacing of its fields' voxels and their boxes
+        (frequency, isotropy; None where a field is not painted)."""
+        pl = self.layers[k]
+        freq, iso = self._impulse_field(pl, "frequency"), self._impulse_field(pl, "isotropy")
+        noise = pl.layer.noise()
+        lowest = 1.0 if freq is None else freq.range[0]
+        reach = noise.field_reach(lowest)
+        spacing = max([f.voxel_spacing(reach) for f in (freq, iso) if f is not None], default=0.0)
+        boxes = tuple(None if f is None else f.voxel_box(reach) for f in (freq, iso))
+        return noise.radius / lowest, spacing, boxes
+
+    def _field_box(self, k: int):
+        """A painted frequency or isotropy field of layer k (or a blank one) and the reach its
+        voxels are made at."""
+        pl = self.layers[k]
+        freq = self._impulse_field(pl, "frequency")
+        painted = freq or self._impulse_field(pl, "isotropy") or \
+            TexelField(self.surface, self.uv_corners, np.ones((self.size, self.size), np.float32), "frequency")
+        return painted, pl.layer.noise().field_reach(1.0 if freq is None else freq.range[0])
+
+    def fields_prepared(self, k: int) -> bool:
+        """Whether layer k's frequency and isotropy voxels have their closest-point map."""
+        return prepared(*self._field_box(k))
+
+    def prepare_fields(self, k: int) -> None:
+        """Make the closest-point map layer k's frequency and isotropy voxels read (cached on
+        the surface; the first frequency or isotropy dab would otherwise wait for it). Changes
+        nothing of the canvas: a worker thread may run it."""
+        prepare(*self._field_box(k))
 
     def _reach(self, k: int, footprint: float | None = None) -> float:
         """How far from a changed texel of layer k's frequency or isotropy field its noise can
@@ -342,29 +391,58 @@ class Canvas:
         (sqrt(R² + 2 q_max σ² |F|²) <= R + 3 |F| at σ = 0.5 texels, R at the frequency field's
         lowest scale); an impulse there reads voxels within a voxel diagonal h√3, each holding
         the field at its closest surface point, at most h√3 + R' farther (the impulse lies within
-        R' of x, on the surface). So x changes only within 2 R' + 2 h√3 of a changed texel."""
-        pl = self.layers[k]
-        freq, iso = self._impulse_field(pl, "frequency"), self._impulse_field(pl, "isotropy")
-        noise = pl.layer.noise()
-        lowest = 1.0 if freq is None else freq.range[0]
-        spacing = (freq or iso).voxel_spacing(noise.field_reach(lowest))
-        base = 2.0 * noise.radius / lowest + 2.0 * math.sqrt(3.0) * spacing
-        return base + 6.0 * (self._footprint_cap if footprint is None else footprint)
+        R' of x, on the surface). So x changes only within 2 R' + 2 h√3 of a changed texel.
+        (Where the changed voxels are known, :meth:`_refresh_impulse_field` needs only R' + h√3
+        from them.)"""
+        radius, spacing, _ = self._kernel_reach(k)
+        return 2.0 * radius + 2.0 * math.sqrt(3.0) * spacing + \
+            6.0 * (self._footprint_cap if footprint is None else footprint)
 
-    def _refresh_impulse_field(self, k: int, name: str, pix, reach_before: float = 0.0) -> None:
+    def _refresh_impulse_field(self, k: int, name: str, pix, before=None) -> None:
         """Re-evaluate layer k where changed pixels `pix` of its `name` field (frequency,
-        isotropy) can reach its kernels, before (`reach_before`, the :meth:`_reach` before the
-        change) or after it."""
+        isotropy) can reach its kernels, before (`before`, the :meth:`_kernel_reach` before the
+        change) or after it: within R' + h√3 of a voxel whose value changed (a sample sees
+        impulses within its filtered support R', each reading the voxels of its cell), or, where
+        those voxels are not known (a field's first voxels), within :meth:`_reach` of the
+        changed texels. Where the change moved a field's voxel box (its lowest scale crossed a
+        power of two of reach), every texel reads new voxels."""
         from scipy.spatial import cKDTree
 
-        self._field_changed(k, name)
+        voxels = self._field_changed(k, name, pix)
+        radius, spacing, boxes = self._kernel_reach(k)
+        if before is not None:
+            if any(b is not None and b != a for a, b in zip(boxes, before[2])):
+                self._schedule(k, None)
+                return
+            radius, spacing = max(radius, before[0]), max(spacing, before[1])
+        positions = self.texels.samples.positions
+        wide = self._footprint_norms[self._wide]
+        if voxels is not None:
+            # nearly every texel changes within base + 3 cap of a changed voxel at most, so only
+            # voxels that near the surface are looked for; the few wider texels are checked alone
+            base = radius + math.sqrt(3.0) * spacing
+            reach = base + 3.0 * self._footprint_cap
+            points, depths = voxels
+            close = points[depths <= reach]
+            parts = [np.empty(0, np.int64)]
+            if len(close):
+                centre = close.mean(axis=0)
+                span = float(np.linalg.norm(close - centre, axis=1).max())
+                near = self.texels.rows_near(centre, span + reach)
+                d, _ = cKDTree(close).query(positions[near], distance_upper_bound=reach, workers=2)
+                parts.append(near[d <= base + 3.0 * self._footprint_norms[near]])
+            if len(self._wide) and len(points):
+                d, _ = cKDTree(points).query(positions[self._wide])
+                parts.append(self._wide[d <= base + 3.0 * wide])
+            self._schedule(k, np.unique(np.concatenate(parts)))
+            return
         rows = self.row_of_pixel[pix]
         rows = rows[rows >= 0]
         if not len(rows):
             return
-        positions = self.texels.samples.positions
         pos = positions[rows]
-        reach = max(self._reach(k), reach_before)
+        base = 2.0 * radius + 2.0 * math.sqrt(3.0) * spacing
+        reach = base + 6.0 * self._footprint_cap
         centre = pos.mean(axis=0)
         span = float(np.linalg.norm(pos - centre, axis=1).max())
         near = self.texels.rows_near(centre, span + reach)
@@ -374,9 +452,7 @@ class Canvas:
             near = near[np.isfinite(d)]
         if len(self._wide):  # the few texels with wider footprints reach farther
             d, _ = changed.query(positions[self._wide])
-            base = self._reach(k, 0.0)
-            far = d <= np.maximum(base + 6.0 * self._wide_norms, reach_before)
-            near = np.union1d(near, self._wide[far])
+            near = np.union1d(near, self._wide[d <= base + 6.0 * wide])
         self._schedule(k, near)
 
     # --- re-evaluation, now or on a worker -------------------------------------------------------
@@ -475,7 +551,7 @@ class Canvas:
                     self.images.pop(key, None)
                 else:
                     self.images[key] = np.full((self.size, self.size), change.created[key], np.float32)
-            reach_before = self._reach(uids[uid]) if name in IMPULSE_FIELDS and key in self.images else 0.0
+            reach_was = self._kernel_reach(uids[uid]) if name in IMPULSE_FIELDS and key in self.images else None
             if key in change.images and key in self.images:
                 idx, old, new = change.images[key]
                 self.images[key].reshape(-1)[idx] = old if before else new
@@ -489,7 +565,7 @@ class Canvas:
                 self._field_changed(uids[uid], name)
                 self._schedule(uids[uid], None)
             elif key in change.images:
-                self._refresh_impulse_field(uids[uid], name, change.images[key][0], reach_before)
+                self._refresh_impulse_field(uids[uid], name, change.images[key][0], reach_was)
         if change.combs is not None:
             self.set_combs(change.combs[0] if before else change.combs[1])
         self.pad()

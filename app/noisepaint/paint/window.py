@@ -485,7 +485,18 @@ class PaintWindow(QtWidgets.QMainWindow):
             else:
                 w.setValue(getattr(pl.layer, name))
             w.blockSignals(False)
+        self._prepare_fields()
         self._show_status()
+
+    def _prepare_fields(self):
+        """With a frequency or isotropy brush, make the current layer's voxel map on a worker
+        before its first dab needs it (seconds on a large mesh; then cached)."""
+        c, k = self.canvas, self.current
+        if c is None or self.brush["mode"] not in ("frequency", "isotropy") or c.fields_prepared(k) or \
+                any(j.label.startswith("preparing") for j in self.jobs):
+            return
+        self.start_job(f"preparing the fields of {c.layers[k].name}", lambda job: c.prepare_fields(k),
+                       lambda _: self._prepare_fields(), reads_only=True)
 
     def _layer_item_changed(self, item):
         if self.canvas is None:
@@ -586,6 +597,7 @@ class PaintWindow(QtWidgets.QMainWindow):
                 box.blockSignals(True)
                 box.setCurrentText(changes[key]) if key == "mode" else box.setValue(changes[key])
                 box.blockSignals(False)
+        self._prepare_fields()
         self._show_status()
 
     def _show_status(self):
