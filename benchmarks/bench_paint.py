@@ -15,7 +15,8 @@ Xvfb server of its own when DISPLAY is not set), with the granite preset's three
   texture on the screen with the layer re-evaluated where the dab reaches (on a worker, kernels
   taking the field where their impulses lie), and the memory the painted field holds after them;
 * "render": one render of the view alone, the baseline every dab pays, measured in the same run;
-* "orbit": frames per second turning the camera 2° a frame;
+* "orbit": frames per second of a drag beside the mesh (mouse events through the window to VTK's
+  trackball, each move one frame), and the renders each move cost;
 * "memory": the process's resident memory after --strokes strokes over that after opening.
 """
 from __future__ import annotations
@@ -125,16 +126,31 @@ def bench_mesh(path, args, app):
     freq = np.array(freq) * 1e3
     rows["frequency"] = (np.median(freq), np.percentile(freq, 95), None, args.frequency_strokes)
     rss_frequency = _rss() - rss_before_frequency
-    # orbiting
-    cam = view.camera
-    frames, t0 = 0, time.perf_counter()
+    # orbiting: a drag beside the mesh, as a user orbits: mouse events through the window's
+    # filter to VTK's trackball, which renders; frames shown per second of dragging
+    from PySide6 import QtCore, QtGui
+
+    def mouse(kind, x, y, buttons):
+        pos = QtCore.QPointF(x, y)
+        button = QtCore.Qt.NoButton if kind == QtCore.QEvent.MouseMove else QtCore.Qt.LeftButton
+        app.sendEvent(view, QtGui.QMouseEvent(kind, pos, view.mapToGlobal(pos), button, buttons,
+                                              QtCore.Qt.NoModifier))
+
+    shown = [0]
+    tag = view.ren_win.AddObserver("EndEvent", lambda *_: shown.__setitem__(0, shown[0] + 1))
+    x0, y0 = 4, H // 2
+    mouse(QtCore.QEvent.MouseButtonPress, x0, y0, QtCore.Qt.LeftButton)
+    app.processEvents()
+    moves, t0 = 0, time.perf_counter()
     while time.perf_counter() - t0 < 3.0:
-        cam.Azimuth(2.0)
-        view.renderer.ResetCameraClippingRange()
-        w.draw()
+        moves += 1
+        mouse(QtCore.QEvent.MouseMove, x0 + 2 * (moves % 300), y0, QtCore.Qt.LeftButton)
         app.processEvents()
-        frames += 1
-    fps = frames / (time.perf_counter() - t0)
+    fps = moves / (time.perf_counter() - t0)
+    per_move = shown[0] / moves
+    mouse(QtCore.QEvent.MouseButtonRelease, x0, y0, QtCore.Qt.NoButton)
+    view.ren_win.RemoveObserver(tag)
+    app.processEvents()
     # memory over strokes
     for s in range(args.strokes):
         w.set_brush(mode="erase" if s % 2 else "mask")
@@ -155,7 +171,7 @@ def bench_mesh(path, args, app):
     print(f"  preparing layer 3's fields   {rows['prepare']:7.2f} s (on a worker, when the brush is chosen)")
     print(f"  frequency dab to screen      {med:7.1f} ms median, {p95:7.1f} ms p95 ({count} one-dab strokes, "
           f"layer 3 re-evaluated where the dab reaches; {rss_frequency / 1e6:.0f} MB more memory after them)")
-    print(f"  orbit                        {fps:7.1f} frames/s")
+    print(f"  orbit (a drag beside the mesh) {fps:5.1f} frames/s ({per_move:.2f} renders a mouse move)")
     print(f"  memory after {args.strokes} strokes       {rss_after / max(rss_open, 1):7.2f} x the opened "
           f"session's ({(rss_open - rss0) / 1e6:.0f} MB -> {(rss_after - rss0) / 1e6:.0f} MB above start; "
           f"history {c.history.nbytes / 1e6:.1f} MB)")

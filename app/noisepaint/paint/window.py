@@ -77,15 +77,19 @@ def _texture_array(texture):
 
 
 def _display_mesh(canvas):
-    """The canvas's surface as pyvista shows it: one point per face corner (uv seams split), with
+    """The canvas's surface as pyvista shows it: one point per distinct (vertex, uv) corner — the
+    vertices split only along uv seams, so software OpenGL shades each shared corner once — with
     the shading normals and the atlas's uvs."""
     import pyvista as pv
 
     s = canvas.surface
-    faces = np.c_[np.full(len(s.faces), 3), np.arange(3 * len(s.faces)).reshape(-1, 3)].ravel()
-    mesh = pv.PolyData(s.vertices[s.faces].reshape(-1, 3), faces)
-    mesh.point_data["Normals"] = s.vertex_normals[s.faces].reshape(-1, 3)
-    mesh.active_texture_coordinates = canvas.uv_corners.reshape(-1, 2).astype(np.float32)
+    corner = s.faces.astype(np.int64) * (len(s.uvs) + 1) + s.uv_faces
+    _, first, index = np.unique(corner.ravel(), return_index=True, return_inverse=True)
+    vertex, uv = s.faces.ravel()[first], s.uv_faces.ravel()[first]
+    faces = np.c_[np.full(len(s.faces), 3), index.reshape(-1, 3)].ravel()
+    mesh = pv.PolyData(s.vertices[vertex], faces)
+    mesh.point_data["Normals"] = s.vertex_normals[vertex]
+    mesh.active_texture_coordinates = s.uvs[uv].astype(np.float32)
     return mesh
 
 
@@ -119,7 +123,7 @@ class PaintWindow(QtWidgets.QMainWindow):
         self.brush = {"mode": "mask", "radius": 0.05, "strength": 0.8, "value": 2.0, "isotropy": 1.0, "spacing": 0.25}
         split = QtWidgets.QSplitter(self)
         # no multisampling: 4 samples cost 4x the frame under software GL (298 against 81 ms)
-        self.view = QtInteractor(split, multi_samples=0)
+        self.view = QtInteractor(split, multi_samples=0, auto_update=False)  # it renders when something changes
         self.view.set_background("#3a3a3a")
         split.addWidget(self.view)
         self.panel = self._build_panel()
@@ -780,6 +784,8 @@ class PaintWindow(QtWidgets.QMainWindow):
                 return False  # beside the mesh: orbit
             return self.begin_stroke(hit)
         if kind == E.MouseMove:
+            if self._stroke is None and event.buttons() != QtCore.Qt.NoButton:
+                return False  # VTK orbits, pans or zooms and renders once; no ring to move
             hit = self.pick(pos.x(), pos.y())
             self._move_ring(hit)
             if self._stroke is not None:
@@ -898,7 +904,7 @@ class PaintWindow(QtWidgets.QMainWindow):
         dialog.setWindowTitle("solid | surface")
         dialog.resize(1200, 620)
         box = QtWidgets.QVBoxLayout(dialog)
-        view = QtInteractor(dialog, shape=(1, 2))
+        view = QtInteractor(dialog, shape=(1, 2), auto_update=False)
         box.addWidget(view)
         for col, domain in enumerate(("solid", "surface")):
             mesh = _display_mesh(self.canvas)
