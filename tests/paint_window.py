@@ -131,8 +131,9 @@ key("4")
 drag([(x, 0.3, 0.0) for x in np.linspace(0.15, 0.85, 8)])
 w.wait()
 top = c.texels.samples.positions[:, 2] > -0.01
-out["combs"] = len(c.combs)
-out["comb_alignment"] = float(np.median(np.abs(c.directions[top] @ np.array([1.0, 0.0, 0.0]))))
+out["combs"] = len(c.combs_of(w.current))
+out["combs_elsewhere"] = sum(len(c.combs_of(j)) for j in range(len(c.layers)) if j != w.current)
+out["comb_alignment"] = float(np.median(np.abs(c.layer_directions(w.current)[top] @ np.array([1.0, 0.0, 0.0]))))
 
 # --- an isotropy stroke on the now aligned layer: its kernels spread where it passed ---------------------
 key("5")

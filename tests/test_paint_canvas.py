@@ -283,19 +283,35 @@ def test_isotropy_dab_reevaluates_everything_it_changes_and_bakes_alike():
     assert np.abs(fresh - c.noise[0]).max() < 1e-5
 
 
-def test_comb_turns_the_field_along_the_stroke():
-    c = Canvas(two_sheets(n=12), [PaintLayer(Layer(10.0, isotropy=0.0), "surface", "lines")], 64, threads=2)
+def test_comb_turns_the_field_along_the_stroke(tmp_path):
+    """A comb stroke belongs to one layer: its line field follows the stroke, it is re-evaluated,
+    and the other aligned layer keeps the default field and its noise; a bake of the canvas
+    (each layer's own direction field in the stack) gives the canvas's values; undo restores."""
+    layers = [PaintLayer(Layer(10.0, isotropy=0.0), "surface", "lines"),
+              PaintLayer(Layer(14.0, isotropy=0.0, seed=4), "surface", "other lines")]
+    c = Canvas(two_sheets(n=12), layers, 64, threads=2)
     y_before = c.directions.copy()
     stroke = np.array([[0.1, 0.5, 0.0], [0.5, 0.5, 0.0], [0.9, 0.5, 0.0]])
-    before = c.noise[0].copy()
-    c.comb(stroke)
+    before = [n.copy() for n in c.noise]
+    c.comb(stroke, 0)
     top = c.texels.samples.positions[:, 2] > -0.01
-    along = np.abs(c.directions[top] @ np.array([1.0, 0.0, 0.0]))
+    along = np.abs(c.layer_directions(0)[top] @ np.array([1.0, 0.0, 0.0]))
     assert np.median(along) > 0.95        # the top sheet's lines follow the stroke's x
     assert np.median(np.abs(y_before[top, 1])) > 0.95
-    assert np.abs(c.noise[0] - before).max() > 0.5  # the anisotropic layer was re-evaluated
+    assert c.layer_directions(1) is c.directions and c.layer_field(1) is c.field
+    assert np.abs(c.noise[0] - before[0]).max() > 0.5  # the combed layer was re-evaluated
+    assert np.array_equal(c.noise[1], before[1])        # the other one was not
+    baked = c.layers_stack().for_field(c.field).evaluate(c._samples(None), "surface", filtered=c.filtered)
+    assert np.abs(baked - c.combined()[0]).max() < 1e-5
+    with pytest.raises(ValueError, match=r"layers\[0\] has its own direction field .* save a paint session"):
+        c.layers_stack().save(tmp_path / "stack.json")
+    assert not list(tmp_path.iterdir())
+    k = c.duplicate_layer(0)
+    assert len(c.combs_of(k)) == 1 and c.layer_field(k) is c.layer_field(0)
+    c.remove_layer(k)
     c.undo()
-    assert np.allclose(c.directions, y_before) and np.array_equal(c.noise[0], before)
+    assert c.combs_of(0) == [] and c.layer_directions(0) is c.directions
+    assert np.array_equal(c.noise[0], before[0]) and np.array_equal(c.noise[1], before[1])
 
 
 def test_seam_stroke_paints_both_sides_without_a_step():

@@ -37,7 +37,7 @@ def painted(tmp_path_factory):
             face = int(c.surface.locate(centre[None]).face[0])
             c.dab(k, brush, centre, face, DOWN, 0.12, 0.9, recorder=rec)
         c.end_stroke(rec)
-    c.comb(np.array([[0.1, 0.1, 0.0], [0.9, 0.9, 0.0]]))
+    c.comb(np.array([[0.1, 0.1, 0.0], [0.9, 0.9, 0.0]]), 1)
     camera = {"position": [0.5, 0.5, 3.0], "focal_point": [0.5, 0.5, 0.0], "up": [0, 1, 0], "fov": 30.0}
     path = SF.save(SF.of_canvas(c, mesh, camera), folder / "painting.noisepaint")
     return c, mesh, path
@@ -50,7 +50,7 @@ def test_save_then_load_gives_the_same_painting(painted):
     assert [(pl.layer, pl.domain, pl.name, pl.visible) for pl in sess.layers] == \
         [(pl.layer, pl.domain, pl.name, pl.visible) for pl in c.layers]
     assert sess.camera["position"] == [0.5, 0.5, 3.0] and sess.colormap == "viridis" and sess.size == 96
-    assert len(sess.combs) == 1 and np.array_equal(sess.combs[0], c.combs[0])
+    assert sess.combs.keys() == {1} and len(sess.combs[1]) == 1 and np.array_equal(sess.combs[1][0], c.combs_of(1)[0])
     assert np.array_equal(sess.uvs, c.uv_corners)
     mine = {(k, name): c.image(k, name) for k in range(3) for name in ("mask", "frequency")
             if c.image(k, name) is not None}
@@ -90,7 +90,7 @@ def test_bad_session_files_are_refused_saying_why(painted, tmp_path):
     (tmp_path / "cut.noisepaint").write_bytes(data[: len(data) // 2])
     cases.append(("cut.noisepaint", "truncated or corrupt"))
     _rewrite(path, tmp_path / "future.noisepaint", manifest=lambda m: {**m, "version": 99})
-    cases.append(("future.noisepaint", "newer noisepaint \\(session version 99; this one reads up to 1\\)"))
+    cases.append(("future.noisepaint", "newer noisepaint \\(session version 99; this one reads up to 2\\)"))
     _rewrite(path, tmp_path / "other.noisepaint", manifest=lambda m: {**m, "format": "something"})
     cases.append(("other.noisepaint", "names no noisepaint-session format"))
     _rewrite(path, tmp_path / "noarrays.noisepaint", drop="arrays.npz")
@@ -186,3 +186,30 @@ def test_bake_session_refuses_mixed_options(painted, tmp_path, capsys):
     assert cli.main(["bake", "--session", str(tmp_path / "none.noisepaint"), "-o", str(tmp_path / "x.exr")]) == 2
     assert "does not exist" in capsys.readouterr().err
     assert not (tmp_path / "x.exr").exists()
+
+
+def test_a_version_1_session_opens_with_its_combs_on_every_layer(painted, tmp_path):
+    """Version 1 held one list of combs that every layer followed: such a file opens with the
+    combs on each layer (the aligned ones following them), and a comb that is not a (k, 3)
+    polyline is refused naming it."""
+    c, mesh, path = painted
+
+    def as_version_1(m):
+        names = [n for entry in m["layers"] for n in entry.pop("combs")]
+        return {**m, "version": 1, "combs": names}
+
+    old = tmp_path / "v1.noisepaint"
+    _rewrite(path, old, manifest=as_version_1)
+    sess = SF.load(old)
+    assert sess.combs.keys() == {0, 1, 2}
+    assert all(np.array_equal(sess.combs[k][0], c.combs_of(1)[0]) for k in range(3))
+    again = SF.canvas_for(sess, SF.surface_for(sess, mesh), threads=2)
+    assert all(again.layer_field(k) is not again.field for k in range(3))
+
+    def bad_comb(m):
+        m["layers"][1]["combs"] = ["uvs"]  # an array of the wrong shape
+        return m
+
+    _rewrite(path, tmp_path / "badcomb.noisepaint", manifest=bad_comb)
+    with pytest.raises(SF.SessionError, match=r"layers\[1\]\.combs\[0\] must be a finite \(k, 3\) polyline"):
+        SF.load(tmp_path / "badcomb.noisepaint")

@@ -48,7 +48,7 @@ def test_the_window_paints_undoes_saves_and_refuses(display, tmp_path):
     assert r["undo_exact"] and r["redo_exact"]
     assert r["frequency_set"] and r["noise_changed"] > 0.5
     assert r["layer_added"] and r["layer_removed"] and r["renamed_hidden"]
-    assert r["combs"] == 1 and r["comb_alignment"] > 0.95
+    assert r["combs"] == 1 and r["combs_elsewhere"] == 0 and r["comb_alignment"] > 0.95
     # key 5: the isotropy brush paints 1 where it passed over the aligned layer, the layer's 0
     # elsewhere, and the noise changes there only (the cache equal to a fresh evaluation)
     assert r["isotropy_brush"] == "isotropy" and "isotropy brush turns the isotropy" in r["isotropy_status"]

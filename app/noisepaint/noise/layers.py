@@ -199,6 +199,9 @@ class Layers:
         data = self.to_dict()
         arrays = {}
         for k, own in enumerate(self.fields):
+            if "direction" in own:
+                raise ValueError(f"layers[{k}] has its own direction field (combed): a layers file holds scalar "
+                                 "fields per vertex; save a paint session instead (noisepaint.paint.session.save)")
             painted = [name for name, f in own.items() if isinstance(f, TexelField)]
             if painted:
                 raise ValueError(f"layers[{k}].fields.{painted[0]} is painted per texel: a layers file holds fields "
@@ -247,15 +250,25 @@ class Layers:
 
     def with_field(self, index: int, name: str, values) -> "Layers":
         """The stack with layer `index`'s field `name` set: a ScalarField or TexelField, per-vertex
-        values (bound to a surface by :meth:`bind`), or None to remove it."""
+        values (bound to a surface by :meth:`bind`), or None to remove it. Field ``"direction"``
+        is a :class:`~noisepaint.fields.DirectionField`: the layer's own direction field, which
+        it follows instead of the samples' directions (and the stack's direction field)."""
         from .. import paramfields
+        from ..fields import DirectionField
 
         if not (isinstance(index, numbers.Integral) and 0 <= index < len(self.layers)):
             raise ValueError(f"layer index must be in [0, {len(self.layers) - 1}], got {index!r}")
-        paramfields.check_name(name)
         own = dict(self.fields[index])
+        if name == "direction":
+            if values is not None and not isinstance(values, DirectionField):
+                raise ValueError(f"a layer's direction field must be a noisepaint.fields.DirectionField, "
+                                 f"got {type(values).__name__}")
+        else:
+            paramfields.check_name(name)
         if values is None:
             own.pop(name, None)
+        elif name == "direction":
+            own[name] = values
         elif isinstance(values, (paramfields.ScalarField, paramfields.TexelField)):
             if values.name != name:
                 raise ValueError(f"a {values.name!r} field given as {name!r}")
@@ -276,6 +289,12 @@ class Layers:
         for k, own in enumerate(self.fields):
             mine = {}
             for name, f in own.items():
+                if name == "direction":  # a DirectionField lives on its surface
+                    if f.surface is not surface and len(f.vectors) != len(surface.vertices):
+                        raise ValueError(f"layers[{k}]'s direction field is on {len(f.vectors)} vertices, the mesh "
+                                         f"{surface.name} has {len(surface.vertices)}")
+                    mine[name] = f
+                    continue
                 if isinstance(f, paramfields.TexelField):  # per face corner: the faces must be the same
                     if len(f.uvs) != len(surface.faces):
                         raise ValueError(f"layers[{k}].fields.{name} was painted on {len(f.uvs)} faces, the mesh "
@@ -354,7 +373,7 @@ class Layers:
         for k, layer in enumerate(self.layers):
             own = self.fields[k]
             for name, f in own.items():
-                if not isinstance(f, (paramfields.ScalarField, paramfields.TexelField)):
+                if name != "direction" and not isinstance(f, (paramfields.ScalarField, paramfields.TexelField)):
                     raise ValueError(f"layers[{k}].fields.{name} is per vertex: bind the stack to its surface first "
                                      "(layers.bind(surface))")
             mask = own.get("mask")
@@ -363,9 +382,13 @@ class Layers:
             if not len(rows):
                 continue
             part = samples if len(rows) == n else samples.take(rows)
+            along = self.direction_field
+            if "direction" in own:  # the layer's own direction field, read where its samples lie
+                along = own["direction"]
+                part, layer = _along(part, along, layer)
             if "frequency" in own or "isotropy" in own:
                 out = _varying_call(part, domain, filtered, layer.isotropy < 1.0 or "isotropy" in own,
-                                    own.get("frequency"), k, self.direction_field, own.get("isotropy"))(
+                                    own.get("frequency"), k, along, own.get("isotropy"))(
                     layer.noise(filter_width), threads, return_variance)
             else:
                 out = _domain_call(part, domain, filtered, compensate, layer.isotropy < 1.0)(
@@ -382,6 +405,23 @@ class Layers:
         if return_variance:
             return value, np.where(shown, var / np.where(shown, w2, 1.0), 1.0).astype(np.float32)
         return value
+
+
+def _along(samples, field, layer):
+    """`samples` and `layer` as a layer with its own direction field `field` needs them: the
+    samples' directions and uv Jacobians taken from it; along a line field (symmetry 2) an
+    anisotropic layer gets zero-phase kernels (as :meth:`Layers.for_field` gives)."""
+    from ..fields import uv_jacobians
+
+    changes = {"directions": field.at(samples.face, samples.barycentrics)}
+    if samples.uv_jacobians is not None and field.surface.has_uvs:
+        jac = field.__dict__.get("_uv_jacobians")
+        if jac is None:
+            jac = field.__dict__["_uv_jacobians"] = uv_jacobians(field.surface, field)
+        changes["uv_jacobians"] = jac[samples.face]
+    if field.symmetry == 2 and layer.isotropy < 1.0:
+        layer = replace(layer, phase="zero")
+    return replace(samples, **changes), layer
 
 
 def _varying_call(samples, domain: str, filtered: bool, anisotropic: bool, field, index: int, directions=None,

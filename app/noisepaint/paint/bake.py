@@ -27,7 +27,8 @@ def resized(canvas: Canvas, size: int, *, threads=None, progress=None) -> Canvas
             if uid == pl.uid:
                 images[(k, name)] = bilinear(img, uv).reshape(n, n).astype(np.float32)
     layers = [PaintLayer(pl.layer, pl.domain, pl.name, pl.visible) for pl in canvas.layers]
-    return Canvas(canvas.surface, layers, n, colormap=canvas.colormap, images=images, combs=canvas.combs,
+    combs = {k: canvas.combs_of(k) for k in range(len(canvas.layers))}
+    return Canvas(canvas.surface, layers, n, colormap=canvas.colormap, images=images, combs=combs,
                   filtered=canvas.filtered, threads=threads, progress=progress)
 
 

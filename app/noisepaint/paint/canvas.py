@@ -70,7 +70,8 @@ def colours8(value, variance, cmap):
 class Canvas:
     """See the module doc. `layers`: PaintLayers, or a :class:`Layers` stack (diagonal units are
     resolved on the surface); `images`: painted fields, {(layer index, field name): (size, size)};
-    `combs`: comb strokes, polylines (k, 3)."""
+    `combs`: comb strokes, polylines (k, 3): {layer index: strokes}, or one list every layer
+    follows."""
 
     def __init__(self, surface, layers, size: int = 1024, *, colormap: str = "gray", images=None, combs=(),
                  filtered: bool = True, threads=None, progress=None):
@@ -122,8 +123,15 @@ class Canvas:
         self._versions: dict = {}  # (layer uid, field) -> how often that image changed
         for (k, name), image in (images or {}).items():
             self.images[(self.layers[k].uid, name)] = self._check_image(name, image)
-        self.combs = [np.asarray(c, np.float64) for c in combs]
+        if not isinstance(combs, dict):
+            combs = {k: combs for k in range(len(self.layers))}
+        # comb strokes per layer uid; a layer with some follows their line field, the rest the y axis
+        self.combs = {self.layers[k].uid: [np.asarray(c, np.float64) for c in strokes]
+                      for k, strokes in combs.items() if len(strokes)}
+        self._own_fields: dict = {}  # layer uid -> (its combed field, its directions at the texels, its uv Jacobians)
         self._set_field()
+        for uid in list(self.combs):
+            self._set_own_field(uid)
         self.noise = [None] * len(self.layers)
         self.var = [None] * len(self.layers)
         for k in range(len(self.layers)):
@@ -190,36 +198,62 @@ class Canvas:
             if f is not None:
                 own[name] = f
         stack = Layers((pl.layer,), "world", (own,)).bind(self.surface)
-        return stack.for_field(self.field) if pl.domain == "surface" else stack
+        return stack.for_field(self.layer_field(pl)) if pl.domain == "surface" else stack
 
     def layers_stack(self) -> Layers:
-        """The visible layers as one stack with their painted masks and frequency fields, on the
-        surface: what a bake or a preview evaluates (surface-domain layers)."""
+        """The visible layers as one stack with their painted masks, frequency and isotropy fields
+        and combed direction fields, on the surface: what a bake or a preview evaluates
+        (surface-domain layers; the rest follow :attr:`field`)."""
         chosen = [k for k, pl in enumerate(self.layers) if pl.visible] or [0]
         fields_ = []
         for k in chosen:
             own = {name: TexelField(self.surface, self.uv_corners, self.image(k, name), name)
                    for name in FIELDS if self.image(k, name) is not None}
+            if self.layers[k].uid in self._own_fields:
+                own["direction"] = self._own_fields[self.layers[k].uid][0]
             fields_.append(own)
         return Layers(tuple(self.layers[k].layer for k in chosen), "world", tuple(fields_)).bind(self.surface)
 
     def _set_field(self):
-        """The direction field: the comb strokes' line field, else the y axis (as bakes default)."""
-        if self.combs:
-            self.field = F.from_strokes(self.surface, self.combs, symmetry=2)
-        else:
-            self.field = F.from_axis(self.surface, (0.0, 1.0, 0.0))
+        """The direction field of layers not combed: the y axis (as bakes default)."""
+        self.field = F.from_axis(self.surface, (0.0, 1.0, 0.0))
         s = self.texels.samples
         self.directions = self.field.at(s.face, s.barycentrics)
         self.jacobians = F.uv_jacobians(self.surface, self.field)
 
-    def _samples(self, rows):
+    def _set_own_field(self, uid) -> None:
+        """Layer `uid`'s direction field from its comb strokes: their line field, re-solved smoothly
+        over the whole surface (none: it follows :attr:`field` again)."""
+        strokes = self.combs.get(uid)
+        if not strokes:
+            self.combs.pop(uid, None)
+            self._own_fields.pop(uid, None)
+            return
+        f = F.from_strokes(self.surface, strokes, symmetry=2)
+        s = self.texels.samples
+        self._own_fields[uid] = (f, f.at(s.face, s.barycentrics), F.uv_jacobians(self.surface, f))
+
+    def layer_field(self, k):
+        """The direction field layer k (an index or a PaintLayer) follows: its combed one, else
+        :attr:`field`."""
+        pl = self.layers[k] if isinstance(k, (int, np.integer)) else k
+        return self._own_fields[pl.uid][0] if pl.uid in self._own_fields else self.field
+
+    def layer_directions(self, k) -> np.ndarray:
+        """Layer k's directions at the texels (k, 3)."""
+        pl = self.layers[k] if isinstance(k, (int, np.integer)) else k
+        return self._own_fields[pl.uid][1] if pl.uid in self._own_fields else self.directions
+
+    def _samples(self, rows, pl: PaintLayer | None = None):
+        """The texels at `rows` (all: None) as samples, with layer `pl`'s directions."""
         s = self.texels.samples
         rows = slice(None) if rows is None else rows
+        _, directions, jacobians = self._own_fields.get(getattr(pl, "uid", None),
+                                                        (None, self.directions, self.jacobians))
         return S.Samples(face=s.face[rows], barycentrics=s.barycentrics[rows], positions=s.positions[rows],
                          normals=s.normals[rows], uvs=s.uvs[rows], footprints=s.footprints[rows],
-                         uv_footprints=s.uv_footprints[rows], directions=self.directions[rows],
-                         uv_jacobians=self.jacobians[s.face[rows]])
+                         uv_footprints=s.uv_footprints[rows], directions=directions[rows],
+                         uv_jacobians=jacobians[s.face[rows]])
 
     # --- evaluation ----------------------------------------------------------------------------
 
@@ -227,7 +261,7 @@ class Canvas:
         """Layer k's (an index or a PaintLayer) noise and surviving variance at texel `rows`
         (all: None). Reads the canvas, changes nothing: a worker thread may run it."""
         pl = self.layers[k] if isinstance(k, (int, np.integer)) else k
-        v, s = self.stack(pl).evaluate(self._samples(rows), pl.domain, filtered=self.filtered,
+        v, s = self.stack(pl).evaluate(self._samples(rows, pl), pl.domain, filtered=self.filtered,
                                        return_variance=True, threads=self.threads)
         return v, s
 
@@ -495,25 +529,33 @@ class Canvas:
             self.combine(np.unique(np.concatenate(touched)))
         self.pad()
 
-    def comb(self, stroke) -> Change:
-        """Add a comb stroke (a polyline (k, 3) drawn along the wanted direction), one step of the
-        history: the line field is re-solved and the anisotropic layers re-evaluated everywhere."""
+    def comb(self, stroke, k: int) -> Change:
+        """Add a comb stroke (a polyline (k, 3) drawn along the wanted direction) to layer k, one
+        step of the history: the layer's line field is re-solved and, if it is aligned, the layer
+        re-evaluated everywhere."""
         p = np.asarray(stroke, np.float64)
         if p.ndim != 2 or p.shape[1] != 3 or len(p) < 2 or not np.isfinite(p).all():
             raise ValueError(f"a comb stroke is a finite (k, 3) polyline with k >= 2, got shape {p.shape}")
-        before = list(self.combs)
-        self.set_combs(before + [p])
-        change = Change("comb", {}, (before, list(self.combs)))
+        uid = self.layers[k].uid
+        before = list(self.combs.get(uid, []))
+        self.set_combs(k, before + [p])
+        change = Change("comb", {}, (uid, before, list(self.combs[uid])))
         self.history.push(change)
         return change
 
-    def set_combs(self, combs) -> None:
-        self.combs = [np.asarray(c, np.float64) for c in combs]
-        self._set_field()
-        for k, pl in enumerate(self.layers):
-            aligned = pl.layer.isotropy < 1.0 or (pl.uid, "isotropy") in self.images
-            if aligned and pl.domain != "solid":
-                self._schedule(k, None)
+    def set_combs(self, k: int, combs) -> None:
+        """Layer k's comb strokes (none: it follows :attr:`field`); an aligned layer is
+        re-evaluated."""
+        pl = self.layers[k]
+        self.combs[pl.uid] = [np.asarray(c, np.float64) for c in combs]
+        self._set_own_field(pl.uid)
+        aligned = pl.layer.isotropy < 1.0 or (pl.uid, "isotropy") in self.images
+        if aligned and pl.domain != "solid":
+            self._schedule(k, None)
+
+    def combs_of(self, k: int) -> list:
+        """Layer k's comb strokes."""
+        return list(self.combs.get(self.layers[k].uid, []))
 
     # --- history -------------------------------------------------------------------------------
 
@@ -566,8 +608,9 @@ class Canvas:
                 self._schedule(uids[uid], None)
             elif key in change.images:
                 self._refresh_impulse_field(uids[uid], name, change.images[key][0], reach_was)
-        if change.combs is not None:
-            self.set_combs(change.combs[0] if before else change.combs[1])
+        if change.combs is not None and change.combs[0] in uids:
+            uid, strokes_before, strokes_after = change.combs
+            self.set_combs(uids[uid], strokes_before if before else strokes_after)
         self.pad()
 
     # --- layers --------------------------------------------------------------------------------
@@ -618,6 +661,9 @@ class Canvas:
         for name in FIELDS:
             if self.image(k, name) is not None:
                 self.images[(copy.uid, name)] = self.image(k, name).copy()
+        if pl.uid in self.combs:
+            self.combs[copy.uid] = list(self.combs[pl.uid])
+            self._own_fields[copy.uid] = self._own_fields[pl.uid]
         self.combine()
         return at
 
@@ -629,6 +675,8 @@ class Canvas:
         self.var.pop(k)
         for name in FIELDS:
             self.images.pop((pl.uid, name), None)
+        self.combs.pop(pl.uid, None)
+        self._own_fields.pop(pl.uid, None)
         self.combine()
 
     def move_layer(self, k: int, to: int) -> None:

@@ -1,7 +1,7 @@
 """Undo and redo per stroke, as sparse diffs in bounded memory.
 
 A stroke changes some texels of some painted images (a layer's mask, its frequency scale) or
-the comb strokes that define the direction field. Its :class:`Change` keeps, per image touched,
+the comb strokes that define a layer's direction field. Its :class:`Change` keeps, per image touched,
 the flat indices of the texels it changed with their values before and after — nothing else —
 so a step costs what the stroke painted, not the image. :class:`History` keeps at least
 `min_steps` of them and drops the oldest beyond `max_bytes`.
@@ -18,18 +18,18 @@ __all__ = ["Change", "History"]
 @dataclass
 class Change:
     """One undoable step: ``images`` maps (layer, field name) to (indices, before, after); a comb
-    step also holds the comb strokes before and after it; ``label`` says what it was."""
+    step also holds its layer's comb strokes before and after it; ``label`` says what it was."""
 
     label: str
     images: dict = field(default_factory=dict)
-    combs: tuple | None = None  # (strokes before, strokes after)
+    combs: tuple | None = None  # (layer uid, its strokes before, its strokes after)
     created: dict = field(default_factory=dict)  # key -> the fill of an image the step created
 
     @property
     def nbytes(self) -> int:
         size = sum(i.nbytes + b.nbytes + a.nbytes for i, b, a in self.images.values())
         if self.combs:
-            size += sum(np.asarray(s).nbytes for strokes in self.combs for s in strokes)
+            size += sum(np.asarray(s).nbytes for strokes in self.combs[1:] for s in strokes)
         return size + 200
 
     def empty(self) -> bool:

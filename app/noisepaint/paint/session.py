@@ -2,10 +2,11 @@
 
 A session is one zip file (``.noisepaint``) of two members:
 
-* ``session.json`` — ``{"format": "noisepaint-session", "version": 1, "mesh": {"path", "sha256",
+* ``session.json`` — ``{"format": "noisepaint-session", "version": 2, "mesh": {"path", "sha256",
   "vertices", "faces"}, "size", "colormap", "filtered", "layers": [{"name", "domain", "visible",
-  "noise": {a layers file's layer}, "fields": {"mask": array name, ...}}], "combs": [array
-  names], "camera": {"position", "focal_point", "up", "fov"} or null, "uvs": array name}``
+  "noise": {a layers file's layer}, "fields": {"mask": array name, ...}, "combs": [array
+  names]}], "camera": {"position", "focal_point", "up", "fov"} or null, "uvs": array name}``.
+  Version 1 held one list of combs, at the top, which every layer followed; it still opens so.
 * ``arrays.npz`` — the painted images (size, size), the atlas's corner uvs (faces, 3, 2) and the
   comb polylines, read with ``allow_pickle=False``: nothing in a session is executed.
 
@@ -33,7 +34,7 @@ from ..paramfields import FIELDS
 __all__ = ["Session", "save", "load", "autosave_path", "newer_autosave", "VERSION", "SessionError"]
 
 FORMAT = "noisepaint-session"
-VERSION = 1
+VERSION = 2
 SUFFIX = ".noisepaint"
 
 
@@ -53,13 +54,13 @@ class Session:
     size: int = 1024
     colormap: str = "gray"
     filtered: bool = True
-    combs: list = None
+    combs: dict = None    # layer index -> comb polylines (k, 3)
     camera: dict | None = None
     n_vertices: int = 0
     n_faces: int = 0
 
     def __post_init__(self):
-        self.combs = list(self.combs or [])
+        self.combs = dict(self.combs or {})
 
 
 def of_canvas(canvas, mesh_path, camera=None) -> Session:
@@ -72,7 +73,9 @@ def of_canvas(canvas, mesh_path, camera=None) -> Session:
                 images[(k, name)] = img.copy()
     s = canvas.surface
     return Session(Path(mesh_path), s.hash, list(canvas.layers), images, canvas.uv_corners.copy(), canvas.size,
-                   canvas.colormap, canvas.filtered, [c.copy() for c in canvas.combs], camera, len(s.vertices),
+                   canvas.colormap, canvas.filtered,
+                   {k: [c.copy() for c in canvas.combs_of(k)] for k in range(len(canvas.layers)) if canvas.combs_of(k)},
+                   camera, len(s.vertices),
                    len(s.faces))
 
 
@@ -96,17 +99,17 @@ def save(session: Session, path) -> Path:
                 own[name] = f"layer{k}_{name}"
                 arrays[own[name]] = np.asarray(image, np.float32)
         noise = Layers((pl.layer,)).to_dict()["layers"][0]
+        combs = []
+        for j, c in enumerate(session.combs.get(k, [])):
+            combs.append(f"layer{k}_comb{j}")
+            arrays[combs[-1]] = np.asarray(c, np.float64)
         layers.append({"name": pl.name, "domain": pl.domain, "visible": bool(pl.visible), "noise": noise,
-                       "fields": own})
-    combs = []
-    for j, c in enumerate(session.combs):
-        combs.append(f"comb{j}")
-        arrays[combs[-1]] = np.asarray(c, np.float64)
+                       "fields": own, "combs": combs})
     manifest = {"format": FORMAT, "version": VERSION,
                 "mesh": {"path": _mesh_reference(session.mesh_path, path.parent), "sha256": session.mesh_sha256,
                          "vertices": int(session.n_vertices), "faces": int(session.n_faces)},
                 "size": int(session.size), "colormap": session.colormap, "filtered": bool(session.filtered),
-                "layers": layers, "combs": combs, "camera": session.camera, "uvs": "uvs"}
+                "layers": layers, "camera": session.camera, "uvs": "uvs"}
     buffer = io.BytesIO()
     np.savez_compressed(buffer, **arrays)
     with atomic_path(path, output=False) as tmp:
@@ -162,7 +165,7 @@ def load(path) -> Session:
     try:
         mesh = manifest["mesh"]
         size = int(manifest["size"])
-        layers, images = [], {}
+        layers, images, combs = [], {}, {}
         for k, entry in enumerate(manifest["layers"]):
             if entry.get("domain") not in DOMAINS:
                 raise bad(f"layers[{k}].domain must be one of {DOMAINS}, got {entry.get('domain')!r}")
@@ -179,10 +182,17 @@ def load(path) -> Session:
                 if image.shape != (size, size):
                     raise bad(f"layers[{k}].fields.{name} is {image.shape}, the session's size is {size} x {size}")
                 images[(k, name)] = image.astype(np.float32)
+            strokes = [_polyline(array(name, f"layers[{k}].combs[{j}]"), f"layers[{k}].combs[{j}]", bad)
+                       for j, name in enumerate(entry.get("combs", []))]
+            if strokes:
+                combs[k] = strokes
         if not layers:
             raise bad("holds no layer")
         uvs = array(manifest["uvs"], "uvs")
-        combs = [array(name, f"combs[{j}]") for j, name in enumerate(manifest.get("combs", []))]
+        if version == 1:  # one list of combs every layer followed
+            every = [_polyline(array(name, f"combs[{j}]"), f"combs[{j}]", bad)
+                     for j, name in enumerate(manifest.get("combs", []))]
+            combs = {k: every for k in range(len(layers))} if every else {}
         folder = path.parent
         mesh_path = Path(mesh["path"])
         if not mesh_path.is_absolute():
@@ -192,6 +202,13 @@ def load(path) -> Session:
                        int(mesh.get("vertices", 0)), int(mesh.get("faces", 0)))
     except (KeyError, TypeError, AttributeError) as exc:
         raise bad(f"its session.json lacks or misspells an entry ({exc!r})") from None
+
+
+def _polyline(a, what, bad):
+    """A comb stroke as a session holds it: a finite (k, 3) polyline, k >= 2."""
+    if a.ndim != 2 or a.shape[1] != 3 or len(a) < 2 or not np.isfinite(a).all():
+        raise bad(f"{what} must be a finite (k, 3) polyline with k >= 2, got shape {a.shape}")
+    return a.astype(np.float64)
 
 
 def surface_for(session: Session, mesh_path=None):

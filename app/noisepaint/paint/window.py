@@ -613,7 +613,7 @@ class PaintWindow(QtWidgets.QMainWindow):
                     "frequency": f"scales the frequency of “{pl.name}” toward ×{b['value']:g}",
                     "isotropy": f"turns the isotropy of “{pl.name}” toward {b['isotropy']:g} (1: every "
                                 "orientation, 0: along the combed direction)",
-                    "comb": "combs the direction the aligned layers follow"}[b["mode"]]
+                    "comb": f"combs the direction “{pl.name}” follows (when aligned)"}[b["mode"]]
             text = (f"{b['mode']} brush {what}: radius {b['radius']:g}, strength {b['strength']:g} — "
                     "drag on the mesh to paint, beside it to orbit; F1: shortcuts")
         if self.jobs:
@@ -709,13 +709,13 @@ class PaintWindow(QtWidgets.QMainWindow):
         self._changed()
 
     def _combing(self, pts):
-        c = self.canvas
+        c, k = self.canvas, self.current
 
         def done(_):
             self._run_pending()
             self._changed()
 
-        self.start_job("combing the direction field", lambda job: c.comb(pts), done)
+        self.start_job(f"combing the direction of {c.layers[k].name}", lambda job: c.comb(pts, k), done)
 
     def undo(self):
         self._step(self.canvas.undo if self.canvas else None, "undo")
