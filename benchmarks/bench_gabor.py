@@ -23,7 +23,8 @@ absolute rate alone means little):
 
 Then, for surface noise whose frequency follows a field taken at each impulse (a ramp x1 -> x4,
 GaborNoise.varying), "cost": its time over the same noise at a constant frequency (1 thread),
-and its 2-thread ratio; then the same for an isotropy ramp 0 -> 1 at a constant frequency. It also prints the amplitude statistics of both on the random points (equal or better quality
+and its 2-thread ratio; then the same for an isotropy ramp 0 -> 1, a bandwidth ramp 0.5 -> 2 octaves
+and a direction field turning 90 degrees, taken at each impulse, at a constant frequency. It also prints the amplitude statistics of both on the random points (equal or better quality
 is the condition for a fair speed comparison). The best of --repeat runs is kept, and the
 runs of one row's four timings (unfiltered and filtered, 1 and 2 threads) are interleaved, so
 that a burst of other load on the machine slows one run of each rather than every run of one
@@ -168,7 +169,7 @@ def varying_rows(sets, args):
     """Surface noise whose frequency follows a field taken at each impulse (GaborNoise.varying):
     a ramp x1 -> x4 across the samples, against the same noise at a constant frequency, on the
     first --varying samples of each set (it is slow)."""
-    from noisepaint.paramfields import VoxelGrid
+    from noisepaint.paramfields import DirectionVoxels, VoxelGrid
 
     print(f"\n# varying frequency: a ramp x1 -> x4 along x, taken at each impulse, surface noise, "
           f"{args.varying} samples per set")
@@ -195,29 +196,38 @@ def varying_rows(sets, args):
                 print(f"{iso:3g} {name:6s} {'filtered' if fp else 'unfiltered':10s} {r_const / 1e6:8.3f} M "
                       f"{r1 / 1e6:8.3f} M {r_const / r1:6.1f} {r2 / r1:6.2f}")
 
-    # an isotropy field (constant frequency): every sample reads each impulse's isotropy
-    print(f"\n# varying isotropy: a ramp 0 -> 1 along x, taken at each impulse, surface noise of isotropy 0, "
-          f"{args.varying} samples per set")
-    print(f"{'set':6s} {'mode':10s} {'const':>10s} {'varying':>10s} {'cost':>6s} {'2 thr':>6s}")
+    # fields of the other parameters, at a constant frequency: an isotropy ramp, a bandwidth ramp,
+    # an orientation field (directions taken where each impulse lies)
+    print(f"\n# other fields taken at each impulse, surface noise of isotropy 0, {args.varying} samples per set: "
+          "isotropy 0 -> 1, bandwidth 0.5 -> 2 octaves along x; orientation: a direction turning 90 degrees")
+    print(f"{'field':11s} {'set':6s} {'mode':10s} {'const':>10s} {'varying':>10s} {'cost':>6s} {'2 thr':>6s}")
     noise = nzp.GaborNoise(frequency=F0, isotropy=0.0)
     for name, s in sets.items():
         k = min(args.varying, len(s["p3"]))
         p3, normals, dirs = s["p3"][:k], s["normals"][:k], s["dirs"][:k]
         lo, hi = p3.min(axis=0) - 0.2, p3.max(axis=0) + 0.2
         width = hi[0] - lo[0]
-        ramp = VoxelGrid.from_function(lambda q: np.clip((q[:, 0] - lo[0]) / width, 0.0, 1.0), lo, hi,
-                                       max(width / 64, (hi - lo).prod() ** (1 / 3) / 128), reach=noise.field_reach())
-        for fp in (False, True):
-            f3 = s["f3"][:k] if fp else None
-            runs = {
-                "const": lambda: noise.surface(p3, normals, dirs, footprints=f3, threads=1),
-                ("varying", 1): lambda: noise.varying(p3, normals, dirs, f3, isotropy_field=ramp, threads=1),
-                ("varying", 2): lambda: noise.varying(p3, normals, dirs, f3, isotropy_field=ramp, threads=2),
-            }
-            times, _ = best_times(runs, max(1, args.repeat // 2))
-            r_const, r1, r2 = k / times["const"], k / times[("varying", 1)], k / times[("varying", 2)]
-            print(f"{name:6s} {'filtered' if fp else 'unfiltered':10s} {r_const / 1e6:8.3f} M "
-                  f"{r1 / 1e6:8.3f} M {r_const / r1:6.1f} {r2 / r1:6.2f}")
+        h = max(width / 64, (hi - lo).prod() ** (1 / 3) / 128)
+        t = lambda q: np.clip((q[:, 0] - lo[0]) / width, 0.0, 1.0)  # noqa: E731
+        c = lambda b: (2.0 ** b - 1.0) / (2.0 ** b + 1.0)  # noqa: E731
+        iso = VoxelGrid.from_function(t, lo, hi, h, reach=noise.field_reach())
+        bw = VoxelGrid.from_function(lambda q: 0.5 * 4.0 ** t(q), lo, hi, h, reach=noise.field_reach(c(0.5) / c(1.0)))
+        turning = DirectionVoxels.from_function(
+            lambda q: np.c_[np.cos(0.5 * np.pi * t(q)), np.sin(0.5 * np.pi * t(q)), np.zeros(len(q))], lo, hi, h)
+        cases = {"isotropy": (dirs, dict(isotropy_field=iso)), "bandwidth": (dirs, dict(bandwidth_field=bw)),
+                 "orientation": (None, dict(direction_field=turning))}
+        for field_name, (d, kw) in cases.items():
+            for fp in (False, True):
+                f3 = s["f3"][:k] if fp else None
+                runs = {
+                    "const": lambda: noise.surface(p3, normals, dirs, footprints=f3, threads=1),
+                    ("varying", 1): lambda: noise.varying(p3, normals, d, f3, threads=1, **kw),
+                    ("varying", 2): lambda: noise.varying(p3, normals, d, f3, threads=2, **kw),
+                }
+                times, _ = best_times(runs, max(1, args.repeat // 2))
+                r_const, r1, r2 = k / times["const"], k / times[("varying", 1)], k / times[("varying", 2)]
+                print(f"{field_name:11s} {name:6s} {'filtered' if fp else 'unfiltered':10s} {r_const / 1e6:8.3f} M "
+                      f"{r1 / 1e6:8.3f} M {r_const / r1:6.1f} {r2 / r1:6.2f}")
 
 
 def main():

@@ -337,13 +337,97 @@ def test_an_isotropy_field_through_layers_and_its_plain_samples():
     assert np.abs(painted - plain)[d < 0.1 * plane.diagonal].mean() > 0.3
 
 
-def _readable(noise, P, N, D, F, field, dirs=None, iso=None):
+def _lobe(img, h):
+    """The spectral lobe of aligned noise along the grid's first axis: its centre and its spread,
+    the power-weighted mean and standard deviation of |f_x| of a Hann-windowed periodogram."""
+    n = img.shape[0]
+    w = np.hanning(n)
+    spec = np.abs(np.fft.fft2((img - img.mean()) * np.outer(w, w))) ** 2
+    fx = np.abs(np.broadcast_to(np.fft.fftfreq(n, h)[None, :], spec.shape))
+    centre = (fx * spec).sum() / spec.sum()
+    return float(centre), float(np.sqrt((((fx - centre) ** 2) * spec).sum() / spec.sum()))
+
+
+def test_a_bandwidth_field_widens_the_spectrum_where_its_impulses_lie():
+    """Bandwidth 0.5 | 1 | 2 octaves in three bands across a plane: on each band the spectral lobe
+    is centred on F0 (kernels keep their frequency) and spreads as plain noise of that bandwidth
+    does (within 10 %, over 8 patches), wider from band to band (as c(b) = (2^b - 1) / (2^b + 1):
+    0.17, 0.33, 0.6), with unit variance within 5 %; across the steps the noise stays continuous."""
+    bands = lambda Q: np.select([Q[:, 0] < 4.0, Q[:, 0] < 8.0], [0.5, 1.0], 2.0)
+    c = lambda b: (2.0 ** b - 1.0) / (2.0 ** b + 1.0)
+    n, size = 64, 2.0
+    u = (np.arange(n) - n / 2 + 0.5) * (size / n)
+    got, want, sd = {}, {}, {}
+    for seed in range(2):
+        noise = nzp.GaborNoise(frequency=F0, orientation=0.0, seed=seed)
+        widths = paramfields.VoxelGrid.from_function(bands, (-1.0, -1.0, -0.5), (13.0, 13.0, 0.5), 0.05,
+                                                     reach=noise.field_reach(c(0.5) / c(1.0)))
+        for cx, level in ((2.0, 0.5), (6.0, 1.0), (10.0, 2.0)):
+            plain = nzp.GaborNoise(frequency=F0, orientation=0.0, seed=seed, bandwidth=level)
+            for cy in (2.0, 5.0, 8.0, 11.0):
+                X, Y = np.meshgrid(cx + u, cy + u)
+                P = np.c_[X.ravel(), Y.ravel(), np.zeros(n * n)]
+                up, along = np.tile(UP, (n * n, 1)), np.tile(ALONG, (n * n, 1))
+                v = noise.varying(P, up, along, bandwidth_field=widths)
+                got.setdefault(level, []).append(_lobe(v.reshape(n, n), size / n))
+                want.setdefault(level, []).append(_lobe(plain.surface(P, up, along).reshape(n, n), size / n))
+                sd.setdefault(level, []).append(v.std())
+    spreads = []
+    for level in (0.5, 1.0, 2.0):
+        (centre, spread), (_, plain_spread) = np.mean(got[level], axis=0), np.mean(want[level], axis=0)
+        assert abs(centre - F0) < 0.03 * F0, (level, centre)
+        assert abs(spread / plain_spread - 1.0) < 0.1, (level, spread, plain_spread)
+        assert abs(np.sqrt(np.mean(np.square(sd[level]))) - 1.0) < 0.05, (level, sd[level])
+        spreads.append(spread)
+    assert spreads[1] / spreads[0] > 1.5 and spreads[2] / spreads[1] > 1.4, spreads
+    noise = nzp.GaborNoise(frequency=F0, orientation=0.0)
+    widths = paramfields.VoxelGrid.from_function(bands, (-1.0, -1.0, -0.5), (13.0, 13.0, 0.5), 0.05,
+                                                 reach=noise.field_reach(c(0.5) / c(1.0)))
+    x = np.linspace(1.0, 11.0, 4001)
+    P = np.c_[x, np.full_like(x, 6.0), np.zeros_like(x)]
+    up, along = np.tile(UP, (len(x), 1)), np.tile(ALONG, (len(x), 1))
+    v = noise.varying(P, up, along, bandwidth_field=widths)
+    bound = max(np.abs(np.diff(nzp.GaborNoise(frequency=F0, orientation=0.0, bandwidth=b).surface(P, up, along))).max()
+                for b in (0.5, 1.0, 2.0))
+    assert np.abs(np.diff(v)).max() < 1.5 * bound
+
+
+def test_a_bandwidth_field_through_layers_and_its_plain_samples(tmp_path):
+    """A layer's bandwidth field per vertex (saved and loaded with a layers file) reaches the
+    kernels; where it is the layer's bandwidth within reach the samples are the plain stack's,
+    elsewhere they differ; out-of-range bandwidths are refused naming the field."""
+    plane = nzp.load_surface(bundled_mesh("tilted_plane"))
+    v = plane.vertices
+    c = v.mean(axis=0)
+    near = np.linalg.norm(v - c, axis=1) < 0.15 * plane.diagonal
+    stack = nzp.Layers.single(3.0, isotropy=1.0).with_field(0, "bandwidth", np.where(near, 2.5, 1.0))
+    stack.save(tmp_path / "bw.json")
+    stack = nzp.Layers.load(tmp_path / "bw.json").resolve(plane.diagonal).bind(plane)
+    s = nzp.samples.texels(plane, 160, 160).samples
+    painted = stack.evaluate(s, "surface")
+    plain = nzp.Layers.single(3.0, isotropy=1.0).resolve(plane.diagonal).evaluate(s, "surface")
+    d = np.linalg.norm(s.positions - c, axis=1)
+    far = d > 0.15 * plane.diagonal + 3 * stack.layers[0].noise().field_reach()
+    assert far.mean() > 0.1
+    assert np.abs(painted - plain)[far].max() < 1e-5
+    assert np.abs(painted - plain)[d < 0.1 * plane.diagonal].mean() > 0.3
+    with pytest.raises(ValueError, match=r"bandwidth must lie in \[0.25, 4\]"):
+        nzp.Layers.single(3.0).with_field(0, "bandwidth", np.full(len(v), 6.0))
+    noise = nzp.GaborNoise(frequency=F0, isotropy=1.0)
+    with pytest.raises(ValueError, match="bandwidth_field must lie in \\(0, 8\\] octaves"):
+        noise.varying(np.zeros((2, 3)), bandwidth_field=grid(lambda Q: np.full(len(Q), 9.0), (-1, -1, -1), (1, 1, 1), 0.5))
+    with pytest.raises(ValueError, match="bandwidth_field must lie on field's voxels"):
+        noise.varying(np.zeros((2, 3)), field=RAMP,
+                      bandwidth_field=grid(lambda Q: np.ones(len(Q)), (-1, -1, -1), (1, 1, 1), 0.5))
+
+
+def _readable(noise, P, N, D, F, field, dirs=None, iso=None, ratio=None):
     """gabor/varying.h's eval_varying in double: every impulse drawn and its fields read afresh."""
     from noisepaint import _verify
     from gabor_params import params_of
 
     return _verify.varying_reference(params_of(noise), P, N, D, F, *_grid_args(field), *_dir_args(dirs),
-                                     *_iso_args(iso))
+                                     *_iso_args(iso, ratio))
 
 
 @pytest.mark.parametrize("kwargs, domain", [
@@ -352,17 +436,19 @@ def _readable(noise, P, N, D, F, field, dirs=None, iso=None):
     (dict(orientation=(1.0, 2.0, 3.0), isotropy=0.4), "solid"), (dict(isotropy=0.3), "field"),
     (dict(phase="zero"), "lines"), (dict(isotropy=1.0, process="poisson"), "surface"),
     (dict(orientation=0.2), "surface+iso"), (dict(orientation=(1.0, 2.0, 3.0)), "solid+iso"),
-    (dict(isotropy=0.3), "field+iso")])
+    (dict(isotropy=0.3), "field+iso"), (dict(orientation=0.2), "surface+bw"), (dict(isotropy=1.0), "surface+bw"),
+    (dict(orientation=(1.0, 2.0, 3.0), isotropy=0.4), "solid+bw"), (dict(isotropy=0.3), "field+iso+bw")])
 def test_the_fast_varying_path_equals_the_readable_one(kwargs, domain):
     """varying_fast.h keeps each impulse's fields per cell, reuses gathered boxes between
     neighbouring samples and sums in float lanes: it must give eval_varying's values (double,
     every impulse afresh) to float rounding, on coherent rows (boxes and cells reused) and on the
     same samples shuffled (every box gathered anew), unfiltered and filtered, with the variance;
-    "+iso": an isotropy field 0 -> 1 across the samples, taken at the impulses too."""
+    "+iso": an isotropy field 0 -> 1 across the samples, taken at the impulses too; "+bw": a
+    bandwidth field 0.5 -> 2 octaves (the kernels' widths and their frequencies' ratio)."""
     rng = np.random.default_rng(7)
-    domain, _, with_iso = domain.partition("+")
+    domain, *extras = domain.split("+")
     iso = grid(lambda Q: np.clip(Q[:, 1] / 20.0, 0.0, 1.0), (-1.0, -1.0, -0.5), (W + 1.0, 30.0, 0.5), 0.25) \
-        if with_iso else None
+        if "iso" in extras else None
     n = 40
     u = np.arange(n) * (W / n)
     X, Y = np.meshgrid(u, u[:20] + 3.0)
@@ -378,18 +464,26 @@ def test_the_fast_varying_path_equals_the_readable_one(kwargs, domain):
     D = None if solid or dirs is not None or kwargs.get("isotropy") == 1.0 else np.cross(N, rng.normal(size=(m, 3)))
     F = rng.normal(size=(m, 3, 2)) * np.exp(rng.uniform(np.log(1e-3), np.log(0.3), m))[:, None, None]
     noise = nzp.GaborNoise(frequency=F0, **kwargs)
+    field, ratio = RAMP, None
+    if "bw" in extras:
+        bands = paramfields.VoxelGrid(RAMP.origin, RAMP.spacing, 0.5 + 1.5 * np.clip(
+            (RAMP.origin[1] + RAMP.spacing * np.arange(RAMP.values.shape[1]))[None, :, None] / 20.0, 0.0, 1.0)
+            * np.ones_like(RAMP.values), RAMP.reach)
+        field, ratio = noise._width_and_ratio(RAMP, bands)
     order = rng.permutation(m)
     for fp in (None, F):
-        want, want_var = _readable(noise, P, N, D, fp, RAMP, dirs, iso)
+        want, want_var = _readable(noise, P, N, D, fp, field, dirs, iso, ratio)
         assert want.std() > 0.5  # the samples see the ramp, not a degenerate field
-        got, got_var = noise._model.varying(P, N, D, fp, *_grid_args(RAMP), *_dir_args(dirs), *_iso_args(iso), 1,
-                                            True)
+        got, got_var = noise._model.varying(P, N, D, fp, *_grid_args(field), *_dir_args(dirs), *_iso_args(iso, ratio),
+                                            1, True)
         assert np.abs(got - want).max() < 2e-4 and np.abs(got_var - want_var).max() < 1e-5
         if iso is not None:  # the field is what is read: without it the values differ
-            assert np.abs(_readable(noise, P, N, D, fp, RAMP, dirs)[0] - want).max() > 0.1
+            assert np.abs(_readable(noise, P, N, D, fp, field, dirs, None, ratio)[0] - want).max() > 0.1
+        if ratio is not None:  # and the ratio, without which kernels keep their scale's frequency
+            assert np.abs(_readable(noise, P, N, D, fp, field, dirs, iso)[0] - want).max() > 0.1
         rows = lambda a: None if a is None else a[order]
-        shuffled = noise._model.varying(P[order], rows(N), rows(D), rows(fp), *_grid_args(RAMP), *_dir_args(dirs),
-                                        *_iso_args(iso), 2, False)[0]
+        shuffled = noise._model.varying(P[order], rows(N), rows(D), rows(fp), *_grid_args(field), *_dir_args(dirs),
+                                        *_iso_args(iso, ratio), 2, False)[0]
         assert np.abs(shuffled - want[order]).max() < 2e-4
 
 
@@ -401,9 +495,10 @@ def _dir_args(dirs):
     return (None, np.zeros(3), 1.0, False) if dirs is None else (dirs.values, dirs.origin, dirs.spacing, dirs.lines)
 
 
-def _iso_args(iso):
-    return (None, None, None, np.zeros(3), 1.0, 0.0) if iso is None else \
-        (iso.values, iso.low, iso.high, iso.origin, iso.spacing, iso.reach)
+def _iso_args(iso, ratio=None):
+    """The isotropy field's arguments of the bindings, and the ratio field's (GaborNoise._width_and_ratio)."""
+    return ((None, None, None, np.zeros(3), 1.0, 0.0) if iso is None else
+            (iso.values, iso.low, iso.high, iso.origin, iso.spacing, iso.reach)) + (ratio,)
 
 
 def test_bad_frequency_fields_are_refused_naming_them():

@@ -24,6 +24,9 @@ name           range        meaning
 ``isotropy``   [0, 1]       the layer's isotropy, taken at each impulse like the frequency: 0
                             kernels along the direction field, 1 every orientation; replaces the
                             layer's own; surface (with a direction field) and solid domains
+``bandwidth``  [1/4, 4]     the layer's bandwidth in octaves, taken at each impulse: the kernel
+                            keeps its frequency and widens or narrows (the impulse density with
+                            it); replaces the layer's own; surface and solid domains
 =============  ===========  ======================================================================
 
 >>> import numpy as np, noisepaint as nzp
@@ -44,7 +47,7 @@ __all__ = ["ScalarField", "TexelField", "VoxelGrid", "DirectionVoxels", "constan
 _MAX_VOXELS = 1_000_000
 
 # name: (lowest, highest) value; what each field means is in the module doc
-FIELDS = {"mask": (0.0, 1.0), "frequency": (1.0 / 16.0, 16.0), "isotropy": (0.0, 1.0)}
+FIELDS = {"mask": (0.0, 1.0), "frequency": (1.0 / 16.0, 16.0), "isotropy": (0.0, 1.0), "bandwidth": (0.25, 4.0)}
 
 
 def check_name(name: str) -> None:

@@ -22,6 +22,8 @@ using noisepaint::gabor::Scratch;
 
 using noisepaint::bindings::direction_voxels;
 using noisepaint::bindings::isotropy_field;
+using noisepaint::bindings::ratio_field;
+using noisepaint::bindings::RatioGrids;
 using noisepaint::bindings::DirectionArray;
 using noisepaint::bindings::voxel_field;
 using noisepaint::bindings::Voxels;
@@ -107,11 +109,13 @@ void bind_gabor(nb::module_& m) {
              [](const Model& md, In<-1, 3> pts, std::optional<In<-1, 3, 2>> fp,
                 Voxels value, Voxels low, Voxels high, In<3> origin, double h,
                 double reach, double lo, double hi, std::optional<Voxels> iso_value, std::optional<Voxels> iso_low,
-                std::optional<Voxels> iso_high, In<3> iso_origin, double iso_h, double iso_reach) {
+                std::optional<Voxels> iso_high, In<3> iso_origin, double iso_h, double iso_reach,
+                std::optional<RatioGrids> ratio_grids) {
                  const size_t count = pts.shape(0);
                  if (fp && fp->shape(0) != count) throw nb::value_error("footprints must have one row per point");
                  const auto field = voxel_field(value, low, high, origin, h, reach, lo, hi);
                  const auto iso = isotropy_field(iso_value, iso_low, iso_high, iso_origin, iso_h, iso_reach);
+                 const auto ratio = ratio_field(ratio_grids);
                  auto* out = new bool[count];
                  const double* x = pts.data();
                  const double* F = fp ? fp->data() : nullptr;
@@ -119,16 +123,16 @@ void bind_gabor(nb::module_& m) {
                      nb::gil_scoped_release release;
                      for (size_t i = 0; i < count; ++i)
                          out[i] = noisepaint::gabor::varying_is_plain(md, x + 3 * i, F ? F + 6 * i : nullptr, field,
-                                                                      iso.get());
+                                                                      iso.get(), ratio.get());
                  }
                  nb::capsule owner(out, [](void* p) noexcept { delete[] static_cast<bool*>(p); });
                  return nb::ndarray<nb::numpy, bool, nb::ndim<1>>(out, {count}, owner);
              },
              "pts"_a, "footprints"_a.none(), "value"_a, "low"_a, "high"_a, "origin"_a, "h"_a, "reach"_a, "lo"_a,
              "hi"_a, "iso_value"_a.none(), "iso_low"_a.none(), "iso_high"_a.none(), "iso_origin"_a, "iso_h"_a,
-             "iso_reach"_a,
+             "iso_reach"_a, "ratio"_a.none(),
              "Whether the varying noise is the plain noise at each point (gabor/varying.h, varying_is_plain): "
-             "the field is 1 (and the isotropy field the model's) wherever a kernel reaching it can lie.")
+             "the field is 1 (the isotropy field the model's, the ratio 1) wherever a kernel reaching it can lie.")
         .def("varying",
              [](const Model& md, In<-1, 3> pts, std::optional<In<-1, 3>> nrm, std::optional<In<-1, 3>> dirs,
                 std::optional<In<-1, 3, 2>> fp,
@@ -137,7 +141,7 @@ void bind_gabor(nb::module_& m) {
                 std::optional<DirectionArray> dir_value,
                 In<3> dir_origin, double dir_h, bool lines, std::optional<Voxels> iso_value,
                 std::optional<Voxels> iso_low, std::optional<Voxels> iso_high, In<3> iso_origin, double iso_h,
-                double iso_reach, std::optional<int> threads, bool want_var) {
+                double iso_reach, std::optional<RatioGrids> ratio_grids, std::optional<int> threads, bool want_var) {
                  const size_t count = pts.shape(0);
                  if ((nrm && nrm->shape(0) != count) || (dirs && dirs->shape(0) != count) ||
                      (fp && fp->shape(0) != count))
@@ -147,12 +151,13 @@ void bind_gabor(nb::module_& m) {
                  if (dir_value) dirfield = direction_voxels(*dir_value, dir_origin, dir_h, lines);
                  const noisepaint::gabor::DirectionVoxels* dirs_at = dir_value && nrm ? &dirfield : nullptr;
                  const auto iso = isotropy_field(iso_value, iso_low, iso_high, iso_origin, iso_h, iso_reach);
+                 const auto ratio = ratio_field(ratio_grids);
                  const double* x = pts.data();
                  const double* n = nrm ? nrm->data() : nullptr;
                  const double* d = dirs ? dirs->data() : nullptr;
                  const double* F = fp ? fp->data() : nullptr;
                  // the largest frequency decides how far a coordinate may lie
-                 const Coords coords{"points", x, 3, md.p.frequency * hi};
+                 const Coords coords{"points", x, 3, md.p.frequency * hi * (ratio.given ? ratio.field.hi : 1.0)};
                  return run(
                      count, threads, want_var,
                      [&](size_t begin, size_t end, uint64_t call, Scratch& sc, float* values, float* var, Scratch*) {
@@ -160,8 +165,8 @@ void bind_gabor(nb::module_& m) {
                              double v = 0.0;
                              values[i] = static_cast<float>(noisepaint::gabor::eval_varying_fast(
                                  md, x + 3 * i, n ? n + 3 * i : nullptr, d ? d + 3 * i : nullptr,
-                                 F ? F + 6 * i : nullptr, field, var ? &v : nullptr, dirs_at, iso.get(), call,
-                                 sc.varying));
+                                 F ? F + 6 * i : nullptr, field, var ? &v : nullptr, dirs_at, iso.get(), ratio.get(),
+                                 call, sc.varying));
                              if (var) var[i] = static_cast<float>(v);
                          }
                      },
@@ -170,9 +175,10 @@ void bind_gabor(nb::module_& m) {
              "points"_a, "normals"_a.none(), "directions"_a.none(), "footprints"_a.none(), "value"_a, "low"_a,
              "high"_a, "origin"_a, "h"_a, "reach"_a, "lo"_a, "hi"_a, "direction_value"_a.none(), "direction_origin"_a,
              "direction_h"_a, "lines"_a, "iso_value"_a.none(), "iso_low"_a.none(), "iso_high"_a.none(),
-             "iso_origin"_a, "iso_h"_a, "iso_reach"_a, "threads"_a.none(), "want_variance"_a,
-             "Noise whose frequency is scaled by a voxel field taken at each impulse (gabor/varying_fast.h), and "
-             "whose isotropy an isotropy field gives there: surface noise with normals, solid without.");
+             "iso_origin"_a, "iso_h"_a, "iso_reach"_a, "ratio"_a.none(), "threads"_a.none(), "want_variance"_a,
+             "Noise whose kernels are scaled by a voxel field taken at each impulse (gabor/varying_fast.h), whose "
+             "isotropy an isotropy field and whose frequency's ratio to the scale a ratio field give there "
+             "(value, low, high, origin, h, reach, lo, hi): surface noise with normals, solid without.");
 
     m.def(
         "degenerate_frames",

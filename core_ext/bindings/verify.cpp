@@ -277,7 +277,7 @@ NB_MODULE(_verify, m) {
            std::optional<noisepaint::bindings::DirectionArray> dir_value, In<3> dir_origin, double dir_h, bool lines,
            std::optional<noisepaint::bindings::Voxels> iso_value, std::optional<noisepaint::bindings::Voxels> iso_low,
            std::optional<noisepaint::bindings::Voxels> iso_high, In<3> iso_origin, double iso_h, double iso_reach,
-           std::optional<int> threads) {
+           std::optional<noisepaint::bindings::RatioGrids> ratio_grids, std::optional<int> threads) {
             const gb::Model model(params_of(params));
             const size_t n = pts.shape(0);
             if ((nrm && nrm->shape(0) != n) || (dirs && dirs->shape(0) != n) || (fp && fp->shape(0) != n))
@@ -288,6 +288,7 @@ NB_MODULE(_verify, m) {
             const gb::DirectionVoxels* dirs_at = dir_value && nrm ? &dirfield : nullptr;
             const auto iso =
                 noisepaint::bindings::isotropy_field(iso_value, iso_low, iso_high, iso_origin, iso_h, iso_reach);
+            const auto ratio = noisepaint::bindings::ratio_field(ratio_grids);
             const double* x = pts.data();
             const double* N = nrm ? nrm->data() : nullptr;
             const double* D = dirs ? dirs->data() : nullptr;
@@ -301,7 +302,7 @@ NB_MODULE(_verify, m) {
                         for (size_t i = begin; i < end; ++i)
                             values[i] = gb::eval_varying(model, x + 3 * i, N ? N + 3 * i : nullptr,
                                                          D ? D + 3 * i : nullptr, F ? F + 6 * i : nullptr, field,
-                                                         &var[i], dirs_at, iso.get());
+                                                         &var[i], dirs_at, iso.get(), ratio.get());
                     },
                     [] { return false; });
             }
@@ -310,7 +311,7 @@ NB_MODULE(_verify, m) {
         "params"_a, "points"_a, "normals"_a.none(), "directions"_a.none(), "footprints"_a.none(), "value"_a, "low"_a,
         "high"_a, "origin"_a, "h"_a, "reach"_a, "lo"_a, "hi"_a, "direction_value"_a.none(), "direction_origin"_a,
         "direction_h"_a, "lines"_a, "iso_value"_a.none(), "iso_low"_a.none(), "iso_high"_a.none(), "iso_origin"_a,
-        "iso_h"_a, "iso_reach"_a, "threads"_a.none() = nb::none(),
+        "iso_h"_a, "iso_reach"_a, "ratio"_a.none() = nb::none(), "threads"_a.none() = nb::none(),
         "(values, surviving variance) of varying noise in double, every impulse drawn and its fields read afresh "
         "(gabor/varying.h: what the fast path is checked against).");
 

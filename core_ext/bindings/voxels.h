@@ -1,14 +1,17 @@
 // Voxel fields from arrays, as gabor/varying.h reads them: shared by _core and _verify.
 //   voxel_field(value, low, high, origin, h, reach, lo, hi)   a frequency field, arrays checked
 //   isotropy_field(value, low, high, origin, h, reach)        an isotropy field (values in [0, 1])
+//   ratio_field(grids or None)                                a frequency-ratio field (values > 0)
 //   direction_voxels(value, origin, h, lines)                 a direction field (n0, n1, n2, 3)
 #pragma once
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/optional.h>
+#include <nanobind/stl/tuple.h>
 
 #include <cmath>
 #include <optional>
+#include <tuple>
 
 #include "noisepaint/gabor/varying.h"
 #include "run.h"
@@ -41,7 +44,7 @@ inline gabor::VoxelField voxel_field(const Voxels& value, const Voxels& low, con
     return field;
 }
 
-// Optional: no value array, no field (the model's isotropy everywhere).
+// Optional: no value array, no field (the model's isotropy, or ratio 1, everywhere).
 struct IsotropyField {
     gabor::VoxelField field;
     bool given = false;
@@ -56,6 +59,18 @@ inline IsotropyField isotropy_field(const std::optional<Voxels>& value, const st
     out.field = voxel_field(*value, *low, *high, origin, h, reach, 1.0, 1.0);
     out.field.lo = 0.0;  // values clamp to [0, 1] where read
     out.field.hi = 1.0;
+    out.given = true;
+    return out;
+}
+
+// (value, low, high, origin, h, reach, lo, hi), as VoxelGrid holds them
+using RatioGrids = std::tuple<Voxels, Voxels, Voxels, In<3>, double, double, double, double>;
+
+inline IsotropyField ratio_field(const std::optional<RatioGrids>& grids) {
+    IsotropyField out;
+    if (!grids) return out;
+    const auto& [value, low, high, origin, h, reach, lo, hi] = *grids;
+    out.field = voxel_field(value, low, high, origin, h, reach, lo, hi);
     out.given = true;
     return out;
 }

@@ -237,7 +237,7 @@ class GaborNoise:
         return (values, var) if return_variance else values
 
     def varying(self, points, normals=None, directions=None, footprints=None, *, field=None, direction_field=None,
-                isotropy_field=None, threads=None, return_variance=False):
+                isotropy_field=None, bandwidth_field=None, threads=None, return_variance=False):
         """Noise whose frequency is scaled by a field, taken at each impulse: every kernel is a
         rigid Gabor kernel of frequency ``F0 · s(xᵢ)`` and width ``a · s(xᵢ)`` (the bandwidth in
         octaves kept), so the local spectrum follows the field without a chirp, and the impulse
@@ -263,14 +263,22 @@ class GaborNoise:
             kernels along the direction, 1 every orientation. Its `reach` as `field`'s. Surface
             noise needs directions or `direction_field` for it (isotropic kernels without a
             direction are isotropic already); solid noise spreads around its axis.
+        bandwidth_field : noisepaint.paramfields.VoxelGrid, optional
+            The bandwidth in octaves (in (0, 8]) where each impulse lies, replacing the noise's
+            own: the kernel keeps its frequency ``F0 · s(xᵢ)`` and takes the width that
+            bandwidth gives, ``a · s(xᵢ) · c(b(xᵢ)) / c(b₀)`` with ``c(b) = (2ᵇ − 1) / (2ᵇ + 1)``,
+            and the impulse density follows the width. On `field`'s voxels when both are given
+            (same origin, spacing and shape); its `reach` as `field`'s, at the smallest width.
         threads, return_variance : as in :meth:`uv`. The surviving variance is that of the
             kernel at the sample's own scale.
 
         Samples where the field is 1 within a kernel's reach (every kernel that reaches them at
         scale 1) are the plain noise and take :meth:`surface` / :meth:`solid`'s fast path; the
         others the varying path (each kernel filtered with its own lobe, summed in float lanes):
-        about 20 times the cost of :meth:`surface` with a constant frequency on coherent samples
-        (texels, pixels), 80 to 100 times on scattered ones.
+        13 to 15 times the cost of :meth:`surface` with a constant frequency on coherent samples
+        (texels, pixels) under a frequency or bandwidth ramp, 50 to 60 times on scattered ones;
+        isotropy and direction fields alone 1.3 to 1.9 times on coherent samples
+        (benchmarks/bench_gabor.py).
         """
         from ..paramfields import DirectionVoxels, VoxelGrid
 
@@ -295,6 +303,9 @@ class GaborNoise:
             if nrm is not None and dirs is None and direction_field is None:
                 raise ValueError("an isotropy field on surface noise needs directions (n, 3) or direction_field: "
                                  "kernels without a direction are isotropic already")
+        ratio = None
+        if bandwidth_field is not None:
+            field, ratio = self._width_and_ratio(field, bandwidth_field)
         if field is None:
             reach = 0.0 if iso is None else iso.reach
             field = VoxelGrid((0.0, 0.0, 0.0), 1.0, np.ones((1, 1, 1)), reach=reach)
@@ -315,7 +326,7 @@ class GaborNoise:
             (iso.values, iso.low, iso.high, iso.origin, iso.spacing, iso.reach)
         # where the field is 1 (and the isotropy the noise's) within a kernel's reach the noise is
         # the plain noise: the fast path's
-        plain = self._model.varying_plain(pts, fp, *grid, *iso_grid) if dv is None and n else np.zeros(n, bool)
+        plain = self._model.varying_plain(pts, fp, *grid, *iso_grid, ratio) if dv is None and n else np.zeros(n, bool)
         rows = np.flatnonzero(~plain)
         values = np.empty(n, np.float32)
         var = np.empty(n, np.float32) if return_variance else None
@@ -331,7 +342,7 @@ class GaborNoise:
             v, s = self._model.varying(take(pts), take(nrm), take(dirs), take(fp), *grid,
                                        None if dv is None else dv.values,
                                        np.zeros(3) if dv is None else dv.origin, 1.0 if dv is None else dv.spacing,
-                                       False if dv is None else dv.lines, *iso_grid, V.threads(threads),
+                                       False if dv is None else dv.lines, *iso_grid, ratio, V.threads(threads),
                                        bool(return_variance))
             values[rows] = v
             if return_variance:
@@ -339,6 +350,34 @@ class GaborNoise:
         if nrm is not None:
             _check_frames(values, nrm, dirs)
         return (values, var) if return_variance else values
+
+    def _width_and_ratio(self, field, bandwidths):
+        """A bandwidth field as varying.h takes it: the kernels' width scale (the frequency
+        scale times c(b) / c(b0), on whose grids and bounds the impulses lie) and the ratio of
+        each kernel's frequency to it, c(b0) / c(b), with its grids for the C++ call."""
+        from ..paramfields import VoxelGrid
+
+        if not isinstance(bandwidths, VoxelGrid):
+            raise ValueError(f"bandwidth_field must be a noisepaint.paramfields.VoxelGrid, got "
+                             f"{type(bandwidths).__name__}")
+        if not (bandwidths.lo > 0.0 and bandwidths.hi <= 8.0):
+            raise ValueError(f"bandwidth_field must lie in (0, 8] octaves, its voxels span "
+                             f"{bandwidths.lo:g}..{bandwidths.hi:g}")
+        if field is not None and (field.values.shape != bandwidths.values.shape or field.spacing != bandwidths.spacing
+                                  or not np.array_equal(field.origin, bandwidths.origin)):
+            raise ValueError("bandwidth_field must lie on field's voxels (the same origin, spacing and shape)")
+
+        def c(b):  # the kernel's width over its frequency, up to a constant (kernel.h)
+            t = np.exp2(np.asarray(b, np.float64))
+            return (t - 1.0) / (t + 1.0)
+
+        # the noise's own bandwidth as the float voxels hold it: where they equal it, width 1 exactly
+        width = c(bandwidths.values) / c(np.float32(self.bandwidth))
+        scale = width if field is None else field.values * width
+        reach = bandwidths.reach if field is None else field.reach
+        scale_grid = VoxelGrid(bandwidths.origin, bandwidths.spacing, scale, reach)
+        r = VoxelGrid(bandwidths.origin, bandwidths.spacing, 1.0 / width, reach)
+        return scale_grid, (r.values, r.low, r.high, r.origin, r.spacing, r.reach, r.lo, r.hi)
 
 
 def _check_frames(values, normals, directions):

@@ -386,9 +386,9 @@ class Layers:
             if "direction" in own:  # the layer's own direction field, read where its samples lie
                 along = own["direction"]
                 part, layer = _along(part, along, layer)
-            if "frequency" in own or "isotropy" in own:
+            if "frequency" in own or "isotropy" in own or "bandwidth" in own:
                 out = _varying_call(part, domain, filtered, layer.isotropy < 1.0 or "isotropy" in own,
-                                    own.get("frequency"), k, along, own.get("isotropy"))(
+                                    own.get("frequency"), k, along, own.get("isotropy"), own.get("bandwidth"))(
                     layer.noise(filter_width), threads, return_variance)
             else:
                 out = _domain_call(part, domain, filtered, compensate, layer.isotropy < 1.0)(
@@ -425,13 +425,15 @@ def _along(samples, field, layer):
 
 
 def _varying_call(samples, domain: str, filtered: bool, anisotropic: bool, field, index: int, directions=None,
-                  isotropy=None):
-    """As _domain_call, for a layer whose frequency follows `field` and whose isotropy follows
-    `isotropy` (either may be None; GaborNoise.varying); an anisotropic surface layer (one with
-    an isotropy field is) takes `directions` (a DirectionField, when the stack has one) where its
-    impulses lie, else the samples' directions."""
+                  isotropy=None, bandwidth=None):
+    """As _domain_call, for a layer whose frequency follows `field`, whose isotropy follows
+    `isotropy` and whose bandwidth follows `bandwidth` (any may be None; GaborNoise.varying); an
+    anisotropic surface layer (one with an isotropy field is) takes `directions` (a
+    DirectionField, when the stack has one) where its impulses lie, else the samples'
+    directions."""
     if domain not in ("surface", "solid"):
-        which = "a frequency field" if field is not None else "an isotropy field"
+        which = "a frequency field" if field is not None else \
+            "an isotropy field" if isotropy is not None else "a bandwidth field"
         raise ValueError(f"layers[{index}] has {which}, which surface and solid noise take; "
                          f"the {domain} domain does not")
 
@@ -451,13 +453,21 @@ def _varying_call(samples, domain: str, filtered: bool, anisotropic: bool, field
     def call(noise, threads, rv):
         from ..paramfields import DirectionVoxels
 
-        # voxels that reach as far as a kernel at the field's lowest scale
-        reach = noise.field_reach(1.0 if field is None else field.range[0])
+        # voxels that reach as far as the widest kernel: at the field's lowest scale and the
+        # narrowest bandwidth (GaborNoise.varying: a kernel's width follows c(b) = (2^b - 1) / (2^b + 1))
+        lowest = 1.0 if field is None else field.range[0]
+        if bandwidth is not None:
+            c = lambda b: (2.0 ** b - 1.0) / (2.0 ** b + 1.0)  # noqa: E731
+            lowest *= min(1.0, c(bandwidth.range[0]) / c(noise.bandwidth))
+        reach = noise.field_reach(lowest)
         along = DirectionVoxels.of(directions, reach) if at_impulses else None
-        return noise.varying(pts, nrm, dirs, fp, field=None if field is None else field.voxels(reach=reach),
-                             direction_field=along,
+        scale = None if field is None else field.voxels(reach=reach)
+        widths = None
+        if bandwidth is not None:  # on the frequency field's voxels, which it multiplies
+            widths = bandwidth.voxels(reach=reach, spacing=None if scale is None else scale.spacing)
+        return noise.varying(pts, nrm, dirs, fp, field=scale, direction_field=along,
                              isotropy_field=None if isotropy is None else isotropy.voxels(reach=reach),
-                             threads=threads, return_variance=rv)
+                             bandwidth_field=widths, threads=threads, return_variance=rv)
 
     return call
 

@@ -34,13 +34,15 @@ from ..udim import tiles as udim_tiles
 from .brush import Reach, falloff
 from .history import Change, History, Recorder
 
-__all__ = ["PaintLayer", "Canvas", "BRUSHES"]
+__all__ = ["PaintLayer", "Canvas", "BRUSHES", "PAINTED_FIELDS"]
 
 # brush name: (field it paints, the value it moves the field toward; None: the brush's value)
 BRUSHES = {"mask": ("mask", 1.0), "erase": ("mask", 0.0), "frequency": ("frequency", None),
            "isotropy": ("isotropy", None), "comb": (None, None)}
 # the fields kernels take where their impulses lie: a change re-evaluates the layer around it
 IMPULSE_FIELDS = ("frequency", "isotropy")
+# what a painting holds per layer (a bandwidth field has no brush: layers files and the API set it)
+PAINTED_FIELDS = ("mask",) + IMPULSE_FIELDS
 
 _uid = itertools.count(1)
 
@@ -147,8 +149,8 @@ class Canvas:
     # --- state -----------------------------------------------------------------------------
 
     def _check_image(self, name, image):
-        if name not in FIELDS:
-            raise ValueError(f"unknown painted field {name!r}; fields: {', '.join(FIELDS)}")
+        if name not in PAINTED_FIELDS:
+            raise ValueError(f"unknown painted field {name!r}; fields: {', '.join(PAINTED_FIELDS)}")
         img = np.array(TexelField(self.surface, self.uv_corners, image, name).image, np.float32)
         if img.shape != (self.size, self.size):
             raise ValueError(f"a painted {name} must be {self.size} x {self.size} texels, got {img.shape}")
@@ -208,7 +210,7 @@ class Canvas:
         fields_ = []
         for k in chosen:
             own = {name: TexelField(self.surface, self.uv_corners, self.image(k, name), name)
-                   for name in FIELDS if self.image(k, name) is not None}
+                   for name in PAINTED_FIELDS if self.image(k, name) is not None}
             if self.layers[k].uid in self._own_fields:
                 own["direction"] = self._own_fields[self.layers[k].uid][0]
             fields_.append(own)
@@ -658,7 +660,7 @@ class Canvas:
         self.layers.insert(at, copy)
         self.noise.insert(at, self.noise[k].copy())
         self.var.insert(at, self.var[k].copy())
-        for name in FIELDS:
+        for name in PAINTED_FIELDS:
             if self.image(k, name) is not None:
                 self.images[(copy.uid, name)] = self.image(k, name).copy()
         if pl.uid in self.combs:
@@ -673,7 +675,7 @@ class Canvas:
         pl = self.layers.pop(k)
         self.noise.pop(k)
         self.var.pop(k)
-        for name in FIELDS:
+        for name in PAINTED_FIELDS:
             self.images.pop((pl.uid, name), None)
         self.combs.pop(pl.uid, None)
         self._own_fields.pop(pl.uid, None)

@@ -29,7 +29,6 @@ import numpy as np
 
 from ..io_util import atomic_path, cache_dir
 from ..noise.layers import DOMAINS, Layer, Layers
-from ..paramfields import FIELDS
 
 __all__ = ["Session", "save", "load", "autosave_path", "newer_autosave", "VERSION", "SessionError"]
 
@@ -65,9 +64,11 @@ class Session:
 
 def of_canvas(canvas, mesh_path, camera=None) -> Session:
     """The session of a :class:`~noisepaint.paint.canvas.Canvas` painted on the mesh at `mesh_path`."""
+    from .canvas import PAINTED_FIELDS
+
     images = {}
     for k, pl in enumerate(canvas.layers):
-        for name in FIELDS:
+        for name in PAINTED_FIELDS:
             img = canvas.image(k, name)
             if img is not None:
                 images[(k, name)] = img.copy()
@@ -122,7 +123,7 @@ def save(session: Session, path) -> Path:
 def load(path) -> Session:
     """Read a session file, or SessionError saying what is wrong with it (not a session, truncated
     or corrupt, from a newer noisepaint, inconsistent)."""
-    from .canvas import PaintLayer
+    from .canvas import PAINTED_FIELDS, PaintLayer
 
     path = Path(path)
     if not path.is_file():
@@ -176,8 +177,9 @@ def load(path) -> Session:
             layers.append(PaintLayer(layer, entry["domain"], str(entry.get("name", f"layer {k + 1}")),
                                      bool(entry.get("visible", True))))
             for name, ref in entry.get("fields", {}).items():
-                if name not in FIELDS:
-                    raise bad(f"layers[{k}].fields has an unknown field {name!r} (fields: {', '.join(FIELDS)})")
+                if name not in PAINTED_FIELDS:
+                    raise bad(f"layers[{k}].fields has an unknown field {name!r} "
+                              f"(fields: {', '.join(PAINTED_FIELDS)})")
                 image = array(ref, f"layers[{k}].fields.{name}")
                 if image.shape != (size, size):
                     raise bad(f"layers[{k}].fields.{name} is {image.shape}, the session's size is {size} x {size}")

@@ -2,14 +2,16 @@
 //
 //   VoxelField                        a frequency scale field on a grid of voxels (trilinear), with
 //                                     per-voxel bounds of the field within `reach` of it
-//   eval_varying(model, x, n, d, F, field, var, dirs, iso)
+//   eval_varying(model, x, n, d, F, field, var, dirs, iso, ratio)
 //                                     surface noise (n given; d the direction or null) or solid
 //                                     noise (n null) whose kernels take the scale (and, with dirs,
-//                                     the direction; with iso, the isotropy) where each impulse
-//                                     lies; F null or 3 x 2; var: the surviving variance
-//   varying_is_plain(model, x, F, field, iso)
-//                                     whether that is the plain noise at x (the field 1 and the
-//                                     isotropy the model's within reach): the fast path's to evaluate
+//                                     the direction; with iso, the isotropy; with ratio, the
+//                                     frequency's ratio to the scale) where each impulse lies; F
+//                                     null or 3 x 2; var: the surviving variance
+//   varying_is_plain(model, x, F, field, iso, ratio)
+//                                     whether that is the plain noise at x (the field 1, the
+//                                     isotropy the model's and the ratio 1 within reach): the fast
+//                                     path's to evaluate
 //
 // Every kernel stays a rigid Gabor kernel: impulse i at x_i has frequency F0 s(x_i) and width
 // a s(x_i) (the bandwidth in octaves kept), s read from the field at the impulse, so every sample
@@ -31,6 +33,13 @@
 // impulse: the spread of its kernel's angle (or of its direction on the cap, solid) is read where
 // it lies, so kernels stay rigid as under a painted frequency. The noise's variance does not
 // depend on the isotropy (every orientation carries the same energy), so nothing renormalises.
+//
+// A ratio field (values > 0) decouples a kernel's frequency from its width: impulse i has width
+// a s_i and frequency F0 s_i r_i. A bandwidth b in octaves fixes a / F = (2^b - 1) / (2^b + 1)
+// sqrt(pi / ln 2) (kernel.h), so a field of bandwidths b(x) is the scale s = s_f c(b) / c(b0)
+// (the width: the grids, the support and the weights follow it as above) with r = c(b0) / c(b),
+// c(b) = (2^b - 1) / (2^b + 1), s_f the frequency scale; noisepaint.GaborNoise.varying composes
+// them. The kernel energy depends on the width alone (its Gaussian), so the weights stay right.
 // ------------------------------------------------------------------------------------------
 #pragma once
 #include <algorithm>
@@ -195,10 +204,10 @@ namespace detail {
 inline double octave_floor(int L) { return std::ldexp(1.0, L - 1); }
 
 // The kernel at scale si through filter.h (the readable algebra): the plain lobe A / si^2,
-// SG si^2, frequency F0 si, filtered by F — for a sample's surviving variance.
+// SG si^2, frequency F0 si ratio, filtered by F — for a sample's surviving variance.
 inline void scaled_kernel(const Model& model, Model& scratch, const GenSpec& spec, const Frequency<3>& fr, double si,
-                          double cell, const double* F, bool want_var, FilteredKernel<3>& k) {
-    scratch.p.frequency = model.p.frequency * si;
+                          double ratio, double cell, const double* F, bool want_var, FilteredKernel<3>& k) {
+    scratch.p.frequency = model.p.frequency * si * ratio;
     double A[9], SG[9];
     for (int j = 0; j < 9; ++j) {
         A[j] = model.A3[j] / (si * si);
@@ -241,15 +250,20 @@ inline double lowest_scale_support(const Model& model, FootprintBasis& fb, const
 // plain noise's impulses — has weight, every kernel at scale 1. The fast path evaluates such
 // samples (GaborNoise.varying routes them): a sparsely painted field costs what it paints.
 inline bool varying_is_plain(const Model& model, const double* x, const double* F, const VoxelField& field,
-                             const VoxelField* iso = nullptr) {
+                             const VoxelField* iso = nullptr, const VoxelField* ratio = nullptr) {
     if (!reference_finite(x, 3)) return false;
     FootprintBasis fb = footprint_basis(F, model.p.filter_sigma);
     double ext[3];
     const double far = detail::lowest_scale_support(model, fb, field, ext);
-    if (far > field.reach || (iso && far > iso->reach)) return false;
+    if (far > field.reach || (iso && far > iso->reach) || (ratio && far > ratio->reach)) return false;
     double s_low, s_high;
     field.bounds(x, s_low, s_high);
     if (!(s_low == 1.0 && s_high == 1.0)) return false;
+    if (ratio) {
+        double r_low, r_high;
+        ratio->bounds(x, r_low, r_high);
+        if (!(r_low == 1.0 && r_high == 1.0)) return false;
+    }
     if (!iso) return true;
     // the isotropy voxels are float: the model's isotropy as they hold it
     const double own = static_cast<float>(model.p.isotropy);
@@ -272,14 +286,15 @@ struct VaryingSample {
     int first = 0, last = 0;   // the octave grids serving the scales within reach
     bool dirs = false, poisson = false;
     bool iso = false;          // an isotropy field: each impulse's spread from it
+    bool ratio = false;        // a ratio field: each impulse's frequency over F0 s_i from it
     bool zero = false;         // filtered to its mean: the value is 0, no impulse to sum
 };
 
 // The set-up; false (value and var NaN) for a non-finite input or a degenerate frame; st.zero
 // (value 0) for a sample filtered to its mean.
 inline bool varying_sample(const Model& model, const double* x, const double* n, const double* d, const double* F,
-                           const VoxelField& field, const DirectionVoxels* dirs, const VoxelField* iso, double* var,
-                           double* value, VaryingSample& st) {
+                           const VoxelField& field, const DirectionVoxels* dirs, const VoxelField* iso,
+                           const VoxelField* ratio, double* var, double* value, VaryingSample& st) {
     const double nan = std::numeric_limits<double>::quiet_NaN();
     if (var) *var = nan;
     *value = nan;
@@ -302,12 +317,14 @@ inline bool varying_sample(const Model& model, const double* x, const double* n,
     // a direction are isotropic already (the caller refuses the field there)
     st.iso = iso && !st.fr.project;
     if (st.iso) st.fr.var = true;
+    st.ratio = ratio != nullptr;
     // the surviving variance: that of the kernel at the sample's own scale (filter.h); a sample
     // filtered to its mean there gives the mean
     {
         Model scratch = model;  // its frequency is set to the sample's
         FilteredKernel<3> k;
-        scaled_kernel(model, scratch, st.spec, st.fr, field.at(x), model.g3.cell, F, true, k);
+        scaled_kernel(model, scratch, st.spec, st.fr, field.at(x), ratio ? ratio->at(x) : 1.0, model.g3.cell, F, true,
+                      k);
         if (var) *var = k.surviving;
         *value = 0.0;
         st.zero = k.zero;
@@ -357,15 +374,17 @@ inline OctaveBox octave_box(const Model& model, const VaryingSample& st, const d
 
 // What an impulse of grid L at xi takes from the fields: its scale si and its weight on the grid,
 // cos(pi t / 2) (s_i / 2^L)^(3/2) with t = log2 s_i - L (0 where |t| >= 1: the grid does not
-// serve that scale); with a direction field, the direction there.
+// serve that scale); with a direction field, the direction there; with an isotropy or a ratio
+// field, those there.
 struct ImpulseFields {
     double si = 1.0, grid_weight = 0.0;
     double di[3] = {0, 0, 0};
-    double iso = -1.0;  // the isotropy there; < 0: the model's
+    double iso = -1.0;   // the isotropy there; < 0: the model's
+    double ratio = 1.0;  // the frequency over F0 s_i there
 };
 
 inline void impulse_fields(const VoxelField& field, const DirectionVoxels* dirs, const VoxelField* iso,
-                           const double* xi, int L, ImpulseFields& f) {
+                           const VoxelField* ratio, const double* xi, int L, ImpulseFields& f) {
     f.si = field.at(xi);
     const double base = std::ldexp(1.0, L);
     const double t = std::log2(f.si) - L;
@@ -377,6 +396,7 @@ inline void impulse_fields(const VoxelField& field, const DirectionVoxels* dirs,
     f.grid_weight = std::cos(0.5 * kPi * t) * rel * std::sqrt(rel);
     if (dirs) dirs->at(xi, f.di);
     if (iso) f.iso = iso->at(xi);
+    if (ratio) f.ratio = ratio->at(xi);
 }
 
 // The term of one impulse: dx from the impulse to the sample, pd = e_k . dx, its fields.
@@ -395,7 +415,7 @@ inline double impulse_term(const Model& model, const VaryingSample& st, const do
     const double envelope = phi_exact(q);
     if (envelope == 0.0) return 0.0;
     double weight = im.w, mu[3];
-    const double Fi = model.p.frequency * si;
+    const double Fi = model.p.frequency * si * f.ratio;
     double e1[3], e2[3];  // the kernel's frequency frame
     if (st.dirs) {
         // the direction where the impulse lies, in the sample's tangent plane; weighted
@@ -462,10 +482,10 @@ inline bool impulse_offset(const VaryingSample& st, const OctaveBox& box, const 
 
 inline double eval_varying(const Model& model, const double* x, const double* n, const double* d, const double* F,
                            const VoxelField& field, double* var, const DirectionVoxels* dirs = nullptr,
-                           const VoxelField* iso = nullptr) {
+                           const VoxelField* iso = nullptr, const VoxelField* ratio = nullptr) {
     detail::VaryingSample st;
     double value;
-    if (!detail::varying_sample(model, x, n, d, F, field, dirs, iso, var, &value, st) || st.zero) return value;
+    if (!detail::varying_sample(model, x, n, d, F, field, dirs, iso, ratio, var, &value, st) || st.zero) return value;
     const DirectionVoxels* impulse_dirs = st.dirs ? dirs : nullptr;
     const VoxelField* impulse_iso = st.iso ? iso : nullptr;
     double sum = 0.0;
@@ -484,7 +504,7 @@ inline double eval_varying(const Model& model, const double* x, const double* n,
                         detail::impulse_position(box, idx, im.jit, p);
                         if (!detail::impulse_offset(st, box, x, p, dx, pd)) continue;
                         detail::ImpulseFields f;
-                        detail::impulse_fields(field, impulse_dirs, impulse_iso, p, L, f);
+                        detail::impulse_fields(field, impulse_dirs, impulse_iso, ratio, p, L, f);
                         if (f.grid_weight != 0.0) sum += detail::impulse_term(model, st, dx, pd, im, f);
                     }
                 }

@@ -3,7 +3,7 @@
 //   VaryingScratch                   a worker's cells (each impulse with what it read from the
 //                                    fields) and, per octave grid, the impulses gathered for the
 //                                    last sample
-//   eval_varying_fast(model, x, n, d, F, field, var, dirs, iso, call, scratch)
+//   eval_varying_fast(model, x, n, d, F, field, var, dirs, iso, ratio, call, scratch)
 //                                    eval_varying's value, the sum in float lanes
 //
 // eval_varying (varying.h) is the readable version: every impulse drawn, its fields read and its
@@ -29,7 +29,7 @@ namespace noisepaint::gabor {
 
 struct VaryingScratch {
     // what an impulse keeps between samples: its draw, and its fields turned into the constants
-    // of its kernel (alpha = 1 / (model.s si^2), its inverse, F0 si; amp = w x grid weight)
+    // of its kernel (alpha = 1 / (model.s si^2), its inverse, F0 si ratio; amp = w x grid weight)
     struct Impulse {
         float jit[3], amp, ph, u0, u1, alpha, inv_alpha, freq, di[3], iso;  // iso < 0: the model's
     };
@@ -96,14 +96,15 @@ inline VaryingScratch::Impulse varying_impulse(const Model& model, const Referen
     const double inv_alpha = model.s * f.si * f.si;
     out.alpha = static_cast<float>(1.0 / inv_alpha);
     out.inv_alpha = static_cast<float>(inv_alpha);
-    out.freq = static_cast<float>(model.p.frequency * f.si);
+    out.freq = static_cast<float>(model.p.frequency * f.si * f.ratio);
     out.iso = static_cast<float>(f.iso);
     return out;
 }
 
 // Gather grid L's box around the sample into its set, unless the set already holds that box.
 inline void gather_octave(const Model& model, const VaryingSample& st, const VoxelField& field,
-                          const DirectionVoxels* dirs, const VoxelField* iso, const OctaveBox& box, int L,
+                          const DirectionVoxels* dirs, const VoxelField* iso, const VoxelField* ratio,
+                          const OctaveBox& box, int L,
                           const int64_t* home, uint64_t call, VaryingScratch& sc, VaryingScratch::Set& set) {
     bool same = set.valid && set.call == call && set.level == L;
     for (int a = 0; a < 3; ++a) same = same && set.home[a] == home[a] && set.lo[a] == box.lo[a] && set.hi[a] == box.hi[a];
@@ -142,7 +143,7 @@ inline void gather_octave(const Model& model, const VaryingSample& st, const Vox
                         double p[3];
                         impulse_position(box, idx, im.jit, p);
                         ImpulseFields f;
-                        impulse_fields(field, dirs, iso, p, L, f);
+                        impulse_fields(field, dirs, iso, ratio, p, L, f);
                         VaryingScratch::Impulse& out = keep ? e.imp[j] : spill;
                         out = varying_impulse(model, im, f);
                         if (!keep && out.amp != 0.0f) set.push(o[0] + out.jit[0], o[1] + out.jit[1], o[2] + out.jit[2], out);
@@ -337,10 +338,11 @@ inline float varying_set_sum(const Model& model, const VaryingSample& st, const 
 // call: the caller's call id (nonzero, one per set of fields): the cache's entries hold one call's.
 inline double eval_varying_fast(const Model& model, const double* x, const double* n, const double* d, const double* F,
                                 const VoxelField& field, double* var, const DirectionVoxels* dirs,
-                                const VoxelField* iso, uint64_t call, VaryingScratch& sc) {
+                                const VoxelField* iso, const VoxelField* ratio, uint64_t call, VaryingScratch& sc) {
     detail::VaryingSample st;
     double value;
-    if (!detail::varying_sample(model, x, n, d, F, field, dirs, iso, var, &value, st) || st.zero) return value;
+    if (!detail::varying_sample(model, x, n, d, F, field, dirs, iso, ratio, var, &value, st) || st.zero)
+        return value;
     const DirectionVoxels* impulse_dirs = st.dirs ? dirs : nullptr;
     const VoxelField* impulse_iso = st.iso ? iso : nullptr;
     const bool filtered = st.fb.b[0] > 0.0 || st.fb.b[1] > 0.0;
@@ -352,7 +354,7 @@ inline double eval_varying_fast(const Model& model, const double* x, const doubl
         else if (!st.dirs && angle && !st.fr.project) mode = VaryingDirections::SpreadAngle;
         else if (!st.dirs && !angle && !st.fr.project) mode = VaryingDirections::SpreadCap;
         else if (!st.dirs && !angle && st.fr.project) mode = VaryingDirections::SpreadProjected;
-        else return eval_varying(model, x, n, d, F, field, var, dirs, iso);  // no such domain today
+        else return eval_varying(model, x, n, d, F, field, var, dirs, iso, ratio);  // no such domain today
     }
     double sum = 0.0;
     for (int L = st.first; L <= st.last; ++L) {
@@ -360,7 +362,7 @@ inline double eval_varying_fast(const Model& model, const double* x, const doubl
         float f[3];
         const detail::OctaveBox box = detail::shared_box(model, st, x, L, home, f);
         auto& set = sc.sets[static_cast<unsigned>(L) % VaryingScratch::kSets];
-        detail::gather_octave(model, st, field, impulse_dirs, impulse_iso, box, L, home, call, sc, set);
+        detail::gather_octave(model, st, field, impulse_dirs, impulse_iso, ratio, box, L, home, call, sc, set);
         const float cell = static_cast<float>(box.cell);
         float part;
         switch (mode) {
