@@ -360,9 +360,11 @@ def _box(surface, reach: float, spacing: float | None, detail: float | None = No
     upper = surface.vertices.max(axis=0) + grow
     if spacing is not None:
         return lower, upper, float(spacing)
-    if detail is None:
-        edges = surface.vertices[surface.faces[:, [1, 2, 0]]] - surface.vertices[surface.faces]
-        detail = float(np.linalg.norm(edges, axis=2).mean())
+    if detail is None:  # the mean edge, kept on the (immutable) surface
+        detail = surface.__dict__.get("_mean_edge")
+        if detail is None:
+            edges = surface.vertices[surface.faces[:, [1, 2, 0]]] - surface.vertices[surface.faces]
+            detail = surface.__dict__["_mean_edge"] = float(np.linalg.norm(edges, axis=2).mean())
     return lower, upper, max(float(detail), float(np.prod(upper - lower) / _MAX_VOXELS) ** (1.0 / 3.0))
 
 

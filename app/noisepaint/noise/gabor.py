@@ -366,6 +366,11 @@ class GaborNoise:
         if field is not None and (field.values.shape != bandwidths.values.shape or field.spacing != bandwidths.spacing
                                   or not np.array_equal(field.origin, bandwidths.origin)):
             raise ValueError("bandwidth_field must lie on field's voxels (the same origin, spacing and shape)")
+        # kept on the bandwidth grid: a preview's passes and a bake's tiles ask again
+        held = bandwidths.__dict__.setdefault("_composed", {})
+        key = (id(field), float(np.float32(self.bandwidth)))
+        if key in held and held[key][0] is field:
+            return held[key][1]
 
         def c(b):  # the kernel's width over its frequency, up to a constant (kernel.h)
             t = np.exp2(np.asarray(b, np.float64))
@@ -377,7 +382,11 @@ class GaborNoise:
         reach = bandwidths.reach if field is None else field.reach
         scale_grid = VoxelGrid(bandwidths.origin, bandwidths.spacing, scale, reach)
         r = VoxelGrid(bandwidths.origin, bandwidths.spacing, 1.0 / width, reach)
-        return scale_grid, (r.values, r.low, r.high, r.origin, r.spacing, r.reach, r.lo, r.hi)
+        out = scale_grid, (r.values, r.low, r.high, r.origin, r.spacing, r.reach, r.lo, r.hi)
+        if len(held) >= 4:
+            held.pop(next(iter(held)))
+        held[key] = (field, out)
+        return out
 
 
 def _check_frames(values, normals, directions):
