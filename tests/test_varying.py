@@ -276,6 +276,17 @@ def _concentration(img):
     return float(np.abs((spec * np.exp(2j * theta)).sum()) / spec.sum())
 
 
+def _across_bands(noise, plains, **fields):
+    """Along y = 6 across three bands (steps at x = 4 and 8): the positions, the samples, the
+    varying noise under `fields`, and the largest step of the plain noises (one per band) along
+    the same line, the continuity bound."""
+    x = np.linspace(1.0, 11.0, 4001)
+    P = np.c_[x, np.full_like(x, 6.0), np.zeros_like(x)]
+    up, along = np.tile(UP, (len(x), 1)), np.tile(ALONG, (len(x), 1))
+    v = noise.varying(P, up, along, **fields)
+    return x, P, v, max(np.abs(np.diff(p.surface(P, up, along))).max() for p in plains)
+
+
 def test_an_isotropy_field_spreads_the_kernels_where_their_impulses_lie():
     """Isotropy 0 | 0.5 | 1 in three bands across a plane: on each band the spectrum's alignment
     is that of plain noise of that isotropy (the same impulses, each spread by the field where it
@@ -301,14 +312,11 @@ def test_an_isotropy_field_spreads_the_kernels_where_their_impulses_lie():
     means = [np.mean(found[level]) for level in (0.0, 0.5, 1.0)]
     assert means[0] > 0.8 and means[0] - means[1] > 0.2 and means[1] - means[2] > 0.3, means
     noise = nzp.GaborNoise(frequency=F0, orientation=0.3)
-    iso = grid(bands, (-1.0, -1.0, -0.5), (13.0, 13.0, 0.5), 0.05)
-    x = np.linspace(1.0, 11.0, 4001)
-    P = np.c_[x, np.full_like(x, 6.0), np.zeros_like(x)]
-    up, along = np.tile(UP, (len(x), 1)), np.tile(ALONG, (len(x), 1))
-    v = noise.varying(P, up, along, isotropy_field=iso)
-    bound = max(np.abs(np.diff(nzp.GaborNoise(frequency=F0, orientation=0.3, isotropy=a).surface(P, up, along))).max()
-                for a in (0.0, 0.5, 1.0))
+    x, P, v, bound = _across_bands(noise, [nzp.GaborNoise(frequency=F0, orientation=0.3, isotropy=a)
+                                           for a in (0.0, 0.5, 1.0)],
+                                   isotropy_field=grid(bands, (-1.0, -1.0, -0.5), (13.0, 13.0, 0.5), 0.05))
     assert np.abs(np.diff(v)).max() < 1.5 * bound
+    up, along = np.tile(UP, (len(x), 1)), np.tile(ALONG, (len(x), 1))
     near_step = np.abs(x - 4.0) < 0.3  # kernels from both sides: neither band's noise
     zero = nzp.GaborNoise(frequency=F0, orientation=0.3).surface(P, up, along)
     half = nzp.GaborNoise(frequency=F0, orientation=0.3, isotropy=0.5).surface(P, up, along)
@@ -383,12 +391,8 @@ def test_a_bandwidth_field_widens_the_spectrum_where_its_impulses_lie():
     noise = nzp.GaborNoise(frequency=F0, orientation=0.0)
     widths = paramfields.VoxelGrid.from_function(bands, (-1.0, -1.0, -0.5), (13.0, 13.0, 0.5), 0.05,
                                                  reach=noise.field_reach(c(0.5) / c(1.0)))
-    x = np.linspace(1.0, 11.0, 4001)
-    P = np.c_[x, np.full_like(x, 6.0), np.zeros_like(x)]
-    up, along = np.tile(UP, (len(x), 1)), np.tile(ALONG, (len(x), 1))
-    v = noise.varying(P, up, along, bandwidth_field=widths)
-    bound = max(np.abs(np.diff(nzp.GaborNoise(frequency=F0, orientation=0.0, bandwidth=b).surface(P, up, along))).max()
-                for b in (0.5, 1.0, 2.0))
+    _, _, v, bound = _across_bands(noise, [nzp.GaborNoise(frequency=F0, orientation=0.0, bandwidth=b)
+                                           for b in (0.5, 1.0, 2.0)], bandwidth_field=widths)
     assert np.abs(np.diff(v)).max() < 1.5 * bound
 
 
