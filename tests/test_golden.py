@@ -24,7 +24,7 @@ from noisepaint import _core
 DATA = Path(__file__).resolve().parent / "data" / "golden_gabor.npz"
 # the SHA-256 of the file's arrays (make_golden.digest): changing a golden value, or remaking the
 # file, changes it; a deliberate remake updates it here in the same commit
-DIGEST = "5b352ddc350dcf1e9032d9d1cd50e12610f388f8d27b74fad1f7351fd482bc83"
+DIGEST = "8ff816b1703fb627a842eeb92ee89201460561d8c84831b5e1b4defb19cea5c0"
 GOLDEN_BUILD = {"fma": True, "avx512f": True}
 
 

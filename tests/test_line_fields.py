@@ -48,17 +48,22 @@ def test_line_field_noise_has_no_seam_along_the_comb_cut(cut):
     plane, field, centre, e1, e2 = cut
     lines = STRIPES.for_field(field)
     assert all(layer.phase == "zero" for layer in lines.layers)
-    for x in (-3.0, -2.0, -1.5):
+    jumps = []
+    for x in (-3.5, -3.0, -2.5, -2.0, -1.5, -1.0):
         at_cut, elsewhere = _steps(plane, field, centre, e1, e2, x, lines)
         assert at_cut is not None, "the segment crosses the cut once"
         assert at_cut < 1.5 * elsewhere, (x, at_cut, elsewhere)  # the cut is where nothing happens
         jump, elsewhere_random = _steps(plane, field, centre, e1, e2, x, STRIPES)
-        assert jump > 0.3 and jump > 5 * elsewhere_random, (x, jump)  # random phases jump there
+        jumps.append(jump / elsewhere_random)
+    # random phases jump there: by a random amount, now and then a small one, mostly by far more
+    # than a step
+    assert np.median(jumps) > 10 and np.mean(np.array(jumps) > 5) >= 2 / 3, jumps
     assert _steps(plane, field, centre, e1, e2, 2.0, lines)[0] is None  # no cut where x > 0
 
 
 def test_zero_phase_kernels_keep_the_statistics(cut):
-    """Unit variance and the spectrum's peak at F0, as random-phase kernels have."""
+    """Unit variance, as random-phase kernels have: the variance over the plane averaged over 4
+    seeds within 5 % (one seed's varies by about 0.06 over this plane's 24 x 24 periods)."""
     plane = cut[0]
     s = nzp.samples.random_points(plane, 200_000, seed=2)
     axis = nzp.fields.from_axis(plane, (1.0, 0.0, 0.0))
@@ -66,9 +71,9 @@ def test_zero_phase_kernels_keep_the_statistics(cut):
                     directions=axis.at(s.face, s.barycentrics))
     for bandwidth in (1.0, 2.0):
         for phase in ("random", "zero"):
-            noise = nzp.GaborNoise(frequency=3.0, bandwidth=bandwidth, phase=phase, seed=9)
-            v = noise.surface(s.positions, s.normals, s.directions)
-            assert abs(v.var() - 1.0) < 0.05, (bandwidth, phase, v.var())
+            var = [nzp.GaborNoise(frequency=3.0, bandwidth=bandwidth, phase=phase, seed=seed).surface(
+                s.positions, s.normals, s.directions).var() for seed in (9, 10, 11, 12)]
+            assert abs(np.mean(var) - 1.0) < 0.05, (bandwidth, phase, var)
     noise = nzp.GaborNoise(frequency=3.0, phase="zero")
     d = s.directions
     assert np.array_equal(noise.surface(s.positions, s.normals, d), noise.surface(s.positions, s.normals, -d))

@@ -107,3 +107,29 @@ def test_vectorised_impulse_draws_equal_the_readable_ones(dim, poisson):
     fast, ref = _verify.impulses(keys, js, dim, poisson)
     np.testing.assert_array_equal(fast, ref)
     assert np.all((ref[:, :3] >= 0) & (ref[:, :3] < 1)) and np.ptp(ref[:, 3]) > 0.9
+
+
+def test_every_cell_near_the_origin_has_its_own_impulses():
+    """Cells are told apart by hash.h's cell_key: within 16 cells of the origin on every axis and
+    7 octave levels, every (cell, level) has its own tag, so no two cells draw the same impulses.
+    (Tags that XOR-ed the coordinates' products gave (-i, j, k) and (i, -j, k) one tag whenever i
+    and j share their lowest set bit, a third of those cells.) And the noise shows it: uv noise
+    in those cells (-i, j) and (i, -j), at the same offsets, is uncorrelated (it was 0.34)."""
+    r = np.arange(-16, 17)
+    I, J, K = np.meshgrid(r, r, r, indexing="ij")
+    cells = np.ascontiguousarray(np.stack([I.ravel(), J.ravel(), K.ravel()], axis=1).astype(np.int64))
+    for seed in (0, 7):
+        tags = np.concatenate([_verify.cell_keys(cells, np.full(len(cells), level, np.int32), seed)
+                               for level in range(-3, 4)])
+        assert len(np.unique(tags)) == len(tags), seed
+    noise = nzp.GaborNoise(frequency=4.0, isotropy=1.0, seed=3)
+    h = noise._model.cell_2d
+    rng = np.random.default_rng(5)
+    i, j = (a.ravel() for a in np.meshgrid(np.arange(1, 17), np.arange(1, 17)))
+    alike = (i & -i) == (j & -j)  # the pairs XOR-ed tags confused
+    i, j = np.repeat(i[alike], 16), np.repeat(j[alike], 16)
+    off = rng.random((len(i), 2))
+    p = np.c_[-i + off[:, 0], j + off[:, 1]] * h
+    q = np.c_[i + off[:, 0], -j + off[:, 1]] * h
+    corr = np.corrcoef(noise.uv(p), noise.uv(q))[0, 1]
+    assert abs(corr) < 0.1, corr

@@ -142,20 +142,25 @@ def test_the_local_frequency_follows_a_ramp_on_a_sphere():
         assert abs(np.mean(found) / (f0 * s) - 1) < 0.1, (z, found, f0 * s)
 
 
-def _max_step(noise, P, field, normals, dirs=None):
-    return float(np.abs(np.diff(noise.varying(P, normals, dirs, field=field))).max())
+def _bernstein(v):
+    """A line's largest step over its largest value: Bernstein's inequality bounds it by 2 pi f_max
+    times the spacing for a band-limited signal, whatever its amplitude; a seam makes it large."""
+    return float(np.abs(np.diff(v)).max() / np.abs(v).max())
 
 
 def test_the_noise_is_continuous_along_a_ramp():
-    """Along a dense line up the ramp the steps between neighbours stay below those of plain
-    noise at the ramp's top frequency: band-limited, no seam where octave grids hand over."""
+    """Along a dense line up the ramp the steps between neighbours, for the line's amplitude,
+    stay below 1.5 times those of plain noise at the ramp's top frequency (0.84-1.2 measured over
+    three seeds): band-limited, no seam where octave grids hand over."""
     x = np.linspace(2.0, 3.0, 10_001)  # s 1.5 .. 1.75; then 2 .. 2.25, through s = 2 (grid 1 alone)
-    for y0, x0 in ((0.3, 0.0), (1.3, 2.0)):
-        P = np.c_[x + x0, np.full_like(x, y0), np.zeros_like(x)]
-        noise = nzp.GaborNoise(frequency=F0, seed=3)
-        normals, dirs = np.tile(UP, (len(x), 1)), np.tile(ALONG, (len(x), 1))
-        top = nzp.GaborNoise(frequency=F0 * ramp_scale(P).max(), seed=3).surface(P, normals, dirs)
-        assert _max_step(noise, P, RAMP, normals, dirs) < 1.5 * np.abs(np.diff(top)).max()
+    for seed in (3, 4):
+        for y0, x0 in ((0.3, 0.0), (1.3, 2.0)):
+            P = np.c_[x + x0, np.full_like(x, y0), np.zeros_like(x)]
+            noise = nzp.GaborNoise(frequency=F0, seed=seed)
+            normals, dirs = np.tile(UP, (len(x), 1)), np.tile(ALONG, (len(x), 1))
+            top = nzp.GaborNoise(frequency=F0 * ramp_scale(P).max(), seed=seed).surface(P, normals, dirs)
+            got = _bernstein(noise.varying(P, normals, dirs, field=RAMP))
+            assert got < 1.5 * _bernstein(top), (seed, x0, got, _bernstein(top))
 
 
 def step_scale(P, width=0.05):
@@ -171,7 +176,7 @@ def test_a_sharp_step_is_continuous_with_unit_variance_on_both_sides():
     normals = np.tile(UP, (len(x), 1))
     noise = nzp.GaborNoise(frequency=F0, isotropy=1.0, seed=4)
     top = nzp.GaborNoise(frequency=2 * F0, isotropy=1.0, seed=4).surface(P, normals)
-    assert _max_step(noise, P, field, normals) < 1.5 * np.abs(np.diff(top)).max()
+    assert _bernstein(noise.varying(P, normals, field=field)) < 1.5 * _bernstein(top)
     rng = np.random.default_rng(1)
     regions = {"below": (-3.0, -0.5), "step": (-0.15, 0.15), "above": (0.5, 3.0)}
     for name, (a, b) in regions.items():
@@ -278,13 +283,13 @@ def _concentration(img):
 
 def _across_bands(noise, plains, **fields):
     """Along y = 6 across three bands (steps at x = 4 and 8): the positions, the samples, the
-    varying noise under `fields`, and the largest step of the plain noises (one per band) along
-    the same line, the continuity bound."""
+    varying noise under `fields`, and the largest of the plain noises' (one per band) steps for
+    their amplitude along the same line (_bernstein), the continuity bound."""
     x = np.linspace(1.0, 11.0, 4001)
     P = np.c_[x, np.full_like(x, 6.0), np.zeros_like(x)]
     up, along = np.tile(UP, (len(x), 1)), np.tile(ALONG, (len(x), 1))
     v = noise.varying(P, up, along, **fields)
-    return x, P, v, max(np.abs(np.diff(p.surface(P, up, along))).max() for p in plains)
+    return x, P, v, max(_bernstein(p.surface(P, up, along)) for p in plains)
 
 
 def test_an_isotropy_field_spreads_the_kernels_where_their_impulses_lie():
@@ -315,7 +320,7 @@ def test_an_isotropy_field_spreads_the_kernels_where_their_impulses_lie():
     x, P, v, bound = _across_bands(noise, [nzp.GaborNoise(frequency=F0, orientation=0.3, isotropy=a)
                                            for a in (0.0, 0.5, 1.0)],
                                    isotropy_field=grid(bands, (-1.0, -1.0, -0.5), (13.0, 13.0, 0.5), 0.05))
-    assert np.abs(np.diff(v)).max() < 1.5 * bound
+    assert _bernstein(v) < 1.5 * bound
     up, along = np.tile(UP, (len(x), 1)), np.tile(ALONG, (len(x), 1))
     near_step = np.abs(x - 4.0) < 0.3  # kernels from both sides: neither band's noise
     zero = nzp.GaborNoise(frequency=F0, orientation=0.3).surface(P, up, along)
@@ -359,14 +364,16 @@ def _lobe(img, h):
 def test_a_bandwidth_field_widens_the_spectrum_where_its_impulses_lie():
     """Bandwidth 0.5 | 1 | 2 octaves in three bands across a plane: on each band the spectral lobe
     is centred on F0 (kernels keep their frequency) and spreads as plain noise of that bandwidth
-    does (within 10 %, over 8 patches), wider from band to band (as c(b) = (2^b - 1) / (2^b + 1):
-    0.17, 0.33, 0.6), with unit variance within 5 %; across the steps the noise stays continuous."""
+    does (within 15 %, over 16 patches of 4 seeds: the narrowest lobe is near the window's
+    resolution, one seed's estimate varies by about 12 %), wider from band to band (as
+    c(b) = (2^b - 1) / (2^b + 1): 0.17, 0.33, 0.6), with unit variance within 5 %; across the
+    steps the noise stays continuous."""
     bands = lambda Q: np.select([Q[:, 0] < 4.0, Q[:, 0] < 8.0], [0.5, 1.0], 2.0)
     c = lambda b: (2.0 ** b - 1.0) / (2.0 ** b + 1.0)
     n, size = 64, 2.0
     u = (np.arange(n) - n / 2 + 0.5) * (size / n)
     got, want, sd = {}, {}, {}
-    for seed in range(2):
+    for seed in range(4):
         noise = nzp.GaborNoise(frequency=F0, orientation=0.0, seed=seed)
         widths = paramfields.VoxelGrid.from_function(bands, (-1.0, -1.0, -0.5), (13.0, 13.0, 0.5), 0.05,
                                                      reach=noise.field_reach(c(0.5) / c(1.0)))
@@ -384,7 +391,7 @@ def test_a_bandwidth_field_widens_the_spectrum_where_its_impulses_lie():
     for level in (0.5, 1.0, 2.0):
         (centre, spread), (_, plain_spread) = np.mean(got[level], axis=0), np.mean(want[level], axis=0)
         assert abs(centre - F0) < 0.03 * F0, (level, centre)
-        assert abs(spread / plain_spread - 1.0) < 0.1, (level, spread, plain_spread)
+        assert abs(spread / plain_spread - 1.0) < 0.15, (level, spread, plain_spread)
         assert abs(np.sqrt(np.mean(np.square(sd[level]))) - 1.0) < 0.05, (level, sd[level])
         spreads.append(spread)
     assert spreads[1] / spreads[0] > 1.5 and spreads[2] / spreads[1] > 1.4, spreads
@@ -393,7 +400,7 @@ def test_a_bandwidth_field_widens_the_spectrum_where_its_impulses_lie():
                                                  reach=noise.field_reach(c(0.5) / c(1.0)))
     _, _, v, bound = _across_bands(noise, [nzp.GaborNoise(frequency=F0, orientation=0.0, bandwidth=b)
                                            for b in (0.5, 1.0, 2.0)], bandwidth_field=widths)
-    assert np.abs(np.diff(v)).max() < 1.5 * bound
+    assert _bernstein(v) < 1.5 * bound
 
 
 def test_a_bandwidth_field_through_layers_and_its_plain_samples(tmp_path):

@@ -362,6 +362,23 @@ NB_MODULE(_verify, m) {
         "(generate's draws, reference_impulse's draws), each (n, 7): jitter x3, phase, weight, two uniforms.");
 
     m.def(
+        "cell_keys",
+        [](nb::ndarray<const int64_t, nb::shape<-1, 3>, nb::c_contig, nb::device::cpu> cells,
+           nb::ndarray<const int32_t, nb::ndim<1>, nb::c_contig, nb::device::cpu> levels, uint64_t seed) {
+            const size_t n = cells.shape(0);
+            if (levels.shape(0) != n) throw nb::value_error("cells and levels must have one length");
+            const uint64_t sk = noisepaint::seed_key(seed);
+            auto* out = new uint64_t[n];
+            for (size_t i = 0; i < n; ++i) {
+                const int64_t* c = cells.data() + 3 * i;
+                out[i] = noisepaint::cell_key(c[0], c[1], c[2], levels.data()[i], sk);
+            }
+            nb::capsule owner(out, [](void* p) noexcept { delete[] static_cast<uint64_t*>(p); });
+            return nb::ndarray<nb::numpy, uint64_t, nb::ndim<1>>(out, {n}, owner);
+        },
+        "cells"_a, "levels"_a, "seed"_a, "hash.h's cell_key of each (cell, level) under a seed: the identity tags.");
+
+    m.def(
         "lagae2009",
         [](nb::ndarray<const double, nb::shape<-1, -1>, nb::c_contig, nb::device::cpu> pts, double frequency,
            double bandwidth, double orientation, bool isotropic, double impulses, uint64_t seed,

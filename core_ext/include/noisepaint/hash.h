@@ -25,16 +25,21 @@ inline uint64_t mix64(uint64_t z) {
     return z;
 }
 
-// One multiply-xor per coordinate, not yet mixed: an identity tag for a cell, injective along
-// each axis (odd multipliers are bijections), other coincidences as rare as for a 64-bit hash.
-// Draw from it only through a finaliser (fold32, mix64): neighbouring tags are correlated.
+// One multiply-add per coordinate, not yet mixed: an identity tag for a cell, injective along
+// each axis (odd multipliers are bijections). Two cells share a tag only where
+// di A + dj B + dk C + dl D = 0 mod 2^64, which for these constants needs coordinates millions of
+// cells apart. (XOR-ing the products instead tagged (-i, j) and (i, -j) alike whenever i and j
+// have the same lowest set bit: -iA ^ iA depends on nothing else.) Draw from it only through a
+// finaliser (fold32, mix64): neighbouring tags are correlated.
 inline uint64_t seed_key(uint64_t seed) { return mix64(seed + 0x9e3779b97f4a7c15ULL); }
 
+constexpr uint64_t kCellMult[4] = {0x9e3779b97f4a7c15ULL, 0xd1b54a32d192ed03ULL, 0xaef17502108ef2d9ULL,
+                                   0xbf58476d1ce4e5b9ULL};
+
 inline uint64_t cell_key(int64_t i, int64_t j, int64_t k, int32_t level, uint64_t seed_k) {
-    uint64_t h = static_cast<uint64_t>(i) * 0x9e3779b97f4a7c15ULL;
-    h ^= static_cast<uint64_t>(j) * 0xd1b54a32d192ed03ULL;
-    h ^= static_cast<uint64_t>(k) * 0xaef17502108ef2d9ULL;
-    h ^= static_cast<uint64_t>(static_cast<uint32_t>(level)) * 0xbf58476d1ce4e5b9ULL;
+    const uint64_t h = static_cast<uint64_t>(i) * kCellMult[0] + static_cast<uint64_t>(j) * kCellMult[1] +
+                       static_cast<uint64_t>(k) * kCellMult[2] +
+                       static_cast<uint64_t>(static_cast<uint32_t>(level)) * kCellMult[3];
     return h ^ seed_k;
 }
 

@@ -215,19 +215,19 @@ inline void gather(const Model& model, const Grid& g, const double* x, const dou
     const int n0 = hi[0] - lo[0] + 1, n1 = hi[1] - lo[1] + 1, n2 = hi[2] - lo[2] + 1;
     const int nc = n0 * n1 * n2;
     C.resize(static_cast<size_t>(nc));
-    const uint64_t mult[3] = {0x9e3779b97f4a7c15ULL, 0xd1b54a32d192ed03ULL, 0xaef17502108ef2d9ULL};
+    // cell_key's terms (hash.h), summed row by row
     const int n_axis[3] = {n0, n1, n2};
     for (int k = 0; k < 3; ++k) {
         C.axis[k].resize(static_cast<size_t>(n_axis[k]));
         for (int i = 0; i < n_axis[k]; ++i)
-            C.axis[k][i] = static_cast<uint64_t>(D == 3 || k < 2 ? home[k] + lo[k] + i : 0) * mult[k];
+            C.axis[k][i] = static_cast<uint64_t>(D == 3 || k < 2 ? home[k] + lo[k] + i : 0) * kCellMult[k];
     }
-    const uint64_t base = static_cast<uint64_t>(static_cast<uint32_t>(level)) * 0xbf58476d1ce4e5b9ULL ^ model.seed_k;
+    const uint64_t lvl = static_cast<uint64_t>(static_cast<uint32_t>(level)) * kCellMult[3];
     for (int i2 = 0, c = 0; i2 < n2; ++i2)
         for (int i1 = 0; i1 < n1; ++i1) {
-            const uint64_t row = C.axis[2][i2] ^ C.axis[1][i1] ^ base;
+            const uint64_t row = C.axis[2][i2] + C.axis[1][i1] + lvl;
             for (int i0 = 0; i0 < n0; ++i0, ++c) {
-                C.tag[c] = C.axis[0][i0] ^ row;
+                C.tag[c] = (C.axis[0][i0] + row) ^ model.seed_k;
                 C.o[0][c] = float(lo[0] + i0);
                 C.o[1][c] = float(lo[1] + i1);
                 C.o[2][c] = float(lo[2] + i2);
