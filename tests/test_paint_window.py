@@ -85,8 +85,8 @@ def _wait_for_window(name, env, proc, timeout=180.0):
 
 
 def test_smoke_real_window_under_xdotool(display, tmp_path):
-    """`noisepaint paint --session S`: drag a stroke with the X server's mouse, Ctrl+S, look at
-    the screen, Ctrl+Q."""
+    """`noisepaint paint --session S --size 160` (a 128² session, opened resampled to 160²): drag
+    a stroke with the X server's mouse, Ctrl+S, look at the screen, Ctrl+Q."""
     sys.path.insert(0, str(HERE))
     from paint_meshes import two_sheets, write_obj
 
@@ -101,7 +101,7 @@ def test_smoke_real_window_under_xdotool(display, tmp_path):
     session = SF.save(SF.of_canvas(canvas, mesh, camera), tmp_path / "smoke.noisepaint")
     assert SF.load(session).images == {}
     env = dict(os.environ, DISPLAY=display, NOISEPAINT_CACHE=str(tmp_path / "cache"))
-    proc = subprocess.Popen([sys.executable, "-m", "noisepaint", "paint", "--session", str(session), "--size", "128",
+    proc = subprocess.Popen([sys.executable, "-m", "noisepaint", "paint", "--session", str(session), "--size", "160",
                              "--threads", "2"], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         win = _wait_for_window("smoke.noisepaint", env, proc)  # the title names the session once it is open
@@ -126,6 +126,7 @@ def test_smoke_real_window_under_xdotool(display, tmp_path):
         saved = SF.load(session)
         assert (0, "mask") in saved.images, "Ctrl+S did not save a painted mask"
         mask = saved.images[(0, "mask")]
+        assert saved.size == 160 and mask.shape == (160, 160)  # opened at --size
         assert mask.max() > 0.5 and mask.min() == 0.0  # painted in along the stroke, hidden elsewhere
         # a screenshot of the screen: a textured mesh, not an empty window
         grab = tmp_path / "screen.png"

@@ -341,8 +341,14 @@ def test_an_isotropy_field_through_layers_and_its_plain_samples():
     from noisepaint import fields
 
     s = nzp.samples.texels(plane, 192, 192, field=fields.from_axis(plane, (1.0, 0.0, 0.0))).samples
+    _painted_only_near(plane, s, c, stack, nzp.Layers.single(3.0, isotropy=0.2))
+
+
+def _painted_only_near(plane, s, c, stack, plain):
+    """A stack with a field painted within 0.15 diagonals of c: beyond that and a kernel's reach
+    its samples are the plain stack's (to float rounding), within 0.1 they differ."""
     painted = stack.evaluate(s, "surface")
-    plain = nzp.Layers.single(3.0, isotropy=0.2).resolve(plane.diagonal).evaluate(s, "surface")
+    plain = plain.resolve(plane.diagonal).evaluate(s, "surface")
     d = np.linalg.norm(s.positions - c, axis=1)
     far = d > 0.15 * plane.diagonal + 3 * stack.layers[0].noise().field_reach()
     assert far.mean() > 0.1
@@ -414,14 +420,8 @@ def test_a_bandwidth_field_through_layers_and_its_plain_samples(tmp_path):
     stack = nzp.Layers.single(3.0, isotropy=1.0).with_field(0, "bandwidth", np.where(near, 2.5, 1.0))
     stack.save(tmp_path / "bw.json")
     stack = nzp.Layers.load(tmp_path / "bw.json").resolve(plane.diagonal).bind(plane)
-    s = nzp.samples.texels(plane, 160, 160).samples
-    painted = stack.evaluate(s, "surface")
-    plain = nzp.Layers.single(3.0, isotropy=1.0).resolve(plane.diagonal).evaluate(s, "surface")
-    d = np.linalg.norm(s.positions - c, axis=1)
-    far = d > 0.15 * plane.diagonal + 3 * stack.layers[0].noise().field_reach()
-    assert far.mean() > 0.1
-    assert np.abs(painted - plain)[far].max() < 1e-5
-    assert np.abs(painted - plain)[d < 0.1 * plane.diagonal].mean() > 0.3
+    _painted_only_near(plane, nzp.samples.texels(plane, 160, 160).samples, c, stack,
+                       nzp.Layers.single(3.0, isotropy=1.0))
     with pytest.raises(ValueError, match=r"bandwidth must lie in \[0.25, 4\]"):
         nzp.Layers.single(3.0).with_field(0, "bandwidth", np.full(len(v), 6.0))
     noise = nzp.GaborNoise(frequency=F0, isotropy=1.0)

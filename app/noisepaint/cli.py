@@ -298,8 +298,9 @@ def build_parser():
     paint.add_argument("--atlas", action="store_true",
                        help="paint on a fresh xatlas atlas, not the file's uvs (uvs that overlap, mirror or span "
                             "several UDIM tiles)")
-    paint.add_argument("--size", type=_integer(64, 8192, " texels per side"), default=1024,
-                       help="texels per side of the painted texture (default: %(default)s)")
+    paint.add_argument("--size", type=_integer(64, 8192, " texels per side"), default=None,
+                       help="texels per side of the painted texture (default: 1024; a session opens at its own "
+                            "size, or at this one with its painted fields resampled)")
     paint.add_argument("--threads", type=_integer(1, 1024), default=None,
                        help="worker threads (default: all cores)")
     paint.set_defaults(func="paint")

@@ -332,7 +332,8 @@ def paint(args, outputs):
                            "without one")
     from . import resources
 
-    resources.require(resources.paint_bytes(args.size, 3), f"a {args.size} x {args.size} painting",
+    size = args.size or 1024
+    resources.require(resources.paint_bytes(size, 3), f"a {size} x {size} painting",
                       "give a smaller --size")  # before the window opens
     session = None
     if args.session:
@@ -350,7 +351,7 @@ def paint(args, outputs):
             from None
     if args.atlas and session:
         raise ValueError("--atlas makes a new atlas for a new painting; a session keeps the atlas it was painted on")
-    run(mesh, session, args.size, args.threads, atlas=args.atlas)
+    run(mesh, session, size, args.threads, atlas=args.atlas, session_size=args.size)
     return None
 
 

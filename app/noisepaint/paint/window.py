@@ -94,10 +94,11 @@ def _display_mesh(canvas):
 
 
 class PaintWindow(QtWidgets.QMainWindow):
-    """The window. `mesh_path`: the mesh to paint; `session_path`: a session to open instead."""
+    """The window. `mesh_path`: the mesh to paint; `session_path`: a session to open instead (at
+    `session_size` texels, its painted fields resampled, or at its own size)."""
 
     def __init__(self, mesh_path=None, session_path=None, size: int = 1024, threads=None, autosave_seconds=60.0,
-                 atlas: bool = False):
+                 atlas: bool = False, session_size: int | None = None):
         super().__init__()
         from pyvistaqt import QtInteractor
 
@@ -146,7 +147,7 @@ class PaintWindow(QtWidgets.QMainWindow):
         self._rest.setSingleShot(True)
         self._rest.timeout.connect(self._guard(self._view_rests))
         if session_path:
-            self.open_session(session_path, mesh_path=mesh_path)
+            self.open_session(session_path, mesh_path=mesh_path, size=session_size)
         elif mesh_path:
             self.open_mesh(mesh_path, atlas=atlas)
 
@@ -383,7 +384,9 @@ class PaintWindow(QtWidgets.QMainWindow):
         self.start_job(f"evaluating {path.name} at {size} x {size} texels", work,
                        lambda canvas: self._set_canvas(canvas, path, None, None))
 
-    def open_session(self, path, offer_autosave: bool = True, mesh_path=None):
+    def open_session(self, path, offer_autosave: bool = True, mesh_path=None, size: int | None = None):
+        """Open a session file (offering a newer autosave), at `size` texels (its painted fields
+        resampled) or its own size."""
         path = Path(path)
         source = path
         if offer_autosave:
@@ -395,7 +398,7 @@ class PaintWindow(QtWidgets.QMainWindow):
         threads = self.threads
 
         def work(job):
-            return SF.canvas_for(sess, surface, threads=threads)
+            return SF.canvas_for(sess, surface, size=size, threads=threads)
 
         self.start_job(f"opening {path.name}", work,
                        lambda canvas: self._set_canvas(canvas, sess.mesh_path, path, sess.camera, dirty=source != path))
@@ -1082,9 +1085,11 @@ class _Cancelled(Exception):
 _EXPECTED = (ValueError, OSError, NotEnoughMemory)
 
 
-def run(mesh_path=None, session_path=None, size: int = 1024, threads=None, atlas: bool = False) -> int:
-    """Open the window and run until it closes (``noisepaint paint``)."""
+def run(mesh_path=None, session_path=None, size: int = 1024, threads=None, atlas: bool = False,
+        session_size: int | None = None) -> int:
+    """Open the window and run until it closes (``noisepaint paint``); `session_size`: open the
+    session at that size (its painted fields resampled) instead of its own."""
     app = QtWidgets.QApplication.instance() or QtWidgets.QApplication(sys.argv[:1])
-    window = PaintWindow(mesh_path, session_path, size, threads, atlas=atlas)
+    window = PaintWindow(mesh_path, session_path, size, threads, atlas=atlas, session_size=session_size)
     window.show()
     return app.exec()
