@@ -342,3 +342,18 @@ def test_seam_stroke_paints_both_sides_without_a_step():
     before = np.abs(bilinear(unpainted, uv_a) - bilinear(unpainted, uv_b))[painted]
     assert np.sqrt(np.mean(jump ** 2)) < 1.2 * np.sqrt(np.mean(before ** 2)) + 0.01
     assert np.abs(value - unpainted).max() > 0.3  # the stroke did change the texture
+
+
+def test_preparing_a_layer_makes_the_map_its_first_frequency_dab_reads():
+    """prepare_fields (the window runs it on a worker when the frequency or isotropy brush is
+    chosen) makes the closest-point map the layer's voxels will read; the first dab then makes
+    no other map."""
+    c = Canvas(two_sheets(n=8), [PaintLayer(Layer(12.0, isotropy=1.0), "surface", "one")], 64, threads=2)
+    maps = c.surface.__dict__.setdefault("_closest_maps", {})
+    maps.clear()
+    assert not c.fields_prepared(0)
+    c.prepare_fields(0)
+    assert c.fields_prepared(0) and len(maps) == 1
+    centre = np.array([0.5, 0.5, 0.0])
+    c.dab(0, "frequency", centre, _face_at(c.surface, centre), DOWN, 0.15, 1.0, 2.0)
+    assert len(maps) == 1 and (c.layers[0].uid, "frequency") in c.images

@@ -7,10 +7,11 @@ noise and surviving variance there, so that
 * a **mask** dab changes only the weights of the texels it reaches: the stack is recombined
   there (``Σ wᵢ mᵢ nᵢ / sqrt(Σ (wᵢ mᵢ)²)``, as :meth:`Layers.evaluate` does) with no noise
   evaluated;
-* a **frequency** or **isotropy** dab re-evaluates its layer (kernels take the field where
-  their impulses lie) at the texels within the dab's radius plus a kernel's reach;
-* a **comb** stroke re-solves the direction field (:func:`noisepaint.fields.from_strokes`, a
-  line field) and re-evaluates the anisotropic layers at its end.
+* a **frequency** or **isotropy** dab updates the field's voxels where they read the painted
+  texels and re-evaluates its layer (kernels take the field where their impulses lie) at the
+  texels a changed voxel can reach;
+* a **comb** stroke re-solves its layer's direction field (:func:`noisepaint.fields.from_strokes`,
+  a line field) and re-evaluates that layer, if it is aligned, at its end.
 
 Painted fields are images over the atlas, one per layer and field (:class:`TexelField`), so a
 brush smaller than a triangle paints what it covers; a bake of any size reads them bilinearly.
@@ -122,6 +123,7 @@ class Canvas:
         self._footprint_norms = norms
         self.images: dict = {}
         self._fields: dict = {}    # (layer uid, field) -> (version, TexelField of that image)
+        self._blank = None         # a TexelField of ones at the canvas's size (prepare_fields)
         self._versions: dict = {}  # (layer uid, field) -> how often that image changed
         for (k, name), image in (images or {}).items():
             self.images[(self.layers[k].uid, name)] = self._check_image(name, image)
@@ -402,13 +404,15 @@ class Canvas:
         return noise.radius / lowest, spacing, boxes
 
     def _field_box(self, k: int):
-        """A painted frequency or isotropy field of layer k (or a blank one) and the reach its
-        voxels are made at."""
+        """A field at the canvas's size (blank: its voxel box depends only on the reach) and the
+        reach layer k's frequency and isotropy voxels are made at. Reads the images only, so a
+        worker may call it while the UI thread paints."""
         pl = self.layers[k]
-        freq = self._impulse_field(pl, "frequency")
-        painted = freq or self._impulse_field(pl, "isotropy") or \
-            TexelField(self.surface, self.uv_corners, np.ones((self.size, self.size), np.float32), "frequency")
-        return painted, pl.layer.noise().field_reach(1.0 if freq is None else freq.range[0])
+        if self._blank is None:
+            self._blank = TexelField(self.surface, self.uv_corners, np.ones((self.size, self.size), np.float32),
+                                     "frequency")
+        freq = self.images.get((pl.uid, "frequency"))
+        return self._blank, pl.layer.noise().field_reach(1.0 if freq is None else float(freq.min()))
 
     def fields_prepared(self, k: int) -> bool:
         """Whether layer k's frequency and isotropy voxels have their closest-point map."""
