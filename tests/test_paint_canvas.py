@@ -357,3 +357,24 @@ def test_preparing_a_layer_makes_the_map_its_first_frequency_dab_reads():
     centre = np.array([0.5, 0.5, 0.0])
     c.dab(0, "frequency", centre, _face_at(c.surface, centre), DOWN, 0.15, 1.0, 2.0)
     assert len(maps) == 1 and (c.layers[0].uid, "frequency") in c.images
+
+
+def test_an_aligned_layers_first_field_on_a_curved_mesh_reevaluates_it_all():
+    """On a curved mesh an aligned layer with a frequency field takes its directions where each
+    impulse lies (the direction field's value at the impulse's closest surface point), not at the
+    sample: its first frequency dab changes its noise everywhere, and the canvas re-evaluates it
+    all; later dabs only around them. After each, the cache equals a fresh evaluation and a bake."""
+    capsule = nzp.load_surface(nzp.data.bundled_mesh("capsule_uv"))
+    c = Canvas(capsule, [PaintLayer(Layer(6.0, isotropy=0.0), "surface", "aligned")], 64, threads=2)
+    before = c.noise[0].copy()
+    s = c.texels.samples
+    for step, i in enumerate((len(s.positions) // 3, len(s.positions) // 2)):
+        centre, face, normal = s.positions[i], int(s.face[i]), s.normals[i]
+        c.dab(0, "frequency", centre, face, -normal, 0.1 * capsule.diagonal, 1.0, 2.0)
+        fresh, _ = c.evaluate_layer(0)
+        assert np.abs(fresh - c.noise[0]).max() < 1e-5, step
+        baked = c.layers_stack().for_field(c.field).evaluate(c._samples(None), "surface", filtered=c.filtered)
+        assert np.abs(baked - c.combined()[0]).max() < 1e-5, step
+        if step == 0:
+            far = np.linalg.norm(s.positions - centre, axis=1) > 0.5 * capsule.diagonal
+            assert np.abs(c.noise[0] - before)[far].mean() > 0.05  # the directions moved everywhere

@@ -267,3 +267,20 @@ def test_a_repainted_texel_field_carries_its_voxels_exactly():
         field = new
     wider = 1.7 * reach
     assert np.array_equal(field.voxels(wider).low, TexelField(plane, uvs, image, "frequency").voxels(wider).low)
+
+
+def test_a_mask_that_rounds_to_almost_zero_hides_its_layer(plane):
+    """A lone layer is normalised back to full strength wherever its mask is above 0, so a mask
+    read as 1e-14 beside painted texels (bilinear rounding) would show it in full where the
+    painter hid it: masks at or below MASK_HIDDEN (1e-6) hide the layer, in the evaluator and
+    the paint canvas alike."""
+    s = nzp.samples.random_points(plane, 2000, seed=3)
+    n = len(plane.vertices)
+    for tiny, shown in ((1e-14, False), (1e-9, False), (1e-3, True)):
+        stack = nzp.Layers((BASE,)).with_field(0, "mask", np.full(n, tiny)).bind(plane)
+        v, var = stack.evaluate(s, "surface", filtered=False, return_variance=True)
+        if shown:
+            assert np.abs(v).max() > 1.0
+        else:
+            assert np.abs(v).max() == 0.0 and np.all(var == 1.0), tiny
+    assert paramfields.mask_weights([0.0, 1e-14, 1e-6, 2e-6]).tolist() == [0.0, 0.0, 0.0, 2e-6]

@@ -50,6 +50,17 @@ _MAX_VOXELS = 1_000_000
 FIELDS = {"mask": (0.0, 1.0), "frequency": (1.0 / 16.0, 16.0), "isotropy": (0.0, 1.0), "bandwidth": (0.25, 4.0)}
 
 
+# a mask at or below this hides its layer: a bilinear lookup next to painted texels reads a zero
+# texel as ~1e-14, which the stack's normalisation would otherwise turn into the layer in full
+MASK_HIDDEN = 1e-6
+
+
+def mask_weights(values) -> np.ndarray:
+    """Mask values as the stack weighs its layer: those at or below MASK_HIDDEN are 0."""
+    v = np.asarray(values, np.float64)
+    return np.where(v > MASK_HIDDEN, v, 0.0)
+
+
 def check_name(name: str) -> None:
     if name not in FIELDS:
         raise ValueError(f"unknown parameter field {name!r}; fields: {', '.join(FIELDS)}")

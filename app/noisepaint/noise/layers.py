@@ -377,7 +377,8 @@ class Layers:
                     raise ValueError(f"layers[{k}].fields.{name} is per vertex: bind the stack to its surface first "
                                      "(layers.bind(surface))")
             mask = own.get("mask")
-            w = np.full(n, layer.weight) if mask is None else layer.weight * mask.at(samples.face, samples.barycentrics)
+            w = np.full(n, layer.weight) if mask is None else \
+                layer.weight * paramfields.mask_weights(mask.at(samples.face, samples.barycentrics))
             rows = np.flatnonzero(w > 0.0)
             if not len(rows):
                 continue

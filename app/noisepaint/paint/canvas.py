@@ -30,7 +30,7 @@ from .. import colormaps, resources
 from .. import fields as F
 from .. import samples as S
 from ..noise.layers import DOMAINS, Layer, Layers
-from ..paramfields import FIELDS, TexelField, prepare, prepared
+from ..paramfields import FIELDS, TexelField, mask_weights, prepare, prepared
 from ..udim import tiles as udim_tiles
 from .brush import Reach, falloff
 from .history import Change, History, Recorder
@@ -291,7 +291,7 @@ class Canvas:
             w = np.full(len(rows), pl.layer.weight)
             mask = self.image(k, "mask")
             if mask is not None:
-                w *= mask.reshape(-1)[pix]
+                w *= mask_weights(mask.reshape(-1)[pix])
             num += w * self.noise[k][rows]
             w2 += w * w
             var += w * w * self.var[k][rows]
@@ -373,6 +373,10 @@ class Canvas:
         key = (self.layers[k].uid, name)
         fill = {"mask": 1.0 - target, "isotropy": self.layers[k].layer.isotropy}.get(name, 1.0)
         fresh = key not in self.images
+        # an aligned layer's first impulse field moves its directions to where each impulse lies
+        # (Layers: the varying path), which changes its noise everywhere, not only near the dab
+        switches = name in IMPULSE_FIELDS and not any((self.layers[k].uid, n) in self.images for n in IMPULSE_FIELDS) \
+            and (self.layers[k].layer.isotropy < 1.0 or name == "isotropy") and self.layers[k].domain == "surface"
         before = self._kernel_reach(k) if name in IMPULSE_FIELDS else None
         image = self.image(k, name, create=fill)
         pix = self.texels.index[rows]
@@ -386,6 +390,9 @@ class Canvas:
             self.combine()  # the whole layer changed
         elif name == "mask":
             self.combine(rows)
+        elif switches:
+            self._field_changed(k, name)
+            self._schedule(k, None)
         else:
             self._refresh_impulse_field(k, name, pix, before)
         return len(rows)
