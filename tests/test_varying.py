@@ -281,6 +281,15 @@ def _concentration(img):
     return float(np.abs((spec * np.exp(2j * theta)).sum()) / spec.sum())
 
 
+def _band_patches(cx, u):
+    """Four square patches of a band at x = cx, up the plane: samples at cx + u, cy + u for
+    cy = 2, 5, 8, 11, with the plane's normal and the x axis as direction."""
+    for cy in (2.0, 5.0, 8.0, 11.0):
+        X, Y = np.meshgrid(cx + u, cy + u)
+        m = X.size
+        yield np.c_[X.ravel(), Y.ravel(), np.zeros(m)], np.tile(UP, (m, 1)), np.tile(ALONG, (m, 1))
+
+
 def _across_bands(noise, plains, **fields):
     """Along y = 6 across three bands (steps at x = 4 and 8): the positions, the samples, the
     varying noise under `fields`, and the largest of the plain noises' (one per band) steps for
@@ -306,10 +315,7 @@ def test_an_isotropy_field_spreads_the_kernels_where_their_impulses_lie():
         iso = grid(bands, (-1.0, -1.0, -0.5), (13.0, 13.0, 0.5), 0.05)
         for cx, level in ((2.0, 0.0), (6.0, 0.5), (10.0, 1.0)):
             plain = nzp.GaborNoise(frequency=F0, orientation=0.3, seed=seed, isotropy=level)
-            for cy in (2.0, 5.0, 8.0, 11.0):
-                X, Y = np.meshgrid(cx + u, cy + u)
-                P = np.c_[X.ravel(), Y.ravel(), np.zeros(n * n)]
-                up, along = np.tile(UP, (n * n, 1)), np.tile(ALONG, (n * n, 1))
+            for P, up, along in _band_patches(cx, u):
                 got = _concentration(noise.varying(P, up, along, isotropy_field=iso).reshape(n, n))
                 want = _concentration(plain.surface(P, up, along).reshape(n, n))
                 assert abs(got - want) < 1e-3, (cx, cy, got, want)
@@ -385,10 +391,7 @@ def test_a_bandwidth_field_widens_the_spectrum_where_its_impulses_lie():
                                                      reach=noise.field_reach(c(0.5) / c(1.0)))
         for cx, level in ((2.0, 0.5), (6.0, 1.0), (10.0, 2.0)):
             plain = nzp.GaborNoise(frequency=F0, orientation=0.0, seed=seed, bandwidth=level)
-            for cy in (2.0, 5.0, 8.0, 11.0):
-                X, Y = np.meshgrid(cx + u, cy + u)
-                P = np.c_[X.ravel(), Y.ravel(), np.zeros(n * n)]
-                up, along = np.tile(UP, (n * n, 1)), np.tile(ALONG, (n * n, 1))
+            for P, up, along in _band_patches(cx, u):
                 v = noise.varying(P, up, along, bandwidth_field=widths)
                 got.setdefault(level, []).append(_lobe(v.reshape(n, n), size / n))
                 want.setdefault(level, []).append(_lobe(plain.surface(P, up, along).reshape(n, n), size / n))
