@@ -378,3 +378,26 @@ def test_an_aligned_layers_first_field_on_a_curved_mesh_reevaluates_it_all():
         if step == 0:
             far = np.linalg.norm(s.positions - centre, axis=1) > 0.5 * capsule.diagonal
             assert np.abs(c.noise[0] - before)[far].mean() > 0.05  # the directions moved everywhere
+
+
+def test_an_isotropy_field_on_an_isotropic_layer_with_a_frequency_field_reevaluates_it_all():
+    """An isotropic layer with a frequency field takes no direction; its first isotropy dab makes
+    it take them where each impulse lies, which changes its noise wherever the frequency field
+    is painted, far from the isotropy dab too: the canvas re-evaluates it all, and the cache
+    equals a fresh evaluation and a bake."""
+    capsule = nzp.load_surface(nzp.data.bundled_mesh("capsule_uv"))
+    c = Canvas(capsule, [PaintLayer(Layer(6.0, isotropy=1.0), "surface", "isotropic")], 64, threads=2)
+    s = c.texels.samples
+    a = int(np.argmin(s.positions[:, 1]))  # the capsule's two ends
+    b = int(np.argmax(s.positions[:, 1]))
+    painted = None
+    for name, value, i in (("frequency", 2.0, a), ("isotropy", 0.0, b)):
+        c.dab(0, name, s.positions[i], int(s.face[i]), -s.normals[i], 0.2 * capsule.diagonal, 1.0, value)
+        fresh, _ = c.evaluate_layer(0)
+        assert np.abs(fresh - c.noise[0]).max() < 1e-5, name
+        baked = c.layers_stack().for_field(c.field).evaluate(c._samples(None), "surface", filtered=c.filtered)
+        assert np.abs(baked - c.combined()[0]).max() < 1e-5, name
+        if painted is None:
+            painted = c.noise[0].copy()
+    near_a = np.linalg.norm(s.positions - s.positions[a], axis=1) < 0.1 * capsule.diagonal
+    assert np.abs(c.noise[0] - painted)[near_a].mean() > 0.05  # changed by the far isotropy dab

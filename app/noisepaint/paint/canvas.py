@@ -373,10 +373,11 @@ class Canvas:
         key = (self.layers[k].uid, name)
         fill = {"mask": 1.0 - target, "isotropy": self.layers[k].layer.isotropy}.get(name, 1.0)
         fresh = key not in self.images
-        # an aligned layer's first impulse field moves its directions to where each impulse lies
-        # (Layers: the varying path), which changes its noise everywhere, not only near the dab
-        switches = name in IMPULSE_FIELDS and not any((self.layers[k].uid, n) in self.images for n in IMPULSE_FIELDS) \
-            and (self.layers[k].layer.isotropy < 1.0 or name == "isotropy") and self.layers[k].domain == "surface"
+        # a layer that comes to take its directions where each impulse lies (Layers: an aligned
+        # surface layer with an impulse field, or one with an isotropy field) changes its noise
+        # everywhere, not only near the dab
+        switches = name in IMPULSE_FIELDS and not self._directions_at_impulses(k) and \
+            self._directions_at_impulses(k, also=name)
         before = self._kernel_reach(k) if name in IMPULSE_FIELDS else None
         image = self.image(k, name, create=fill)
         pix = self.texels.index[rows]
@@ -396,6 +397,14 @@ class Canvas:
         else:
             self._refresh_impulse_field(k, name, pix, before)
         return len(rows)
+
+    def _directions_at_impulses(self, k: int, also: str | None = None) -> bool:
+        """Whether layer k (with an image `also` besides its own) takes its directions where each
+        impulse lies, as Layers.evaluate does for an aligned surface layer with a frequency or
+        isotropy field."""
+        pl = self.layers[k]
+        painted = {n for n in IMPULSE_FIELDS if (pl.uid, n) in self.images} | ({also} if also else set())
+        return pl.domain == "surface" and bool(painted) and (pl.layer.isotropy < 1.0 or "isotropy" in painted)
 
     def _kernel_reach(self, k: int) -> tuple:
         """(radius, spacing, boxes) of layer k: the support radius of its widest kernels (at its
