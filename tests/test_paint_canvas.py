@@ -401,3 +401,30 @@ def test_an_isotropy_field_on_an_isotropic_layer_with_a_frequency_field_reevalua
             painted = c.noise[0].copy()
     near_a = np.linalg.norm(s.positions - s.positions[a], axis=1) < 0.1 * capsule.diagonal
     assert np.abs(c.noise[0] - painted)[near_a].mean() > 0.05  # changed by the far isotropy dab
+
+
+def test_padding_pixels_follow_their_texels_after_every_kind_of_change(sheets):
+    """Every pixel no texel covers shows its nearest covered pixel's colour (the display's
+    bilinear lookups and mip levels read no black): after mask strokes, a frequency stroke, an
+    undo and a colour map change, only recoloured texels' padding is refreshed, and all of it
+    still matches."""
+    c = Canvas(sheets.surface, _layers(), 96, threads=2)
+    dst, src = c._pad_from
+    flat = c.rgb.reshape(-1, 3)
+    assert len(dst) > 300 and np.array_equal(flat[dst], flat[src])
+    s = c.surface
+    for brush, x in (("mask", 0.3), ("erase", 0.6), ("frequency", 0.45)):
+        rec = c.stroke(brush)
+        for y in np.linspace(0.2, 0.8, 5):
+            centre = np.array([x, y, 0.0])
+            c.dab(0, brush, centre, _face_at(s, centre), DOWN, 0.12, 0.8, 2.0 if brush == "frequency" else None,
+                  recorder=rec)
+        c.end_stroke(rec)
+        assert np.array_equal(flat[dst], flat[src]), brush
+    c.undo()
+    assert np.array_equal(flat[dst], flat[src]), "undo"
+    c.set_colormap("viridis")
+    c.pad()
+    assert np.array_equal(flat[dst], flat[src]), "colour map"
+    changed = c.take_changed()
+    assert np.isin(dst, changed).all()  # the colour map moved every padding pixel: all reported

@@ -144,6 +144,7 @@ class Canvas:
             self.store_layer(k, *self.evaluate_layer(k), combine=False)
         self.rgb = np.zeros((n, n, 3), np.uint8)
         self.changed: list[np.ndarray] = []
+        self._unpadded: list[np.ndarray] = []  # texel pixels recoloured since the last pad
         self._pad_from = self._padding_sources()
         self.combine()
         self.pad()
@@ -306,6 +307,7 @@ class Canvas:
         pix = self.texels.index[rows]
         self.rgb.reshape(-1, 3)[pix] = colours8(*self.combined(rows), self.colormap)
         self.changed.append(pix)
+        self._unpadded.append(pix)
 
     def _padding_sources(self):
         """For every pixel no texel covers, the nearest covered one (its colour is copied there, so
@@ -321,14 +323,19 @@ class Canvas:
         return dst, (iy * n + ix).reshape(-1)[dst]
 
     def pad(self) -> None:
-        """Refresh the padding pixels from their covered neighbours (after a stroke); those whose
-        colour changed join :attr:`changed`."""
+        """Refresh the padding pixels whose covered neighbour was recoloured since the last pad
+        (after a stroke); they join :attr:`changed`."""
+        if not self._unpadded:
+            return
         dst, src = self._pad_from
+        recoloured = np.zeros(self.size * self.size, bool)
+        for pix in self._unpadded:
+            recoloured[pix] = True
+        self._unpadded = []
+        take = recoloured[src]
         flat = self.rgb.reshape(-1, 3)
-        colour = flat[src]
-        moved = (flat[dst] != colour).any(axis=1)
-        flat[dst[moved]] = colour[moved]
-        self.changed.append(dst[moved])
+        flat[dst[take]] = flat[src[take]]
+        self.changed.append(dst[take])
 
     def take_changed(self) -> np.ndarray:
         """The flat pixel indices changed since the last call (unique, sorted)."""
