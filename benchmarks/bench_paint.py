@@ -115,16 +115,17 @@ def bench_mesh(path, args, app):
     w.wait(600)
     rows["prepare"] = time.perf_counter() - t0
     rss_before_frequency = _rss()
-    freq = []
+    freq, ui = [], []
     for k in range(args.frequency_strokes):
         t0 = time.perf_counter()
         w.begin_stroke(hits[(k * 13) % len(hits)])
+        ui.append(time.perf_counter() - t0)  # the dab on the UI thread: the field and what it reaches
         w.end_stroke()
         w.wait(600)
         w.draw()
         freq.append(time.perf_counter() - t0)
     freq = np.array(freq) * 1e3
-    rows["frequency"] = (np.median(freq), np.percentile(freq, 95), None, args.frequency_strokes)
+    rows["frequency"] = (np.median(freq), np.percentile(freq, 95), float(np.median(ui) * 1e3), args.frequency_strokes)
     rss_frequency = _rss() - rss_before_frequency
     # orbiting: a drag beside the mesh, as a user orbits: mouse events through the window's
     # filter to VTK's trackball, which renders; frames shown per second of dragging
@@ -167,10 +168,11 @@ def bench_mesh(path, args, app):
     med, p95, paint, count = rows["mask"]
     print(f"  mask dab to screen           {med:7.1f} ms median, {p95:7.1f} ms p95 ({count} dabs); "
           f"{paint:.1f} ms of it outside the render")
-    med, p95, _, count = rows["frequency"]
+    med, p95, on_ui, count = rows["frequency"]
     print(f"  preparing layer 3's fields   {rows['prepare']:7.2f} s (on a worker, when the brush is chosen)")
     print(f"  frequency dab to screen      {med:7.1f} ms median, {p95:7.1f} ms p95 ({count} one-dab strokes, "
-          f"layer 3 re-evaluated where the dab reaches; {rss_frequency / 1e6:.0f} MB more memory after them)")
+          f"layer 3 re-evaluated where the dab reaches; {on_ui:.1f} ms of it the dab on the UI thread; "
+          f"{rss_frequency / 1e6:.0f} MB more memory after them)")
     print(f"  orbit (a drag beside the mesh) {fps:5.1f} frames/s ({per_move:.2f} renders a mouse move)")
     print(f"  memory after {args.strokes} strokes       {rss_after / max(rss_open, 1):7.2f} x the opened "
           f"session's ({(rss_open - rss0) / 1e6:.0f} MB -> {(rss_after - rss0) / 1e6:.0f} MB above start; "
