@@ -199,10 +199,8 @@ class TexelField:
         starts from."""
         uv = np.einsum("kc,kcd->kd", bary, self.uvs[face])
         values = np.asarray(bilinear(self.image, uv), np.float32).reshape(n)
-        h, w = self.image.shape
-        x0 = np.minimum(np.clip(uv[:, 0] * w - 0.5, 0.0, w - 1.0).astype(np.int64), max(w - 2, 0))
-        y0 = np.minimum(np.clip((1.0 - uv[:, 1]) * h - 0.5, 0.0, h - 1.0).astype(np.int64), max(h - 2, 0))
-        return values, (uv, (y0 * w + x0).astype(np.int32))
+        x0, y0, _, _ = _bilinear_corner(self.image.shape, uv)
+        return values, (uv, (y0 * self.image.shape[1] + x0).astype(np.int32))
 
     def repainted(self, image, pixels) -> tuple:
         """This field with `image`, which differs from this field's image only at the flat texel
@@ -276,15 +274,22 @@ def check_image(name: str, image) -> np.ndarray:
     return v
 
 
-def bilinear(image: np.ndarray, uv: np.ndarray) -> np.ndarray:
-    """`image` (h, w) read bilinearly at uvs (k, 2), clamped at its border; texel (x, y) centred at
-    ((x + ½) / w, 1 − (y + ½) / h): row 0 is the top (v = 1), as bakes store it."""
-    h, w = image.shape
+def _bilinear_corner(shape, uv):
+    """Where a bilinear lookup at uvs (k, 2) of an image of `shape` starts: the texel (x0, y0) it
+    reads with its successors, and the fractions (fx, fy) towards them."""
+    h, w = shape
     x = np.clip(uv[:, 0] * w - 0.5, 0.0, w - 1.0)
     y = np.clip((1.0 - uv[:, 1]) * h - 0.5, 0.0, h - 1.0)
     x0 = np.minimum(x.astype(np.int64), max(w - 2, 0))
     y0 = np.minimum(y.astype(np.int64), max(h - 2, 0))
-    fx, fy = (x - x0) if w > 1 else 0.0 * x, (y - y0) if h > 1 else 0.0 * y
+    return x0, y0, (x - x0) if w > 1 else 0.0 * x, (y - y0) if h > 1 else 0.0 * y
+
+
+def bilinear(image: np.ndarray, uv: np.ndarray) -> np.ndarray:
+    """`image` (h, w) read bilinearly at uvs (k, 2), clamped at its border; texel (x, y) centred at
+    ((x + ½) / w, 1 − (y + ½) / h): row 0 is the top (v = 1), as bakes store it."""
+    h, w = image.shape
+    x0, y0, fx, fy = _bilinear_corner(image.shape, uv)
     x1, y1 = np.minimum(x0 + 1, w - 1), np.minimum(y0 + 1, h - 1)
     top = image[y0, x0] * (1 - fx) + image[y0, x1] * fx
     bottom = image[y1, x0] * (1 - fx) + image[y1, x1] * fx
@@ -391,6 +396,14 @@ def _grid_points(lower, upper, spacing: float):
     return tuple(n), np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
 
 
+def _dilated(values, r: int):
+    """The minimum and maximum of `values` over (2 r + 1)^3 windows, clamped at the border."""
+    from scipy.ndimage import maximum_filter, minimum_filter
+
+    return (minimum_filter(values, size=2 * r + 1, mode="nearest"),
+            maximum_filter(values, size=2 * r + 1, mode="nearest"))
+
+
 class VoxelGrid:
     """A scalar field on voxels (what :meth:`GaborNoise.varying` reads at each impulse):
     ``values[i, j, k]`` at ``origin + spacing · (i, j, k)``, read trilinearly, and its dilated
@@ -410,11 +423,7 @@ class VoxelGrid:
         self.reach = float(reach)
         self.lo, self.hi = (float(self.values.min()), float(self.values.max())) if value_range is None \
             else (float(value_range[0]), float(value_range[1]))
-        from scipy.ndimage import maximum_filter, minimum_filter
-
-        r = self._dilation()
-        self.low = np.ascontiguousarray(minimum_filter(self.values, size=2 * r + 1, mode="nearest"))
-        self.high = np.ascontiguousarray(maximum_filter(self.values, size=2 * r + 1, mode="nearest"))
+        self.low, self.high = (np.ascontiguousarray(b) for b in _dilated(self.values, self._dilation()))
 
     def repainted(self, values, changed, value_range) -> "VoxelGrid":
         """This grid with `values`, which differ from its own only at the flat voxel indices
@@ -425,8 +434,6 @@ class VoxelGrid:
         new.lo, new.hi = float(value_range[0]), float(value_range[1])
         new.low, new.high = self.low.copy(), self.high.copy()
         if len(changed):
-            from scipy.ndimage import maximum_filter, minimum_filter
-
             r = self._dilation()
             ijk = np.stack(np.unravel_index(changed, self.values.shape))
             shape = np.array(self.values.shape)
@@ -436,8 +443,8 @@ class VoxelGrid:
             slab = new.values[sa[0]:sb[0], sa[1]:sb[1], sa[2]:sb[2]]
             inner = tuple(slice(x - y, z - y) for x, y, z in zip(a, sa, b))
             region = tuple(slice(x, z) for x, z in zip(a, b))
-            new.low[region] = minimum_filter(slab, size=2 * r + 1, mode="nearest")[inner]
-            new.high[region] = maximum_filter(slab, size=2 * r + 1, mode="nearest")[inner]
+            low, high = _dilated(slab, r)
+            new.low[region], new.high[region] = low[inner], high[inner]
         return new
 
     def _dilation(self) -> int:
