@@ -169,6 +169,7 @@ def varying_rows(sets, args):
     """Surface noise whose frequency follows a field taken at each impulse (GaborNoise.varying):
     a ramp x1 -> x4 across the samples, against the same noise at a constant frequency, on the
     first --varying samples of each set (it is slow)."""
+    from noisepaint.noise.gabor import width_factor
     from noisepaint.paramfields import DirectionVoxels, VoxelGrid
 
     print(f"\n# varying frequency: a ramp x1 -> x4 along x, taken at each impulse, surface noise, "
@@ -209,9 +210,9 @@ def varying_rows(sets, args):
         width = hi[0] - lo[0]
         h = max(width / 64, (hi - lo).prod() ** (1 / 3) / 128)
         t = lambda q: np.clip((q[:, 0] - lo[0]) / width, 0.0, 1.0)  # noqa: E731
-        c = lambda b: (2.0 ** b - 1.0) / (2.0 ** b + 1.0)  # noqa: E731
         iso = VoxelGrid.from_function(t, lo, hi, h, reach=noise.field_reach())
-        bw = VoxelGrid.from_function(lambda q: 0.5 * 4.0 ** t(q), lo, hi, h, reach=noise.field_reach(c(0.5) / c(1.0)))
+        bw = VoxelGrid.from_function(lambda q: 0.5 * 4.0 ** t(q), lo, hi, h,
+                                     reach=noise.field_reach(width_factor(0.5) / width_factor(1.0)))
         turning = DirectionVoxels.from_function(
             lambda q: np.c_[np.cos(0.5 * np.pi * t(q)), np.sin(0.5 * np.pi * t(q)), np.zeros(len(q))], lo, hi, h)
         cases = {"isotropy": (dirs, dict(isotropy_field=iso)), "bandwidth": (dirs, dict(bandwidth_field=bw)),

@@ -372,12 +372,8 @@ class GaborNoise:
         if key in held and held[key][0] is field:
             return held[key][1]
 
-        def c(b):  # the kernel's width over its frequency, up to a constant (kernel.h)
-            t = np.exp2(np.asarray(b, np.float64))
-            return (t - 1.0) / (t + 1.0)
-
         # the noise's own bandwidth as the float voxels hold it: where they equal it, width 1 exactly
-        width = c(bandwidths.values) / c(np.float32(self.bandwidth))
+        width = width_factor(bandwidths.values) / width_factor(np.float32(self.bandwidth))
         scale = width if field is None else field.values * width
         reach = bandwidths.reach if field is None else field.reach
         scale_grid = VoxelGrid(bandwidths.origin, bandwidths.spacing, scale, reach)
@@ -387,6 +383,14 @@ class GaborNoise:
             held.pop(next(iter(held)))
         held[key] = (field, out)
         return out
+
+
+def width_factor(bandwidth):
+    """A Gabor kernel's width over its frequency for a half-maximum bandwidth of b octaves, up to
+    the constant sqrt(pi / ln 2): c(b) = (2^b - 1) / (2^b + 1) (kernel.h's a = F0 c(b) sqrt(pi /
+    ln 2)). Ratios of it scale kernels whose bandwidth varies."""
+    t = np.exp2(np.asarray(bandwidth, np.float64))
+    return (t - 1.0) / (t + 1.0)
 
 
 def _check_frames(values, normals, directions):

@@ -453,13 +453,13 @@ def _varying_call(samples, domain: str, filtered: bool, anisotropic: bool, field
 
     def call(noise, threads, rv):
         from ..paramfields import DirectionVoxels
+        from .gabor import width_factor
 
         # voxels that reach as far as the widest kernel: at the field's lowest scale and the
-        # narrowest bandwidth (GaborNoise.varying: a kernel's width follows c(b) = (2^b - 1) / (2^b + 1))
+        # narrowest bandwidth (a kernel's width follows gabor.width_factor)
         lowest = 1.0 if field is None else field.range[0]
         if bandwidth is not None:
-            c = lambda b: (2.0 ** b - 1.0) / (2.0 ** b + 1.0)  # noqa: E731
-            lowest *= min(1.0, c(bandwidth.range[0]) / c(noise.bandwidth))
+            lowest *= min(1.0, float(width_factor(bandwidth.range[0]) / width_factor(noise.bandwidth)))
         reach = noise.field_reach(lowest)
         along = DirectionVoxels.of(directions, reach) if at_impulses else None
         scale = None if field is None else field.voxels(reach=reach)
