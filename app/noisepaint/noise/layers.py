@@ -388,7 +388,7 @@ class Layers:
                 along = own["direction"]
                 part, layer = _along(part, along, layer)
             if "frequency" in own or "isotropy" in own or "bandwidth" in own:
-                out = _varying_call(part, domain, filtered, layer.isotropy < 1.0 or "isotropy" in own,
+                out = _varying_call(part, domain, filtered, oriented(layer, own),
                                     own.get("frequency"), k, along, own.get("isotropy"), own.get("bandwidth"))(
                     layer.noise(filter_width), threads, return_variance)
             else:
@@ -406,6 +406,12 @@ class Layers:
         if return_variance:
             return value, np.where(shown, var / np.where(shown, w2, 1.0), 1.0).astype(np.float32)
         return value
+
+
+def oriented(layer, fields) -> bool:
+    """Whether a layer with the fields `fields` (names) has kernels a direction field orients:
+    it is anisotropic, or its isotropy is a field (taken at each impulse, below 1 somewhere)."""
+    return layer.isotropy < 1.0 or "isotropy" in fields
 
 
 def _along(samples, field, layer):

@@ -29,7 +29,7 @@ import numpy as np
 from .. import colormaps, resources
 from .. import fields as F
 from .. import samples as S
-from ..noise.layers import DOMAINS, Layer, Layers
+from ..noise.layers import DOMAINS, Layer, Layers, oriented
 from ..paramfields import FIELDS, TexelField, mask_weights, prepare, prepared
 from ..udim import tiles as udim_tiles
 from .brush import Reach, falloff
@@ -62,6 +62,22 @@ class PaintLayer:
     def __post_init__(self):
         if self.domain not in DOMAINS:
             raise ValueError(f"a layer's domain must be one of {DOMAINS}, got {self.domain!r}")
+
+
+def comb_polyline(stroke) -> np.ndarray:
+    """A comb stroke as a (k, 3) float array, or ValueError: a finite polyline, k >= 2."""
+    p = np.asarray(stroke, np.float64)
+    if p.ndim != 2 or p.shape[1] != 3 or len(p) < 2 or not np.isfinite(p).all():
+        raise ValueError(f"must be a finite (k, 3) polyline with k >= 2, got shape {p.shape}")
+    return p
+
+
+def _hop(radius, spacing, footprint):
+    """How far from a voxel a texel of footprint size |F| (its norm) sees it: through an impulse
+    within its filtered kernel support R' = sqrt(R² + 2 q_max σ² |F|²) <= R + 3 |F| (σ = 0.5
+    texels, R the kernel radius at the field's lowest scale) reading the voxels of its cell,
+    within h√3 (h the voxel spacing)."""
+    return radius + math.sqrt(3.0) * spacing + 3.0 * footprint
 
 
 def colours8(value, variance, cmap):
@@ -166,6 +182,10 @@ class Canvas:
             self.images[key] = np.full((self.size, self.size), create, np.float32)
         return self.images.get(key)
 
+    def _layer(self, k) -> PaintLayer:
+        """Layer k: an index, or the PaintLayer itself (a worker holds it while the list changes)."""
+        return self.layers[k] if isinstance(k, (int, np.integer)) else k
+
     def _impulse_field(self, pl: PaintLayer, name: str):
         """Layer `pl`'s `name` image (frequency, isotropy) as a TexelField (its voxels cached until
         the image changes), or None."""
@@ -196,7 +216,7 @@ class Canvas:
     def stack(self, k) -> Layers:
         """Layer k (an index or a PaintLayer) alone as a Layers stack with its frequency and
         isotropy fields, bound to the surface."""
-        pl = self.layers[k] if isinstance(k, (int, np.integer)) else k
+        pl = self._layer(k)
         own = {}
         for name in IMPULSE_FIELDS:
             f = self._impulse_field(pl, name)
@@ -241,12 +261,12 @@ class Canvas:
     def layer_field(self, k):
         """The direction field layer k (an index or a PaintLayer) follows: its combed one, else
         :attr:`field`."""
-        pl = self.layers[k] if isinstance(k, (int, np.integer)) else k
+        pl = self._layer(k)
         return self._own_fields[pl.uid][0] if pl.uid in self._own_fields else self.field
 
     def layer_directions(self, k) -> np.ndarray:
         """Layer k's directions at the texels (k, 3)."""
-        pl = self.layers[k] if isinstance(k, (int, np.integer)) else k
+        pl = self._layer(k)
         return self._own_fields[pl.uid][1] if pl.uid in self._own_fields else self.directions
 
     def _samples(self, rows, pl: PaintLayer | None = None):
@@ -265,7 +285,7 @@ class Canvas:
     def evaluate_layer(self, k, rows=None):
         """Layer k's (an index or a PaintLayer) noise and surviving variance at texel `rows`
         (all: None). Reads the canvas, changes nothing: a worker thread may run it."""
-        pl = self.layers[k] if isinstance(k, (int, np.integer)) else k
+        pl = self._layer(k)
         v, s = self.stack(pl).evaluate(self._samples(rows, pl), pl.domain, filtered=self.filtered,
                                        return_variance=True, threads=self.threads)
         return v, s
@@ -411,7 +431,7 @@ class Canvas:
         isotropy field."""
         pl = self.layers[k]
         painted = {n for n in IMPULSE_FIELDS if (pl.uid, n) in self.images} | ({also} if also else set())
-        return pl.domain == "surface" and bool(painted) and (pl.layer.isotropy < 1.0 or "isotropy" in painted)
+        return pl.domain == "surface" and bool(painted) and oriented(pl.layer, painted)
 
     def _kernel_reach(self, k: int) -> tuple:
         """(radius, spacing, boxes) of layer k: the support radius of its widest kernels (at its
@@ -450,16 +470,12 @@ class Canvas:
     def _reach(self, k: int, footprint: float | None = None) -> float:
         """How far from a changed texel of layer k's frequency or isotropy field its noise can
         change, for a texel whose footprint is at most `footprint` (default: nearly every
-        texel's, the 99.9th percentile). A sample x sees kernels within its filtered support R'
-        (sqrt(R² + 2 q_max σ² |F|²) <= R + 3 |F| at σ = 0.5 texels, R at the frequency field's
-        lowest scale); an impulse there reads voxels within a voxel diagonal h√3, each holding
-        the field at its closest surface point, at most h√3 + R' farther (the impulse lies within
-        R' of x, on the surface). So x changes only within 2 R' + 2 h√3 of a changed texel.
-        (Where the changed voxels are known, :meth:`_refresh_impulse_field` needs only R' + h√3
-        from them.)"""
+        texel's, the 99.9th percentile): two hops (:func:`_hop`), since a voxel holding the
+        texel's value can lie a hop from it (the voxel's closest surface point is the texel, at
+        most as far as the sample that sees the voxel). (Where the changed voxels are known,
+        :meth:`_refresh_impulse_field` needs one hop from them.)"""
         radius, spacing, _ = self._kernel_reach(k)
-        return 2.0 * radius + 2.0 * math.sqrt(3.0) * spacing + \
-            6.0 * (self._footprint_cap if footprint is None else footprint)
+        return 2.0 * _hop(radius, spacing, self._footprint_cap if footprint is None else footprint)
 
     def _refresh_impulse_field(self, k: int, name: str, pix, before=None) -> None:
         """Re-evaluate layer k where changed pixels `pix` of its `name` field (frequency,
@@ -481,10 +497,9 @@ class Canvas:
         positions = self.texels.samples.positions
         wide = self._footprint_norms[self._wide]
         if voxels is not None:
-            # nearly every texel changes within base + 3 cap of a changed voxel at most, so only
-            # voxels that near the surface are looked for; the few wider texels are checked alone
-            base = radius + math.sqrt(3.0) * spacing
-            reach = base + 3.0 * self._footprint_cap
+            # nearly every texel changes within one hop at the capped footprint of a changed voxel,
+            # so only voxels that near the surface are looked for; the few wider texels alone
+            reach = _hop(radius, spacing, self._footprint_cap)
             points, depths = voxels
             close = points[depths <= reach]
             parts = [np.empty(0, np.int64)]
@@ -493,10 +508,10 @@ class Canvas:
                 span = float(np.linalg.norm(close - centre, axis=1).max())
                 near = self.texels.rows_near(centre, span + reach)
                 d, _ = cKDTree(close).query(positions[near], distance_upper_bound=reach, workers=2)
-                parts.append(near[d <= base + 3.0 * self._footprint_norms[near]])
+                parts.append(near[d <= _hop(radius, spacing, self._footprint_norms[near])])
             if len(self._wide) and len(points):
                 d, _ = cKDTree(points).query(positions[self._wide])
-                parts.append(self._wide[d <= base + 3.0 * wide])
+                parts.append(self._wide[d <= _hop(radius, spacing, wide)])
             self._schedule(k, np.unique(np.concatenate(parts)))
             return
         rows = self.row_of_pixel[pix]
@@ -504,8 +519,7 @@ class Canvas:
         if not len(rows):
             return
         pos = positions[rows]
-        base = 2.0 * radius + 2.0 * math.sqrt(3.0) * spacing
-        reach = base + 6.0 * self._footprint_cap
+        reach = 2.0 * _hop(radius, spacing, self._footprint_cap)
         centre = pos.mean(axis=0)
         span = float(np.linalg.norm(pos - centre, axis=1).max())
         near = self.texels.rows_near(centre, span + reach)
@@ -515,7 +529,7 @@ class Canvas:
             near = near[np.isfinite(d)]
         if len(self._wide):  # the few texels with wider footprints reach farther
             d, _ = changed.query(positions[self._wide])
-            near = np.union1d(near, self._wide[d <= base + 6.0 * wide])
+            near = np.union1d(near, self._wide[d <= 2.0 * _hop(radius, spacing, wide)])
         self._schedule(k, near)
 
     # --- re-evaluation, now or on a worker -------------------------------------------------------
@@ -562,9 +576,10 @@ class Canvas:
         """Add a comb stroke (a polyline (k, 3) drawn along the wanted direction) to layer k, one
         step of the history: the layer's line field is re-solved and, if it is aligned, the layer
         re-evaluated everywhere."""
-        p = np.asarray(stroke, np.float64)
-        if p.ndim != 2 or p.shape[1] != 3 or len(p) < 2 or not np.isfinite(p).all():
-            raise ValueError(f"a comb stroke is a finite (k, 3) polyline with k >= 2, got shape {p.shape}")
+        try:
+            p = comb_polyline(stroke)
+        except ValueError as exc:
+            raise ValueError(f"a comb stroke {exc}") from None
         uid = self.layers[k].uid
         before = list(self.combs.get(uid, []))
         self.set_combs(k, before + [p])
@@ -578,8 +593,7 @@ class Canvas:
         pl = self.layers[k]
         self.combs[pl.uid] = [np.asarray(c, np.float64) for c in combs]
         self._set_own_field(pl.uid)
-        aligned = pl.layer.isotropy < 1.0 or (pl.uid, "isotropy") in self.images
-        if aligned and pl.domain != "solid":
+        if oriented(pl.layer, {n for n in IMPULSE_FIELDS if (pl.uid, n) in self.images}) and pl.domain != "solid":
             self._schedule(k, None)
 
     def combs_of(self, k: int) -> list:

@@ -207,10 +207,13 @@ def load(path) -> Session:
 
 
 def _polyline(a, what, bad):
-    """A comb stroke as a session holds it: a finite (k, 3) polyline, k >= 2."""
-    if a.ndim != 2 or a.shape[1] != 3 or len(a) < 2 or not np.isfinite(a).all():
-        raise bad(f"{what} must be a finite (k, 3) polyline with k >= 2, got shape {a.shape}")
-    return a.astype(np.float64)
+    """A comb stroke as a session holds it (canvas.comb_polyline), or the file's error."""
+    from .canvas import comb_polyline
+
+    try:
+        return comb_polyline(a)
+    except ValueError as exc:
+        raise bad(f"{what} {exc}") from None
 
 
 def surface_for(session: Session, mesh_path=None):
