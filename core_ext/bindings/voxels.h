@@ -44,16 +44,17 @@ inline gabor::VoxelField voxel_field(const Voxels& value, const Voxels& low, con
     return field;
 }
 
-// Optional: no value array, no field (the model's isotropy, or ratio 1, everywhere).
-struct IsotropyField {
+// An optional per-impulse field (isotropy, ratio): without a value array, none (the model's
+// isotropy, or ratio 1, everywhere).
+struct OptionalField {
     gabor::VoxelField field;
     bool given = false;
     const gabor::VoxelField* get() const { return given ? &field : nullptr; }
 };
 
-inline IsotropyField isotropy_field(const std::optional<Voxels>& value, const std::optional<Voxels>& low,
+inline OptionalField isotropy_field(const std::optional<Voxels>& value, const std::optional<Voxels>& low,
                                     const std::optional<Voxels>& high, const In<3>& origin, double h, double reach) {
-    IsotropyField out;
+    OptionalField out;
     if (!value) return out;
     if (!low || !high) throw nanobind::value_error("an isotropy field needs its value, low and high grids");
     out.field = voxel_field(*value, *low, *high, origin, h, reach, 1.0, 1.0);
@@ -66,8 +67,8 @@ inline IsotropyField isotropy_field(const std::optional<Voxels>& value, const st
 // (value, low, high, origin, h, reach, lo, hi), as VoxelGrid holds them
 using RatioGrids = std::tuple<Voxels, Voxels, Voxels, In<3>, double, double, double, double>;
 
-inline IsotropyField ratio_field(const std::optional<RatioGrids>& grids) {
-    IsotropyField out;
+inline OptionalField ratio_field(const std::optional<RatioGrids>& grids) {
+    OptionalField out;
     if (!grids) return out;
     const auto& [value, low, high, origin, h, reach, lo, hi] = *grids;
     out.field = voxel_field(value, low, high, origin, h, reach, lo, hi);
