@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import noisepaint as nzp
-from noisepaint import _core, baking, texio
+from noisepaint import _core, baking, texio, udim
 
 
 def lookup(image, uv):
@@ -117,6 +117,15 @@ def _udim_quads():
     return nzp.Surface(V, F, uvs=UV, uv_faces=UF, name="udim")
 
 
+def _write_obj(surface, path):
+    """The surface as a plain OBJ of positions, uvs and faces."""
+    lines = [f"v {x} {y} {z}" for x, y, z in surface.vertices] + [f"vt {u} {v}" for u, v in surface.uvs]
+    lines += [f"f {a+1}/{ta+1} {b+1}/{tb+1} {c+1}/{tc+1}" for (a, b, c), (ta, tb, tc) in
+              zip(surface.faces.tolist(), surface.uv_faces.tolist())]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
 def test_udim_tiles_bake_one_texture_each(tmp_path):
     surface = _udim_quads()
     layers = nzp.Layers.single(frequency=1.5, isotropy=1.0, seed=2)
@@ -132,18 +141,60 @@ def test_udim_tiles_bake_one_texture_each(tmp_path):
         err = np.abs(lookup(result.value, local) - direct[on])
         assert on.sum() > 1000 and err.max() < 0.02, (tile, err.max())
     # the command line writes a file per tile
-    obj = tmp_path / "quads.obj"
-    lines = [f"v {x} {y} {z}" for x, y, z in surface.vertices] + [f"vt {u} {v}" for u, v in surface.uvs]
-    lines += [f"f {a+1}/{ta+1} {b+1}/{tb+1} {c+1}/{tc+1}" for (a, b, c), (ta, tb, tc) in
-              zip(surface.faces.tolist(), surface.uv_faces.tolist())]
-    obj.write_text("\n".join(lines) + "\n")
+    obj = _write_obj(surface, tmp_path / "quads.obj")
     from noisepaint import cli
 
     assert cli.main(["bake", str(obj), "--size", "32", "-o", str(tmp_path / "n.<UDIM>.exr"),
                      "-o", str(tmp_path / "c.png"), "-q"]) == 0
     names = sorted(p.name for p in tmp_path.iterdir())
     assert names == ["c.1001.png", "c.1002.png", "n.1001.exr", "n.1002.exr", "quads.obj"], names
-    assert cli.main(["bake", str(obj), "--size", "32", "--mesh-out", str(tmp_path / "m.glb"), "-q"]) == 2
+
+
+@pytest.mark.parametrize("ext", [".glb", ".obj"])
+def test_a_udim_mesh_exports_a_material_per_tile(tmp_path, ext):
+    """--mesh-out of uvs over tiles 1001 and 1002: in a GLB one mesh whose two primitives each
+    carry the material of their tile, in an OBJ one usemtl per tile; reloaded, every face's
+    corners keep their (position, uv) pairs and its material's texture is its tile's image."""
+    import json
+    import struct
+
+    import trimesh
+    from PIL import Image
+    from scipy.spatial import cKDTree
+
+    from noisepaint import cli
+
+    surface = _udim_quads()
+    obj = _write_obj(surface, tmp_path / "quads.obj")
+    out = tmp_path / f"m{ext}"
+    assert cli.main(["bake", str(obj), "--size", "32", "-o", str(tmp_path / "n.exr"), "--mesh-out", str(out),
+                     "--colormap", "bands", "-q"]) == 0
+    images = {t: np.asarray(Image.open(tmp_path / f"m-color.{t}.png").convert("RGB")) for t in (1001, 1002)}
+    assert not np.array_equal(images[1001], images[1002])  # the tiles' noise differs: a swap would show
+    if ext == ".glb":
+        data = out.read_bytes()
+        length = struct.unpack_from("<I", data, 12)[0]
+        doc = json.loads(data[20:20 + length])
+        assert len(doc["meshes"]) == 1 and len(doc["meshes"][0]["primitives"]) == 2 and len(doc["nodes"]) == 1
+        assert sorted(m["name"] for m in doc["materials"]) == ["noisepaint.1001", "noisepaint.1002"]
+    else:
+        mtl = (tmp_path / "m.mtl").read_text()
+        assert "newmtl noisepaint.1001" in mtl and "map_Kd m-color.1002.png" in mtl
+        assert out.read_text().count("usemtl ") == 2
+    scene = trimesh.load(out, force="scene", process=False)
+    corners = []
+    for geom in scene.geometry.values():
+        uv = geom.visual.uv[geom.faces.ravel()]
+        tile = set(udim.tile_of(uv).tolist())
+        assert len(tile) == 1, tile
+        mat = geom.visual.material
+        image = getattr(mat, "baseColorTexture", None) or getattr(mat, "image", None)
+        assert np.array_equal(np.asarray(image.convert("RGB")), images[tile.pop()])
+        corners.append(np.concatenate([geom.vertices[geom.faces.ravel()], uv], axis=1))
+    theirs = np.concatenate(corners)
+    ours = np.concatenate([surface.vertices[surface.faces.ravel()], surface.uvs[surface.uv_faces.ravel()]], axis=1)
+    assert len(theirs) == len(ours)
+    assert cKDTree(theirs).query(ours)[0].max() < 1e-5 and cKDTree(ours).query(theirs)[0].max() < 1e-5
 
 
 # --- values ---------------------------------------------------------------------------------

@@ -232,7 +232,8 @@ def build_parser():
     bake.add_argument("--bump-strength", type=_number(0.0, 100.0), default=0.5,
                       help="the bump's typical slope for --normal-map (default: %(default)s)")
     bake.add_argument("--mesh-out", metavar="FILE",
-                      help="write the mesh with uvs and textures wired: .glb, or .obj (+ .mtl)")
+                      help="write the mesh with uvs and textures wired: .glb, or .obj (+ .mtl); over UDIM tiles "
+                           "a material per tile")
     bake.add_argument("--no-compensation", action="store_true",
                       help="uv domain: plain 2D noise in the atlas (frequency in cycles per uv unit)")
     bake.add_argument("--threads", type=_integer(1, 4096), default=None, help="worker threads (default: all cores)")

@@ -155,8 +155,13 @@ def _bake_targets(args, images, tiles):
         if mesh_out.suffix.lower() == ".obj":
             targets.append((mesh_out.with_suffix(".mtl"), "--mesh-out (its .mtl)"))
         if not any(o.suffix.lower() == ".png" for o in images):
-            targets.append((mesh_out.with_name(mesh_out.stem + "-color.png"), "--mesh-out (its texture)"))
+            targets += [(_tile_path(_mesh_texture(mesh_out), t, tiles), "--mesh-out (its texture)") for t in tiles]
     return targets
+
+
+def _mesh_texture(mesh_out):
+    """The colour image --mesh-out writes when no PNG is asked for (per tile: .NNNN before .png)."""
+    return mesh_out.with_name(mesh_out.stem + "-color.png")
 
 
 def bake(args, outputs):
@@ -212,9 +217,6 @@ def bake(args, outputs):
     if not tiles:
         raise ValueError(f"{path.name}: no face's uvs lie in the UDIM range (u 0..10, v >= 0): --wrap-uvs moves "
                          "them into it, --atlas makes a new atlas")
-    if len(tiles) > 1 and args.mesh_out:
-        raise ValueError(f"the uvs span UDIM tiles {tiles}: GLB and OBJ materials take one texture each; bake one "
-                         "atlas (--atlas) for --mesh-out")
     check_outputs(_bake_targets(args, images, tiles), inputs=[(path, "mesh")])  # the tiles' names too
     if len(tiles) > 1:  # every tile's result is held until the files are written together
         resources.require(len(tiles) * each, f"a {args.size} x {args.size} bake of {len(tiles)} UDIM tiles",
@@ -243,14 +245,21 @@ def bake(args, outputs):
             if args.normal_map:
                 texio.write_normal_map(_tile_path(args.normal_map, tile, tiles), normals[tile], bits=args.bits)
         result = results[tiles[0]]
-        if args.mesh_out:
+        if args.mesh_out:  # a material per UDIM tile, each wired to its tile's images
             mesh_out = Path(args.mesh_out)
-            colour = next((o for o in colour_out if o.suffix.lower() == ".png"), None)
-            if colour is None:
-                colour = mesh_out.with_name(mesh_out.stem + "-color.png")
-                texio.write_color(colour, result, args.colormap, bits=8)
-            normal_path = _tile_path(args.normal_map, tiles[0], tiles) if args.normal_map else None
-            meshio.write_mesh(mesh_out, surface, colour, normal_path)
+            png = next((o for o in colour_out if o.suffix.lower() == ".png"), None)
+            colours = {}
+            for tile in tiles:
+                if png is None:
+                    colours[tile] = _tile_path(_mesh_texture(mesh_out), tile, tiles)
+                    texio.write_color(colours[tile], results[tile], args.colormap, bits=8)
+                else:
+                    colours[tile] = _tile_path(png, tile, tiles)
+            normal_paths = {t: _tile_path(args.normal_map, t, tiles) for t in tiles} if args.normal_map else None
+            if len(tiles) == 1:
+                meshio.write_mesh(mesh_out, surface, colours[tiles[0]], normal_paths and normal_paths[tiles[0]])
+            else:
+                meshio.write_mesh(mesh_out, surface, colours, normal_paths)
     w, h = result.options["size"]
     freqs = ", ".join(f"{layer.frequency:.4g}" for layer in result.layers.layers)
     udims = f" x {len(tiles)} UDIM tiles" if len(tiles) > 1 else ""

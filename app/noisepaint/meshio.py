@@ -218,9 +218,11 @@ def _uv_of(mesh) -> np.ndarray | None:
     return uv
 
 
-def _split_corners(surface):
-    """Vertices split where a position meets several uvs: (positions, normals, uvs, faces)."""
-    corners = np.stack([surface.faces.ravel(), surface.uv_faces.ravel()], axis=1)
+def _split_corners(surface, faces=None):
+    """Vertices split where a position meets several uvs: (positions, normals, uvs, faces), of
+    the listed faces (all by default)."""
+    sel = slice(None) if faces is None else faces
+    corners = np.stack([surface.faces[sel].ravel(), surface.uv_faces[sel].ravel()], axis=1)
     unique, inverse = np.unique(corners, axis=0, return_inverse=True)
     faces = inverse.reshape(-1, 3)
     return (surface.vertices[unique[:, 0]], surface.vertex_normals[unique[:, 0]], surface.uvs[unique[:, 1]],
@@ -231,44 +233,99 @@ def write_mesh(path, surface, color_image, normal_image=None) -> Path:
     """Write `surface` with its uvs and textures: GLB (textures embedded, a PBR material) or
     OBJ + MTL (textures referenced by relative path; they must exist beside or below the OBJ).
 
-    `color_image` / `normal_image` are paths of written images (PNG for GLB)."""
+    `color_image` / `normal_image` are paths of written images (PNG for GLB), or dicts of them by
+    UDIM tile for a surface whose uvs span several: then each tile's faces get a material of
+    their own wired to that tile's images (in a GLB one primitive per tile of one mesh, in an OBJ
+    one ``usemtl`` per tile), and the uvs stay where they lie — textures repeat, so each tile's
+    image covers its square, and the layout is still the UDIM one for tools that read it so."""
     path = Path(path)
     ext = path.suffix.lower()
     if ext not in MESH_EXTS:
         raise ValueError(f"{path}: a mesh file must be one of {', '.join(MESH_EXTS)} (got {ext or 'no extension'!r})")
     if not surface.has_uvs:
         raise ValueError(f"{surface.name} has no uvs to write")
-    color_image = Path(color_image)
-    for img in (color_image, normal_image):
-        if img is not None and not staged(img).is_file():
+    colors = {int(k): Path(v) for k, v in color_image.items()} if isinstance(color_image, dict) else \
+        {0: Path(color_image)}
+    normals = None
+    if normal_image is not None:
+        normals = {int(k): Path(v) for k, v in normal_image.items()} if isinstance(normal_image, dict) else \
+            {0: Path(normal_image)}
+        if set(normals) != set(colors):
+            raise ValueError(f"normal maps for tiles {sorted(normals)} but colour images for {sorted(colors)}")
+    for img in list(colors.values()) + list((normals or {}).values()):
+        if not staged(img).is_file():
             raise FileNotFoundError(f"texture {img} does not exist")
+    groups = _tile_groups(surface, sorted(colors))
     if ext == ".glb":
-        return _write_glb(path, surface, color_image, None if normal_image is None else Path(normal_image))
-    return _write_obj(path, surface, color_image, None if normal_image is None else Path(normal_image))
+        return _write_glb(path, surface, groups, colors, normals)
+    return _write_obj(path, surface, groups, colors, normals)
 
 
-def _write_glb(path: Path, surface, color_image: Path, normal_image: Path | None) -> Path:
+def _tile_groups(surface, tiles: list[int]) -> dict[int, np.ndarray]:
+    """The faces each material takes: by UDIM tile, or all of them for one image (key 0). Faces
+    of no listed tile (outside the baked range) go with the first."""
+    if tiles == [0]:
+        return {0: np.arange(len(surface.faces))}
+    face_tile = np.asarray(surface.uv_tiles)
+    known = np.isin(face_tile, tiles)
+    groups = {t: np.flatnonzero((face_tile == t) | (~known if t == tiles[0] else False)) for t in tiles}
+    return {t: f for t, f in groups.items() if len(f)}
+
+
+def _material_name(tile: int) -> str:
+    return "noisepaint" if tile == 0 else f"noisepaint.{tile}"
+
+
+def _write_glb(path: Path, surface, groups: dict, colors: dict, normals: dict | None) -> Path:
     import trimesh
     from PIL import Image
 
-    for img in (color_image, normal_image):
-        if img is not None and img.suffix.lower() != ".png":
+    for img in list(colors.values()) + list((normals or {}).values()):
+        if img.suffix.lower() != ".png":
             raise ValueError(f"a GLB embeds PNG textures; {img} is not a PNG")
-    pos, nrm, uvs, faces = _split_corners(surface)
-    with Image.open(staged(color_image)) as im:  # written in this command: still a temporary file
-        base = im.convert("RGB")
-    normal = None
-    if normal_image is not None:
-        with Image.open(staged(normal_image)) as im:
-            normal = im.convert("RGB")
-    material = trimesh.visual.material.PBRMaterial(name="noisepaint", baseColorTexture=base, normalTexture=normal,
-                                                   metallicFactor=0.0, roughnessFactor=0.8)
-    mesh = trimesh.Trimesh(pos, faces, vertex_normals=nrm, process=False,
-                           visual=trimesh.visual.TextureVisuals(uv=uvs, material=material))
-    data = mesh.export(file_type="glb")
+    scene = trimesh.Scene()
+    for tile, faces in groups.items():
+        pos, nrm, uvs, tri = _split_corners(surface, faces)
+        with Image.open(staged(colors[tile])) as im:  # written in this command: still a temporary file
+            base = im.convert("RGB")
+        normal = None
+        if normals is not None:
+            with Image.open(staged(normals[tile])) as im:
+                normal = im.convert("RGB")
+        material = trimesh.visual.material.PBRMaterial(name=_material_name(tile), baseColorTexture=base,
+                                                       normalTexture=normal, metallicFactor=0.0, roughnessFactor=0.8)
+        mesh = trimesh.Trimesh(pos, tri, vertex_normals=nrm, process=False,
+                               visual=trimesh.visual.TextureVisuals(uv=uvs, material=material))
+        scene.add_geometry(mesh, geom_name=_material_name(tile))
+    data = scene.export(file_type="glb")
+    if len(groups) > 1:
+        data = _one_mesh(data)
     with atomic_path(path) as tmp:
         tmp.write_bytes(data)
     return path
+
+
+def _one_mesh(glb: bytes) -> bytes:
+    """A GLB whose meshes (one primitive each, identity transforms) become the primitives of one
+    mesh on one node: one object with a material per primitive when imported."""
+    import json
+    import struct
+
+    magic, version, _ = struct.unpack_from("<4sII", glb, 0)
+    length, kind = struct.unpack_from("<I4s", glb, 12)
+    if magic != b"glTF" or kind != b"JSON":
+        raise ValueError("not a GLB with a JSON chunk first")
+    doc = json.loads(glb[20:20 + length])
+    rest = glb[20 + length:]
+    primitives = [p for m in doc["meshes"] for p in m["primitives"]]
+    doc["meshes"] = [{"name": "noisepaint", "primitives": primitives}]
+    doc["nodes"] = [{"name": "noisepaint", "mesh": 0}]
+    doc["scenes"] = [{"nodes": [0]}]
+    doc["scene"] = 0
+    text = json.dumps(doc, separators=(",", ":")).encode()
+    text += b" " * (-len(text) % 4)
+    head = struct.pack("<4sII", b"glTF", version, 12 + 8 + len(text) + len(rest))
+    return head + struct.pack("<I4s", len(text), b"JSON") + text + rest
 
 
 def _relative(target: Path, base: Path) -> str:
@@ -277,13 +334,15 @@ def _relative(target: Path, base: Path) -> str:
     return Path(os.path.relpath(target.resolve(), base.resolve().parent)).as_posix()
 
 
-def _write_obj(path: Path, surface, color_image: Path, normal_image: Path | None) -> Path:
+def _write_obj(path: Path, surface, groups: dict, colors: dict, normals: dict | None) -> Path:
     mtl = path.with_suffix(".mtl")
-    lines = ["# noisepaint", "newmtl noisepaint", "Ka 0 0 0", "Kd 1 1 1", "Ks 0 0 0", "d 1", "illum 1",
-             f"map_Kd {_relative(color_image, mtl)}"]
-    if normal_image is not None:
-        lines.append(f"map_Bump {_relative(normal_image, mtl)}")
-        lines.append(f"norm {_relative(normal_image, mtl)}")
+    lines = ["# noisepaint"]
+    for tile in groups:
+        lines += [f"newmtl {_material_name(tile)}", "Ka 0 0 0", "Kd 1 1 1", "Ks 0 0 0", "d 1", "illum 1",
+                  f"map_Kd {_relative(colors[tile], mtl)}"]
+        if normals is not None:
+            lines.append(f"map_Bump {_relative(normals[tile], mtl)}")
+            lines.append(f"norm {_relative(normals[tile], mtl)}")
     V, UV, F, UF = surface.vertices, surface.uvs, surface.faces + 1, surface.uv_faces + 1
     N = surface.vertex_normals
     body = [f"# noisepaint: {len(V)} vertices, {len(F)} faces", f"mtllib {mtl.name}", "o noisepaint"]
@@ -293,10 +352,12 @@ def _write_obj(path: Path, surface, color_image: Path, normal_image: Path | None
     chunks.append("\n".join("vt %.9g %.9g" % tuple(t) for t in UV))
     chunks.append("\n")
     chunks.append("\n".join("vn %.7g %.7g %.7g" % tuple(n) for n in N))
-    chunks.append("\nusemtl noisepaint\ns 1\n")
-    chunks.append("\n".join(f"f {a}/{ta}/{a} {b}/{tb}/{b} {c}/{tc}/{c}"
-                            for (a, b, c), (ta, tb, tc) in zip(F.tolist(), UF.tolist())))
-    chunks.append("\n")
+    chunks.append("\ns 1\n")
+    for tile, faces in groups.items():
+        chunks.append(f"usemtl {_material_name(tile)}\n")
+        chunks.append("\n".join(f"f {a}/{ta}/{a} {b}/{tb}/{b} {c}/{tc}/{c}"
+                                for (a, b, c), (ta, tb, tc) in zip(F[faces].tolist(), UF[faces].tolist())))
+        chunks.append("\n")
     with atomic_path(mtl) as tmp:
         tmp.write_text("\n".join(lines) + "\n")
     with atomic_path(path) as tmp:
