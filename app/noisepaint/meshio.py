@@ -218,15 +218,15 @@ def _uv_of(mesh) -> np.ndarray | None:
     return uv
 
 
-def _split_corners(surface, faces=None):
+def split_corners(surface, faces=None):
     """Vertices split where a position meets several uvs: (positions, normals, uvs, faces), of
     the listed faces (all by default)."""
     sel = slice(None) if faces is None else faces
-    corners = np.stack([surface.faces[sel].ravel(), surface.uv_faces[sel].ravel()], axis=1)
-    unique, inverse = np.unique(corners, axis=0, return_inverse=True)
-    faces = inverse.reshape(-1, 3)
-    return (surface.vertices[unique[:, 0]], surface.vertex_normals[unique[:, 0]], surface.uvs[unique[:, 1]],
-            faces)
+    vertex, uv = surface.faces[sel].ravel(), surface.uv_faces[sel].ravel()
+    key = vertex.astype(np.int64) * (len(surface.uvs) + 1) + uv  # one integer per (vertex, uv) pair
+    _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+    vertex, uv = vertex[first], uv[first]
+    return surface.vertices[vertex], surface.vertex_normals[vertex], surface.uvs[uv], inverse.reshape(-1, 3)
 
 
 def write_mesh(path, surface, color_image, normal_image=None) -> Path:
@@ -285,7 +285,7 @@ def _write_glb(path: Path, surface, groups: dict, colors: dict, normals: dict | 
             raise ValueError(f"a GLB embeds PNG textures; {img} is not a PNG")
     scene = trimesh.Scene()
     for tile, faces in groups.items():
-        pos, nrm, uvs, tri = _split_corners(surface, faces)
+        pos, nrm, uvs, tri = split_corners(surface, faces)
         with Image.open(staged(colors[tile])) as im:  # written in this command: still a temporary file
             base = im.convert("RGB")
         normal = None

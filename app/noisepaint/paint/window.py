@@ -82,14 +82,12 @@ def _display_mesh(canvas):
     the shading normals and the atlas's uvs."""
     import pyvista as pv
 
-    s = canvas.surface
-    corner = s.faces.astype(np.int64) * (len(s.uvs) + 1) + s.uv_faces
-    _, first, index = np.unique(corner.ravel(), return_index=True, return_inverse=True)
-    vertex, uv = s.faces.ravel()[first], s.uv_faces.ravel()[first]
-    faces = np.c_[np.full(len(s.faces), 3), index.reshape(-1, 3)].ravel()
-    mesh = pv.PolyData(s.vertices[vertex], faces)
-    mesh.point_data["Normals"] = s.vertex_normals[vertex]
-    mesh.active_texture_coordinates = s.uvs[uv].astype(np.float32)
+    from ..meshio import split_corners
+
+    positions, normals, uvs, tri = split_corners(canvas.surface)
+    mesh = pv.PolyData(positions, np.c_[np.full(len(tri), 3), tri].ravel())
+    mesh.point_data["Normals"] = normals
+    mesh.active_texture_coordinates = uvs.astype(np.float32)
     return mesh
 
 
