@@ -80,6 +80,14 @@ def _hop(radius, spacing, footprint):
     return radius + math.sqrt(3.0) * spacing + 3.0 * footprint
 
 
+def _two_hops(radius, spacing, footprint):
+    """How far from a changed texel of an impulse field a texel's noise can change where the
+    changed voxels are not known: two hops, since a voxel holding the texel's value can lie a hop
+    from it (the voxel's closest surface point is the texel, at most as far as the sample that
+    sees the voxel)."""
+    return 2.0 * _hop(radius, spacing, footprint)
+
+
 def colours8(value, variance, cmap):
     """8-bit sRGB colours of noise values through colour map `cmap`, filtered by the surviving
     variance (what the texture and the comparison show)."""
@@ -430,8 +438,12 @@ class Canvas:
         impulse lies, as Layers.evaluate does for an aligned surface layer with a frequency or
         isotropy field."""
         pl = self.layers[k]
-        painted = {n for n in IMPULSE_FIELDS if (pl.uid, n) in self.images} | ({also} if also else set())
+        painted = self._impulse_images(pl) | ({also} if also else set())
         return pl.domain == "surface" and bool(painted) and oriented(pl.layer, painted)
+
+    def _impulse_images(self, pl: PaintLayer) -> set:
+        """The impulse fields (frequency, isotropy) layer `pl` has painted images of."""
+        return {n for n in IMPULSE_FIELDS if (pl.uid, n) in self.images}
 
     def _kernel_reach(self, k: int) -> tuple:
         """(radius, spacing, boxes) of layer k: the support radius of its widest kernels (at its
@@ -470,20 +482,18 @@ class Canvas:
     def _reach(self, k: int, footprint: float | None = None) -> float:
         """How far from a changed texel of layer k's frequency or isotropy field its noise can
         change, for a texel whose footprint is at most `footprint` (default: nearly every
-        texel's, the 99.9th percentile): two hops (:func:`_hop`), since a voxel holding the
-        texel's value can lie a hop from it (the voxel's closest surface point is the texel, at
-        most as far as the sample that sees the voxel). (Where the changed voxels are known,
+        texel's, the 99.9th percentile): :func:`_two_hops`. (Where the changed voxels are known,
         :meth:`_refresh_impulse_field` needs one hop from them.)"""
         radius, spacing, _ = self._kernel_reach(k)
-        return 2.0 * _hop(radius, spacing, self._footprint_cap if footprint is None else footprint)
+        return _two_hops(radius, spacing, self._footprint_cap if footprint is None else footprint)
 
     def _refresh_impulse_field(self, k: int, name: str, pix, before=None) -> None:
         """Re-evaluate layer k where changed pixels `pix` of its `name` field (frequency,
         isotropy) can reach its kernels, before (`before`, the :meth:`_kernel_reach` before the
         change) or after it: within R' + h√3 of a voxel whose value changed (a sample sees
         impulses within its filtered support R', each reading the voxels of its cell), or, where
-        those voxels are not known (a field's first voxels), within :meth:`_reach` of the
-        changed texels. Where the change moved a field's voxel box (its lowest scale crossed a
+        those voxels are not known (a field's first voxels), within :func:`_two_hops` of the
+        changed texels (the larger kernels and voxels of before and after). Where the change moved a field's voxel box (its lowest scale crossed a
         power of two of reach), every texel reads new voxels."""
         from scipy.spatial import cKDTree
 
@@ -519,7 +529,7 @@ class Canvas:
         if not len(rows):
             return
         pos = positions[rows]
-        reach = 2.0 * _hop(radius, spacing, self._footprint_cap)
+        reach = _two_hops(radius, spacing, self._footprint_cap)
         centre = pos.mean(axis=0)
         span = float(np.linalg.norm(pos - centre, axis=1).max())
         near = self.texels.rows_near(centre, span + reach)
@@ -529,7 +539,7 @@ class Canvas:
             near = near[np.isfinite(d)]
         if len(self._wide):  # the few texels with wider footprints reach farther
             d, _ = changed.query(positions[self._wide])
-            near = np.union1d(near, self._wide[d <= 2.0 * _hop(radius, spacing, wide)])
+            near = np.union1d(near, self._wide[d <= _two_hops(radius, spacing, wide)])
         self._schedule(k, near)
 
     # --- re-evaluation, now or on a worker -------------------------------------------------------
@@ -593,7 +603,7 @@ class Canvas:
         pl = self.layers[k]
         self.combs[pl.uid] = [np.asarray(c, np.float64) for c in combs]
         self._set_own_field(pl.uid)
-        if oriented(pl.layer, {n for n in IMPULSE_FIELDS if (pl.uid, n) in self.images}) and pl.domain != "solid":
+        if oriented(pl.layer, self._impulse_images(pl)) and pl.domain != "solid":
             self._schedule(k, None)
 
     def combs_of(self, k: int) -> list:
