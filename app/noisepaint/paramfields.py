@@ -186,12 +186,12 @@ class TexelField:
 
     def voxel_spacing(self, reach: float) -> float:
         """The spacing :meth:`voxels` gives by default, without making them."""
-        return _box(self.surface, reach, None, self._detail())[2]
+        return _field_box(self, reach)[2]
 
     def voxel_box(self, reach: float) -> tuple:
         """What identifies the voxels :meth:`voxels` gives by default (their box and spacing):
         voxels of two reaches with the same box hold the same values."""
-        return _box_key(*_box(self.surface, reach, None, self._detail()))
+        return _box_key(*_field_box(self, reach))
 
     def _lookups(self, n, face, bary):
         """The voxel values at closest points (face, bary) of a grid of `n` voxels, and what
@@ -303,7 +303,7 @@ def _voxels_of(f, reach: float, spacing: float | None) -> "VoxelGrid":
     repainted field costs only its lookups). `spacing` default: the field's detail (a vertex
     field's mean edge, a texel field's texel), coarsened to keep the grid within about a million
     voxels."""
-    lower, upper, spacing = _box(f.surface, reach, spacing, _detail_of(f))
+    lower, upper, spacing = _field_box(f, reach, spacing)
     box = _box_key(lower, upper, spacing)
     grids = f.__dict__.setdefault("_voxels", {})
     key = (box, round(float(reach), 12))
@@ -340,17 +340,18 @@ def _closest_map(surface, lower, upper, spacing):
 def prepare(field, reach: float) -> None:
     """Make the closest-point map that ``field.voxels(reach)`` reads (cached on the surface),
     without the voxels: what a worker can do before a field is painted."""
-    _closest_map(field.surface, *_box(field.surface, reach, None, _detail_of(field)))
+    _closest_map(field.surface, *_field_box(field, reach))
 
 
 def prepared(field, reach: float) -> bool:
     """Whether :func:`prepare` has nothing left to do."""
-    box = _box_key(*_box(field.surface, reach, None, _detail_of(field)))
+    box = _box_key(*_field_box(field, reach))
     return box in field.surface.__dict__.get("_closest_maps", {})
 
 
-def _detail_of(field):
-    return field._detail() if isinstance(field, TexelField) else None
+def _field_box(field, reach: float, spacing: float | None = None):
+    """:func:`_box` of a field's voxels: at its own detail (a texel field's texel) by default."""
+    return _box(field.surface, reach, spacing, field._detail() if isinstance(field, TexelField) else None)
 
 
 def constant(surface, value: float, name: str = "mask") -> ScalarField:
