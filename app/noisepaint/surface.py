@@ -117,7 +117,8 @@ class frozen_property(cached_property):
 # what the geometry determines: a new atlas (with_uvs) keeps these
 _FARTHEST = 1e15  # the largest coordinate: squared lengths stay finite in float32 (embree) and areas exact
 
-_GEOMETRY_CACHES = ("face_areas", "area", "diagonal", "face_normals", "vertex_normals", "hash", "_aabb", "bvh")
+_GEOMETRY_CACHES = ("face_areas", "area", "diagonal", "face_normals", "vertex_normals", "face_pairs", "hash", "_aabb",
+                    "bvh")
 
 
 class Surface:
@@ -281,6 +282,21 @@ class Surface:
             N[bad] = fallback[bad]
             length = np.linalg.norm(N, axis=1)
         return N / length[:, None]
+
+    @frozen_property
+    def face_pairs(self) -> np.ndarray:
+        """(k, 2) int64: the faces that share an edge, a row per shared edge. The faces around a
+        non-manifold edge form a chain (each paired with the next), so they stay connected
+        without a pair for every two of them."""
+        f = self.faces
+        m = len(f)
+        e = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
+        key = e[:, 0].astype(np.int64) * (len(self.vertices) + 1) + e[:, 1]
+        owner = np.tile(np.arange(m, dtype=np.int64), 3)
+        order = np.argsort(key, kind="stable")
+        key, owner = key[order], owner[order]
+        same = key[1:] == key[:-1]
+        return np.stack([owner[:-1][same], owner[1:][same]], axis=1)
 
     def face_frames(self) -> np.ndarray:
         """(m, 3, 3) rows (t, b, n): t along the face's first edge, n its normal."""

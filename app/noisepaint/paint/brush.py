@@ -62,15 +62,7 @@ class Reach:
         self.surface = surface
         f = surface.faces
         m = len(f)
-        # faces sharing an edge: edge (min, max) -> the faces around it
-        e = np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1)
-        owner = np.tile(np.arange(m), 3)
-        key = e[:, 0].astype(np.int64) * (len(surface.vertices) + 1) + e[:, 1]
-        order = np.argsort(key, kind="stable")
-        key, owner = key[order], owner[order]
-        same = key[1:] == key[:-1]
-        # consecutive faces on one edge are neighbours (a non-manifold edge chains its faces)
-        a, b = owner[:-1][same], owner[1:][same]
+        a, b = surface.face_pairs.T
         adj = sparse.coo_matrix((np.ones(2 * len(a), np.int8), (np.r_[a, b], np.r_[b, a])), shape=(m, m)).tocsr()
         adj.sum_duplicates()
         self._adjacency = adj
