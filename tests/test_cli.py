@@ -136,7 +136,10 @@ def test_inspect_reports_a_mesh_and_its_uvs(capsys, tmp_path, monkeypatch):
     assert "UDIM tiles [1001]" in out and "uv distortion: area ratio" in out
     assert cli.main(["inspect", "sphere", "--atlas", "--resolution", "256", "-q"]) == 0
     out = capsys.readouterr().out
-    assert "charts in 1 atlas(es)" in out and "attempt 1 (perturbation 0): ok" in out
+    assert "charts (xatlas's charts) in 1 atlas(es)" in out and "attempt 1 (perturbation 0): ok" in out
+    assert cli.main(["inspect", "sphere", "--atlas", "--atlas-mode", "fast", "--resolution", "256", "-q"]) == 0
+    out = capsys.readouterr().out
+    assert "6 charts (projection charts packed by" in out and "0 mirrored faces" in out
     bad = tmp_path / "bad.obj"
     bad.write_text("v 0 0 0\nf 1 2 3\n")
     assert cli.main(["inspect", str(bad)]) == 2

@@ -7,6 +7,7 @@ import numpy as np
 
 import noisepaint
 import noisepaint.baking
+import noisepaint.charts
 import noisepaint.colormaps
 import noisepaint.fields
 import noisepaint.meshio
@@ -25,7 +26,7 @@ ROOT = Path(__file__).resolve().parent.parent
 def test_docstring_examples():
     for module in (noisepaint, noisepaint.noise.gabor, noisepaint.surface, noisepaint.fields, noisepaint.baking,
                    noisepaint.colormaps, noisepaint.noise.layers, noisepaint.raycast, noisepaint.previews,
-                   noisepaint.samples, noisepaint.paramfields, noisepaint.paint.brush):
+                   noisepaint.samples, noisepaint.paramfields, noisepaint.paint.brush, noisepaint.charts):
         result = doctest.testmod(module)
         assert result.attempted > 0 and result.failed == 0, module.__name__
 

@@ -183,6 +183,8 @@ def test_bake_session_refuses_mixed_options(painted, tmp_path, capsys):
     _, _, path = painted
     assert cli.main(["bake", "--session", str(path), "--preset", "granite", "-o", str(tmp_path / "x.exr")]) == 2
     assert "--session holds the layers" in capsys.readouterr().err
+    assert cli.main(["bake", "--session", str(path), "--atlas-mode", "fast", "-o", str(tmp_path / "x.exr")]) == 2
+    assert "drop --atlas-mode" in capsys.readouterr().err
     assert cli.main(["bake", "--session", str(tmp_path / "none.noisepaint"), "-o", str(tmp_path / "x.exr")]) == 2
     assert "does not exist" in capsys.readouterr().err
     assert not (tmp_path / "x.exr").exists()

@@ -1,7 +1,8 @@
 """xatlas in a process of its own: ``python -m noisepaint._atlas_worker IN.npz OUT.npz``.
 
-Reads positions, faces and options, writes the atlas. A crash here (xatlas can segfault) ends
-only this process; noisepaint.atlas sees the exit status and retries.
+Reads positions, faces and options and writes the atlas (xatlas's charts); or reads uvs and
+uv_faces, charts made elsewhere laid apart in texel units, and writes them packed. A crash here
+(xatlas can segfault) ends only this process; noisepaint.atlas sees the exit status and retries.
 """
 from __future__ import annotations
 
@@ -13,28 +14,42 @@ import numpy as np
 
 
 def main(src: str, dst: str) -> int:
-    import xatlas
-
     with np.load(src) as z:
-        vertices = np.ascontiguousarray(z["vertices"], np.float32)
-        faces = np.ascontiguousarray(z["faces"], np.uint32)
+        arrays = {k: z[k] for k in z.files if k != "options"}
         options = json.loads(str(z["options"]))
+    packing = "uv_faces" in arrays
     # test hook for the crash handling: "always", or "exact" (only unperturbed positions)
     crash = os.environ.get("NOISEPAINT_ATLAS_TEST_CRASH")
-    if crash == "always" or (crash == "exact" and _is_unperturbed(vertices)):
+    if crash == "always" or (crash == "exact" and not packing and _is_unperturbed(arrays["vertices"])):
         import signal
 
         os.kill(os.getpid(), signal.SIGSEGV)
-    atlas = xatlas.Atlas()
-    atlas.add_mesh(vertices, faces)
-    chart = xatlas.ChartOptions()
+    import xatlas
+
     pack = xatlas.PackOptions()
     pack.resolution = int(options["resolution"])
     pack.padding = int(options["padding"])
     pack.bilinear = True
     if options["texels_per_unit"] > 0:
         pack.texels_per_unit = float(options["texels_per_unit"])
-    atlas.generate(chart, pack)
+    if packing:
+        # the charts come turned to their principal axes; xatlas's quarter turn is a transpose,
+        # which would mirror them (the bunny: 17k of 69k faces)
+        pack.rotate_charts = False
+        pack.rotate_charts_to_axis = False
+    atlas = _generate(arrays, pack, packing)
+    side = max(atlas.width, atlas.height)
+    if packing and options["texels_per_unit"] <= 0 and side > pack.resolution:
+        # xatlas lays charts out wider than the resolution it is given, which would shrink the
+        # gutter below `padding` in the square: again at the density that fits, a little lower
+        # each time two atlases come out
+        density = atlas.texels_per_unit * pack.resolution / side
+        for _ in range(5):
+            pack.texels_per_unit = density
+            atlas = _generate(arrays, pack, packing)
+            if atlas.atlas_count == 1:
+                break
+            density *= 0.97
     vmapping, indices, uvs = atlas.get_mesh(0)
     atlas_index, _chart_index = atlas.get_mesh_vertex_assignment(0)
     tmp = dst + ".part.npz"
@@ -44,6 +59,21 @@ def main(src: str, dst: str) -> int:
              peak_mb=peak_mb())
     os.replace(tmp, dst)
     return 0
+
+
+def _generate(arrays: dict, pack, packing: bool):
+    """A new xatlas Atlas of the mesh (charts and packing) or of the laid-out charts (packing)."""
+    import xatlas
+
+    atlas = xatlas.Atlas()
+    if packing:  # one chart per connected uv piece: the charts as laid out
+        atlas.add_uv_mesh(np.ascontiguousarray(arrays["uvs"], np.float32),
+                          np.ascontiguousarray(arrays["uv_faces"], np.uint32))
+    else:
+        atlas.add_mesh(np.ascontiguousarray(arrays["vertices"], np.float32),
+                       np.ascontiguousarray(arrays["faces"], np.uint32))
+    atlas.generate(xatlas.ChartOptions(), pack)
+    return atlas
 
 
 def peak_mb() -> float:

@@ -5,7 +5,14 @@ it never runs inside the application's process: a worker (``python -m noisepaint
 computes the atlas and writes it to a file. A worker that crashes or fails is retried on copies of
 the positions perturbed by 10⁻⁵, 10⁻⁴ and 10⁻³ of the bounding-box diagonal (a perturbation breaks
 the exact symmetries that trip xatlas; the uvs are then used with the unperturbed positions).
-Only when every attempt fails is the error raised, naming each attempt's outcome.
+Only when every attempt fails is the error raised, naming each attempt's outcome. A timeout is
+not retried: a perturbed copy takes as long.
+
+Three modes (``MODES``): ``quality`` is xatlas's own charts, about 0.27 ms a face on a 2-core
+machine (the bunny's 69k faces 18 s, 278k faces 80 s); ``fast`` is projection charts
+(noisepaint.charts, seconds for a million faces) packed by xatlas's packer in the worker, or by
+shelves where that fails; ``auto`` takes xatlas's charts up to 100k faces, stopping them at three
+times their expected time (at least 60 s) for projection charts, and projection charts above.
 
 The cache lives in ``$NOISEPAINT_CACHE`` (default ``$XDG_CACHE_HOME/noisepaint`` or
 ``~/.cache/noisepaint``); an unwritable cache is skipped with a warning.
@@ -27,6 +34,12 @@ from .io_util import atomic_path, cache_dir
 
 ATLAS_VERSION = 3  # bump when the stored atlas changes meaning (2: ignored faces; 3: square texel density)
 PERTURBATIONS = (0.0, 1e-5, 1e-4, 1e-3)  # relative to the bounding-box diagonal
+MODES = ("auto", "quality", "fast")
+AUTO_QUALITY_FACES = 100_000   # auto: xatlas's charts up to this many faces
+XATLAS_SECONDS_PER_FACE = 2.7e-4  # xatlas's charts on 2 cores: the bunny (69k) 17.8 s, 278k faces 80.5 s
+
+
+_TIMED_OUT = "no atlas after"
 
 
 class AtlasError(RuntimeError):
@@ -52,6 +65,11 @@ def _options(resolution, texels_per_unit, padding) -> dict:
     return {"resolution": resolution, "padding": int(padding), "texels_per_unit": tpu}
 
 
+def expected_seconds(faces: int) -> float:
+    """What xatlas's charts are expected to take for a mesh of `faces` faces (this machine's kind)."""
+    return XATLAS_SECONDS_PER_FACE * faces
+
+
 def _key(surface, options: dict) -> str:
     import hashlib
 
@@ -61,15 +79,14 @@ def _key(surface, options: dict) -> str:
     return h.hexdigest()[:32]
 
 
-def _run_worker(vertices: np.ndarray, faces: np.ndarray, options: dict, workdir: Path, timeout: float,
-                progress_label: str | None = None):
-    """One attempt in a fresh process. Returns (result dict | None, outcome text).
+def _run_worker(arrays: dict, options: dict, workdir: Path, timeout: float, progress_label: str | None = None):
+    """One attempt in a fresh process on `arrays` (vertices and faces: charts; uvs and uv_faces:
+    packing only). Returns (result dict | None, outcome text).
 
     With `progress_label`, a progress line shows the time spent (xatlas reports no fraction).
     Ctrl-C or any error stops the worker before it propagates."""
     src, dst = workdir / "in.npz", workdir / "out.npz"
-    np.savez(src, vertices=vertices.astype(np.float32), faces=faces.astype(np.uint32),
-             options=json.dumps(options))
+    np.savez(src, **arrays, options=json.dumps(options))
     if dst.exists():
         dst.unlink()
     env = dict(os.environ)
@@ -94,7 +111,7 @@ def _run_worker(vertices: np.ndarray, faces: np.ndarray, options: dict, workdir:
                     if time.monotonic() - start > timeout:
                         proc.kill()
                         proc.wait()
-                        return None, f"no atlas after {timeout:.0f} s (stopped)"
+                        return None, f"{_TIMED_OUT} {timeout:.0f} s (stopped)"
         finally:
             if proc.poll() is None:  # Ctrl-C or an error here: never leave the worker running
                 proc.kill()
@@ -140,10 +157,15 @@ def udim_offsets(uvs: np.ndarray, atlas_of_vertex: np.ndarray, atlas_count: int)
 
 
 def compute_atlas(surface, *, resolution=2048, texels_per_unit=None, padding=None, cache=True,
-                  progress=False, timeout: float = 1800.0):
-    """(uvs (k, 2), uv_faces (m, 3), info dict) for `surface` (see Surface.with_atlas)."""
+                  progress=False, timeout: float | None = None, mode: str = "auto"):
+    """(uvs (k, 2), uv_faces (m, 3), info dict) for `surface` (see Surface.with_atlas).
+
+    mode : "auto", "quality" or "fast" (see the module's text); timeout : seconds for xatlas's
+    charts (default: 1800 for quality, three times the expected time, at least 60 s, for auto)."""
+    if mode not in MODES:
+        raise ValueError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
     options = _options(resolution, texels_per_unit, padding)
-    key = _key(surface, options)
+    key = _key(surface, {**options, "mode": mode})
     cached = cache_dir() / f"atlas-{key}.npz"
     if cache and cached.is_file():
         try:
@@ -156,48 +178,28 @@ def compute_atlas(surface, *, resolution=2048, texels_per_unit=None, padding=Non
         except Exception:  # a damaged cache entry is recomputed (and replaced)
             pass
 
-    V, F = surface.vertices, surface.faces
-    diag = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0))) or 1.0
-    outcomes = []
-    result = None
+    faces = len(surface.faces)
+    expected = expected_seconds(faces)
     t0 = time.perf_counter()
-    with tempfile.TemporaryDirectory(prefix="noisepaint-atlas-") as tmp:
-        for attempt, eps in enumerate(PERTURBATIONS):
-            label = None
+    result = None
+    if mode == "quality" or (mode == "auto" and faces <= AUTO_QUALITY_FACES):
+        if timeout is None:
+            timeout = 1800.0 if mode == "quality" else max(60.0, 3.0 * expected)
+        try:
+            result = _xatlas_charts(surface, options, timeout, progress, expected)
+        except AtlasError as exc:
+            if mode == "quality" or _TIMED_OUT not in str(exc):
+                raise
             if progress:
-                label = (f"xatlas, {len(F)} faces, attempt {attempt + 1}"
-                         + ("" if eps == 0 else f" (positions perturbed by {eps:g} of the diagonal)"))
-            Vi = V
-            if eps:
-                rng = np.random.default_rng(attempt)
-                Vi = V + rng.uniform(-1.0, 1.0, V.shape) * (eps * diag)
-            result, outcome = _run_worker(Vi, F, options, Path(tmp), timeout, label)
-            if progress and result is None:
-                print(f"xatlas attempt {attempt + 1}: {outcome}; retrying" if attempt + 1 < len(PERTURBATIONS)
-                      else f"xatlas attempt {attempt + 1}: {outcome}", file=sys.stderr, flush=True)
-            outcomes.append(f"attempt {attempt + 1} (perturbation {eps:g}): {outcome}")
-            if result is not None:
-                break
+                print(f"atlas: xatlas's charts took over {timeout:.0f} s; projection charts instead",
+                      file=sys.stderr, flush=True)
+    elif mode == "auto" and progress:
+        print(f"atlas: {faces} faces, projection charts (xatlas's charts would take about {expected:.0f} s: "
+              "--atlas-mode quality)", file=sys.stderr, flush=True)
     if result is None:
-        raise AtlasError(f"{surface.name}: xatlas produced no atlas; " + "; ".join(outcomes))
-
-    vmap = result["vmapping"].astype(np.int64)
-    indices = result["indices"].astype(np.int64)
-    uvs = result["uvs"].astype(np.float64)
-    atlas_of_vertex = result["atlas"].astype(np.int64)
-    if indices.shape != F.shape or not np.array_equal(vmap[indices], F):
-        raise AtlasError(f"{surface.name}: xatlas returned faces that do not match the mesh's "
-                         f"({indices.shape} for {F.shape})")
-    width, height = int(result["width"]), int(result["height"])
-    uvs = square_texels(uvs, width, height)
-    uvs = udim_offsets(uvs, atlas_of_vertex, int(result["atlas_count"]))
-    info = {"atlases": int(result["atlas_count"]), "charts": int(result["chart_count"]),
-            "width": width, "height": height,
-            # of the square texture the bake fills: the packed rectangle's share of it
-            "utilization": float(result["utilization"]) * width * height / max(width, height, 1) ** 2,
-            "seconds": time.perf_counter() - t0,
-            "worker_peak_mb": float(result["peak_mb"]) if "peak_mb" in result else None,
-            "attempts": outcomes, "cached": False, **options}
+        result = _projection_charts(surface, options, progress)
+    uvs, indices, info = result
+    info.update({"mode": mode, "seconds": time.perf_counter() - t0, "cached": False, **options})
     if cache:
         try:
             cached.parent.mkdir(parents=True, exist_ok=True)
@@ -208,3 +210,87 @@ def compute_atlas(surface, *, resolution=2048, texels_per_unit=None, padding=Non
             warnings.warn(f"atlas cache {cached.parent} is not writable ({exc}); atlas not cached",
                           RuntimeWarning, stacklevel=3)
     return uvs, indices, info
+
+
+def _xatlas_charts(surface, options: dict, timeout: float, progress: bool, expected: float):
+    """xatlas's charts and packing in worker processes, retried on perturbed copies after a crash
+    or a failure (not after a timeout)."""
+    V, F = surface.vertices, surface.faces
+    diag = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0))) or 1.0
+    outcomes = []
+    result = None
+    with tempfile.TemporaryDirectory(prefix="noisepaint-atlas-") as tmp:
+        for attempt, eps in enumerate(PERTURBATIONS):
+            label = None
+            if progress:
+                label = (f"xatlas, {len(F)} faces (expected about {expected:.0f} s), attempt {attempt + 1}"
+                         + ("" if eps == 0 else f" (positions perturbed by {eps:g} of the diagonal)"))
+            Vi = V
+            if eps:
+                rng = np.random.default_rng(attempt)
+                Vi = V + rng.uniform(-1.0, 1.0, V.shape) * (eps * diag)
+            result, outcome = _run_worker({"vertices": Vi.astype(np.float32), "faces": F.astype(np.uint32)},
+                                          options, Path(tmp), timeout, label)
+            outcomes.append(f"attempt {attempt + 1} (perturbation {eps:g}): {outcome}")
+            timed_out = outcome.startswith(_TIMED_OUT)
+            if progress and result is None:
+                last = attempt + 1 == len(PERTURBATIONS) or timed_out
+                print(f"xatlas attempt {attempt + 1}: {outcome}" + ("" if last else "; retrying"),
+                      file=sys.stderr, flush=True)
+            if result is not None or timed_out:
+                break
+    if result is None:
+        raise AtlasError(f"{surface.name}: xatlas produced no atlas; " + "; ".join(outcomes))
+    vmap = result["vmapping"].astype(np.int64)
+    indices = result["indices"].astype(np.int64)
+    if indices.shape != F.shape or not np.array_equal(vmap[indices], F):
+        raise AtlasError(f"{surface.name}: xatlas returned faces that do not match the mesh's "
+                         f"({indices.shape} for {F.shape})")
+    uvs, info = _packed(result)
+    info["attempts"] = outcomes
+    return uvs, indices, info
+
+
+def _packed(result: dict):
+    """uvs in a square texture and the info of a worker's result."""
+    width, height = int(result["width"]), int(result["height"])
+    uvs = square_texels(result["uvs"].astype(np.float64), width, height)
+    uvs = udim_offsets(uvs, result["atlas"].astype(np.int64), int(result["atlas_count"]))
+    return uvs, {"atlases": int(result["atlas_count"]), "charts": int(result["chart_count"]),
+                 "width": width, "height": height,
+                 # of the square texture the bake fills: the packed rectangle's share of it
+                 "utilization": float(result["utilization"]) * width * height / max(width, height, 1) ** 2,
+                 "worker_peak_mb": float(result["peak_mb"]) if "peak_mb" in result else None}
+
+
+def _projection_charts(surface, options: dict, progress: bool):
+    """Projection charts (noisepaint.charts), packed by xatlas's packer in a worker: it packs by
+    the charts' shapes, where shelves pack their rectangles (the bunny: 63 % of the square used
+    against 38 %). The shelves' layout is xatlas's input (charts apart, in texel units: its packer
+    welds equal uvs of different charts and merges uvs closer than its epsilon), and the answer
+    where the worker fails or its packing is worse."""
+    from . import charts
+    from .progress import bar
+
+    R, pad = options["resolution"], options["padding"]
+    with bar(desc=f"projection charts, {len(surface.faces)} faces", unit="s", disable=not progress,
+             leave=False, bar_format="{desc}: {elapsed} elapsed"):
+        uvs, uv_faces, info = charts.projection_atlas(surface, resolution=R, padding=pad,
+                                                      texels_per_unit=options["texels_per_unit"])
+    info = {**info, "packer": "shelves"}
+    if info["atlases"] > 1:  # a fixed texel density over several tiles: the shelves' tiles stand
+        return uvs, uv_faces, info
+    with tempfile.TemporaryDirectory(prefix="noisepaint-atlas-") as tmp:
+        result, outcome = _run_worker({"uvs": (uvs * R).astype(np.float32), "uv_faces": uv_faces.astype(np.uint32)},
+                                      options, Path(tmp), max(60.0, 5e-5 * len(uv_faces)),
+                                      f"packing {info['charts']} charts" if progress else None)
+    if result is None:
+        if progress:
+            print(f"atlas: xatlas's packer failed ({outcome}); shelf packing kept", file=sys.stderr, flush=True)
+        return uvs, uv_faces, info
+    vmap, indices = result["vmapping"].astype(np.int64), result["indices"].astype(np.int64)
+    packed_uvs, packed = _packed(result)
+    if indices.shape != uv_faces.shape or not np.array_equal(vmap[indices], uv_faces) \
+            or packed["atlases"] > 1 or packed["utilization"] <= info["utilization"]:
+        return uvs, uv_faces, info
+    return packed_uvs, indices, {**info, **packed, "packer": "xatlas"}

@@ -113,6 +113,17 @@ def _up_argument(parser):
                              "y-up; else away from the base it stands on; a flat mesh from above; else y)")
 
 
+def _atlas_mode_argument(parser):
+    from .atlas import AUTO_QUALITY_FACES, MODES
+
+    parser.add_argument("--atlas-mode", choices=MODES, default="auto",
+                        help="how a new atlas is made: quality, xatlas's charts (about 0.3 ms a face: the 69k-face "
+                             "bunny 18 s); fast, projection charts packed by xatlas (a million faces in seconds, "
+                             "about a sixth less of the texture used); auto, quality up to "
+                             f"{AUTO_QUALITY_FACES // 1000}k faces and within 3x its expected time, else fast "
+                             "(default: %(default)s)")
+
+
 def _layer_arguments(parser):
     from .noise.presets import PRESETS
 
@@ -165,12 +176,13 @@ def build_parser():
         description="Load a mesh (OBJ, PLY, STL, OFF, GLB/glTF) as noisepaint does and print its report: "
                     "components, boundary and non-manifold edges, dropped zero-area faces, welded "
                     "positions; its uvs (UDIM tiles, mirrored faces) and their area and angle distortion. "
-                    "With --atlas, make an xatlas atlas (in a worker process, cached).")
+                    "With --atlas, make an atlas (xatlas or projection charts, see --atlas-mode; cached).")
     inspect.add_argument("mesh", help="a mesh file, or a bundled mesh name (see `noisepaint meshes`)")
     inspect.add_argument("--atlas", action="store_true",
-                         help="compute an xatlas atlas (replacing the file's uvs for this report)")
+                         help="compute an atlas (replacing the file's uvs for this report)")
     inspect.add_argument("--resolution", type=_integer(16, 65536, " texels"), default=2048,
                          help="atlas resolution in texels the charts are packed for (default: %(default)s)")
+    _atlas_mode_argument(inspect)
     inspect.add_argument("-q", "--quiet", action="store_true", help="no progress display")
     inspect.set_defaults(func="inspect")
 
@@ -178,7 +190,7 @@ def build_parser():
 
     bake = sub.add_parser(
         "bake", help="bake noise into uv textures: EXR, colour-mapped PNG/TIFF, normal map, GLB/OBJ",
-        description="Bake noise into the mesh's uv atlas (made with xatlas when the mesh has none). Every texel "
+        description="Bake noise into the mesh's uv atlas (made anew when the mesh has none: --atlas-mode). Every texel "
                     "touched by a triangle is evaluated at its surface point, filtered analytically by its own "
                     "footprint (the texel's Jacobian on the surface); empty texels are padded. The -o extension "
                     "picks the output: .exr raw noise (half float, channel 'noise'; linear data), .tx a tiled "
@@ -202,8 +214,9 @@ def build_parser():
                       help="bake a paint session (.noisepaint, from `noisepaint paint`): its mesh, atlas, layers and "
                            "painted fields, at --size (the fields resampled)")
     bake.add_argument("--atlas", action="store_true",
-                      help="ignore the file's uvs and make an xatlas atlas (for meshes whose uvs overlap, "
+                      help="ignore the file's uvs and make an atlas (for meshes whose uvs overlap, "
                            "tile or spread over UDIM tiles)")
+    _atlas_mode_argument(bake)
     bake.add_argument("--wrap-uvs", action="store_true",
                       help="move the file's uv layout by whole tiles into the UDIM range (u 0..10, v >= 0) "
                            "when some of it lies outside (below 0, say); each tile keeps its content")
@@ -260,6 +273,7 @@ def build_parser():
                       help="position; focal point; view-up; vertical field of view in degrees (pyvista's camera "
                            "model; default: frame the whole mesh)")
     _up_argument(prev)
+    _atlas_mode_argument(prev)
     prev.add_argument("--domain", choices=("surface", "solid", "uv"), default="surface",
                       help="(default: %(default)s)")
     prev.add_argument("--colormap", default="YlOrBr_r",

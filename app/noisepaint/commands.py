@@ -54,12 +54,14 @@ def inspect(args, outputs):
     axis, why = up_axis(surface)
     print(f"  up: {axis} ({why}; previews and the viewer frame it so, --up overrides)")
     if args.atlas:
-        surface = surface.with_atlas(resolution=args.resolution, progress=not args.quiet)
+        surface = surface.with_atlas(resolution=args.resolution, progress=not args.quiet, mode=args.atlas_mode)
         info = surface.atlas_info
         took = "from the cache" if info["cached"] else f"{info['seconds']:.1f} s"
-        print(f"  atlas: {info['charts']} charts in {info['atlases']} atlas(es), utilisation "
+        how = ("xatlas's charts" if "packer" not in info
+               else f"projection charts packed by {info['packer']}, {info['folds_cut']} cut where they fold")
+        print(f"  atlas: {info['charts']} charts ({how}) in {info['atlases']} atlas(es), utilisation "
               f"{100 * info['utilization']:.0f} %, {took}")
-        for line in info["attempts"]:
+        for line in info.get("attempts", []):
             print(f"    {line}")
     if surface.has_uvs:
         from . import udim
@@ -75,7 +77,7 @@ def inspect(args, outputs):
         print(f"  uv distortion: area ratio 5/50/95 % {np.nanpercentile(area, [5, 50, 95]).round(3).tolist()}, "
               f"angle (sigma max/min) 50/95 % {np.nanpercentile(angle, [50, 95]).round(3).tolist()}")
     else:
-        print("  uvs: none (add --atlas to make an xatlas atlas)")
+        print("  uvs: none (add --atlas to make an atlas)")
 
 
 def _layers_from_args(args):
@@ -204,7 +206,7 @@ def bake(args, outputs):
     surface = meshio.load_surface(path)
     start = time.perf_counter()
     if args.atlas or not surface.has_uvs:
-        surface = surface.with_atlas(resolution=args.size, progress=not args.quiet)
+        surface = surface.with_atlas(resolution=args.size, progress=not args.quiet, mode=args.atlas_mode)
     elif args.wrap_uvs:
         surface, (du, dv) = udim.wrap(surface)
         if (du, dv) != (0, 0):
@@ -290,6 +292,8 @@ def _bake_session(args, outputs, images):
                                                         "orientation", "seed", "atlas", "wrap_uvs", "normal_map",
                                                         "mipmaps", "direction")
              if getattr(args, name, None) not in (None, False)]
+    if getattr(args, "atlas_mode", "auto") != "auto":
+        mixed.append("--atlas-mode")
     if mixed:
         raise ValueError(f"--session holds the layers, atlas and directions: drop {', '.join(mixed)}")
     for out in images:
@@ -389,7 +393,7 @@ def preview(args, outputs):
     surface = load_surface(path)
     direction = _field_of(direction, surface)
     if args.domain == "uv" and not surface.has_uvs:
-        surface = surface.with_atlas(progress=not args.quiet)
+        surface = surface.with_atlas(progress=not args.quiet, mode=args.atlas_mode)
     camera = (Camera.parse(args.camera, args.width, args.height) if args.camera
               else Camera.framing(surface, args.width, args.height, up=up))
     start = time.perf_counter()

@@ -219,21 +219,25 @@ class Surface:
         return new
 
     def with_atlas(self, resolution: int = 2048, *, texels_per_unit: float | None = None, padding: int | None = None,
-                   cache: bool = True, progress: bool = False) -> "Surface":
-        """The same surface with an xatlas atlas (replacing any uvs it has).
+                   cache: bool = True, progress: bool = False, mode: str = "auto") -> "Surface":
+        """The same surface with a new uv atlas (replacing any uvs it has).
 
         ``resolution`` is the atlas size in texels the charts are packed for; ``padding`` the
         gutter between charts in texels (default resolution / 512, at least 2). With
         ``texels_per_unit`` the texel density is fixed and charts that do not fit one atlas go
         to further atlases, mapped to UDIM tiles (atlas k at u offset k % 10, v offset k // 10).
-        xatlas runs in a worker process (it can crash on some meshes) and is retried on tiny
-        perturbations of the positions; atlases are cached by mesh hash and options.
-        ``atlas_info`` of the new surface says what xatlas did.
+        ``mode``: ``"quality"`` xatlas's charts (about 0.27 ms a face), ``"fast"`` projection
+        charts packed by xatlas (seconds for a million faces, about two thirds of the square
+        used against xatlas's charts' four fifths), ``"auto"`` (default) xatlas's charts up to
+        100k faces and within three times their expected time, projection charts otherwise
+        (noisepaint.atlas). xatlas runs in a worker process (it can crash on some meshes) and is
+        retried on tiny perturbations of the positions; atlases are cached by mesh hash and
+        options. ``atlas_info`` of the new surface says what was done.
         """
         from .atlas import compute_atlas
 
         uvs, uv_faces, info = compute_atlas(self, resolution=resolution, texels_per_unit=texels_per_unit,
-                                            padding=padding, cache=cache, progress=progress)
+                                            padding=padding, cache=cache, progress=progress, mode=mode)
         return self.with_uvs(uvs, uv_faces, atlas_info=info)
 
     # --- geometry -------------------------------------------------------------------------
