@@ -204,3 +204,14 @@ def test_a_surface_leaves_the_arrays_it_was_given_alone():
     assert s.vertices[0, 0] == 0.0 and s.faces[0, 0] == 0 and s.uvs[0, 0] == 0.0
     for a in (s.vertices, s.faces, s.uvs, s.uv_faces, s.edges, s.face_normals, s.vertex_normals, s.uv_to_surface):
         assert not a.flags.writeable
+
+
+def test_face_components_join_faces_through_edges_only():
+    # two triangles sharing one vertex (a bowtie), and a third sharing an edge with the second
+    V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [-1, 0, 0], [0, -1, 0], [-1, -1, 0]], float)
+    F = np.array([[0, 1, 2], [0, 3, 4], [3, 5, 4]])
+    s = nzp.Surface(V, F, name="bowtie")
+    assert s.report.components == 1  # through shared vertices
+    assert s.face_components.tolist() == [0, 1, 1]
+    assert not s.face_components.flags.writeable
+    assert s.with_uvs(V[:, :2]).face_components is s.face_components  # geometry, kept

@@ -103,13 +103,10 @@ def _absorb_tiny(axis, normals, pairs):
 
 def charts_of(labels: np.ndarray, pairs: np.ndarray) -> np.ndarray:
     """(m,) int: the chart of each face: connected pieces of equal label, numbered 0, 1, ..."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
+    from . import _core
 
-    m = len(labels)
     same = pairs[labels[pairs[:, 0]] == labels[pairs[:, 1]]]
-    graph = coo_matrix((np.ones(len(same), np.int8), (same[:, 0], same[:, 1])), shape=(m, m))
-    return connected_components(graph, directed=False)[1]
+    return _core.connected_pieces(np.ascontiguousarray(same, np.int64), len(labels))[1]
 
 
 def _unique_corners(chart: np.ndarray, faces: np.ndarray, n_vertices: int):

@@ -117,8 +117,8 @@ class frozen_property(cached_property):
 # what the geometry determines: a new atlas (with_uvs) keeps these
 _FARTHEST = 1e15  # the largest coordinate: squared lengths stay finite in float32 (embree) and areas exact
 
-_GEOMETRY_CACHES = ("face_areas", "area", "diagonal", "face_normals", "vertex_normals", "face_pairs", "hash", "_aabb",
-                    "bvh")
+_GEOMETRY_CACHES = ("face_areas", "area", "diagonal", "face_normals", "vertex_normals", "face_pairs",
+                    "face_components", "hash", "_aabb", "bvh")
 
 
 class Surface:
@@ -301,6 +301,16 @@ class Surface:
         key, owner = key[order], owner[order]
         same = key[1:] == key[:-1]
         return np.stack([owner[:-1][same], owner[1:][same]], axis=1)
+
+    @frozen_property
+    def face_components(self) -> np.ndarray:
+        """(m,) int64: each face's piece of the surface connected through shared edges (0, 1, ...
+        in order of their first face). Parts that only touch at a vertex or cross each other (a
+        character's eyes in its head) are pieces of their own, though ``report.components``,
+        which counts pieces through shared vertices, may count them as one."""
+        from . import _core
+
+        return _core.connected_pieces(np.ascontiguousarray(self.face_pairs), len(self.faces))[1]
 
     def face_frames(self) -> np.ndarray:
         """(m, 3, 3) rows (t, b, n): t along the face's first edge, n its normal."""

@@ -110,4 +110,25 @@ void bind_mesh(nb::module_& m) {
         },
         "faces"_a, "n_vertices"_a,
         "(edges (k, 2) sorted, smaller index first; faces per edge (k,); connected components of the used vertices).");
+
+    m.def(
+        "connected_pieces",
+        [](nb::ndarray<const int64_t, nb::shape<-1, 2>, nb::c_contig, nb::device::cpu> pairs, int64_t n) {
+            if (n < 0) throw nb::value_error("connected_pieces: n must be >= 0");
+            const int64_t* P = pairs.data();
+            const size_t k = pairs.shape(0);
+            for (size_t i = 0; i < 2 * k; ++i)
+                if (P[i] < 0 || P[i] >= n) throw nb::value_error("connected_pieces: an index is out of range");
+            std::vector<int64_t> labels(static_cast<size_t>(n), -1);
+            int64_t pieces = 0;
+            {
+                nb::gil_scoped_release release;
+                const std::vector<uint8_t> used(static_cast<size_t>(n), 1);
+                pieces = noisepaint::components(P, k, n, used.data(), labels.data());
+            }
+            return nb::make_tuple(pieces, to_array(std::move(labels), static_cast<size_t>(n), 0));
+        },
+        "pairs"_a, "n"_a,
+        "Connected pieces of n items joined by pairs (k, 2): (count, each item's piece (n,), numbered 0, 1, ... "
+        "in order of their smallest item).");
 }

@@ -4,7 +4,9 @@
 //       (as numbers: 0 and -0 alike), keeping first occurrences in order; faces are remapped
 //   unique_edges(faces, m, nv) -> (edges, counts)         every undirected edge once, smaller index
 //       first, sorted by (a, b), with the number of faces using it
-//   components(edges, nv, used) -> count                  connected pieces among the used vertices
+//   components(edges, nv, used, label) -> count           connected pieces among the used vertices;
+//       with `label`, each used vertex's piece (0, 1, ... in order of their smallest vertex), -1
+//       for an unused one
 // ------------------------------------------------------------------------------------------
 #pragma once
 #include <algorithm>
@@ -65,7 +67,8 @@ inline void unique_edges(const int64_t* faces, size_t m, int64_t nv, std::vector
     }
 }
 
-inline int64_t components(const int64_t* edges, size_t k, int64_t nv, const uint8_t* used) {
+inline int64_t components(const int64_t* edges, size_t k, int64_t nv, const uint8_t* used,
+                          int64_t* label = nullptr) {
     std::vector<int64_t> parent(static_cast<size_t>(nv));
     std::iota(parent.begin(), parent.end(), int64_t(0));
     const auto root = [&](int64_t v) {
@@ -77,8 +80,14 @@ inline int64_t components(const int64_t* edges, size_t k, int64_t nv, const uint
         if (a != b) parent[std::max(a, b)] = std::min(a, b);
     }
     int64_t count = 0;
-    for (int64_t v = 0; v < nv; ++v)
-        if (used[v] && root(v) == v) ++count;
+    for (int64_t v = 0; v < nv; ++v) {
+        // a root is its piece's smallest vertex (unions keep the smaller), met before the rest
+        if (used[v] && root(v) == v) {
+            if (label) label[v] = count;
+            ++count;
+        }
+        if (label) label[v] = used[v] ? label[root(v)] : -1;
+    }
     return count;
 }
 
