@@ -68,6 +68,54 @@ def test_filtered_matches_the_supersampled_reference(case, plane, sphere):
     assert err["filtered"] < err["reference16"] < err["unfiltered"], err
 
 
+def sunk_ball():
+    """A ball half sunk into a plane: two pieces of one surface that meet along a circle with no
+    depth step (eyes set in a head), the noise of each its own."""
+    import trimesh
+
+    ball = trimesh.creation.icosphere(subdivisions=3, radius=0.5)
+    n = 24
+    ys, xs = np.mgrid[0:n + 1, 0:n + 1] / n * 2 - 1
+    V = np.c_[xs.ravel(), ys.ravel(), np.zeros(xs.size)]
+    idx = np.arange((n + 1) ** 2).reshape(n + 1, n + 1)
+    a, b, c, d = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel(), idx[1:, 1:].ravel(), idx[1:, :-1].ravel()
+    F = np.r_[np.c_[a, b, c], np.c_[a, c, d]]
+    return nzp.Surface(np.r_[V, ball.vertices], np.r_[F, ball.faces + len(V)], name="sunk ball")
+
+
+def test_pixels_where_two_pieces_meet_are_supersampled():
+    """Where the ball leaves the plane the hit point moves on continuously, so neither the hit
+    nor a depth step marks the pixels, but the noise changes piece within them: they are
+    supersampled like silhouettes. RMS error over the 1-pixel band along the circle against the
+    converged reference (Monte Carlo variance removed), over the reference's sd: measured 0.08,
+    and 0.26 when the two pieces are taken as one (the test can fail)."""
+    s = sunk_ball()
+    assert np.unique(s.face_components).tolist() == [0, 1] and s.report.components == 2
+    layers = nzp.Layers.single(frequency=6.0, isotropy=1.0, seed=2)
+    camera = nzp.Camera((0.0, -1.6, 1.4), (0.0, 0.0, 0.15), (0.0, 0.0, 1.0), 40.0, 128, 96)
+    ref_a = nzp.preview(s, layers, camera, mode="reference", spp=256, seed=1)
+    ref_b = nzp.preview(s, layers, camera, mode="reference", spp=256, seed=4)
+    ref = 0.5 * (ref_a.noise + ref_b.noise)
+    face = raycast.pixels(s, camera).face.reshape(96, 128)
+    piece = np.where(face >= 0, s.face_components[np.maximum(face, 0)], -1)
+    band = np.zeros(face.shape, bool)
+    for here, there in (((slice(1, None),), (slice(None, -1),)), ((slice(None), slice(1, None)), (slice(None), slice(None, -1)))):
+        meet = (piece[here] != piece[there]) & (piece[here] >= 0) & (piece[there] >= 0)
+        band[here] |= meet
+        band[there] |= meet
+    assert band.sum() > 200
+    sd = ref[ref_a.coverage > 0.999].std()
+    mc = np.mean((ref_a.noise - ref_b.noise)[band] ** 2) / 4
+
+    def band_error(surface):
+        noise = nzp.preview(surface, layers, camera, mode="filtered").noise
+        return np.sqrt(max(np.mean((noise - ref)[band] ** 2) - mc, 0.0)) / sd
+
+    assert band_error(s) < 0.13
+    s.__dict__["face_components"] = np.zeros(len(s.faces), np.int64)  # as if one piece
+    assert band_error(s) > 0.18
+
+
 def test_uv_domain_filters_through_the_uv_map():
     """uv noise with distortion compensation, filtered by du/d(x, y) (the pixel footprint through
     the face's uv map): close to the converged reference, far closer than point samples. Looser

@@ -56,11 +56,14 @@ class PreviewResult:
     mode: str
 
 
-def _edges(hits) -> np.ndarray:
-    """Pixels at silhouettes and depth steps: a 4-neighbour differs in hit, or its hit point is
-    farther than twice the footprint's step along that axis predicts (on a continuous surface
-    the distance to the camera changes by at most |dP/dx| per pixel, however grazing)."""
+def _edges(hits, components: np.ndarray) -> np.ndarray:
+    """Pixels at silhouettes, depth steps and meeting lines: a 4-neighbour differs in hit, its hit
+    point is farther than twice the footprint's step along that axis predicts (on a continuous
+    surface the distance to the camera changes by at most |dP/dx| per pixel, however grazing), or
+    it lies on another piece of the surface (`components`, per face: pieces connected through
+    edges), whose noise does not continue this one's (eyes set in a head: no depth step)."""
     hit = hits.hit
+    piece = np.where(hits.face >= 0, components[np.maximum(hits.face, 0)], -1)
     fp = hits.samples.footprints
     dist = np.full(hit.size, np.inf)
     dist[hits.index] = hits.t * np.linalg.norm(hits.rays, axis=1)
@@ -78,7 +81,7 @@ def _edges(hits) -> np.ndarray:
         both = hit[a] & hit[b]
         with np.errstate(invalid="ignore"):
             jump = both & (np.abs(dist[a] - dist[b]) > 2.0 * np.maximum(step[a], step[b]))
-        mark = diff | jump
+        mark = diff | jump | (both & (piece[a] != piece[b]))
         edge[a] |= mark
         edge[b] |= mark
     return edge
@@ -140,8 +143,9 @@ def preview(surface, layers: Layers | None = None, camera: Camera | None = None,
         rgb = colormaps.srgb_to_linear(colormaps.apply(value, var, cmap=cmap))
         return rgb * (0.25 + 0.75 * lam)[:, None]
 
-    def render_points(x, y):
-        """(value, variance, colour, hit) per ray through image points x, y."""
+    def render_points(x, y, width=filter_width):
+        """(value, variance, colour, hit) per ray through image points x, y, each filtered by a
+        Gaussian of `width` pixels (filtered mode)."""
         hits = pixels(surface, camera, x, y, field=field if domain == "surface" else None, face_jacobians=J,
                         uv=domain == "uv")
         sel = hits.index
@@ -151,7 +155,7 @@ def preview(surface, layers: Layers | None = None, camera: Camera | None = None,
         colour = np.zeros((n, 3))
         if len(sel):
             v, sv = layers.evaluate(hits.samples, domain, filtered=filtered, compensate=compensate,
-                                    filter_width=filter_width, return_variance=True, threads=threads)
+                                    filter_width=width, return_variance=True, threads=threads)
             value[sel] = v
             var[sel] = sv
             colour[sel] = shade(hits, v, None if mode != "filtered" else sv)
@@ -187,7 +191,7 @@ def preview(surface, layers: Layers | None = None, camera: Camera | None = None,
         coverage = centre.hit.reshape(-1).astype(np.float64)
         noise = value
         variance = var
-        edge = _edges(centre).ravel()
+        edge = _edges(centre, surface.face_components).ravel()
         if not (edge.any() and edge_samples > 1):
             bar.total = 1
         bar.update()
@@ -198,12 +202,17 @@ def preview(surface, layers: Layers | None = None, camera: Camera | None = None,
             offs = np.stack([gx.ravel(), gy.ravel()], axis=1) * filter_width
             wts = np.exp(-0.5 * (offs ** 2).sum(axis=1) / filter_width ** 2)
             wts /= wts.sum()
+            # the weighted grid is most of the pixel's Gaussian already (its variance per axis,
+            # 0.79 of it at 4 x 4): each sub-sample is filtered by the rest, so that grid and
+            # filter together are the pixel's filter, not a blur on top of it
+            grid = float(wts @ offs[:, 0] ** 2)
+            rest = math.sqrt(max(filter_width ** 2 - grid, (0.25 * filter_width) ** 2))
             acc_v = np.zeros(len(idx))
             acc_c = np.zeros((len(idx), 3))
             acc_w = np.zeros(len(idx))
             acc_s = np.zeros(len(idx))
             for (ox, oy), wt in zip(offs, wts):
-                v, sv, c, hits = render_points(px[idx] + ox, py[idx] + oy)
+                v, sv, c, hits = render_points(px[idx] + ox, py[idx] + oy, rest)
                 h = hits.hit.astype(np.float64)
                 acc_v += wt * v * h
                 acc_s += wt * sv * h
