@@ -4,7 +4,8 @@
 
 On the bundled straw hat and on ../shared/meshes/stanford-bunny.obj when present, each framed by
 the default camera, one isotropic Gabor layer in the surface domain (24 cycles per bounding-box
-diagonal): filtered (1 ray per pixel), unfiltered (1 ray), reference with --spp rays per pixel.
+diagonal): filtered (1 ray per pixel), unfiltered (1 ray), reference with --spp rays per pixel;
+then the default preset (granite, three layers) filtered, as `noisepaint preview` renders it.
 Prints the frame time, primary rays/s (pixels x rays per pixel, silhouette rays not counted), the
 filtered frame's speed-up over the reference, and — at a quarter of the resolution, against
 a converged estimate (two 256-sample references, their Monte Carlo variance removed) — each
@@ -60,6 +61,7 @@ def main():
     if BUNNY.is_file():
         meshes.append(("bunny", BUNNY))
     layers = nzp.Layers.single(frequency=24.0, isotropy=1.0, units="diagonal")
+    granite = nzp.Layers.preset("granite")
     print(f"{'mesh':10s} {'mode':11s} {'coverage':>8s} {'s/frame':>8s} {'Mrays/s':>8s} {'speed-up':>9s} {'rms err':>8s}")
     for name, path in meshes:
         surface = nzp.load_surface(path)
@@ -75,6 +77,10 @@ def main():
             speed = f"{times['reference'] / times['filtered']:8.1f}x" if mode == "reference" else ""
             print(f"{name:10s} {mode:11s} {r.coverage.mean():8.0%} {t:8.2f} {rays / t / 1e6:8.2f} {speed:>9s} "
                   f"{err[mode]:8.3f}", flush=True)
+        # what `noisepaint preview` renders by default: the granite preset, three layers
+        r, t = timed(lambda: nzp.preview(surface, granite, cam), args.repeat)
+        print(f"{name:10s} {'granite':11s} {r.coverage.mean():8.0%} {t:8.2f} {args.width * args.height / t / 1e6:8.2f}",
+              flush=True)
 
 
 if __name__ == "__main__":
