@@ -142,6 +142,36 @@ def test_fast_atlas_is_packed_by_xatlas_without_mirroring():
     assert samples.texels(fast, 512, 512).overlaps == 0
 
 
+def chart_gap(surface, side, per_edge=8):
+    """The least distance, in texels of a side² texture, between the borders of two charts
+    (pieces of uv triangles joined through shared uv vertices), sampled along border edges."""
+    from scipy.spatial import cKDTree
+
+    UF = surface.uv_faces
+    flat = nzp.Surface(np.c_[surface.uvs, np.zeros(len(surface.uvs))], UF, name="uv layout")
+    chart = flat.face_components
+    e = np.sort(np.concatenate([UF[:, [0, 1]], UF[:, [1, 2]], UF[:, [2, 0]]]), axis=1)
+    owner = np.tile(np.arange(len(UF)), 3)
+    _, inverse, count = np.unique(e[:, 0] * (len(surface.uvs) + 1) + e[:, 1], return_inverse=True,
+                                  return_counts=True)
+    e, owner = e[count[inverse] == 1], owner[count[inverse] == 1]
+    t = np.linspace(0.0, 1.0, per_edge)[None, :, None]
+    UV = surface.uvs * side
+    points = (UV[e[:, 0]][:, None] + t * (UV[e[:, 1]] - UV[e[:, 0]])[:, None]).reshape(-1, 2)
+    label = np.repeat(chart[owner], per_edge)
+    return min(cKDTree(points[label != c]).query(points[label == c])[0].min() for c in np.unique(label))
+
+
+def test_fast_atlas_keeps_its_gutter_between_charts():
+    """xatlas packs the charts wider than the resolution and the square scales the layout back:
+    what is left between charts must still be the padding asked for (measured: 5.7 texels of 4
+    on the bunny at 2048²), or a bilinear lookup at one chart's border reads the next chart."""
+    s = nzp.load_surface(bundled_mesh("torus"))
+    fast = s.with_atlas(resolution=512, mode="fast")
+    assert fast.atlas_info["packer"] == "xatlas" and fast.atlas_info["padding"] == 2
+    assert chart_gap(fast, 512) >= 2.0
+
+
 def test_fast_atlas_keeps_the_shelves_when_the_packer_crashes(monkeypatch):
     monkeypatch.setenv("NOISEPAINT_ATLAS_TEST_CRASH", "always")
     s = nzp.load_surface(bundled_mesh("torus"))

@@ -37,19 +37,14 @@ def main(src: str, dst: str) -> int:
         # which would mirror them (the bunny: 17k of 69k faces)
         pack.rotate_charts = False
         pack.rotate_charts_to_axis = False
-    atlas = _generate(arrays, pack, packing)
-    side = max(atlas.width, atlas.height)
-    if packing and options["texels_per_unit"] <= 0 and side > pack.resolution:
-        # xatlas lays charts out wider than the resolution it is given, which would shrink the
-        # gutter below `padding` in the square: again at the density that fits, a little lower
-        # each time two atlases come out
-        density = atlas.texels_per_unit * pack.resolution / side
-        for _ in range(5):
-            pack.texels_per_unit = density
-            atlas = _generate(arrays, pack, packing)
-            if atlas.atlas_count == 1:
-                break
-            density *= 0.97
+    atlas = xatlas.Atlas()
+    if packing:  # one chart per connected uv piece: the charts as laid out
+        atlas.add_uv_mesh(np.ascontiguousarray(arrays["uvs"], np.float32),
+                          np.ascontiguousarray(arrays["uv_faces"], np.uint32))
+    else:
+        atlas.add_mesh(np.ascontiguousarray(arrays["vertices"], np.float32),
+                       np.ascontiguousarray(arrays["faces"], np.uint32))
+    atlas.generate(xatlas.ChartOptions(), pack)
     vmapping, indices, uvs = atlas.get_mesh(0)
     atlas_index, _chart_index = atlas.get_mesh_vertex_assignment(0)
     tmp = dst + ".part.npz"
@@ -59,21 +54,6 @@ def main(src: str, dst: str) -> int:
              peak_mb=peak_mb())
     os.replace(tmp, dst)
     return 0
-
-
-def _generate(arrays: dict, pack, packing: bool):
-    """A new xatlas Atlas of the mesh (charts and packing) or of the laid-out charts (packing)."""
-    import xatlas
-
-    atlas = xatlas.Atlas()
-    if packing:  # one chart per connected uv piece: the charts as laid out
-        atlas.add_uv_mesh(np.ascontiguousarray(arrays["uvs"], np.float32),
-                          np.ascontiguousarray(arrays["uv_faces"], np.uint32))
-    else:
-        atlas.add_mesh(np.ascontiguousarray(arrays["vertices"], np.float32),
-                       np.ascontiguousarray(arrays["faces"], np.uint32))
-    atlas.generate(xatlas.ChartOptions(), pack)
-    return atlas
 
 
 def peak_mb() -> float:

@@ -266,7 +266,8 @@ def _packed(result: dict):
 def _projection_charts(surface, options: dict, progress: bool):
     """Projection charts (noisepaint.charts), packed by xatlas's packer in a worker: it packs by
     the charts' shapes, where shelves pack their rectangles (the bunny: 63 % of the square used
-    against 38 %). The shelves' layout is xatlas's input (charts apart, in texel units: its packer
+    against 38 %). Its layout comes wider than the resolution; the square scales it back, which
+    leaves more than the padding between charts (5.7 texels of 4 on the bunny at 2048²). The shelves' layout is xatlas's input (charts apart, in texel units: its packer
     welds equal uvs of different charts and merges uvs closer than its epsilon), and the answer
     where the worker fails or its packing is worse."""
     from . import charts
