@@ -265,6 +265,46 @@ def test_surface_bake_is_continuous_across_uv_seams(sphere):
     assert np.median(jump_uv) > 0.3
 
 
+def test_surface_bake_of_a_coarse_mesh_is_seamless_through_the_exported_glb(tmp_path):
+    """An 80-face icosphere: its vertex normals turn 20° across every face, where surface noise
+    (whose kernels lie in the tangent plane) is most sensitive to them. Baked at 1024² with the
+    default preset, the jump at each seam vertex of the exported GLB, its two uvs looked up
+    bilinearly, over the noise's sd: surface noise as seamless as solid noise (measured RMS 0.017
+    against 0.023, max 0.046 against 0.055), within the bounds RMS 0.02 and max 0.2; uv noise
+    jumps (RMS 1.5: the test can fail)."""
+    import trimesh
+
+    from noisepaint import meshio, texio
+
+    ico = trimesh.creation.icosphere(subdivisions=1)
+    surface = nzp.Surface(ico.vertices, ico.faces, name="icosphere").with_atlas(resolution=1024)
+    layers = nzp.Layers.preset("granite")
+    bakes = {d: nzp.bake(surface, layers, size=1024, domain=d) for d in ("surface", "solid", "uv")}
+    png = tmp_path / "colour.png"
+    texio.write_color(png, bakes["surface"], "viridis")
+    meshio.write_mesh(tmp_path / "ico.glb", surface, png)
+    mesh = trimesh.load(tmp_path / "ico.glb", force="mesh", process=False)
+    # seam vertices: one position, several uvs in the GLB
+    pos = np.round(mesh.vertices, 6)
+    _, key = np.unique(pos, axis=0, return_inverse=True)
+    key = key.ravel()
+    order = np.argsort(key, kind="stable")
+    same = key[order][1:] == key[order][:-1]
+    a, b = order[:-1][same], order[1:][same]
+    uv_a, uv_b = mesh.visual.uv[a], mesh.visual.uv[b]
+    moved = np.abs(uv_a - uv_b).max(axis=1) > 1e-6
+    uv_a, uv_b = uv_a[moved], uv_b[moved]
+    assert len(uv_a) >= 30
+    jump = {}
+    for d, r in bakes.items():
+        sd = r.value[r.cover > 0].std()
+        jump[d] = np.abs(lookup(r.value, uv_a) - lookup(r.value, uv_b)) / sd
+    rms = {d: float(np.sqrt(np.mean(j ** 2))) for d, j in jump.items()}
+    assert rms["surface"] <= 0.02 and jump["surface"].max() <= 0.2, (rms, jump["surface"].max())
+    assert rms["surface"] <= 1.5 * rms["solid"] + 0.005, rms
+    assert rms["uv"] > 0.3, rms
+
+
 def test_outputs_are_finite_and_deterministic(capsule):
     layers = nzp.Layers.preset("granite")
     for domain in nzp.baking.DOMAINS:
