@@ -120,13 +120,15 @@ def _check_tile(surface, udim):
 def bake(surface, layers=None, *, size=2048, domain: str = "surface", filtered: bool = True, aa: int = 1,
          padding="infinite", mipmaps: bool = False, directions=None, compensate: bool = True,
          variance: bool = False, filter_width: float = 0.5, threads=None, tile: int = 512,
-         udim: int | None = None, progress: bool = False) -> BakeResult:
+         udim: int | None = None, progress: bool = False, sharpness: float = 4.0) -> BakeResult:
     """Bake `layers` (a :class:`Layers`, default the ``granite`` preset) on `surface`.
 
     Parameters
     ----------
     size : int or (width, height) in texels.
-    domain : ``"surface"`` (default), ``"solid"`` or ``"uv"``.
+    domain : ``"surface"`` (default), ``"solid"``, ``"uv"`` or ``"triplanar"`` (three axis
+        projections blended by the normal, ``sharpness`` the blend's exponent: see
+        :mod:`noisepaint.noise.triplanar`).
     filtered : filter every texel analytically by its footprint (default). False: point samples.
     aa : with ``filtered=False``, average aa x aa point samples per texel (box filter) — for
         comparison with the analytic filter.
@@ -150,6 +152,7 @@ def bake(surface, layers=None, *, size=2048, domain: str = "surface", filtered: 
 
     if domain not in DOMAINS:
         raise ValueError(f"domain must be one of {DOMAINS}, got {domain!r}")
+    sharpness = V.positive("sharpness", sharpness, upper=64.0)
     width, height = _size_of(size)
     resources.require(resources.bake_bytes(width, height, mipmaps=mipmaps, variance=variance),
                       f"a {width} x {height} bake" + (" with its mip levels" if mipmaps else ""),
@@ -200,7 +203,7 @@ def bake(surface, layers=None, *, size=2048, domain: str = "surface", filtered: 
                 overlapping += tex.overlaps
                 if len(tex):
                     v, sv = _evaluate(layers, domain, tex.samples, filtered, jacobians, aa, variance, filter_width,
-                                      threads)
+                                      threads, sharpness)
                     flat_value[tex.index] = v
                     flat_cover[tex.index] = tex.cover
                     if variance:
@@ -230,7 +233,7 @@ def bake(surface, layers=None, *, size=2048, domain: str = "surface", filtered: 
         bar.close()
     return BakeResult(levels, domain, filtered, layers, surface,
                       {"size": (width, height), "padding": padding, "aa": aa, "compensate": compensate, "udim": udim,
-                       "filter_width": filter_width, "directions": field_})
+                       "filter_width": filter_width, "directions": field_, "sharpness": sharpness})
 
 
 def bake_tiles(surface, layers=None, **kwargs) -> dict[int, BakeResult]:
@@ -241,7 +244,7 @@ def bake_tiles(surface, layers=None, **kwargs) -> dict[int, BakeResult]:
     return {t: bake(surface, layers, udim=t, **kwargs) for t in udim_tiles(surface)}
 
 
-def _evaluate(layers, domain, samples, filtered, compensate, aa, want_var, filter_width, threads):
+def _evaluate(layers, domain, samples, filtered, compensate, aa, want_var, filter_width, threads, sharpness):
     """The stack at the texels; with aa > 1 the mean of aa x aa point samples spread over each
     texel (a box filter, for comparison with the analytic one)."""
     offsets = [None] if aa == 1 else [((i + 0.5) / aa - 0.5, (j + 0.5) / aa - 0.5)
@@ -250,7 +253,7 @@ def _evaluate(layers, domain, samples, filtered, compensate, aa, want_var, filte
     for offset in offsets:
         s = samples if offset is None else samples.shifted(*offset)
         out = layers.evaluate(s, domain, filtered=filtered, compensate=compensate, filter_width=filter_width,
-                              return_variance=want_var, threads=threads)
+                              return_variance=want_var, threads=threads, sharpness=sharpness)
         v, sv = out if want_var else (out, None)
         total = v.astype(np.float64) if total is None else total + v
         if want_var:

@@ -124,6 +124,15 @@ def _atlas_mode_argument(parser):
                              "(default: %(default)s)")
 
 
+def _domain_arguments(parser, text):
+    from .noise.layers import DOMAINS
+
+    parser.add_argument("--domain", choices=DOMAINS, default="surface", help=text)
+    parser.add_argument("--sharpness", type=_number(0.0, 64.0, above=True), default=4.0,
+                        help="triplanar: the blend's exponent, weights |n_k|^s; larger narrows the zones where "
+                             "projections mix (default: %(default)s)")
+
+
 def _layer_arguments(parser):
     from .noise.presets import PRESETS
 
@@ -220,9 +229,9 @@ def build_parser():
     bake.add_argument("--wrap-uvs", action="store_true",
                       help="move the file's uv layout by whole tiles into the UDIM range (u 0..10, v >= 0) "
                            "when some of it lies outside (below 0, say); each tile keeps its content")
-    bake.add_argument("--domain", choices=("surface", "solid", "uv"), default="surface",
-                      help="surface: 2D noise in every tangent plane, seam-free; solid: 3D noise; uv: 2D noise in "
-                           "the atlas, distortion-compensated (default: %(default)s)")
+    _domain_arguments(bake, "surface: 2D noise in every tangent plane, seam-free; solid: 3D noise; uv: 2D noise "
+                            "in the atlas, distortion-compensated; triplanar: 2D noise projected along x, y and z, "
+                            "blended by the normal (default: %(default)s)")
     _layer_arguments(bake)
     bake.add_argument("--padding", default="infinite", type=_padding,
                       help="texels to fill around the charts, or 'infinite' (pull-push, every texel; default)")
@@ -274,8 +283,7 @@ def build_parser():
                            "model; default: frame the whole mesh)")
     _up_argument(prev)
     _atlas_mode_argument(prev)
-    prev.add_argument("--domain", choices=("surface", "solid", "uv"), default="surface",
-                      help="(default: %(default)s)")
+    _domain_arguments(prev, "surface, solid, uv or triplanar, as in `noisepaint bake` (default: %(default)s)")
     prev.add_argument("--colormap", default="YlOrBr_r",
                       help="a matplotlib name, 'threshold' or 'bands' (default: %(default)s)")
     prev.add_argument("--filter-width", type=_number(0.0, 16.0), default=0.5,

@@ -229,7 +229,7 @@ def bake(args, outputs):
                              aa=args.aa, padding=args.padding, mipmaps=args.mipmaps, directions=direction,
                              compensate=not args.no_compensation,
                              variance=variance, filter_width=args.filter_width,
-                             threads=args.threads, udim=tile, progress=not args.quiet)
+                             threads=args.threads, udim=tile, progress=not args.quiet, sharpness=args.sharpness)
         if args.normal_map:
             normals[tile] = baking.normal_map(results[tile], args.bump_strength, threads=args.threads)
     took = time.perf_counter() - start
@@ -400,7 +400,7 @@ def preview(args, outputs):
     result = previews.preview(surface, layers, camera, mode=args.mode, spp=args.spp, domain=args.domain, directions=direction,
                      compensate=not args.no_compensation,
                      filter_width=args.filter_width, cmap=args.colormap, threads=args.threads,
-                     progress=not args.quiet)
+                     progress=not args.quiet, sharpness=args.sharpness)
     took = time.perf_counter() - start
     with outputs:
         texio.write_rgb(out, result.image)

@@ -290,10 +290,10 @@ def for_layers(surface, directions, layers, domain: str):
     """The direction field a stack of layers needs in `domain`, or None.
 
     `directions`: a :class:`DirectionField`, a 3-vector axis (projected to the tangent planes), or
-    None — then surface noise follows the y axis and uv noise its charts' u axis. Solid noise and
-    stacks of isotropic layers need none.
+    None — then surface noise follows the y axis and uv noise its charts' u axis. Solid and
+    triplanar noise and stacks of isotropic layers need none.
     """
-    if domain == "solid" or not layers.anisotropic:
+    if domain in ("solid", "triplanar") or not layers.anisotropic:  # triplanar keeps each plane's angle
         return None
     if directions is None:
         if domain == "uv":

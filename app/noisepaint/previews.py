@@ -90,11 +90,12 @@ def _edges(hits, components: np.ndarray) -> np.ndarray:
 def preview(surface, layers: Layers | None = None, camera: Camera | None = None, *, mode: str = "filtered",
             spp: int = 16, domain: str = "surface", directions=None, compensate: bool = True,
             filter_width: float = 0.5, cmap: str = "YlOrBr_r", background=(1.0, 1.0, 1.0), edge_samples: int = 4,
-            seed: int = 0, threads=None, progress: bool = False) -> PreviewResult:
+            seed: int = 0, threads=None, progress: bool = False, sharpness: float = 4.0) -> PreviewResult:
     """Render `layers` (default: the granite preset) on `surface` as `camera` sees it.
 
     mode: 'filtered' (default), 'unfiltered' or 'reference' (spp Gaussian-jittered samples per
-    pixel). domain: 'surface', 'solid' or 'uv'. directions: as in :func:`noisepaint.bake`.
+    pixel). domain: 'surface', 'solid', 'uv' or 'triplanar' (its blend: ``sharpness``).
+    directions: as in :func:`noisepaint.bake`.
     progress: a progress bar over the passes (one per reference sample, or the primary rays and
     the silhouette samples).
     """
@@ -107,6 +108,7 @@ def preview(surface, layers: Layers | None = None, camera: Camera | None = None,
     if domain not in DOMAINS:
         raise ValueError(f"domain must be one of {DOMAINS}, got {domain!r}")
     spp = V.integer("spp", spp, 1, 4096)
+    sharpness = V.positive("sharpness", sharpness, upper=64.0)
     edge_samples = V.integer("edge_samples", edge_samples, 1, 16)
     bg = np.asarray(background, np.float64)
     if bg.shape != (3,) or not np.isfinite(bg).all():
@@ -155,7 +157,7 @@ def preview(surface, layers: Layers | None = None, camera: Camera | None = None,
         colour = np.zeros((n, 3))
         if len(sel):
             v, sv = layers.evaluate(hits.samples, domain, filtered=filtered, compensate=compensate,
-                                    filter_width=width, return_variance=True, threads=threads)
+                                    filter_width=width, return_variance=True, threads=threads, sharpness=sharpness)
             value[sel] = v
             var[sel] = sv
             colour[sel] = shade(hits, v, None if mode != "filtered" else sv)

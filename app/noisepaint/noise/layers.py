@@ -31,7 +31,7 @@ from .presets import PRESETS
 
 __all__ = ["Layer", "Layers", "PRESETS", "DOMAINS"]
 
-DOMAINS = ("surface", "solid", "uv")
+DOMAINS = ("surface", "solid", "uv", "triplanar")
 
 
 @dataclass(frozen=True)
@@ -322,23 +322,29 @@ class Layers:
         return max(layer.frequency for layer in self.layers)
 
     def evaluate(self, samples, domain: str = "surface", *, filtered: bool = True, compensate: bool = True,
-                 filter_width: float = 0.5, return_variance: bool = False, threads=None):
+                 filter_width: float = 0.5, return_variance: bool = False, threads=None, sharpness: float = 4.0):
         """The stack's noise at `samples` (a :class:`~noisepaint.samples.Samples`) in `domain`.
 
         ``"surface"`` reads positions, normals, directions (anisotropic layers) and footprints;
         ``"solid"`` positions and footprints; ``"uv"`` uvs, uv_footprints and (with
-        ``compensate``) uv_jacobians. ``filtered=False`` ignores the footprints. Frequencies must
+        ``compensate``) uv_jacobians; ``"triplanar"`` positions, normals and footprints, blending
+        three projections with ``sharpness`` (:mod:`noisepaint.noise.triplanar`). ``filtered=False``
+        ignores the footprints. Frequencies must
         be in world units (:meth:`resolve`). Returns float32 values, zero mean and unit variance
         before filtering, or (values, surviving variance) with ``return_variance``.
         """
         if self.units != "world":
             raise ValueError("evaluate needs frequencies per world unit: resolve the stack first "
                              "(layers.resolve(bounding-box diagonal))")
+        if domain == "triplanar":
+            from .. import _validate as V
+
+            sharpness = V.positive("sharpness", sharpness, upper=64.0)
         if any(self.fields):  # each layer checks and evaluates what it needs there
             return self._evaluate_fields(samples, domain, filtered, compensate, filter_width, return_variance,
-                                         threads)
+                                         threads, sharpness)
         # per layer: aligned layers read the samples' directions, isotropic ones none
-        calls = {aligned: _domain_call(samples, domain, filtered, compensate, aligned)
+        calls = {aligned: _domain_call(samples, domain, filtered, compensate, aligned, sharpness)
                  for aligned in {layer.isotropy < 1.0 for layer in self.layers}}
         import numpy as np
 
@@ -356,7 +362,8 @@ class Layers:
             return value, (var / total_w2).astype(np.float32)
         return value
 
-    def _evaluate_fields(self, samples, domain, filtered, compensate, filter_width, return_variance, threads):
+    def _evaluate_fields(self, samples, domain, filtered, compensate, filter_width, return_variance, threads,
+                         sharpness):
         """evaluate with parameter fields. A mask gives per-sample weights wᵢ mᵢ, and a layer is
         evaluated only where its mask is above zero; where no layer shows, the value is 0 and the
         variance 1 (nothing lost). Frequency and isotropy fields make the layer's kernels take
@@ -392,7 +399,7 @@ class Layers:
                                     own.get("frequency"), k, along, own.get("isotropy"), own.get("bandwidth"))(
                     layer.noise(filter_width), threads, return_variance)
             else:
-                out = _domain_call(part, domain, filtered, compensate, layer.isotropy < 1.0)(
+                out = _domain_call(part, domain, filtered, compensate, layer.isotropy < 1.0, sharpness)(
                     layer.noise(filter_width), threads, return_variance)
             v, s = out if return_variance else (out, None)
             wr = w[rows]
@@ -479,9 +486,9 @@ def _varying_call(samples, domain: str, filtered: bool, anisotropic: bool, field
     return call
 
 
-def _domain_call(samples, domain: str, filtered: bool, compensate: bool, anisotropic: bool):
+def _domain_call(samples, domain: str, filtered: bool, compensate: bool, anisotropic: bool, sharpness: float = 4.0):
     """noise, threads, return_variance -> that GaborNoise evaluation of `samples` in `domain`,
-    after checking that the samples have what the domain reads."""
+    after checking that the samples have what the domain reads (`sharpness`: triplanar's blend)."""
     def need(name, why):
         if getattr(samples, name) is None:
             raise ValueError(f"{domain} noise needs the samples' {name} ({why})")
@@ -497,6 +504,14 @@ def _domain_call(samples, domain: str, filtered: bool, compensate: bool, anisotr
         pts = need("positions", "solid noise is 3D")
         fp = need("footprints", "filtering; or filtered=False") if filtered else None
         return lambda noise, threads, rv: noise.solid(pts, footprints=fp, threads=threads, return_variance=rv)
+    if domain == "triplanar":
+        from . import triplanar
+
+        pts = need("positions", "triplanar noise projects the 3D position")
+        nrm = need("normals", "the blend weights follow the normal")
+        fp = need("footprints", "filtering; or filtered=False") if filtered else None
+        return lambda noise, threads, rv: triplanar.evaluate(noise, pts, nrm, fp, sharpness=sharpness,
+                                                             threads=threads, return_variance=rv)
     if domain == "surface":
         pts = need("positions", "surface noise is 3D")
         nrm = need("normals", "surface kernels live in the tangent planes")

@@ -42,6 +42,8 @@ BRUSHES = {"mask": ("mask", 1.0), "erase": ("mask", 0.0), "frequency": ("frequen
            "isotropy": ("isotropy", None), "comb": (None, None)}
 # the fields kernels take where their impulses lie: a change re-evaluates the layer around it
 IMPULSE_FIELDS = ("frequency", "isotropy")
+IMPULSE_DOMAINS = ("surface", "solid")  # the domains whose kernels take painted fields at their impulses
+FIELD_DOMAINS = ("surface", "uv")       # the domains a direction field (a comb) orients
 # what a painting holds per layer (a bandwidth field has no brush: layers files and the API set it)
 PAINTED_FIELDS = ("mask",) + IMPULSE_FIELDS
 
@@ -603,7 +605,7 @@ class Canvas:
         pl = self.layers[k]
         self.combs[pl.uid] = [np.asarray(c, np.float64) for c in combs]
         self._set_own_field(pl.uid)
-        if oriented(pl.layer, self._impulse_images(pl)) and pl.domain != "solid":
+        if oriented(pl.layer, self._impulse_images(pl)) and pl.domain in FIELD_DOMAINS:
             self._schedule(k, None)
 
     def combs_of(self, k: int) -> list:
@@ -679,8 +681,8 @@ class Canvas:
         if domain not in DOMAINS:
             raise ValueError(f"a layer's domain must be one of {DOMAINS}, got {domain!r}")
         painted = [name for name in IMPULSE_FIELDS if self.image(k, name) is not None]
-        if painted and domain == "uv":
-            raise ValueError(f"a layer with a painted {painted[0]} lives in the surface or solid domain, not uv")
+        if painted and domain not in IMPULSE_DOMAINS:
+            raise ValueError(f"a layer with a painted {painted[0]} lives in the surface or solid domain, not {domain}")
         iso_image = self.image(k, "isotropy")
         if iso_image is not None and new_layer.isotropy != pl.layer.isotropy:
             # the painted isotropy moves with the layer's: where nothing was painted it is the layer's

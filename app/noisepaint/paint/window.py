@@ -28,7 +28,7 @@ from ..resources import NotEnoughMemory
 from ..noise.layers import DOMAINS, Layer, Layers, PRESETS
 from . import session as SF
 from .brush import Spacing
-from .canvas import BRUSHES, Canvas, PaintLayer
+from .canvas import BRUSHES, IMPULSE_DOMAINS, Canvas, PaintLayer
 
 __all__ = ["PaintWindow", "run", "SHORTCUTS"]
 
@@ -660,8 +660,8 @@ class PaintWindow(QtWidgets.QMainWindow):
         if mode in ("frequency", "isotropy", "comb") and self.busy():
             self._report(f"wait for the evaluation to finish before a {mode} stroke")
             return False
-        if mode in ("frequency", "isotropy") and c.layers[self.current].domain == "uv":
-            self._report(f"a {mode} field needs a surface or solid layer; this one is uv")
+        if mode in ("frequency", "isotropy") and c.layers[self.current].domain not in IMPULSE_DOMAINS:
+            self._report(f"a {mode} field needs a surface or solid layer; this one is {c.layers[self.current].domain}")
             return False
         self._stroke = {"points": [hit[0]], "screen": hit[4], "recorder": c.stroke(mode), "mode": mode, "dabs": 0,
                         "spacing": Spacing(self.brush["spacing"] * self.brush["radius"])}
