@@ -256,6 +256,23 @@ out["shortcuts_listed"] = "Ctrl+Z" in w.last_message and "F1" in w.last_message
 key("p")
 w.wait()
 out["preview_shown"] = w.preview_label.isVisible() and getattr(w, "last_preview", None) is not None
+key("c")
+w.wait()
+app.processEvents()
+images = getattr(w, "compare_images", {})
+out["compare_domains"] = list(images)
+# each domain's texture differs from the others where the mesh has texels, and the cameras are
+# linked: turning one view turns the rest
+inside = c.texels.index
+flat = {d: im.reshape(-1, 3)[inside].astype(int) for d, im in images.items()}
+out["compare_distinct"] = all(np.abs(flat[a] - flat[b]).mean() > 5 for a in flat for b in flat if a < b)
+if images:
+    cv = w.compare_view
+    before = np.array(cv.renderers[-1].camera.position)
+    cv.renderers[0].camera.Azimuth(30.0)  # turn the first view
+    first, last = np.array(cv.renderers[0].camera.position), np.array(cv.renderers[-1].camera.position)
+    out["compare_linked"] = bool(np.allclose(first, last) and not np.allclose(before, last))
+    w.compare_dialog.close()
 key("1")
 drag([(0.4, 0.6, 0.0), (0.6, 0.6, 0.0)])
 w.answer = False

@@ -315,3 +315,18 @@ def test_work_beyond_the_memory_is_refused_before_it_starts(tmp_path, capsys, mo
     with pytest.raises(resources.NotEnoughMemory, match="8000 x 8000 filtered preview"):
         nzp.preview(surface, camera=nzp.Camera.framing(surface, 8000, 8000))
     assert resources.bake_bytes(1024, 1024, variance=True) < 2_000_000_000 < resources.bake_bytes(16384, 16384, variance=True)
+
+
+def test_the_parsers_choices_are_the_modules_and_parsing_imports_no_numpy():
+    """The parser spells its choices itself, so that building it imports nothing heavy."""
+    import subprocess
+    import sys
+
+    from noisepaint import atlas, compare
+    from noisepaint.noise import layers
+
+    assert cli.ATLAS_MODES == atlas.MODES and cli.AUTO_QUALITY_FACES == atlas.AUTO_QUALITY_FACES
+    assert cli.COMPARE_MODES == compare.MODES and cli.DOMAINS == layers.DOMAINS
+    code = "import sys; from noisepaint import cli; cli.build_parser(); print('numpy' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "False"

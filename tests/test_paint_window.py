@@ -66,6 +66,8 @@ def test_the_window_paints_undoes_saves_and_refuses(display, tmp_path):
     assert r["autosaved"] and r["autosave_removed_on_discard"]
     assert r["autosave_offered"] and r["autosave_restored"]
     assert r["shortcuts_listed"] and r["preview_shown"]
+    assert r["compare_domains"] == ["surface", "solid", "uv", "triplanar"]
+    assert r["compare_distinct"] and r["compare_linked"]
     assert r["kept_open_when_refused"] and r["closed"]
 
 

@@ -81,6 +81,17 @@ def _number(lo: float, hi: float = math.inf, *, above: bool = False):
     return parse
 
 
+def _modes(known):
+    def parse(text):
+        modes = [m.strip() for m in text.split(",") if m.strip()]
+        unknown = [m for m in modes if m not in known]
+        if not modes or unknown:
+            raise argparse.ArgumentTypeError(f"must be a comma-separated list of {', '.join(known)}, got {text!r}")
+        return tuple(dict.fromkeys(modes))
+
+    return parse
+
+
 def _padding(text):
     if text == "infinite":
         return text
@@ -113,10 +124,16 @@ def _up_argument(parser):
                              "y-up; else away from the base it stands on; a flat mesh from above; else y)")
 
 
-def _atlas_mode_argument(parser):
-    from .atlas import AUTO_QUALITY_FACES, MODES
+# the parser names its choices itself (importing the modules that define them would import NumPy
+# for every command, --help too); tests/test_cli.py holds them equal to theirs
+ATLAS_MODES = ("auto", "quality", "fast")                                   # atlas.MODES
+AUTO_QUALITY_FACES = 100_000                                                # atlas.AUTO_QUALITY_FACES
+COMPARE_MODES = ("solid", "surface", "uv", "uv-uncompensated", "triplanar")  # compare.MODES
+DOMAINS = ("surface", "solid", "uv", "triplanar")                            # noise.layers.DOMAINS
 
-    parser.add_argument("--atlas-mode", choices=MODES, default="auto",
+
+def _atlas_mode_argument(parser):
+    parser.add_argument("--atlas-mode", choices=ATLAS_MODES, default="auto",
                         help="how a new atlas is made: quality, xatlas's charts (about 0.3 ms a face: the 69k-face "
                              "bunny 18 s); fast, projection charts packed by xatlas (a million faces in seconds, "
                              "about a sixth less of the texture used); auto, quality up to "
@@ -125,8 +142,6 @@ def _atlas_mode_argument(parser):
 
 
 def _domain_arguments(parser, text):
-    from .noise.layers import DOMAINS
-
     parser.add_argument("--domain", choices=DOMAINS, default="surface", help=text)
     parser.add_argument("--sharpness", type=_number(0.0, 64.0, above=True), default=4.0,
                         help="triplanar: the blend's exponent, weights |n_k|^s; larger narrows the zones where "
@@ -295,6 +310,34 @@ def build_parser():
     _layer_arguments(prev)
     prev.add_argument("-q", "--quiet", action="store_true", help="no progress display")
     prev.set_defaults(func="preview")
+
+    comp = sub.add_parser(
+        "compare", help="solid, surface, uv and triplanar noise side by side, measured on the surface",
+        description="Render the same layers in each mode (filtered previews from one camera, and a close-up where "
+                    "their local frequencies differ most) and measure each on tangent patches spread over the mesh: "
+                    "the radial spectrum, the power below F0/2, the peak frequency and its spread over the surface, "
+                    "the spectral lobe's angle to the direction field (anisotropic layers), the jump across uv seams. "
+                    "Writes a figure (-o) and the numbers as JSON (--report; the schema is in docs/compare.md).",
+        epilog="layers: as for `noisepaint bake`; with none given, one isotropic layer of 64 cycles per bounding-box "
+               "diagonal (patches must lie flat on the mesh: features small against its curvature).")
+    comp.add_argument("mesh", nargs="?", default="straw_hat",
+                      help="a mesh file, or a bundled mesh name (default: %(default)s)")
+    comp.add_argument("-o", "--output", default="noisepaint-compare.png", help="the figure, PNG (default: %(default)s)")
+    comp.add_argument("--report", metavar="FILE", help="also write the measures as JSON")
+    comp.add_argument("--modes", type=_modes(COMPARE_MODES), default=",".join(COMPARE_MODES),
+                      help="comma-separated, of " + ", ".join(COMPARE_MODES) + " (default: all)")
+    comp.add_argument("--patches", type=_integer(4, 4096), default=96,
+                      help="tangent patches drawn (those that do not lie flat are dropped; default: %(default)s)")
+    comp.add_argument("--width", type=_integer(64, 2048, " pixels"), default=300,
+                      help="each preview's width (default: %(default)s)")
+    comp.add_argument("--height", type=_integer(64, 2048, " pixels"), default=240,
+                      help="each preview's height (default: %(default)s)")
+    _up_argument(comp)
+    _atlas_mode_argument(comp)
+    comp.add_argument("--threads", type=_integer(1, 4096), default=None, help="worker threads (default: all cores)")
+    _layer_arguments(comp)
+    comp.add_argument("-q", "--quiet", action="store_true", help="no progress display")
+    comp.set_defaults(func="compare")
 
     view = sub.add_parser(
         "view", help="open the viewer: the mesh in 3D beside its filtered preview (key p refreshes it)",

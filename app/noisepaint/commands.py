@@ -413,6 +413,62 @@ def preview(args, outputs):
         print(f"wrote {written}")
 
 
+def compare(args, outputs):
+    import json
+    import time
+    from pathlib import Path
+
+    from . import compare as C
+    from .data import mesh_path
+    from .io_util import atomic_path, check_outputs
+    from .meshio import load_surface
+    from .noise.layers import Layers
+    from .raycast import Camera
+
+    out = Path(args.output)
+    if out.suffix.lower() != ".png":
+        raise ValueError(f"-o {out}: the comparison is a .png figure")
+    if args.report and Path(args.report).suffix.lower() != ".json":
+        raise ValueError(f"--report {args.report}: must end in .json")
+    up = _up_of(args)
+    single = {k: getattr(args, k) for k in ("frequency", "bandwidth", "isotropy", "orientation", "seed")
+              if getattr(args, k) is not None}
+    if args.preset or args.layers or "frequency" in single:
+        layers = _layers_from_args(args)
+    else:  # features small against the mesh's curvature, so that tangent patches lie flat
+        layers = Layers.single(**{"frequency": 64.0, "isotropy": 1.0, "units": "diagonal", **single})
+    direction = _direction_of(args.direction)
+    path = mesh_path(args.mesh)
+    check_outputs([(out, "-o"), (args.report, "--report")], inputs=[(path, "mesh")])
+    surface = load_surface(path)
+    direction = _field_of(direction, surface)
+    if any(m.startswith("uv") for m in args.modes) and not surface.has_uvs:
+        surface = surface.with_atlas(progress=not args.quiet, mode=args.atlas_mode)
+    start = time.perf_counter()
+    report, where = C.measure(surface, layers, args.modes, direction=direction, count=args.patches,
+                              return_patches=True)
+    camera = Camera.framing(surface, args.width, args.height, up=up)
+    fig = C.figure(surface, layers, report, where, direction=direction, width=args.width, height=args.height,
+                   camera=camera, threads=args.threads)
+    took = time.perf_counter() - start
+    with outputs:
+        with atomic_path(out) as tmp:
+            fig.savefig(tmp)
+        if args.report:
+            with atomic_path(args.report) as tmp:
+                Path(tmp).write_text(json.dumps(report, indent=1) + "\n")
+    F0 = report["frequency"]
+    print(f"compared {', '.join(report['modes'])} on {Path(args.mesh).name}: F0 {F0:.4g} cycles/unit, "
+          f"{report['patches']} tangent patches, {took:.1f} s")
+    for mode, m in report["modes"].items():
+        lobe = "" if m["lobe_angle_error_deg"] is None else f", lobe {m['lobe_angle_error_deg']:.1f}°"
+        seam = "" if m["seam_jump"] is None else f", seam jump {m['seam_jump']:.2f} sd"
+        print(f"  {mode:17s} below F0/2 {m['low_band_fraction']:.3f}, peak {m['peak_frequency']:.2f} F0, "
+              f"spread {m['peak_frequency_spread']:.3f}{lobe}{seam}")
+    for written in outputs.written:
+        print(f"wrote {written}")
+
+
 def view(args, outputs):
     import os
     from pathlib import Path

@@ -41,7 +41,7 @@ SHORTCUTS = [
     ("[ and ]", "brush radius smaller / larger"),
     ("- and =", "brush strength lower / higher"),
     ("P", "filtered preview of this view"),
-    ("C", "compare solid and surface noise side by side"),
+    ("C", "compare the layers in every domain side by side (solid, surface, uv, triplanar)"),
     ("R", "reset the camera"),
     ("Ctrl+Z, Ctrl+Shift+Z (Ctrl+Y)", "undo, redo a stroke"),
     ("Ctrl+S, Ctrl+Shift+S", "save, save as"),
@@ -264,7 +264,7 @@ class PaintWindow(QtWidgets.QMainWindow):
         add(m, "Preview", self.preview, "P")
         act = add(m, "Preview when the view rests", lambda: None, checkable=True)
         act.setChecked(True)
-        add(m, "Compare solid and surface", self.compare, "C")
+        add(m, "Compare the domains", self.compare, "C")
         add(m, "Reset camera", self.reset_camera, "R")
         m = bar.addMenu("&Help")
         add(m, "Shortcuts", self.show_shortcuts, ["F1", "?"])
@@ -875,46 +875,56 @@ class PaintWindow(QtWidgets.QMainWindow):
         self.start_job("rendering the filtered preview", work, done, reads_only=True)
 
     def compare(self):
-        """Solid and surface noise of the visible layers side by side, cameras linked."""
+        """The visible layers in every domain (solid, surface, uv, triplanar) side by side, cameras
+        linked: what `noisepaint compare` measures, on the painted stack."""
         if self.canvas is None:
             return
         c = self.canvas
         threads = self.threads
 
         def work(job):
-            out = {}
-            for domain in ("solid", "surface"):
-                stack = c.layers_stack().for_field(c.field)
+            from .canvas import colours8
+
+            out, labels = {}, {}
+            for domain in DOMAINS:
+                stack = c.layers_stack()
+                stack = stack.for_field(c.field) if domain in ("surface", "uv") else stack
+                labels[domain] = domain
+                if domain not in IMPULSE_DOMAINS:  # painted frequency, isotropy: only at impulses in 3D
+                    kept = tuple({k: f for k, f in own.items() if k not in ("frequency", "isotropy", "bandwidth")}
+                                 for own in stack.fields)
+                    if kept != stack.fields:
+                        stack = Layers(stack.layers, stack.units, kept, stack.direction_field)
+                        labels[domain] = f"{domain} (painted fields at impulses not taken)"
                 v, s = stack.evaluate(c._samples(None), domain, return_variance=True, threads=threads)
                 rgb = np.zeros((c.size * c.size, 3), np.uint8)
-                from .canvas import colours8
-
                 rgb[c.texels.index] = colours8(v, s, c.colormap)
                 dst, src = c._pad_from
                 rgb[dst] = rgb[src]
                 out[domain] = rgb.reshape(c.size, c.size, 3)
-            return out
+            return out, labels
 
-        self.start_job("evaluating solid and surface noise", work, self._show_compare, reads_only=True)
+        self.start_job("evaluating the layers in every domain", work, self._show_compare, reads_only=True)
 
-    def _show_compare(self, images):
+    def _show_compare(self, result):
         import pyvista as pv
         from pyvistaqt import QtInteractor
 
+        images, labels = result
         dialog = QtWidgets.QDialog(self)
-        dialog.setWindowTitle("solid | surface")
-        dialog.resize(1200, 620)
+        dialog.setWindowTitle(" | ".join(images))
+        dialog.resize(1600, 520)
         box = QtWidgets.QVBoxLayout(dialog)
-        view = QtInteractor(dialog, shape=(1, 2), auto_update=False)
+        view = QtInteractor(dialog, shape=(1, len(images)), auto_update=False)
         box.addWidget(view)
-        for col, domain in enumerate(("solid", "surface")):
+        for col, (domain, image) in enumerate(images.items()):
             mesh = _display_mesh(self.canvas)
             view.subplot(0, col)
-            view.add_text(domain, font_size=12)
-            view.add_mesh(mesh, texture=pv.Texture(np.ascontiguousarray(images[domain][::-1])), smooth_shading=True)
+            view.add_text(labels[domain], font_size=10)
+            view.add_mesh(mesh, texture=pv.Texture(np.ascontiguousarray(image[::-1])), smooth_shading=True)
             view.camera_position = self.view.camera_position
         view.link_views()
-        self.compare_dialog = dialog
+        self.compare_dialog, self.compare_view, self.compare_images = dialog, view, images
         dialog.show()
 
     def reset_camera(self):
