@@ -327,7 +327,8 @@ def build_parser():
     comp.add_argument("--modes", type=_modes(COMPARE_MODES), default=",".join(COMPARE_MODES),
                       help="comma-separated, of " + ", ".join(COMPARE_MODES) + " (default: all)")
     comp.add_argument("--patches", type=_integer(4, 4096), default=96,
-                      help="tangent patches drawn (those that do not lie flat are dropped; default: %(default)s)")
+                      help="tangent patches to keep (centres are drawn until half as many lie flat, up to eight "
+                           "times as many; default: %(default)s)")
     comp.add_argument("--width", type=_integer(64, 2048, " pixels"), default=300,
                       help="each preview's width (default: %(default)s)")
     comp.add_argument("--height", type=_integer(64, 2048, " pixels"), default=240,

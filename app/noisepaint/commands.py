@@ -415,6 +415,7 @@ def preview(args, outputs):
 
 def compare(args, outputs):
     import json
+    import sys
     import time
     from pathlib import Path
 
@@ -458,6 +459,10 @@ def compare(args, outputs):
             with atomic_path(args.report) as tmp:
                 Path(tmp).write_text(json.dumps(report, indent=1) + "\n")
     F0 = report["frequency"]
+    if report["patches"] < 24:
+        print(f"warning: only {report['patches']} tangent patches lie flat on {Path(args.mesh).name} at this "
+              "frequency: the measures are rough; raise --frequency (features small against the mesh's "
+              "curvature) or --patches", file=sys.stderr)
     print(f"compared {', '.join(report['modes'])} on {Path(args.mesh).name}: F0 {F0:.4g} cycles/unit, "
           f"{report['patches']} tangent patches, {took:.1f} s")
     for mode, m in report["modes"].items():

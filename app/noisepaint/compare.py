@@ -29,7 +29,9 @@ Hann window applied; the periodograms give, per mode:
   kernels are meant to have (the field turned by the layer's orientation); ``lobe_angle_spread_deg``
   its standard deviation;
 - ``seam_jump``: at points on uv seams, each side evaluated (same surface point, the face and uv
-  of that side), the RMS difference over the noise's sd; 0 where the mode does not read uvs.
+  of that side), the RMS difference over the noise's sd (0 for the modes that read no uvs;
+  points on faces without uv area, whose Jacobian is undefined, are left out; null without
+  uvs).
 
 F0 is the frequency of the heaviest layer. The report (:data:`SCHEMA`, a JSON Schema) holds the
 mesh, F0 in cycles per world unit, the number of patches kept and these measures per mode.
@@ -104,10 +106,30 @@ def _values(surface, mode, s, stack, per_uv, field, J):
     return per_uv.evaluate(s, "uv", filtered=False, compensate=False)
 
 
-def patches(surface, frequency: float, *, count: int = 96, size: int = 24, seed: int = 0, field=None):
-    """Tangent patches (see the module's text): (Samples of kept patches x size² points, the
-    patches' frames (k, 3, 3) rows (t, b, n), their centres (k, 3), the spacing)."""
+def patches(surface, frequency: float, *, count: int = 96, size: int = 24, seed: int = 0, field=None,
+            batches: int = 8):
+    """Tangent patches (see the module's text): (Samples of the kept patches x size² points, their
+    frames (k, 3, 3) rows (t, b, n), their centres (k, 3), the spacing). Centres are drawn `count`
+    at a time, up to `batches` times, until at least count / 2 patches lie flat (a mesh curved
+    against the noise's features drops most of them), and at most `count` are kept."""
     h = 1.0 / (3.0 * frequency)
+    kept_samples, kept_frames, kept_centres = [], [], []
+    for batch in range(batches):
+        s, frames, centres = _patch_batch(surface, h, count, size, seed * batches + batch, field)
+        kept_samples.append(s)
+        kept_frames.append(frames)
+        kept_centres.append(centres)
+        if sum(len(c) for c in kept_centres) >= count // 2:
+            break
+    frames, centres = np.concatenate(kept_frames)[:count], np.concatenate(kept_centres)[:count]
+    samples = S.Samples(**{k: None if getattr(kept_samples[0], k) is None else
+                           np.concatenate([getattr(x, k) for x in kept_samples])[:len(centres) * size * size]
+                           for k in ("face", "barycentrics", "positions", "normals", "uvs", "directions")})
+    return samples, frames, centres, h
+
+
+def _patch_batch(surface, h, count, size, seed, field):
+    """One draw of `count` patch centres: the patches that lie flat, as in :func:`patches`."""
     c = S.random_points(surface, count, seed=seed)
     n = c.normals
     if field is not None:
@@ -128,7 +150,7 @@ def patches(surface, frequency: float, *, count: int = 96, size: int = 24, seed:
     turn = np.einsum("kpi,ki->kp", on.normals.reshape(count, -1, 3), n)
     keep = (off.max(axis=1) < size * h / 8) & (turn.min(axis=1) > math.cos(math.radians(45)))
     rows = (np.flatnonzero(keep)[:, None] * size * size + np.arange(size * size)[None, :]).ravel()
-    return on.take(rows), np.stack([t, b, n], axis=1)[keep], c.positions[keep], h
+    return on.take(rows), np.stack([t, b, n], axis=1)[keep], c.positions[keep]
 
 
 def _periodograms(values, spacing):
@@ -252,7 +274,9 @@ def measure(surface, layers: Layers, modes=MODES, *, direction=None, count: int 
         if seams is not None and len(seams[0]):
             va = np.asarray(_values(surface, mode, seams[0], stack, per_uv, field, J), np.float64)
             vb = np.asarray(_values(surface, mode, seams[1], stack, per_uv, field, J), np.float64)
-            out["seam_jump"] = float(np.sqrt(np.mean((va - vb) ** 2)) / max(v.std(), 1e-12))
+            ok = np.isfinite(va) & np.isfinite(vb)  # a face without uv area has no uv Jacobian
+            if ok.any():
+                out["seam_jump"] = float(np.sqrt(np.mean((va[ok] - vb[ok]) ** 2)) / max(v.std(), 1e-12))
         report["modes"][mode] = out
     return (report, where) if return_patches else report
 
