@@ -26,7 +26,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .. import colormaps, resources
+from .. import colormaps, resources, sets
 from .. import fields as F
 from .. import samples as S
 from ..noise.layers import DOMAINS, Layer, Layers, oriented
@@ -524,7 +524,7 @@ class Canvas:
             if len(self._wide) and len(points):
                 d, _ = cKDTree(points).query(positions[self._wide])
                 parts.append(self._wide[d <= _hop(radius, spacing, wide)])
-            self._schedule(k, np.unique(np.concatenate(parts)))
+            self._schedule(k, sets.unique(np.concatenate(parts)))
             return
         rows = self.row_of_pixel[pix]
         rows = rows[rows >= 0]
@@ -581,7 +581,7 @@ class Canvas:
         if everything:
             self.combine()
         elif touched:
-            self.combine(np.unique(np.concatenate(touched)))
+            self.combine(sets.unique(np.concatenate(touched)))
         self.pad()
 
     def comb(self, stroke, k: int) -> Change:

@@ -12,6 +12,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import sets
+
 __all__ = ["Change", "History"]
 
 
@@ -54,7 +56,7 @@ class Recorder:
         if held is None:
             held = self._before[key] = ([], [], np.zeros(image.size, bool))
         idx, before, seen = held
-        fresh = np.unique(indices[~seen[indices]]).astype(np.int64)
+        fresh = sets.unique(indices[~seen[indices]]).astype(np.int64)
         if len(fresh):
             seen[fresh] = True
             idx.append(fresh)
