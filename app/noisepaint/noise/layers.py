@@ -328,10 +328,10 @@ class Layers:
         ``"surface"`` reads positions, normals, directions (anisotropic layers) and footprints;
         ``"solid"`` positions and footprints; ``"uv"`` uvs, uv_footprints and (with
         ``compensate``) uv_jacobians; ``"triplanar"`` positions, normals and footprints, blending
-        three projections with ``sharpness`` (:mod:`noisepaint.noise.triplanar`). ``filtered=False``
-        ignores the footprints. Frequencies must
-        be in world units (:meth:`resolve`). Returns float32 values, zero mean and unit variance
-        before filtering, or (values, surviving variance) with ``return_variance``.
+        three projections with ``sharpness`` (:mod:`noisepaint.noise.triplanar`).
+        ``filtered=False`` ignores the footprints. Frequencies must be in world units
+        (:meth:`resolve`). Returns float32 values, zero mean and unit variance before filtering, or
+        (values, surviving variance) with ``return_variance``.
         """
         if self.units != "world":
             raise ValueError("evaluate needs frequencies per world unit: resolve the stack first "

@@ -28,7 +28,7 @@ from ..resources import NotEnoughMemory
 from ..noise.layers import DOMAINS, Layer, Layers, PRESETS
 from . import session as SF
 from .brush import Spacing
-from .canvas import BRUSHES, IMPULSE_DOMAINS, Canvas, PaintLayer
+from .canvas import BRUSHES, FIELD_DOMAINS, IMPULSE_DOMAINS, Canvas, PaintLayer
 
 __all__ = ["PaintWindow", "run", "SHORTCUTS"]
 
@@ -888,7 +888,7 @@ class PaintWindow(QtWidgets.QMainWindow):
             out, labels = {}, {}
             for domain in DOMAINS:
                 stack = c.layers_stack()
-                stack = stack.for_field(c.field) if domain in ("surface", "uv") else stack
+                stack = stack.for_field(c.field) if domain in FIELD_DOMAINS else stack
                 labels[domain] = domain
                 if domain not in IMPULSE_DOMAINS:  # painted frequency, isotropy: only at impulses in 3D
                     kept = tuple({k: f for k, f in own.items() if k not in ("frequency", "isotropy", "bandwidth")}
