@@ -136,7 +136,7 @@ def _atlas_mode_argument(parser):
     parser.add_argument("--atlas-mode", choices=ATLAS_MODES, default="auto",
                         help="how a new atlas is made: quality, xatlas's charts (about 0.3 ms a face: the 69k-face "
                              "bunny 18 s); fast, projection charts packed by xatlas (a million faces in seconds, "
-                             "about a sixth less of the texture used); auto, quality up to "
+                             "about a fifth less of the texture used); auto, quality up to "
                              f"{AUTO_QUALITY_FACES // 1000}k faces and within 3x its expected time, else fast "
                              "(default: %(default)s)")
 
@@ -318,8 +318,9 @@ def build_parser():
                     "the radial spectrum, the power below F0/2, the peak frequency and its spread over the surface, "
                     "the spectral lobe's angle to the direction field (anisotropic layers), the jump across uv seams. "
                     "Writes a figure (-o) and the numbers as JSON (--report; the schema is in docs/compare.md).",
-        epilog="layers: as for `noisepaint bake`; with none given, one isotropic layer of 64 cycles per bounding-box "
-               "diagonal (patches must lie flat on the mesh: features small against its curvature).")
+        epilog="layers: as for `noisepaint bake`, except the single layer's defaults here: 64 cycles per bounding-box "
+               "diagonal and isotropy 1 (patches must lie flat on the mesh: features small against its curvature); "
+               "--frequency, when given, is per world unit as everywhere.")
     comp.add_argument("mesh", nargs="?", default="straw_hat",
                       help="a mesh file, or a bundled mesh name (default: %(default)s)")
     comp.add_argument("-o", "--output", default="noisepaint-compare.png", help="the figure, PNG (default: %(default)s)")
