@@ -305,6 +305,29 @@ def test_surface_bake_of_a_coarse_mesh_is_seamless_through_the_exported_glb(tmp_
     assert rms["uv"] > 0.3, rms
 
 
+def test_unfiltered_bakes_of_noise_finer_than_a_texel_warn_or_are_refused(capsule, tmp_path, capsys):
+    """Point samples of noise finer than half a cycle per texel alias (a warning); of noise a
+    thousand cycles per texel finer, they hold nothing of it (refused before any work, naming the
+    frequency). The capsule at 64² has texels of 0.041 units on the surface (its area over the
+    texels its uvs cover)."""
+    import warnings
+
+    from noisepaint import cli
+
+    fine = nzp.Layers.single(frequency=40.0, isotropy=1.0)  # 1.6 cycles per texel
+    with pytest.warns(RuntimeWarning, match="cycles per texel: unfiltered, the bake aliases"):
+        nzp.bake(capsule, fine, size=64, filtered=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        nzp.bake(capsule, fine, size=64)  # filtered: fine
+        nzp.bake(capsule, nzp.Layers.single(frequency=2.0, isotropy=1.0), size=64, filtered=False)
+    with pytest.raises(ValueError, match=r"frequency 1e\+09 cycles per unit is .* cycles per texel"):
+        nzp.bake(capsule, nzp.Layers.single(frequency=1e9), size=64, filtered=False)
+    out = tmp_path / "x.exr"
+    assert cli.main(["bake", "capsule_uv", "--frequency", "1e9", "--no-filter", "--size", "64", "-o", str(out)]) == 2
+    assert "--no-filter" in capsys.readouterr().err and not out.exists()
+
+
 def test_outputs_are_finite_and_deterministic(capsule):
     layers = nzp.Layers.preset("granite")
     for domain in nzp.baking.DOMAINS:

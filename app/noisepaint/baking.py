@@ -176,6 +176,8 @@ def bake(surface, layers=None, *, size=2048, domain: str = "surface", filtered: 
     layers = layers.for_field(field_)
     jacobians = domain == "uv" and compensate  # uv noise compensated by the uv Jacobians
     J = fields.uv_jacobians(surface, field_) if jacobians else None
+    if not filtered:
+        _check_point_samples(surface, layers, domain, compensate, width, height, aa)
 
     sizes = [(width, height)]
     while mipmaps and sizes[-1] != (1, 1):
@@ -234,6 +236,38 @@ def bake(surface, layers=None, *, size=2048, domain: str = "surface", filtered: 
     return BakeResult(levels, domain, filtered, layers, surface,
                       {"size": (width, height), "padding": padding, "aa": aa, "compensate": compensate, "udim": udim,
                        "filter_width": filter_width, "directions": field_, "sharpness": sharpness})
+
+
+ALIASING_CYCLES = 0.5   # cycles per point sample above which an unfiltered bake warns that it aliases
+REFUSED_CYCLES = 1000.0  # and above which it is refused: nothing of the noise is left in it
+
+
+def _check_point_samples(surface, layers, domain, compensate, width, height, aa):
+    """An unfiltered bake samples the noise once per texel (aa² times with aa): the finest layer's
+    cycles per sample, on the mean texel of the surface (its area over the texels its uvs cover),
+    decide whether it aliases (a warning) or is nothing but aliasing (refused, before any work)."""
+    if domain == "uv" and not compensate:  # frequencies per uv unit
+        step = 1.0 / (max(width, height) * aa)
+    else:
+        tri = surface.uvs[surface.uv_faces]
+        a, b = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+        uv_area = 0.5 * float(np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]).sum())
+        if not uv_area > 0:
+            return
+        step = math.sqrt(surface.area / (uv_area * width * height)) / aa
+    frequency = layers.max_frequency
+    cycles = frequency * step
+    if cycles > REFUSED_CYCLES:
+        raise ValueError(f"frequency {frequency:.4g} cycles per unit is {cycles:.3g} cycles per texel: point samples "
+                         "of it (an unfiltered bake) hold nothing of the noise, only aliasing; bake it filtered "
+                         f"(drop --no-filter / filtered=False), or give a frequency below {frequency * 0.5 / cycles:.3g} "
+                         "(half a cycle per texel)")
+    if cycles > ALIASING_CYCLES:
+        import warnings
+
+        warnings.warn(f"frequency {frequency:.4g} cycles per unit is {cycles:.2g} cycles per "
+                      f"{'texel' if aa == 1 else 'sample'}: unfiltered, the bake aliases (a filtered one does not)",
+                      RuntimeWarning, stacklevel=3)
 
 
 def bake_tiles(surface, layers=None, **kwargs) -> dict[int, BakeResult]:
