@@ -249,9 +249,7 @@ def _check_point_samples(surface, layers, domain, compensate, width, height, aa)
     if domain == "uv" and not compensate:  # frequencies per uv unit
         step = 1.0 / (max(width, height) * aa)
     else:
-        tri = surface.uvs[surface.uv_faces]
-        a, b = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
-        uv_area = 0.5 * float(np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]).sum())
+        uv_area = float(np.abs(surface.uv_areas).sum())
         if not uv_area > 0:
             return
         step = math.sqrt(surface.area / (uv_area * width * height)) / aa

@@ -78,15 +78,8 @@ def consistent_normals(surface) -> np.ndarray:
     F, pairs = surface.faces, surface.face_pairs
     m = len(F)
     f, g = pairs[:, 0], pairs[:, 1]
-
-    def start(face, other):
-        """The vertex the shared edge starts from in `face` (its corners run 0 -> 1 -> 2)."""
-        shared = (F[face][:, :, None] == F[other][:, None, :]).any(axis=2)  # (k, 3) corners on the edge
-        # the corner whose successor is also shared starts the edge
-        first = np.argmax(shared & np.roll(shared, -1, axis=1), axis=1)
-        return F[face][np.arange(len(face)), first]
-
-    agree = start(f, g) != start(g, f)
+    kf, kg = surface.face_pair_starts.T
+    agree = F[f, kf] != F[g, kg]
     straight = np.stack([f, g], axis=1)[agree]
     cross = np.stack([f, g], axis=1)[~agree]
     doubled = np.concatenate([straight, straight + m, cross + [0, m], cross + [m, 0]])
@@ -231,9 +224,10 @@ def _overlapping(faces, uv_faces, uvs, face_tile, side):
 
     m = len(faces)
     found = []
+    texel = uvs[uv_faces] * side  # uvs within the tile: no UDIM offset yet
+    texel[..., 1] = side - texel[..., 1]
     for t in range(int(face_tile.max(initial=0)) + 1):
-        tri = uvs[uv_faces] * side  # uvs within the tile: no UDIM offset yet
-        tri[..., 1] = side - tri[..., 1]
+        tri = texel.copy()
         tri[face_tile != t] = np.nan  # the rasteriser skips them
         first, _b, cover, count = _core.rasterize(np.ascontiguousarray(tri), 0, 0, side, side)
         if count == 0:

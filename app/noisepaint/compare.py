@@ -90,9 +90,7 @@ def mode_layers(surface, layers: Layers, direction=None):
     F0 = max(resolved.layers, key=lambda layer: layer.weight).frequency
     per_uv = None
     if surface.has_uvs:
-        uv = surface.uvs[surface.uv_faces]
-        a, b = uv[:, 1] - uv[:, 0], uv[:, 2] - uv[:, 0]
-        k = math.sqrt(surface.area / (0.5 * np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]).sum()))
+        k = math.sqrt(surface.area / np.abs(surface.uv_areas).sum())
         per_uv = Layers(tuple(replace(layer, frequency=layer.frequency * k) for layer in resolved.layers), "world")
     return F0, resolved.for_field(field), per_uv, field
 
@@ -199,37 +197,29 @@ def _peak(centres, profile):
 
 def _seam_samples(surface, field=None, per_edge: int = 3):
     """Points on uv seams, as two Samples: the same surface points seen from each side's face
-    (its barycentrics, hence its uv; with `field` its directions there)."""
+    (its barycentrics, hence its uv; with `field` its directions there). A seam is an edge two
+    faces share (:attr:`Surface.face_pairs`) whose ends have other uvs in each."""
     F, UF = surface.faces, surface.uv_faces
-    e = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
-    ue = np.concatenate([UF[:, [0, 1]], UF[:, [1, 2]], UF[:, [2, 0]]])
-    owner = np.tile(np.arange(len(F)), 3)
-    slot = np.repeat(np.arange(3), len(F))
-    flip = e[:, 0] > e[:, 1]
-    e, ue = np.sort(e, axis=1), np.where(flip[:, None], ue[:, ::-1], ue)
-    key = e[:, 0] * (len(surface.vertices) + 1) + e[:, 1]
-    order = np.argsort(key, kind="stable")
-    same = np.flatnonzero(key[order][1:] == key[order][:-1])
-    a, b = order[same], order[same + 1]
-    seam = (ue[a] != ue[b]).any(axis=1)
-    a, b = a[seam], b[seam]
-    t = (np.arange(per_edge) + 0.5) / per_edge
+    f, g = surface.face_pairs.T
+    kf, kg = surface.face_pair_starts.T
+    same = F[f, kf] == F[g, kg]  # the two faces run the edge in the same direction (inconsistent winding)
+    # g's corners at f's edge start and end
+    ga, gb = np.where(same, kg, (kg + 1) % 3), np.where(same, (kg + 1) % 3, kg)
+    seam = (UF[f, kf] != UF[g, ga]) | (UF[f, (kf + 1) % 3] != UF[g, gb])
+    t = np.tile((np.arange(per_edge) + 0.5) / per_edge, int(seam.sum()))
 
-    def side(rows):
-        f = np.repeat(owner[rows], per_edge)
-        k = np.repeat(slot[rows], per_edge)
-        # the edge runs from corner k to corner k+1 of its face, in the order of its sorted vertices
-        forward = np.repeat(~flip[rows], per_edge)
-        tt = np.where(forward, np.tile(t, len(rows)), 1.0 - np.tile(t, len(rows)))
-        bary = np.zeros((len(f), 3))
-        bary[np.arange(len(f)), k] = 1.0 - tt
-        bary[np.arange(len(f)), (k + 1) % 3] = tt
-        pos = np.einsum("kc,kcd->kd", bary, surface.vertices[F[f]])
-        uv = np.einsum("kc,kcd->kd", bary, surface.uvs[UF[f]])
-        return S.Samples(face=f, barycentrics=bary, positions=pos, normals=surface.shading_normals(f, bary), uvs=uv,
-                         directions=None if field is None else field.at(f, bary))
+    def side(face, start, end):
+        """Points at t along the edge from corner `start` to corner `end` of each face."""
+        face, start, end = (np.repeat(x[seam], per_edge) for x in (face, start, end))
+        bary = np.zeros((len(face), 3))
+        bary[np.arange(len(face)), start] = 1.0 - t
+        bary[np.arange(len(face)), end] = t
+        pos = np.einsum("kc,kcd->kd", bary, surface.vertices[F[face]])
+        uv = np.einsum("kc,kcd->kd", bary, surface.uvs[UF[face]])
+        return S.Samples(face=face, barycentrics=bary, positions=pos, normals=surface.shading_normals(face, bary),
+                         uvs=uv, directions=None if field is None else field.at(face, bary))
 
-    return side(a), side(b)
+    return side(f, kf, (kf + 1) % 3), side(g, ga, gb)
 
 
 def measure(surface, layers: Layers, modes=MODES, *, direction=None, count: int = 96, size: int = 24,

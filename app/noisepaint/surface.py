@@ -118,7 +118,7 @@ class frozen_property(cached_property):
 _FARTHEST = 1e15  # the largest coordinate: squared lengths stay finite in float32 (embree) and areas exact
 
 _GEOMETRY_CACHES = ("face_areas", "area", "diagonal", "face_normals", "vertex_normals", "face_pairs",
-                    "face_components", "hash", "_aabb", "bvh")
+                    "face_pair_starts", "face_components", "hash", "_aabb", "bvh")
 
 
 class Surface:
@@ -303,6 +303,19 @@ class Surface:
         return np.stack([owner[:-1][same], owner[1:][same]], axis=1)
 
     @frozen_property
+    def face_pair_starts(self) -> np.ndarray:
+        """(k, 2) int: for each row of :attr:`face_pairs`, the corner (0, 1, 2) of each of its two
+        faces where their shared edge starts: it runs from that corner to the next (0 -> 1 -> 2 ->
+        0). The two faces wind consistently where the edge starts at different vertices."""
+        F, pairs = self.faces, self.face_pairs
+
+        def start(face, other):
+            shared = (F[face][:, :, None] == F[other][:, None, :]).any(axis=2)  # (k, 3) corners on the edge
+            return np.argmax(shared & np.roll(shared, -1, axis=1), axis=1)  # the one whose successor is too
+
+        return np.stack([start(pairs[:, 0], pairs[:, 1]), start(pairs[:, 1], pairs[:, 0])], axis=1)
+
+    @frozen_property
     def face_components(self) -> np.ndarray:
         """(m,) int64: each face's piece of the surface connected through shared edges (0, 1, ...
         in order of their first face). Parts that only touch at a vertex or cross each other (a
@@ -311,6 +324,14 @@ class Surface:
         from . import _core
 
         return _core.connected_pieces(np.ascontiguousarray(self.face_pairs), len(self.faces))[1]
+
+    @frozen_property
+    def uv_areas(self) -> np.ndarray:
+        """(m,) signed area of each face's uv triangle (negative: wound against the surface)."""
+        self.require_uvs("uv areas")
+        t = self.uvs[self.uv_faces]
+        a, b = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
+        return 0.5 * (a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
 
     def face_frames(self) -> np.ndarray:
         """(m, 3, 3) rows (t, b, n): t along the face's first edge, n its normal."""
@@ -461,10 +482,7 @@ class Surface:
         s = np.full((len(D), 2), np.nan)
         ok = np.isfinite(D).all(axis=(1, 2))
         s[ok] = np.linalg.svd(D[ok], compute_uv=False)
-        UV, UF = self.uvs, self.uv_faces
-        a = UV[UF[:, 1]] - UV[UF[:, 0]]
-        b = UV[UF[:, 2]] - UV[UF[:, 0]]
-        uv_area = 0.5 * (a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
+        uv_area = self.uv_areas
         area = (np.abs(uv_area) / np.abs(uv_area).sum()) / (self.face_areas / self.area)
         area[~ok] = np.nan
         return {"area": area, "angle": s[:, 0] / s[:, 1], "mirrored": uv_area < 0}
