@@ -61,10 +61,11 @@ def test_atlas_is_deterministic_and_cached(tmp_path):
     assert s1.atlas_info["cached"] is False
     s2 = nzp.load_surface(bundled_mesh("sphere")).with_atlas(resolution=512)
     assert s2.atlas_info["cached"] is True
-    assert np.array_equal(s1.uv_faces, s2.uv_faces) and np.allclose(s1.uvs, s2.uvs, atol=1e-7)
+    # exactly: a bake's texels must not depend on whether its atlas was made or read back
+    assert np.array_equal(s1.uv_faces, s2.uv_faces) and np.array_equal(s1.uvs, s2.uvs)
     s3 = nzp.load_surface(bundled_mesh("sphere")).with_atlas(resolution=512, cache=False)
     assert s3.atlas_info["cached"] is False
-    assert np.array_equal(s1.uv_faces, s3.uv_faces) and np.allclose(s1.uvs, s3.uvs, atol=1e-7)
+    assert np.array_equal(s1.uv_faces, s3.uv_faces) and np.array_equal(s1.uvs, s3.uvs)
 
 
 def test_damaged_cache_is_recomputed(tmp_path):

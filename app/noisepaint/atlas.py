@@ -199,6 +199,9 @@ def compute_atlas(surface, *, resolution=2048, texels_per_unit=None, padding=Non
     if result is None:
         result = _projection_charts(surface, options, progress)
     uvs, indices, info = result
+    # rounded as the cache keeps them, so that a bake gives the same texels whether its atlas
+    # was made now or read back (float32 places a texel of a 16K atlas to 1e-3 of its width)
+    uvs = uvs.astype(np.float32).astype(np.float64)
     info.update({"mode": mode, "seconds": time.perf_counter() - t0, "cached": False, **options})
     if cache:
         try:
