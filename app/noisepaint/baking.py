@@ -45,7 +45,7 @@ from .noise.layers import DOMAINS, Layers
 from .udim import layout as _udim_layout
 from .udim import tiles as udim_tiles  # noqa: F401 (part of this module's API)
 
-__all__ = ["bake", "bake_tiles", "udim_tiles", "BakeResult", "BakeLevel", "pad", "normal_map", "DOMAINS"]
+__all__ = ["bake", "plan_bake", "BakePlan", "bake_tiles", "udim_tiles", "BakeResult", "BakeLevel", "pad", "normal_map", "DOMAINS"]
 
 
 @dataclass
@@ -150,6 +150,137 @@ def bake(surface, layers=None, *, size=2048, domain: str = "surface", filtered: 
     """
     from .progress import bar as progress_bar
 
+    plan = plan_bake(surface, layers, size=size, domain=domain, filtered=filtered, aa=aa, padding=padding,
+                     mipmaps=mipmaps, directions=directions, compensate=compensate, variance=variance,
+                     filter_width=filter_width, threads=threads, udim=udim, progress=progress, sharpness=sharpness)
+    tile = V.integer("tile", tile, 16, 8192)
+    bar = progress_bar(total=plan.texels, desc=f"bake {domain}", unit="texel", unit_scale=True, disable=not progress,
+                       smoothing=0.1)
+    levels = []
+    try:
+        for level, (w, h) in enumerate(plan.sizes):
+            tris = plan.triangles(level)
+            value = np.zeros((h, w), np.float32)
+            var = np.ones((h, w), np.float32) if plan.variance else None
+            cover = np.zeros((h, w), np.uint8)
+            # bands of whole rows, about tile² texels each: a band is contiguous in the images
+            rows = max(1, min(h, (tile * tile) // w))
+            overlapping = 0
+            for y0 in range(0, h, rows):
+                y1 = min(h, y0 + rows)
+                v, sv, c, overlaps = plan.rows(level, y0, y1, triangles=tris)
+                value[y0:y1], cover[y0:y1] = v, c
+                if var is not None:
+                    var[y0:y1] = sv
+                overlapping += overlaps
+                bar.update(w * (y1 - y0))
+            levels.append(plan.finish(level, value, var, cover, overlapping))
+    finally:
+        bar.close()
+    return plan.result(levels)
+
+
+@dataclass
+class BakePlan:
+    """A bake resolved before its first texel: the surface (with its atlas), the layers bound to
+    it, the direction field and Jacobians, the mip sizes. :func:`bake` is ``rows`` over bands of
+    every level, ``finish`` per level and ``result``; a batch bake runs the same steps as
+    separate tasks, so its files are those of ``noisepaint bake``."""
+
+    surface: object
+    layers: Layers
+    domain: str
+    filtered: bool
+    aa: int
+    padding: object
+    variance: bool
+    filter_width: float
+    threads: object
+    sharpness: float
+    compensate: bool
+    udim: int
+    field: object
+    jacobians: np.ndarray | None
+    sizes: list
+
+    @property
+    def texels(self) -> int:
+        """Texels of every level."""
+        return sum(w * h for w, h in self.sizes)
+
+    def triangles(self, level: int):
+        w, h = self.sizes[level]
+        return S.texel_triangles(self.surface, w, h, self.udim)
+
+    def samples(self, level: int, y0: int, y1: int, *, triangles=None):
+        """The texel samples of rows y0..y1 of mip level `level` (a :class:`~noisepaint.samples.Texels`)."""
+        w, h = self.sizes[level]
+        return S.texels(self.surface, w, h, rows=(y0, y1), udim=self.udim,
+                        triangles=self.triangles(level) if triangles is None else triangles,
+                        field=self.field if self.domain == "surface" else None, face_jacobians=self.jacobians,
+                        threads=self.threads)
+
+    def rows(self, level: int, y0: int, y1: int, *, triangles=None, texels=None):
+        """Rows y0..y1 of mip level `level`: value, surviving variance (None unless the plan
+        keeps it) and coverage, each (y1 - y0, width), before padding; and how many texels
+        two triangles claim. `texels`: those rows' samples, when they are at hand."""
+        w, h = self.sizes[level]
+        value = np.zeros((y1 - y0) * w, np.float32)
+        var = np.ones((y1 - y0) * w, np.float32) if self.variance else None
+        cover = np.zeros((y1 - y0) * w, np.uint8)
+        tex = self.samples(level, y0, y1, triangles=triangles) if texels is None else texels
+        if len(tex):
+            jacobians = self.domain == "uv" and self.compensate
+            v, sv = _evaluate(self.layers, self.domain, tex.samples, self.filtered, jacobians, self.aa, self.variance,
+                              self.filter_width, self.threads, self.sharpness)
+            at = tex.index - y0 * w
+            value[at], cover[at] = v, tex.cover
+            if var is not None:
+                var[at] = sv
+        shape = (y1 - y0, w)
+        return value.reshape(shape), None if var is None else var.reshape(shape), cover.reshape(shape), tex.overlaps
+
+    def finish(self, level: int, value, var, cover, overlapping: int = 0) -> BakeLevel:
+        """A level's images, all rows filled: padded in place (a warning first where level 0's
+        uvs overlap)."""
+        filled = cover > 0
+        if level == 0 and overlapping > 1e-3 * max(1, int(filled.sum())) and self.domain != "uv":
+            self._warn_overlaps(overlapping, filled)
+        pad([value] + ([var] if var is not None else []), filled, self.padding)
+        return BakeLevel(value, var, cover)
+
+    def _warn_overlaps(self, overlapping: int, filled: np.ndarray) -> None:
+        import warnings
+
+        from .surface import SurfaceWarning
+
+        w, h = self.sizes[0]
+        share = f"{overlapping} texels ({100 * overlapping / filled.sum():.1f} % of the covered ones)"
+        info = self.surface.atlas_info
+        if info is None:  # the file's own uvs
+            why = ("lie in overlapping uv triangles (mirrored or stacked charts): a "
+                   f"{self.domain} bake holds one side's noise there; make a fresh atlas (surface.with_atlas(), "
+                   "`noisepaint bake --atlas`) for both")
+        else:  # an atlas made here: charts closer than the texels of this size reach
+            why = (f"are reached from two charts: the atlas was packed for {info['resolution']} texels with "
+                   f"{info['padding']} of padding, and at {w} x {h} its charts lie closer than a texel; "
+                   f"bake at {info['resolution']} or more, or make the atlas for this size "
+                   f"(surface.with_atlas(resolution={max(w, h)}))")
+        warnings.warn(f"{self.surface.name}: {share} {why}", SurfaceWarning, stacklevel=4)
+
+    def result(self, levels: list) -> BakeResult:
+        return BakeResult(levels, self.domain, self.filtered, self.layers, self.surface,
+                          {"size": self.sizes[0], "padding": self.padding, "aa": self.aa,
+                           "compensate": self.compensate, "udim": self.udim, "filter_width": self.filter_width,
+                           "directions": self.field, "sharpness": self.sharpness})
+
+
+def plan_bake(surface, layers=None, *, size=2048, domain: str = "surface", filtered: bool = True, aa: int = 1,
+              padding="infinite", mipmaps: bool = False, directions=None, compensate: bool = True,
+              variance: bool = False, filter_width: float = 0.5, threads=None, udim: int | None = None,
+              progress: bool = False, sharpness: float = 4.0) -> BakePlan:
+    """What :func:`bake` resolves before its first texel (its arguments checked, the atlas made
+    where the surface has none), as a :class:`BakePlan`."""
     if domain not in DOMAINS:
         raise ValueError(f"domain must be one of {DOMAINS}, got {domain!r}")
     sharpness = V.positive("sharpness", sharpness, upper=64.0)
@@ -162,7 +293,6 @@ def bake(surface, layers=None, *, size=2048, domain: str = "surface", filtered: 
         raise ValueError("aa (supersampling) compares point samples with the analytic filter: use it with "
                          "filtered=False")
     padding = _padding_of(padding)
-    tile = V.integer("tile", tile, 16, 8192)
     if layers is None:
         layers = Layers.preset("granite")
     if not isinstance(layers, Layers):
@@ -174,68 +304,15 @@ def bake(surface, layers=None, *, size=2048, domain: str = "surface", filtered: 
     layers = layers.resolve(math.sqrt(2.0) if domain == "uv" and not compensate else surface.diagonal).bind(surface)
     field_ = fields.for_layers(surface, directions, layers, domain)
     layers = layers.for_field(field_)
-    jacobians = domain == "uv" and compensate  # uv noise compensated by the uv Jacobians
-    J = fields.uv_jacobians(surface, field_) if jacobians else None
+    J = fields.uv_jacobians(surface, field_) if domain == "uv" and compensate else None
     if not filtered:
         _check_point_samples(surface, layers, domain, compensate, width, height, aa)
-
     sizes = [(width, height)]
     while mipmaps and sizes[-1] != (1, 1):
         w, h = sizes[-1]
         sizes.append((max(1, w // 2), max(1, h // 2)))
-    total = sum(w * h for w, h in sizes)
-    bar = progress_bar(total=total, desc=f"bake {domain}", unit="texel", unit_scale=True, disable=not progress,
-               smoothing=0.1)
-    levels = []
-    try:
-        for w, h in sizes:
-            tris = S.texel_triangles(surface, w, h, udim)
-            value = np.zeros((h, w), np.float32)
-            var = np.ones((h, w), np.float32) if variance else None
-            cover = np.zeros((h, w), np.uint8)
-            # bands of whole rows, about tile² texels each: a band is contiguous in the images
-            rows = max(1, min(h, (tile * tile) // w))
-            flat_value, flat_cover = value.reshape(-1), cover.reshape(-1)
-            flat_var = var.reshape(-1) if variance else None
-            overlapping = 0
-            for y0 in range(0, h, rows):
-                th = min(rows, h - y0)
-                tex = S.texels(surface, w, h, rows=(y0, y0 + th), udim=udim, triangles=tris,
-                               field=field_ if domain == "surface" else None, face_jacobians=J, threads=threads)
-                overlapping += tex.overlaps
-                if len(tex):
-                    v, sv = _evaluate(layers, domain, tex.samples, filtered, jacobians, aa, variance, filter_width,
-                                      threads, sharpness)
-                    flat_value[tex.index] = v
-                    flat_cover[tex.index] = tex.cover
-                    if variance:
-                        flat_var[tex.index] = sv
-                bar.update(w * th)
-            filled = cover > 0
-            if len(levels) == 0 and overlapping > 1e-3 * max(1, int(filled.sum())) and domain != "uv":
-                import warnings
-
-                from .surface import SurfaceWarning
-
-                share = f"{overlapping} texels ({100 * overlapping / filled.sum():.1f} % of the covered ones)"
-                info = surface.atlas_info
-                if info is None:  # the file's own uvs
-                    why = ("lie in overlapping uv triangles (mirrored or stacked charts): a "
-                           f"{domain} bake holds one side's noise there; make a fresh atlas (surface.with_atlas(), "
-                           "`noisepaint bake --atlas`) for both")
-                else:  # an atlas made here: charts closer than the texels of this size reach
-                    why = (f"are reached from two charts: the atlas was packed for {info['resolution']} texels with "
-                           f"{info['padding']} of padding, and at {w} x {h} its charts lie closer than a texel; "
-                           f"bake at {info['resolution']} or more, or make the atlas for this size "
-                           f"(surface.with_atlas(resolution={max(w, h)}))")
-                warnings.warn(f"{surface.name}: {share} {why}", SurfaceWarning, stacklevel=2)
-            pad([value] + ([var] if variance else []), filled, padding)
-            levels.append(BakeLevel(value, var, cover))
-    finally:
-        bar.close()
-    return BakeResult(levels, domain, filtered, layers, surface,
-                      {"size": (width, height), "padding": padding, "aa": aa, "compensate": compensate, "udim": udim,
-                       "filter_width": filter_width, "directions": field_, "sharpness": sharpness})
+    return BakePlan(surface, layers, domain, filtered, aa, padding, variance, filter_width, threads, sharpness,
+                    compensate, udim, field_, J, sizes)
 
 
 ALIASING_CYCLES = 0.5   # cycles per point sample above which an unfiltered bake warns that it aliases
@@ -265,7 +342,7 @@ def _check_point_samples(surface, layers, domain, compensate, width, height, aa)
 
         warnings.warn(f"frequency {frequency:.4g} cycles per unit is {cycles:.2g} cycles per "
                       f"{'texel' if aa == 1 else 'sample'}: unfiltered, the bake aliases (a filtered one does not)",
-                      RuntimeWarning, stacklevel=3)
+                      RuntimeWarning, stacklevel=4)
 
 
 def bake_tiles(surface, layers=None, **kwargs) -> dict[int, BakeResult]:
