@@ -277,6 +277,30 @@ def build_parser():
     bake.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
     bake.set_defaults(func="bake")
 
+    batch = sub.add_parser(
+        "batch", help="bake a library of meshes, maps, sizes and UDIM tiles from a job file, on Dask",
+        description="Run the bakes a job file lists (TOML or JSON: meshes or globs, layers, presets or sessions, "
+                    "sizes, outputs with <UDIM> patterns; see docs/batch.md) as independent tiles on Dask "
+                    "distributed: a local cluster of one worker process per core, or a running cluster with "
+                    "--scheduler. The whole file is checked first: every error in it is listed and nothing runs. "
+                    "A bake that fails (a broken mesh, a full disk, a worker that keeps dying) fails alone; the "
+                    "rest go on. The files are those `noisepaint bake` writes with the same options.",
+        epilog="exit status: 0 every bake done or skipped, 1 some failed (the table says why), 2 a job file "
+               "with errors, 130 interrupted (what was done is kept: --resume goes on from there).")
+    batch.add_argument("jobs", metavar="JOBS", help="the job file (.toml or .json)")
+    batch.add_argument("--scheduler", metavar="ADDRESS",
+                       help="a running Dask scheduler (tcp://host:8786) whose workers see the job's files at the "
+                            "same paths (default: a local cluster)")
+    batch.add_argument("--workers", type=_integer(1, 256), default=None,
+                       help="worker processes of the local cluster (default: one per core)")
+    batch.add_argument("--resume", action="store_true",
+                       help="skip the bakes whose files exist as an earlier run of this job file wrote them, from "
+                            "the same mesh, layers and options (JOBS.state.json records them)")
+    batch.add_argument("--summary", metavar="JSON",
+                       help="where the summary goes (default: JOBS.summary.json beside the job file)")
+    batch.add_argument("-q", "--quiet", action="store_true", help="no progress display")
+    batch.set_defaults(func="batch")
+
     prev = sub.add_parser(
         "preview", help="render noise on a mesh through a camera: filtered, unfiltered or supersampled",
         description="Ray-cast the mesh (embree) and shade noise on it. 'filtered': one ray per pixel, the noise "
@@ -417,7 +441,7 @@ def main(argv=None):
     shown = warnings.showwarning
     warnings.showwarning = _one_line_warnings(args.command)
     try:
-        getattr(commands, args.func)(args, outputs)
+        status = getattr(commands, args.func)(args, outputs)
     except WriteError as exc:
         settled = exc.settled or outputs.written
         print(f"noisepaint {args.command}: error: {exc}{'' if settled else '; no file was written'}", file=sys.stderr)
@@ -441,7 +465,7 @@ def main(argv=None):
     finally:
         warnings.showwarning = shown
         signal.signal(signal.SIGTERM, previous)
-    return 0
+    return status or 0
 
 
 if __name__ == "__main__":

@@ -333,6 +333,14 @@ def _bake_session(args, outputs, images):
         print(f"wrote {written}")
 
 
+def batch(args, outputs):
+    """`noisepaint batch JOBS`: its exit status is the batch's (some bakes may fail alone)."""
+    from .batch import run
+
+    return run(args.jobs, scheduler=args.scheduler, workers=args.workers, resume=args.resume, summary=args.summary,
+               quiet=args.quiet)
+
+
 def paint(args, outputs):
     import os
 
