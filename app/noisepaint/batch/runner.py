@@ -161,9 +161,12 @@ def _reason(exc: BaseException) -> str:
     return f"{name}: {text}" if text else name
 
 
-def _suspicious(dask_scheduler=None) -> int:
-    """On the scheduler: how many times a worker died under a running task."""
-    return int(sum(tp.suspicious for tp in dask_scheduler.task_prefixes.values()))
+def _lost_workers(since: float, dask_scheduler=None) -> int:
+    """On the scheduler: how many workers left unexpectedly with tasks in hand since `since`
+    (its removal events; a task count would count each task the worker held)."""
+    return sum(1 for when, event in dask_scheduler.get_events("all")
+               if when >= since and isinstance(event, dict) and event.get("action") == "remove-worker"
+               and not event.get("expected") and event.get("processing-tasks"))
 
 
 def _temporary_files(target: Path, since: float) -> list[Path]:
@@ -208,6 +211,7 @@ def run(job, *, scheduler: str | None = None, workers: int | None = None, resume
     client = cluster = None
     interrupted = None
     lost = 0
+    since = 0.0
     described = ""
     bar = None
     try:
@@ -218,6 +222,7 @@ def run(job, *, scheduler: str | None = None, workers: int | None = None, resume
                   + f"; dashboard {client.dashboard_link}", file=out, flush=True)
             bar = progress_bar(total=_estimated_units(todo), desc=f"batch {job.name}", unit="tile",
                                disable=quiet, smoothing=0.05)
+            since = client.run_on_scheduler(time.time)  # the scheduler's clock, which dates its events
             lost = _drive(client, todo, threads, state, bar)
     except KeyboardInterrupt as exc:
         interrupted = exc
@@ -227,7 +232,7 @@ def run(job, *, scheduler: str | None = None, workers: int | None = None, resume
         if client is not None:
             try:
                 if interrupted is None:
-                    lost = client.run_on_scheduler(_suspicious)
+                    lost = client.run_on_scheduler(_lost_workers, since)
             except Exception:  # noqa: BLE001 (the count is a courtesy; the scheduler may be gone)
                 pass
             _close(client, cluster)
@@ -428,8 +433,10 @@ def _report(job: Path, runs: list[_Run], seconds: float, described: str, lost: i
             f"{len(r.files)} file{'s' * (len(r.files) != 1)}" + (f", {r.seconds:.1f} s" if r.status == "done" else ""))
         print(f"  {r.status:<11} {b.where:<16} {name:<{width}} {b.size:>6}  {what}", file=out)
     for r in runs:
+        name = r.bake.mesh.name if r.bake.mesh else "session"
         for w in dict.fromkeys(r.warnings):
-            print(f"noisepaint batch: warning: {r.bake.mesh.name if r.bake.mesh else 'session'}: {w}", file=sys.stderr)
+            said = w if w.startswith(f"{name}:") else f"{name}: {w}"  # load warnings name their file
+            print(f"noisepaint batch: warning: {said}", file=sys.stderr)
     data = {"job": str(job), "seconds": round(seconds, 3), "workers": described, "lost_workers": lost,
             "ended": ended, **counts, "bakes": [r.row() for r in runs]}
     from ..io_util import atomic_path

@@ -144,16 +144,20 @@ def prepare(mesh: str, atlas: bool, atlas_mode: str, size: int) -> dict:
     tiles and the layout's warnings."""
     from .. import meshio, udim
 
-    surface = meshio.load_surface(mesh)
-    uv = None
-    if atlas or not surface.has_uvs:
-        surface = surface.with_atlas(resolution=size, mode=atlas_mode)
-        uv = (surface.uvs, surface.uv_faces, surface.atlas_info)
+    # the mesh's own warnings (non-manifold edges, ...) go to the summary, not a worker's stderr
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        surface = meshio.load_surface(mesh)
+        uv = None
+        if atlas or not surface.has_uvs:
+            surface = surface.with_atlas(resolution=size, mode=atlas_mode)
+            uv = (surface.uvs, surface.uv_faces, surface.atlas_info)
     tiles = udim.tiles(surface)
     if not tiles:
         raise ValueError(f"{Path(mesh).name}: no face's uvs lie in the UDIM range (u 0..10, v >= 0): set atlas = "
                          "true to make a new atlas")
-    return {"uv": uv, "tiles": tiles, "faces": len(surface.faces), "warnings": list(udim.layout(surface).lines())}
+    return {"uv": uv, "tiles": tiles, "faces": len(surface.faces),
+            "warnings": [str(w.message) for w in caught] + list(udim.layout(surface).lines())}
 
 
 def _surface(mesh: str, prep: dict):
