@@ -213,20 +213,18 @@ def test_an_unknown_mode_is_refused():
 
 
 def test_inconsistent_winding_does_not_shatter_the_charts():
-    """A third of the faces wound the other way (a bad PLY): the charts orient the faces by their
-    neighbours first, so they are the consistent mesh's charts; unturned, every flipped face
+    """A third of the faces wound the other way (a bad PLY): the Surface turns them to agree with
+    their neighbours, so the charts are the consistent mesh's; unturned, every flipped face
     would vote for the opposite axis (the bunny: 15,593 charts instead of 61)."""
     s = nzp.load_surface(bundled_mesh("vase"))
     F = s.faces.copy()
     flip = np.random.default_rng(0).random(len(F)) < 0.3
     F[flip] = F[flip][:, ::-1]
-    bad = nzp.Surface(s.vertices, F, name="vase, flipped")
-    assert (np.einsum("ij,ij->i", bad.face_normals, s.face_normals) < 0).sum() == flip.sum()
-    n = charts.consistent_normals(bad)
-    assert np.allclose(n, s.face_normals)  # the lowest face keeps its orientation: here the given one
-    assert np.array_equal(charts.consistent_normals(s), s.face_normals)
+    with pytest.warns(nzp.SurfaceWarning, match=f"{flip.sum()} of {len(F)} faces were wound against"):
+        bad = nzp.Surface(s.vertices, F, name="vase, flipped")
+    assert bad.report.turned_faces == flip.sum()
+    assert np.allclose(bad.face_normals, s.face_normals)  # the larger sheet (the given winding) is kept
     good = charts.projection_atlas(s, resolution=512, padding=2)[2]
     uvs, uv_faces, info = charts.projection_atlas(bad, resolution=512, padding=2)
     assert info["charts"] == good["charts"] and info["overlapping_texels"] == 0
-    # the flipped faces are mirrored in uv relative to their given winding, the others not
-    assert np.array_equal(signed_areas(uvs, uv_faces) < 0, flip)
+    assert (signed_areas(uvs, uv_faces) > 0).all()  # no face mirrored in uv

@@ -215,3 +215,31 @@ def test_face_components_join_faces_through_edges_only():
     assert s.face_components.tolist() == [0, 1, 1]
     assert not s.face_components.flags.writeable
     assert s.with_uvs(V[:, :2]).face_components is s.face_components  # geometry, kept
+
+
+@pytest.mark.parametrize("name, share", [("torus", 0.3), ("torus", 0.7), ("capsule_uv", 0.6), ("vase", 0.3)])
+def test_faces_wound_against_their_neighbours_are_turned(name, share):
+    """Faces of a bad export wound the other way: the Surface turns them to agree with their
+    neighbours (and their uv triangles with them), so its vertex normals are the consistent
+    mesh's; a closed piece keeps outward normals however many were flipped, an open one the
+    winding of the larger area."""
+    good = nzp.load_surface(bundled_mesh(name))
+    F = good.faces.copy()
+    flip = np.random.default_rng(3).random(len(F)) < share
+    F[flip] = F[flip][:, ::-1]
+    UVF = None if good.uv_faces is None else good.uv_faces.copy()
+    if UVF is not None:
+        UVF[flip] = UVF[flip][:, ::-1]
+    with pytest.warns(nzp.SurfaceWarning, match=f"{flip.sum()} of {len(F)} faces were wound against their"):
+        bad = nzp.Surface(good.vertices, F, good.uvs, UVF, name=name)
+    assert bad.report.turned_faces == flip.sum()
+    assert np.allclose(bad.vertex_normals, good.vertex_normals, atol=1e-12)
+    assert np.array_equal(np.sort(bad.faces, axis=1), np.sort(good.faces, axis=1))  # the same triangles
+    if UVF is not None:  # each corner keeps its uv, so the uv triangles keep the consistent mesh's sign
+        assert np.array_equal(np.sign(bad.uv_areas), np.sign(good.uv_areas))
+        assert np.array_equal(bad.uvs[bad.uv_faces][np.arange(len(F))[:, None], np.argsort(bad.faces, axis=1)],
+                              good.uvs[good.uv_faces][np.arange(len(F))[:, None], np.argsort(good.faces, axis=1)])
+    with warnings.catch_warnings():  # a consistent mesh is left as it is
+        warnings.simplefilter("error")
+        again = nzp.Surface(good.vertices, good.faces, good.uvs, good.uv_faces)
+    assert again.report.turned_faces == 0 and np.array_equal(again.faces, good.faces)

@@ -5,8 +5,8 @@ xatlas grows its charts by a cost that weighs normal deviation, roundness and se
 projected along one of the six axis directions (±x, ±y, ±z), and faces of one direction that
 share edges form a chart.
 
-0. Faces are oriented by their neighbours first (:func:`consistent_normals`): a mesh whose winding
-   is inconsistent would give its flipped faces the opposite axis.
+0. The faces agree in their winding (a Surface turns those wound against their neighbours): a
+   flipped face would vote for the opposite axis.
 1. A face votes for the axis nearest its normal averaged over two rings of edge neighbours
    (area-weighted), so that noise in a scan's normals does not shatter the charts.
 2. It may take an axis only if its own normal lies within 60° of it: its projection then keeps
@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["projection_atlas", "face_axes", "charts_of", "consistent_normals"]
+__all__ = ["projection_atlas", "face_axes", "charts_of"]
 
 # the six projection directions and, for each, the uv basis (e1, e2) with e1 x e2 = the direction,
 # so a face facing along it keeps its counter-clockwise winding in uv
@@ -62,30 +62,6 @@ def _spread(pairs: np.ndarray, values: np.ndarray) -> np.ndarray:
     for k in range(flat.shape[1]):
         out[:, k] += np.bincount(a, flat[b, k], len(values)) + np.bincount(b, flat[a, k], len(values))
     return out.reshape(values.shape)
-
-
-def consistent_normals(surface) -> np.ndarray:
-    """(m, 3) face normals turned so that neighbours agree: a mesh whose winding is inconsistent
-    (a third of a bad PLY's faces flipped) would otherwise give its flipped faces the opposite
-    axis, and charts of one face each. Two faces sharing an edge agree when they run it in
-    opposite directions. Each face is a pair of nodes, one per orientation, joined straight for
-    neighbours that agree and crosswise for those that do not; in an orientable piece the nodes
-    fall into two sheets, and a face is turned when its own orientation lies in the sheet of the
-    larger label, so the piece keeps the orientation of its lowest face (a consistent mesh is left
-    as it is; a non-orientable piece too)."""
-    from . import _core
-
-    F, pairs = surface.faces, surface.face_pairs
-    m = len(F)
-    f, g = pairs[:, 0], pairs[:, 1]
-    kf, kg = surface.face_pair_starts.T
-    agree = F[f, kf] != F[g, kg]
-    straight = np.stack([f, g], axis=1)[agree]
-    cross = np.stack([f, g], axis=1)[~agree]
-    doubled = np.concatenate([straight, straight + m, cross + [0, m], cross + [m, 0]])
-    label = _core.connected_pieces(np.ascontiguousarray(doubled, np.int64), 2 * m)[1]
-    turn = label[:m] > label[m:]
-    return np.where(turn[:, None], -surface.face_normals, surface.face_normals)
 
 
 def face_axes(normals: np.ndarray, areas: np.ndarray, pairs: np.ndarray) -> np.ndarray:
@@ -287,8 +263,7 @@ def projection_atlas(surface, *, resolution: int = 2048, padding: int = 4, texel
     faces, see _cut_folds, or folds that `max_splits` rounds did not separate).
     """
     pairs = surface.face_pairs
-    normals = consistent_normals(surface)
-    labels = face_axes(normals, surface.face_areas, pairs)
+    labels = face_axes(surface.face_normals, surface.face_areas, pairs)
     chart = charts_of(labels, pairs)
     splits = 0
     for attempt in range(max_splits + 1):
@@ -310,7 +285,7 @@ def projection_atlas(surface, *, resolution: int = 2048, padding: int = 4, texel
         overlapping = _overlapping(surface.faces, uv_faces, uvs, tile[chart], resolution)
         if len(overlapping) == 0 or attempt == max_splits:
             break
-        chart, cut = _cut_folds(surface, normals, chart, labels, pairs, overlapping)
+        chart, cut = _cut_folds(surface, surface.face_normals, chart, labels, pairs, overlapping)
         if cut == 0:
             break
         splits += cut

@@ -55,12 +55,14 @@ class MeshReport:
     non_manifold_edges: int     # edges shared by more than two faces
     boundary_edges: int         # edges of one face only (open surfaces have them)
     components: int             # connected pieces (through shared vertices)
+    turned_faces: int = 0       # faces wound against their neighbours, turned to agree
 
     def __str__(self) -> str:
         return (f"{self.vertices} vertices, {self.faces} faces, {self.components} component(s), "
                 f"{self.boundary_edges} boundary edges, {self.non_manifold_edges} non-manifold edges, "
                 f"{self.dropped_faces} zero-area faces dropped, {self.welded_vertices} duplicate "
-                f"positions welded, {self.unreferenced_vertices} unreferenced vertices")
+                f"positions welded, {self.unreferenced_vertices} unreferenced vertices, "
+                f"{self.turned_faces} faces turned to their neighbours' winding")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -183,6 +185,22 @@ class Surface:
         d["faces"] = _frozen(np.ascontiguousarray(F), faces)
         d["_double_areas"] = _frozen(dbl[keep])
         d["atlas_info"] = None
+        # faces wound against their neighbours (a bad export's) would turn their normals, and so
+        # the vertex normals, frames and charts around them, the other way: they are turned
+        turn = None if _no_edge_twice(self.faces, len(V)) else \
+            _against_neighbours(V, self.faces, self.face_pairs, self.face_pair_starts, self._double_areas)
+        turned = 0 if turn is None else int(turn.sum())
+        if turned:
+            F = self.faces.copy()
+            F[turn] = F[turn][:, [0, 2, 1]]
+            d["faces"] = _frozen(F)
+            d.pop("face_pair_starts")  # the pairs themselves do not depend on the winding
+            if UVF is not None:
+                UVF = UVF.copy()
+                UVF[turn] = UVF[turn][:, [0, 2, 1]]
+            warnings.warn(f"{name}: {turned} of {len(F)} faces were wound against their neighbours and are turned "
+                          f"to agree with them{' (with their uvs)' if UVF is not None else ''}", SurfaceWarning,
+                          stacklevel=2)
         self._set_uvs(UV, UVF, uvs, uv_faces)
         edges, counts, components = _topology(self.faces, len(V))
         d["edges"] = _frozen(edges)
@@ -190,7 +208,8 @@ class Surface:
         used[self.faces.ravel()] = True
         d["report"] = MeshReport(vertices=len(V), faces=len(self.faces), dropped_faces=dropped, welded_vertices=_welded,
                                  unreferenced_vertices=int((~used).sum()), non_manifold_edges=int((counts > 2).sum()),
-                                 boundary_edges=int((counts == 1).sum()), components=components)
+                                 boundary_edges=int((counts == 1).sum()), components=components,
+                                 turned_faces=turned)
         if self.report.non_manifold_edges:  # several components are no problem: the report counts them
             warnings.warn(f"{name}: {self.report.non_manifold_edges} non-manifold edges (shared by three or more "
                           "faces): vertex normals there average all of them; the mesh is still usable",
@@ -503,6 +522,57 @@ class Surface:
     def __repr__(self) -> str:
         uv = f", uvs {len(self.uvs)}" if self.has_uvs else ", no uvs"
         return f"Surface({self.name!r}: {len(self.vertices)} vertices, {len(self.faces)} faces{uv})"
+
+
+def _no_edge_twice(F: np.ndarray, n_vertices: int) -> bool:
+    """Whether no two faces run an edge in the same direction: then every two neighbours agree
+    in their winding (the common case, decided without the face pairs)."""
+    a = F.ravel()
+    b = F[:, [1, 2, 0]].ravel()
+    key = np.sort(a.astype(np.int64) * n_vertices + b)
+    return not (key[1:] == key[:-1]).any()
+
+
+def _against_neighbours(V: np.ndarray, F: np.ndarray, pairs: np.ndarray, starts: np.ndarray,
+                        double_areas: np.ndarray) -> np.ndarray:
+    """(m,) bool: the faces to turn so that every two faces sharing an edge agree, i.e. run it in
+    opposite directions (pairs: Surface.face_pairs, starts: face_pair_starts). Each face is a
+    pair of nodes, one per winding, joined straight for neighbours that agree and crosswise for
+    those that do not: an orientable piece falls into two sheets, its two consistent windings.
+    A piece that encloses a volume keeps the sheet whose normals point out of it (a closed mesh,
+    or one with a few holes); a nearly flat one, the sheet that turns the least area. A
+    non-orientable piece (one sheet) is left as it is."""
+    from . import _core
+
+    m, n = len(F), len(V)
+    # pairs around a non-manifold edge (three faces or more) cannot all agree: they do not vote
+    a, b = F[pairs[:, 0], starts[:, 0]], F[pairs[:, 0], (starts[:, 0] + 1) % 3]
+    key = np.minimum(a, b).astype(np.int64) * n + np.maximum(a, b)
+    every = np.sort(np.minimum(F, F[:, [1, 2, 0]]).astype(np.int64) * n + np.maximum(F, F[:, [1, 2, 0]]), axis=None)
+    faces_on = np.searchsorted(every, key, side="right") - np.searchsorted(every, key, side="left")
+    pairs, starts = pairs[faces_on == 2], starts[faces_on == 2]
+    f, g = pairs[:, 0], pairs[:, 1]
+    agree = F[f, starts[:, 0]] != F[g, starts[:, 1]]
+    if agree.all():
+        return np.zeros(m, bool)
+    straight = np.stack([f, g], axis=1)[agree]
+    cross = np.stack([f, g], axis=1)[~agree]
+    doubled = np.concatenate([straight, straight + m, cross + [0, m], cross + [m, 0]])
+    label = _core.connected_pieces(np.ascontiguousarray(doubled, np.int64), 2 * m)[1]
+    given, other = label[:m], label[m:]
+    piece = np.minimum(given, other)
+    # per piece, six times the volume the given winding encloses (the divergence theorem over its
+    # faces, about the piece's centroid: exact for a closed piece, nearly so with small holes)
+    area = np.bincount(piece, double_areas, 2 * m)
+    centre = np.stack([np.bincount(piece, double_areas * V[F].mean(axis=1)[:, k], 2 * m) for k in range(3)], axis=1)
+    centre /= np.maximum(area, 1e-300)[:, None]
+    P = V[F] - centre[piece][:, None, :]
+    signed = np.einsum("ij,ij->i", P[:, 0], np.cross(P[:, 1], P[:, 2]))
+    volume = np.bincount(given, signed, 2 * m) - np.bincount(other, signed, 2 * m)  # per sheet
+    encloses = np.abs(volume[given]) > 0.06 * (0.5 * area[piece]) ** 1.5  # a sphere's is 0.56, a disc's 0
+    kept = np.bincount(given, double_areas, 2 * m)  # per sheet, the area keeping its winding there
+    by_area = (kept[given] < kept[other]) | ((kept[given] == kept[other]) & (given > other))
+    return (given != other) & np.where(encloses, volume[given] < 0, by_area)
 
 
 def _checked_uvs(uvs, uv_faces, F: np.ndarray, n_vertices: int):
