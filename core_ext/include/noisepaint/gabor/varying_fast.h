@@ -101,6 +101,28 @@ inline VaryingScratch::Impulse varying_impulse(const Model& model, const Referen
     return out;
 }
 
+// impulse_fields (varying.h), its grid weight without libm: log2 s_i = k + t with t in [0, 1)
+// (split_log2), so |log2 s_i - L| < 1 leaves k = L (weight cos(pi t / 2)) or k = L - 1
+// (cos(pi (t - 1) / 2) = sin(pi t / 2)); both from quarter_sincos. libm's log2 and cos were a
+// quarter of a scattered sample's time.
+inline void impulse_fields_fast(const VoxelField& field, const DirectionVoxels* dirs, const VoxelField* iso,
+                                const VoxelField* ratio, const double* xi, int L, ImpulseFields& f) {
+    f.si = field.at(xi);
+    double t;
+    const int k = split_log2(f.si, &t);
+    if (k != L && k != L - 1) {
+        f.grid_weight = 0.0;
+        return;
+    }
+    double c, s;
+    quarter_sincos(t, &c, &s);
+    const double rel = f.si * pow2i(-L);
+    f.grid_weight = (k == L ? c : s) * rel * std::sqrt(rel);
+    if (dirs) dirs->at(xi, f.di);
+    if (iso) f.iso = iso->at(xi);
+    if (ratio) f.ratio = ratio->at(xi);
+}
+
 // Gather grid L's box around the sample into its set, unless the set already holds that box.
 inline void gather_octave(const Model& model, const VaryingSample& st, const VoxelField& field,
                           const DirectionVoxels* dirs, const VoxelField* iso, const VoxelField* ratio,
@@ -143,7 +165,7 @@ inline void gather_octave(const Model& model, const VaryingSample& st, const Vox
                         double p[3];
                         impulse_position(box, idx, im.jit, p);
                         ImpulseFields f;
-                        impulse_fields(field, dirs, iso, ratio, p, L, f);
+                        impulse_fields_fast(field, dirs, iso, ratio, p, L, f);
                         VaryingScratch::Impulse& out = keep ? e.imp[j] : spill;
                         out = varying_impulse(model, im, f);
                         if (!keep && out.amp != 0.0f) set.push(o[0] + out.jit[0], o[1] + out.jit[1], o[2] + out.jit[2], out);
