@@ -453,10 +453,11 @@ def _readable(noise, P, N, D, F, field, dirs=None, iso=None, ratio=None):
     (dict(isotropy=0.3), "field+iso"), (dict(orientation=0.2), "surface+bw"), (dict(isotropy=1.0), "surface+bw"),
     (dict(orientation=(1.0, 2.0, 3.0), isotropy=0.4), "solid+bw"), (dict(isotropy=0.3), "field+iso+bw")])
 def test_the_fast_varying_path_equals_the_readable_one(kwargs, domain):
-    """varying_fast.h keeps each impulse's fields per cell, reuses gathered boxes between
-    neighbouring samples and sums in float lanes: it must give eval_varying's values (double,
-    every impulse afresh) to float rounding, on coherent rows (boxes and cells reused) and on the
-    same samples shuffled (every box gathered anew), unfiltered and filtered, with the variance;
+    """varying_fast.h keeps each impulse's fields per cell, gathers the impulses of the
+    cells near each sample and sums in float lanes: it must give eval_varying's values (double,
+    every impulse afresh) to float rounding, on coherent rows (cells reused) and on the same
+    samples shuffled on two threads (cells drawn anew: the same values, bit for bit),
+    unfiltered and filtered, with the variance;
     "+iso": an isotropy field 0 -> 1 across the samples, taken at the impulses too; "+bw": a
     bandwidth field 0.5 -> 2 octaves (the kernels' widths and their frequencies' ratio)."""
     rng = np.random.default_rng(7)
@@ -499,6 +500,8 @@ def test_the_fast_varying_path_equals_the_readable_one(kwargs, domain):
         shuffled = noise._model.varying(P[order], rows(N), rows(D), rows(fp), *_grid_args(field), *_dir_args(dirs),
                                         *_iso_args(iso, ratio), 2, False)[0]
         assert np.abs(shuffled - want[order]).max() < 2e-4
+        # each sample's impulses are gathered for it alone: the same bits in any order, on any threads
+        assert np.array_equal(shuffled, got[order])
 
 
 def _grid_args(field):

@@ -11,14 +11,18 @@
 // rounding (tests/test_varying.py holds them together):
 //   - an impulse's fields (its scale, its grid weight, the direction there) depend on where it
 //     lies, not on the sample: they are read once per cell and call, and kept in a cache;
-//   - the impulses of an octave grid's box are gathered into arrays, positions relative to the
-//     sample's home cell, and reused while the next sample's box is the same (texels in a row);
+//   - the impulses an octave grid's kernels can reach the sample from are gathered into arrays,
+//     positions relative to its home cell: where the frequency scale is one value within reach,
+//     those of the box around the home cell (reused by the next samples in that cell: texels in
+//     a row), else those of the cells within the support's radius of the sample alone. Either set, and the choice, is a function
+//     of the sample, so the values do not depend on the samples' order or threads;
 //   - the sum runs over those arrays in float with fastmath.h's exp2 and cos, vectorised; an
 //     impulse beyond its kernel's support gets envelope 0 there, as in eval_varying.
 // ------------------------------------------------------------------------------------------
 #pragma once
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include "../fastmath.h"
@@ -52,14 +56,14 @@ struct VaryingScratch {
         }
     };
     std::vector<Entry> entries;  // allocated on first use
-    // the impulses of one grid's box with a nonzero grid weight, padded to kLanes with amp 0:
-    // positions in cells from the home cell's corner
+    // the impulses of one grid's cells near the sample with a nonzero grid weight, padded to
+    // kLanes with amp 0: positions in cells from the home cell's corner
     struct Set {
         std::vector<float> pos[3], amp, ph, u0, u1, alpha, inv_alpha, freq, di[3], iso;
         size_t n = 0;
-        bool valid = false;
-        uint64_t call = 0;
+        bool shared = false;  // a home cell's box (shared_box), reused while the next sample's is the same
         int level = 0;
+        uint64_t call = 0;
         int64_t home[3] = {0, 0, 0}, lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
         void push(float p0, float p1, float p2, const Impulse& im) {
             if (n == amp.size()) {
@@ -123,15 +127,22 @@ inline void impulse_fields_fast(const VoxelField& field, const DirectionVoxels* 
     if (ratio) f.ratio = ratio->at(xi);
 }
 
-// Gather grid L's box around the sample into its set, unless the set already holds that box.
+// Gather into `set` the impulses of grid L's `box` that can reach the sample. A shared box
+// (shared_box) is taken whole, and kept for the next samples of the home cell; a sample's own
+// (octave_box) only where a cell's nearest point lies within the support's radius at the
+// smallest scale served, sqrt(kExtent2 (alpha_max + max b_k)): the envelope is 0 beyond it.
+// u: the sample in cells, home its cell.
 inline void gather_octave(const Model& model, const VaryingSample& st, const VoxelField& field,
                           const DirectionVoxels* dirs, const VoxelField* iso, const VoxelField* ratio,
-                          const OctaveBox& box, int L,
-                          const int64_t* home, uint64_t call, VaryingScratch& sc, VaryingScratch::Set& set) {
-    bool same = set.valid && set.call == call && set.level == L;
-    for (int a = 0; a < 3; ++a) same = same && set.home[a] == home[a] && set.lo[a] == box.lo[a] && set.hi[a] == box.hi[a];
-    if (same) return;
-    set.valid = true;
+                          const OctaveBox& box, bool shared, int L, const double* u, const int64_t* home,
+                          uint64_t call, VaryingScratch& sc, VaryingScratch::Set& set) {
+    if (shared) {
+        bool same = set.shared && set.call == call && set.level == L;
+        for (int a = 0; a < 3; ++a)
+            same = same && set.home[a] == home[a] && set.lo[a] == box.lo[a] && set.hi[a] == box.hi[a];
+        if (same) return;
+    }
+    set.shared = shared;
     set.call = call;
     set.level = L;
     for (int a = 0; a < 3; ++a) {
@@ -142,9 +153,20 @@ inline void gather_octave(const Model& model, const VaryingSample& st, const Vox
     set.n = 0;
     if (sc.entries.empty()) sc.entries.resize(VaryingScratch::kSlots);
     VaryingScratch::Impulse spill;
-    for (int64_t c2 = box.lo[2]; c2 <= box.hi[2]; ++c2)
-        for (int64_t c1 = box.lo[1]; c1 <= box.hi[1]; ++c1)
-            for (int64_t c0 = box.lo[0]; c0 <= box.hi[0]; ++c0) {
+    const double r2 = shared ? std::numeric_limits<double>::infinity()
+                             : kExtent2 / std::min(box.inv_p[0], std::min(box.inv_p[1], box.inv_p[2])) /
+                                   (box.cell * box.cell);
+    const auto gap = [](double c, double v) { return std::max(std::max(c - v, v - (c + 1.0)), 0.0); };
+    for (int64_t c2 = box.lo[2]; c2 <= box.hi[2]; ++c2) {
+        const double dz = gap(static_cast<double>(c2), u[2]), rz = r2 - dz * dz;
+        if (!(rz > 0.0)) continue;
+        for (int64_t c1 = box.lo[1]; c1 <= box.hi[1]; ++c1) {
+            const double dy = gap(static_cast<double>(c1), u[1]), rest = rz - dy * dy;
+            if (!(rest > 0.0)) continue;
+            const double w = std::sqrt(rest);
+            const int64_t first = shared ? box.lo[0] : std::max(box.lo[0], static_cast<int64_t>(std::floor(u[0] - w)));
+            const int64_t last = shared ? box.hi[0] : std::min(box.hi[0], static_cast<int64_t>(std::floor(u[0] + w)));
+            for (int64_t c0 = first; c0 <= last; ++c0) {
                 const int64_t idx[3] = {c0, c1, c2};
                 const float o[3] = {static_cast<float>(c0 - home[0]), static_cast<float>(c1 - home[1]),
                                     static_cast<float>(c2 - home[2])};
@@ -177,6 +199,8 @@ inline void gather_octave(const Model& model, const VaryingSample& st, const Vox
                     if (im.amp != 0.0f) set.push(o[0] + im.jit[0], o[1] + im.jit[1], o[2] + im.jit[2], im);
                 }
             }
+        }
+    }
     // pad to whole lanes with impulses that add nothing
     const VaryingScratch::Impulse none = {{0, 0, 0}, 0, 0, 0, 0, 1, 1, 0, {0, 0, 0}, -1};
     while (set.n % kLanes) set.push(0.0f, 0.0f, 0.0f, none);
@@ -186,9 +210,8 @@ inline void gather_octave(const Model& model, const VaryingSample& st, const Vox
 // the sample's home cell can lie in (floor(-e) .. floor(1 + e) cells from it), e the support's
 // half-extent in cells at the smallest scale served rounded down to an eighth of an octave (a
 // larger support). It holds octave_box's cells, and changes only with the home cell and at those
-// steps; the envelope is 0 for the impulses it adds. home, f: the home cell, the sample in it.
-inline OctaveBox shared_box(const Model& model, const VaryingSample& st, const double* x, int L, int64_t* home,
-                            float* f) {
+// steps; the envelope is 0 for the impulses it adds.
+inline OctaveBox shared_box(const Model& model, const VaryingSample& st, int L, const int64_t* home) {
     OctaveBox box;
     box.base = std::ldexp(1.0, L);
     box.cell = model.g3.cell / box.base;
@@ -197,15 +220,20 @@ inline OctaveBox shared_box(const Model& model, const VaryingSample& st, const d
     double ext[3];
     support_extents(model, st.fb, std::min(s_min, s_step), ext);
     for (int a = 0; a < 3; ++a) {
-        const double u = x[a] / box.cell;
-        home[a] = static_cast<int64_t>(std::floor(u));
-        f[a] = static_cast<float>(u - static_cast<double>(home[a]));
         const double e = ext[a] / box.cell;
         box.lo[a] = home[a] + static_cast<int64_t>(std::floor(-e));
         box.hi[a] = home[a] + static_cast<int64_t>(std::floor(1.0 + e));
     }
     return box;
 }
+
+// Whether a sample takes the shared boxes: where the frequency scale is one value within reach
+// (isotropy and direction fields alone, or inside a region painted evenly), every kernel has
+// the size the box is made for, and the next samples of the home cell reuse it at once; where
+// the scale varies, the box must hold the largest kernels for every point of the cell, several
+// times the sample's own reach, and its own gather is cheaper. The choice depends on the sample
+// alone.
+inline bool takes_shared(const VaryingSample& st) { return st.s_low == st.s_high; }
 
 // How the sample turns an impulse's uniforms (and the direction where it lies) into its
 // frequency direction m, mu = F0 s_i m (impulse_term's cases): aligned kernels; aligned with the
@@ -378,13 +406,22 @@ inline double eval_varying_fast(const Model& model, const double* x, const doubl
         else if (!st.dirs && !angle && st.fr.project) mode = VaryingDirections::SpreadProjected;
         else return eval_varying(model, x, n, d, F, field, var, dirs, iso, ratio);  // no such domain today
     }
+    const bool share = detail::takes_shared(st);
     double sum = 0.0;
     for (int L = st.first; L <= st.last; ++L) {
+        const detail::OctaveBox own = detail::octave_box(model, st, x, L);
         int64_t home[3];
+        double u[3];
         float f[3];
-        const detail::OctaveBox box = detail::shared_box(model, st, x, L, home, f);
+        for (int a = 0; a < 3; ++a) {
+            u[a] = x[a] / own.cell;
+            home[a] = static_cast<int64_t>(std::floor(u[a]));
+            f[a] = static_cast<float>(u[a] - static_cast<double>(home[a]));
+        }
+        const detail::OctaveBox box = share ? detail::shared_box(model, st, L, home) : own;
         auto& set = sc.sets[static_cast<unsigned>(L) % VaryingScratch::kSets];
-        detail::gather_octave(model, st, field, impulse_dirs, impulse_iso, ratio, box, L, home, call, sc, set);
+        detail::gather_octave(model, st, field, impulse_dirs, impulse_iso, ratio, box, share, L, u, home, call, sc,
+                              set);
         const float cell = static_cast<float>(box.cell);
         float part;
         switch (mode) {
