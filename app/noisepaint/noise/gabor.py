@@ -275,9 +275,9 @@ class GaborNoise:
         Samples where the field is 1 within a kernel's reach (every kernel that reaches them at
         scale 1) are the plain noise and take :meth:`surface` / :meth:`solid`'s fast path; the
         others the varying path (each kernel filtered with its own lobe, summed in float lanes):
-        12 to 16 times the cost of :meth:`surface` with a constant frequency on coherent samples
-        (texels, pixels) under a frequency or bandwidth ramp, 35 to 60 times on scattered ones;
-        isotropy and direction fields alone 2.4 to 3 times on coherent samples
+        14 to 17 times the cost of :meth:`surface` with a constant frequency on coherent samples
+        (texels, pixels) under a frequency or bandwidth ramp, 35 to 110 times on scattered ones;
+        isotropy and direction fields alone 2.6 to 3.1 times on coherent samples
         (benchmarks/bench_gabor.py).
         """
         from ..paramfields import DirectionVoxels, VoxelGrid

@@ -12,9 +12,10 @@
 //   - an impulse's fields (its scale, its grid weight, the direction there) depend on where it
 //     lies, not on the sample: they are read once per cell and call, and kept in a cache;
 //   - the impulses an octave grid's kernels can reach the sample from are gathered into arrays,
-//     positions relative to its home cell: where the frequency scale is one value within reach,
-//     those of the box around the home cell (reused by the next samples in that cell: texels in
-//     a row), else those of the cells within the support's radius of the sample alone. Either set, and the choice, is a function
+//     positions relative to its home cell: those of the box around the home cell, reused by the
+//     next samples in that cell (texels in a row), where that box is tight (the frequency scale
+//     one value within reach) or the footprint says enough samples share it; else those of the
+//     cells within the support's radius of the sample alone (takes_shared). Either set, and the choice, is a function
 //     of the sample, so the values do not depend on the samples' order or threads;
 //   - the sum runs over those arrays in float with fastmath.h's exp2 and cos, vectorised; an
 //     impulse beyond its kernel's support gets envelope 0 there, as in eval_varying.
@@ -227,13 +228,30 @@ inline OctaveBox shared_box(const Model& model, const VaryingSample& st, int L, 
     return box;
 }
 
-// Whether a sample takes the shared boxes: where the frequency scale is one value within reach
-// (isotropy and direction fields alone, or inside a region painted evenly), every kernel has
-// the size the box is made for, and the next samples of the home cell reuse it at once; where
-// the scale varies, the box must hold the largest kernels for every point of the cell, several
-// times the sample's own reach, and its own gather is cheaper. The choice depends on the sample
-// alone.
-inline bool takes_shared(const VaryingSample& st) { return st.s_low == st.s_high; }
+// Whether a sample takes grid L's shared box (else its own gather). Where the frequency scale is
+// one value within reach (isotropy and direction fields alone, or inside a region painted
+// evenly), every kernel has the size the box is made for: it is tight, and the next samples of
+// the home cell reuse it. Where the scale varies, the box holds the largest kernels for every
+// point of the cell, several times the sample's own reach (estimated by Steiner's formula: the
+// cells whose nearest point lies within r of a point fill about the unit cube grown by r,
+// 1 + 6 r + 3 pi r^2 + 4/3 pi r^3); it pays only where the footprint says that samples lie
+// closer than a cell, so that about cell / spacing of them share it. The choice depends on the
+// sample alone, so values do not depend on the samples' order or threads.
+inline bool takes_shared(const Model& model, const VaryingSample& st, const OctaveBox& own, const OctaveBox& shared) {
+    if (st.s_low == st.s_high) return true;
+    const double b = std::sqrt(st.fb.b[0] * std::max(st.fb.b[1], 1e-12 * st.fb.b[0]));  // c l1 l2, c = 4 pi^2 sigma^2
+    if (!(b > 0.0)) return false;  // unfiltered: no spacing to go by
+    const double sigma = model.p.filter_sigma;
+    const double spacing = std::sqrt(b) / (2.0 * kPi * sigma);  // the footprint's geometric mean length
+    const double r = std::sqrt(kExtent2 / std::min(own.inv_p[0], std::min(own.inv_p[1], own.inv_p[2]))) / own.cell;
+    double own_cells = 1.0, shared_cells = 1.0;
+    for (int a = 0; a < 3; ++a) {
+        own_cells *= static_cast<double>(own.hi[a] - own.lo[a] + 1);
+        shared_cells *= static_cast<double>(shared.hi[a] - shared.lo[a] + 1);
+    }
+    const double near = std::min(own_cells, 1.0 + r * (6.0 + r * (3.0 * kPi + r * (4.0 / 3.0) * kPi)));
+    return shared_cells < near * std::max(1.0, own.cell / spacing);
+}
 
 // How the sample turns an impulse's uniforms (and the direction where it lies) into its
 // frequency direction m, mu = F0 s_i m (impulse_term's cases): aligned kernels; aligned with the
@@ -406,7 +424,6 @@ inline double eval_varying_fast(const Model& model, const double* x, const doubl
         else if (!st.dirs && !angle && st.fr.project) mode = VaryingDirections::SpreadProjected;
         else return eval_varying(model, x, n, d, F, field, var, dirs, iso, ratio);  // no such domain today
     }
-    const bool share = detail::takes_shared(st);
     double sum = 0.0;
     for (int L = st.first; L <= st.last; ++L) {
         const detail::OctaveBox own = detail::octave_box(model, st, x, L);
@@ -418,7 +435,9 @@ inline double eval_varying_fast(const Model& model, const double* x, const doubl
             home[a] = static_cast<int64_t>(std::floor(u[a]));
             f[a] = static_cast<float>(u[a] - static_cast<double>(home[a]));
         }
-        const detail::OctaveBox box = share ? detail::shared_box(model, st, L, home) : own;
+        const detail::OctaveBox shared = detail::shared_box(model, st, L, home);
+        const bool share = detail::takes_shared(model, st, own, shared);
+        const detail::OctaveBox& box = share ? shared : own;
         auto& set = sc.sets[static_cast<unsigned>(L) % VaryingScratch::kSets];
         detail::gather_octave(model, st, field, impulse_dirs, impulse_iso, ratio, box, share, L, u, home, call, sc,
                               set);
