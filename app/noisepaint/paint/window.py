@@ -53,12 +53,15 @@ SHORTCUTS = [
 
 
 class Job:
-    """Work on a worker thread; `done(result)` or `failed(message)` runs on the UI thread."""
+    """Work on a worker thread; `done(result)` or `failed(message)` runs on the UI thread.
+    `ended` is called on the worker thread when the work is over (the window's wake-up)."""
 
-    def __init__(self, label, work, done, failed, reads_only=False):
+    def __init__(self, label, work, done, failed, reads_only=False, ended=None):
         self.label, self.work, self.done, self.failed = label, work, done, failed
         self.reads_only = reads_only  # a preview, a comparison, a bake: painting may go on meanwhile
         self.result = self.error = None
+        self.ended = ended
+        self.over = False  # set before `ended`: the thread may still be finishing when it is read
         self.cancelled = threading.Event()
         self.thread = threading.Thread(target=self._run, daemon=True)
 
@@ -67,6 +70,33 @@ class Job:
             self.result = self.work(self)
         except Exception as exc:  # reported on the UI thread
             self.error = (exc, traceback.format_exc())
+        finally:
+            self.over = True
+            if self.ended is not None:
+                self.ended()
+
+
+class _Wake(QtCore.QObject):
+    """Takes a job's result on the UI thread as soon as it ends: a signal emitted on the worker
+    thread is queued to this object's (the UI) thread, instead of waiting up to a poll interval
+    (30 ms: half of it on average, added to every re-evaluated dab)."""
+
+    ended = QtCore.Signal()
+
+    def __init__(self, parent, slot):
+        super().__init__(parent)
+        self._slot = slot
+        self.ended.connect(self._take, QtCore.Qt.QueuedConnection)
+
+    @QtCore.Slot()
+    def _take(self):
+        self._slot()
+
+    def emit(self):
+        try:
+            self.ended.emit()
+        except RuntimeError:  # the window is gone: nothing to tell
+            pass
 
 
 def _texture_array(texture):
@@ -135,7 +165,8 @@ class PaintWindow(QtWidgets.QMainWindow):
         self.preview_label.hide()
         self.view.installEventFilter(self)
         self.statusBar().showMessage("open a mesh (Ctrl+O) or a session (Ctrl+Shift+O)")
-        self._poll = QtCore.QTimer(self)
+        self._wake = _Wake(self, self._guard(self._poll_jobs))
+        self._poll = QtCore.QTimer(self)  # the wake-up's safety net
         self._poll.timeout.connect(self._guard(self._poll_jobs))
         self._poll.start(30)
         self._autosave = QtCore.QTimer(self)
@@ -295,14 +326,14 @@ class PaintWindow(QtWidgets.QMainWindow):
     # --- jobs ----------------------------------------------------------------------------------
 
     def start_job(self, label, work, done, failed=None, reads_only=False):
-        job = Job(label, work, done, failed, reads_only)
+        job = Job(label, work, done, failed, reads_only, ended=self._wake.emit)
         self.jobs.append(job)
         job.thread.start()
         self._show_status()
         return job
 
     def _poll_jobs(self):
-        for job in [j for j in self.jobs if not j.thread.is_alive()]:
+        for job in [j for j in self.jobs if j.over]:
             self.jobs.remove(job)
             try:
                 if job.error is not None:
