@@ -15,8 +15,9 @@
 //     positions relative to its home cell: those of the box around the home cell, reused by the
 //     next samples in that cell (texels in a row), where that box is tight (the frequency scale
 //     one value within reach) or the footprint says enough samples share it; else those of the
-//     cells within the support's radius of the sample alone (takes_shared). Either set, and the choice, is a function
-//     of the sample, so the values do not depend on the samples' order or threads;
+//     cells within the support's radius of the sample alone (takes_shared). Either set, and the
+//     choice, is a function of the sample, so the values do not depend on the samples' order or
+//     threads;
 //   - the sum runs over those arrays in float with fastmath.h's exp2 and cos, vectorised; an
 //     impulse beyond its kernel's support gets envelope 0 there, as in eval_varying.
 // ------------------------------------------------------------------------------------------
@@ -108,8 +109,8 @@ inline VaryingScratch::Impulse varying_impulse(const Model& model, const Referen
 
 // impulse_fields (varying.h), its grid weight without libm: log2 s_i = k + t with t in [0, 1)
 // (split_log2), so |log2 s_i - L| < 1 leaves k = L (weight cos(pi t / 2)) or k = L - 1
-// (cos(pi (t - 1) / 2) = sin(pi t / 2)); both from quarter_sincos. libm's log2 and cos were a
-// quarter of a scattered sample's time.
+// (cos(pi (t - 1) / 2) = sin(pi t / 2)); both from quarter_sincos. libm's calls were most of a
+// cell miss.
 inline void impulse_fields_fast(const VoxelField& field, const DirectionVoxels* dirs, const VoxelField* iso,
                                 const VoxelField* ratio, const double* xi, int L, ImpulseFields& f) {
     f.si = field.at(xi);
@@ -239,7 +240,8 @@ inline OctaveBox shared_box(const Model& model, const VaryingSample& st, int L, 
 // sample alone, so values do not depend on the samples' order or threads.
 inline bool takes_shared(const Model& model, const VaryingSample& st, const OctaveBox& own, const OctaveBox& shared) {
     if (st.s_low == st.s_high) return true;
-    const double b = std::sqrt(st.fb.b[0] * std::max(st.fb.b[1], 1e-12 * st.fb.b[0]));  // c l1 l2, c = 4 pi^2 sigma^2
+    // b_k = c l_k with c = 4 pi^2 sigma^2 and l_k the footprint's squared lengths (footprint_basis)
+    const double b = std::sqrt(st.fb.b[0] * std::max(st.fb.b[1], 1e-12 * st.fb.b[0]));
     if (!(b > 0.0)) return false;  // unfiltered: no spacing to go by
     const double sigma = model.p.filter_sigma;
     const double spacing = std::sqrt(b) / (2.0 * kPi * sigma);  // the footprint's geometric mean length
