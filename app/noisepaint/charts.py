@@ -216,7 +216,7 @@ def _overlapping(faces, uv_faces, uvs, face_tile, side):
     return np.concatenate(found) if found else np.zeros((0, 2), np.int64)
 
 
-def _cut_folds(surface, normals, chart, labels, pairs, overlapping):
+def _cut_folds(surface, chart, labels, pairs, overlapping):
     """The charts refined where they fold over themselves.
 
     A pair of overlapping faces within a few face widths of each other is a small overhang (noise
@@ -237,7 +237,7 @@ def _cut_folds(surface, normals, chart, labels, pairs, overlapping):
     if near.all() and (texels < 2).all():
         return chart, 0
     depth = np.einsum("ij,ij->i", centroids, _AXES[labels])
-    tilt = np.einsum("ij,ij->i", normals, _AXES[labels])
+    tilt = np.einsum("ij,ij->i", surface.face_normals, _AXES[labels])
     key = 2 * chart
     ff, fg = f[~near], g[~near]
     if len(ff):
@@ -285,7 +285,7 @@ def projection_atlas(surface, *, resolution: int = 2048, padding: int = 4, texel
         overlapping = _overlapping(surface.faces, uv_faces, uvs, tile[chart], resolution)
         if len(overlapping) == 0 or attempt == max_splits:
             break
-        chart, cut = _cut_folds(surface, surface.face_normals, chart, labels, pairs, overlapping)
+        chart, cut = _cut_folds(surface, chart, labels, pairs, overlapping)
         if cut == 0:
             break
         splits += cut

@@ -187,8 +187,10 @@ class Surface:
         d["atlas_info"] = None
         # faces wound against their neighbours (a bad export's) would turn their normals, and so
         # the vertex normals, frames and charts around them, the other way: they are turned
+        edges, counts, components = _topology(self.faces, len(V))  # the same after any turning
         turn = None if _no_edge_twice(self.faces, len(V)) else \
-            _against_neighbours(V, self.faces, self.face_pairs, self.face_pair_starts, self._double_areas)
+            _against_neighbours(V, self.faces, self.face_pairs, self.face_pair_starts, self._double_areas, edges,
+                                counts)
         turned = 0 if turn is None else int(turn.sum())
         if turned:
             F = self.faces.copy()
@@ -202,7 +204,6 @@ class Surface:
                           f"to agree with them{' (with their uvs)' if UVF is not None else ''}", SurfaceWarning,
                           stacklevel=2)
         self._set_uvs(UV, UVF, uvs, uv_faces)
-        edges, counts, components = _topology(self.faces, len(V))
         d["edges"] = _frozen(edges)
         used = np.zeros(len(V), bool)
         used[self.faces.ravel()] = True
@@ -534,9 +535,10 @@ def _no_edge_twice(F: np.ndarray, n_vertices: int) -> bool:
 
 
 def _against_neighbours(V: np.ndarray, F: np.ndarray, pairs: np.ndarray, starts: np.ndarray,
-                        double_areas: np.ndarray) -> np.ndarray:
+                        double_areas: np.ndarray, edges: np.ndarray, counts: np.ndarray) -> np.ndarray:
     """(m,) bool: the faces to turn so that every two faces sharing an edge agree, i.e. run it in
-    opposite directions (pairs: Surface.face_pairs, starts: face_pair_starts). Each face is a
+    opposite directions (pairs: Surface.face_pairs, starts: face_pair_starts; edges and counts:
+    _topology's). Each face is a
     pair of nodes, one per winding, joined straight for neighbours that agree and crosswise for
     those that do not: an orientable piece falls into two sheets, its two consistent windings.
     A piece that encloses a volume keeps the sheet whose normals point out of it (a closed mesh,
@@ -548,8 +550,7 @@ def _against_neighbours(V: np.ndarray, F: np.ndarray, pairs: np.ndarray, starts:
     # pairs around a non-manifold edge (three faces or more) cannot all agree: they do not vote
     a, b = F[pairs[:, 0], starts[:, 0]], F[pairs[:, 0], (starts[:, 0] + 1) % 3]
     key = np.minimum(a, b).astype(np.int64) * n + np.maximum(a, b)
-    every = np.sort(np.minimum(F, F[:, [1, 2, 0]]).astype(np.int64) * n + np.maximum(F, F[:, [1, 2, 0]]), axis=None)
-    faces_on = np.searchsorted(every, key, side="right") - np.searchsorted(every, key, side="left")
+    faces_on = counts[np.searchsorted(edges[:, 0].astype(np.int64) * n + edges[:, 1], key)]
     pairs, starts = pairs[faces_on == 2], starts[faces_on == 2]
     f, g = pairs[:, 0], pairs[:, 1]
     agree = F[f, starts[:, 0]] != F[g, starts[:, 1]]
@@ -563,10 +564,12 @@ def _against_neighbours(V: np.ndarray, F: np.ndarray, pairs: np.ndarray, starts:
     piece = np.minimum(given, other)
     # per piece, six times the volume the given winding encloses (the divergence theorem over its
     # faces, about the piece's centroid: exact for a closed piece, nearly so with small holes)
+    corners = V[F]
+    middle = corners.mean(axis=1)
     area = np.bincount(piece, double_areas, 2 * m)
-    centre = np.stack([np.bincount(piece, double_areas * V[F].mean(axis=1)[:, k], 2 * m) for k in range(3)], axis=1)
+    centre = np.stack([np.bincount(piece, double_areas * middle[:, k], 2 * m) for k in range(3)], axis=1)
     centre /= np.maximum(area, 1e-300)[:, None]
-    P = V[F] - centre[piece][:, None, :]
+    P = corners - centre[piece][:, None, :]
     signed = np.einsum("ij,ij->i", P[:, 0], np.cross(P[:, 1], P[:, 2]))
     volume = np.bincount(given, signed, 2 * m) - np.bincount(other, signed, 2 * m)  # per sheet
     encloses = np.abs(volume[given]) > 0.06 * (0.5 * area[piece]) ** 1.5  # a sphere's is 0.56, a disc's 0
