@@ -504,6 +504,29 @@ def test_the_fast_varying_path_equals_the_readable_one(kwargs, domain):
         assert np.array_equal(shuffled, got[order])
 
 
+def test_varying_samples_are_visited_in_any_order_with_the_same_values():
+    """The fast path visits samples cell by cell (sample_order.h): a non-finite sample among
+    them gives NaN and changes no other sample's bits; a sample beyond 1e12 periods is refused."""
+    noise = nzp.GaborNoise(frequency=F0, isotropy=1.0)
+    rng = np.random.default_rng(3)
+    P = np.c_[rng.uniform(0.0, W, (2000, 2)), rng.uniform(-0.5, 0.5, 2000)]
+    N = np.tile(UP, (len(P), 1))
+    want = noise.varying(P, N, field=RAMP, threads=2)
+    assert np.isfinite(want).all() and want.std() > 0.5
+    bad = P.copy()
+    bad[[5, 700]] = np.nan
+    bad[1500, 2] = np.inf
+    got = noise.varying(bad, N, field=RAMP, threads=2)
+    assert np.isnan(got[[5, 700, 1500]]).all()
+    keep = np.ones(len(P), bool)
+    keep[[5, 700, 1500]] = False
+    assert np.array_equal(got[keep], want[keep])
+    far = P.copy()
+    far[11] = 1e15
+    with pytest.raises(ValueError, match="1e12"):
+        noise.varying(far, N, field=RAMP)
+
+
 def _grid_args(field):
     return field.values, field.low, field.high, field.origin, field.spacing, field.reach, field.lo, field.hi
 

@@ -6,8 +6,10 @@
 #include <nanobind/stl/optional.h>
 
 #include <cmath>
+#include <vector>
 
 #include "noisepaint/gabor.h"
+#include "noisepaint/gabor/sample_order.h"
 #include "run.h"
 #include "voxels.h"
 
@@ -158,10 +160,17 @@ void bind_gabor(nb::module_& m) {
                  const double* F = fp ? fp->data() : nullptr;
                  // the largest frequency decides how far a coordinate may lie
                  const Coords coords{"points", x, 3, md.p.frequency * hi * (ratio.given ? ratio.field.hi : 1.0)};
+                 // samples visited cell by cell (sample_order.h); each chunk writes its own samples
+                 std::vector<uint32_t> order;
+                 {
+                     nb::gil_scoped_release release;
+                     order = noisepaint::gabor::octave_order(md, x, count, lo, hi);
+                 }
                  return run(
                      count, threads, want_var,
                      [&](size_t begin, size_t end, uint64_t call, Scratch& sc, float* values, float* var, Scratch*) {
-                         for (size_t i = begin; i < end; ++i) {
+                         for (size_t k = begin; k < end; ++k) {
+                             const size_t i = order[k];
                              double v = 0.0;
                              values[i] = static_cast<float>(noisepaint::gabor::eval_varying_fast(
                                  md, x + 3 * i, n ? n + 3 * i : nullptr, d ? d + 3 * i : nullptr,

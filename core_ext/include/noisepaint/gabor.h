@@ -25,7 +25,8 @@
 //   gabor/staging.h      a worker's state, the set-up memo, a sample in two steps
 //   gabor/domains.h      uv, solid and surface samples, one by one and in runs
 // gabor/reference.h evaluates a sample the plain way, in double, to check them all;
-// gabor/varying.h, in the same way, noise whose frequency varies over space (taken at each impulse).
+// gabor/varying.h, in the same way, noise whose frequency varies over space (taken at each impulse);
+// gabor/varying_fast.h the same fast, gabor/sample_order.h the order its samples are visited in.
 // ------------------------------------------------------------------------------------------
 #pragma once
 
