@@ -11,6 +11,7 @@ import noisepaint as nzp
 from noisepaint.noise.layers import Layer
 from noisepaint.paint.brush import Reach, Spacing, falloff, triangle_distances
 from noisepaint.paint.canvas import Canvas, PaintLayer
+from noisepaint.paint import nearby
 from noisepaint.paint.history import History, Change
 from noisepaint.paramfields import bilinear
 
@@ -185,6 +186,33 @@ def test_history_keeps_fifty_steps_in_bounded_memory():
         small.push(Change(f"s{j}", {(1, "mask"): (np.arange(10, dtype=np.int32), np.zeros(10, np.float32),
                                                   np.ones(10, np.float32))}))
     assert len(small.undo_steps) == 120              # within the budget nothing is dropped
+
+
+def test_points_within_reach_of_changed_voxels_match_brute_force(monkeypatch):
+    """nearby.within (a distance transform of the voxel lattice, queried exactly only where its
+    bounds straddle a hop) must give exactly the points within their hop of some voxel centre:
+    against every distance computed, for points near and far, per-point hops, off-lattice
+    centres, a lattice too large for the transform, and a query without one."""
+    from scipy.spatial.distance import cdist
+
+    rng = np.random.default_rng(11)
+    h = 0.02
+    ijk = rng.integers(0, 25, (4000, 3))
+    ijk = ijk[np.linalg.norm(ijk - 12, axis=1) < 10]
+    ijk[:, 2] //= 5  # a slab of voxels, as beneath a dab
+    centres = np.array([0.31, -0.27, 0.05]) + h * ijk
+    points = centres.mean(axis=0) + rng.normal(0.0, 0.25, (20000, 3))
+    hops = rng.uniform(0.05, 0.15, len(points))
+    want = cdist(points, centres).min(axis=1) <= hops
+    assert 0.05 < want.mean() < 0.95
+    assert np.array_equal(nearby.within(centres, h, points, hops), want)
+    assert np.array_equal(nearby.within(centres, None, points, hops), want)
+    shifted = centres + rng.uniform(-0.4, 0.4, centres.shape) * h  # not on the lattice: still exact
+    assert np.array_equal(nearby.within(shifted, h, points, hops), cdist(points, shifted).min(axis=1) <= hops)
+    monkeypatch.setattr(nearby, "_MAX_LATTICE", 1000)
+    assert np.array_equal(nearby.within(centres, h, points, hops), want)
+    assert not nearby.within(np.empty((0, 3)), h, points, hops).any()
+    assert nearby.within(centres, h, np.empty((0, 3)), np.empty(0)).shape == (0,)
 
 
 def test_frequency_dab_reevaluates_everything_it_changes():

@@ -32,6 +32,7 @@ from .. import samples as S
 from ..noise.layers import DOMAINS, Layer, Layers, oriented
 from ..paramfields import FIELDS, TexelField, mask_weights, prepare, prepared
 from ..udim import tiles as udim_tiles
+from . import nearby
 from .brush import Reach, falloff
 from .history import Change, History, Recorder
 
@@ -519,11 +520,10 @@ class Canvas:
                 centre = close.mean(axis=0)
                 span = float(np.linalg.norm(close - centre, axis=1).max())
                 near = self.texels.rows_near(centre, span + reach)
-                d, _ = cKDTree(close).query(positions[near], distance_upper_bound=reach, workers=2)
-                parts.append(near[d <= _hop(radius, spacing, self._footprint_norms[near])])
+                hops = np.minimum(_hop(radius, spacing, self._footprint_norms[near]), reach)
+                parts.append(near[nearby.within(close, spacing, positions[near], hops)])
             if len(self._wide) and len(points):
-                d, _ = cKDTree(points).query(positions[self._wide])
-                parts.append(self._wide[d <= _hop(radius, spacing, wide)])
+                parts.append(self._wide[nearby.within(points, None, positions[self._wide], _hop(radius, spacing, wide))])
             self._schedule(k, sets.unique(np.concatenate(parts)))
             return
         rows = self.row_of_pixel[pix]
@@ -541,7 +541,7 @@ class Canvas:
             near = near[np.isfinite(d)]
         if len(self._wide):  # the few texels with wider footprints reach farther
             d, _ = changed.query(positions[self._wide])
-            near = np.union1d(near, self._wide[d <= _two_hops(radius, spacing, wide)])
+            near = sets.unique(np.concatenate([near, self._wide[d <= _two_hops(radius, spacing, wide)]]))
         self._schedule(k, near)
 
     # --- re-evaluation, now or on a worker -------------------------------------------------------
@@ -552,8 +552,10 @@ class Canvas:
         uid = self.layers[k].uid
         if rows is None or (uid in self.pending and self.pending[uid] is None):
             self.pending[uid] = None
+        elif uid in self.pending:
+            self.pending[uid] = sets.unique(np.concatenate([self.pending[uid], rows]))
         else:
-            self.pending[uid] = np.union1d(self.pending.get(uid, np.empty(0, np.int64)), rows)
+            self.pending[uid] = sets.unique(rows)
         if not self.deferred:
             self.store_results(self.evaluate_rows(self.take_pending()))
 
