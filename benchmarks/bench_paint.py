@@ -121,8 +121,7 @@ def bench_mesh(path, args, app):
         w.begin_stroke(hits[(k * 13) % len(hits)])
         ui.append(time.perf_counter() - t0)  # the dab on the UI thread: the field and what it reaches
         w.end_stroke()
-        w.wait(600)
-        w.draw()
+        w.wait(600)  # until the job's result is stored and rendered (its done callback)
         freq.append(time.perf_counter() - t0)
     freq = np.array(freq) * 1e3
     rows["frequency"] = (np.median(freq), np.percentile(freq, 95), float(np.median(ui) * 1e3), args.frequency_strokes)

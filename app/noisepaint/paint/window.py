@@ -567,10 +567,10 @@ class PaintWindow(QtWidgets.QMainWindow):
 
     def _run_pending(self):
         """Run the canvas's pending re-evaluations on a worker thread, one batch at a time (a
-        batch asked for meanwhile starts when this one is stored)."""
+        batch asked for meanwhile starts when this one is stored); whether a batch started."""
         c = self.canvas
         if c is None or not c.pending or any(j.label.startswith("re-evaluating") for j in self.jobs):
-            return
+            return False
         work = c.take_pending()
         names = ", ".join(pl.name for pl in c.layers if pl.uid in work)
 
@@ -580,6 +580,7 @@ class PaintWindow(QtWidgets.QMainWindow):
             self._run_pending()
 
         self.start_job(f"re-evaluating {names}", lambda job: c.evaluate_rows(work), done)
+        return True
 
     def add_layer(self):
         c = self.canvas
@@ -737,8 +738,9 @@ class PaintWindow(QtWidgets.QMainWindow):
                 self._combing(pts)
             return
         c.end_stroke(st["recorder"])
-        self._run_pending()  # a frequency stroke's re-evaluation
-        self._changed()
+        # a frequency stroke's re-evaluation: until it is stored the view shows what it showed
+        evaluating = self._run_pending()
+        self._changed(render=not evaluating or bool(c.changed))
 
     def _combing(self, pts):
         c, k = self.canvas, self.current
