@@ -172,10 +172,10 @@ inline void gather_octave(const Model& model, const VaryingSample& st, const Vox
                 const int64_t idx[3] = {c0, c1, c2};
                 const float o[3] = {static_cast<float>(c0 - home[0]), static_cast<float>(c1 - home[1]),
                                     static_cast<float>(c2 - home[2])};
-                const uint64_t tag = cell_key(c0, c1, c2, L, model.seed_k);
-                const uint32_t key = fold32(tag);
                 VaryingScratch::Entry& e = sc.entries[VaryingScratch::slot(idx, L)];
                 if (!e.holds(idx, L, call)) {
+                    const uint64_t tag = cell_key(c0, c1, c2, L, model.seed_k);
+                    const uint32_t key = fold32(tag);
                     const int count = st.poisson ? reference_poisson_count(tag, model.g3.mean_per_cell) : model.g3.per_cell;
                     const bool keep = count <= VaryingScratch::kMax;
                     if (keep) {
