@@ -186,7 +186,7 @@ def main():
     ap.add_argument("--size", type=int, default=1024)
     ap.add_argument("--dabs", type=int, default=60)
     ap.add_argument("--strokes", type=int, default=50)
-    ap.add_argument("--frequency-strokes", type=int, default=5)
+    ap.add_argument("--frequency-strokes", type=int, default=12)
     ap.add_argument("--threads", type=int, default=None)
     args = ap.parse_args()
     server = _own_display()

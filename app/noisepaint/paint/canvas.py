@@ -75,20 +75,26 @@ def comb_polyline(stroke) -> np.ndarray:
     return p
 
 
+_Q_MAX = math.log(100.0)  # the kernel's envelope ends at q = ln 100 (its Gaussian's 1 %)
+_SIGMA = 0.5  # the pixel filter's width in texels: Layers.evaluate's default, which the canvas takes
+
+
 def _hop(radius, spacing, footprint):
-    """How far from a voxel a texel of footprint size |F| (its norm) sees it: through an impulse
-    within its filtered kernel support R' = sqrt(R² + 2 q_max σ² |F|²) <= R + 3 |F| (σ = 0.5
-    texels, R the kernel radius at the field's lowest scale) reading the voxels of its cell,
-    within h√3 (h the voxel spacing)."""
-    return radius + math.sqrt(3.0) * spacing + 3.0 * footprint
+    """How far from a voxel a texel of footprint size |F| (its Frobenius norm, at least its
+    largest singular value) sees it: through an impulse within its filtered kernel support
+    R' = sqrt(R² + 2 q_max σ² |F|²) (R the kernel radius at the field's lowest scale; the filter
+    widens the envelope's covariance by 4π²σ² F Fᵀ) reading the voxels of its cell, within h√3
+    (h the voxel spacing). Scalars or arrays."""
+    return np.sqrt(radius * radius + 2.0 * _Q_MAX * _SIGMA ** 2 * np.square(footprint)) + math.sqrt(3.0) * spacing
 
 
 def _two_hops(radius, spacing, footprint):
     """How far from a changed texel of an impulse field a texel's noise can change where the
-    changed voxels are not known: two hops, since a voxel holding the texel's value can lie a hop
-    from it (the voxel's closest surface point is the texel, at most as far as the sample that
-    sees the voxel)."""
-    return 2.0 * _hop(radius, spacing, footprint)
+    changed voxels are not known: two hops and a texel's bilinear reach. A voxel reads the texel
+    from its closest surface point, within √2 texels of it (2 |F| bounds that); a texel that
+    sees the voxel lies a hop from it, and the voxel lies no farther from its closest point than
+    from that texel."""
+    return 2.0 * _hop(radius, spacing, footprint) + 2.0 * np.asarray(footprint)
 
 
 def colours8(value, variance, cmap):
