@@ -258,9 +258,9 @@ def test_frequency_dab_reevaluates_everything_it_changes():
 
 def test_deferred_frequency_strokes_reevaluate_what_all_their_dabs_change():
     """As the window paints: the canvas defers its re-evaluations, a stroke lays several dabs
-    before they run (the field's voxels not yet made for the dabs after the first), then a
-    second stroke over the evaluated field; after each, running what is pending gives a fresh
-    evaluation's values."""
+    that only paint (the field is refreshed once, when the stroke ends: the field's voxels not
+    yet made in the first stroke), then a second stroke over the evaluated field; after each,
+    running what is pending gives a fresh evaluation's values."""
     layer = [PaintLayer(Layer(12.0, isotropy=1.0), "surface", "one")]
     c = Canvas(two_sheets(n=8), layer, 96, threads=2)
     c.deferred = True
@@ -270,6 +270,7 @@ def test_deferred_frequency_strokes_reevaluate_what_all_their_dabs_change():
         for x in xs:
             centre = np.array([x, 0.5, 0.0])
             c.dab(0, "frequency", centre, _face_at(s, centre), DOWN, 0.1, 0.7, scale, recorder=rec)
+        assert not c.pending  # the dabs painted; nothing is refreshed or scheduled yet
         c.end_stroke(rec)
         assert c.pending
         c.store_results(c.evaluate_rows(c.take_pending()))

@@ -165,7 +165,13 @@ class Texels:
         """The rows (sorted) of :meth:`near`, without taking them."""
         if len(self) == 0:
             return np.empty(0, np.int64)
-        return np.sort(np.asarray(self._tree.query_ball_point(np.asarray(point, np.float64), radius), np.int64))
+        p = np.asarray(point, np.float64)
+        # the tree lists its answer as Python ints (about 75 ns each): past a quarter of the
+        # texels one pass over all of them is cheaper, and counting first costs under a millisecond
+        if 4 * self._tree.query_ball_point(p, radius, return_length=True) > len(self):
+            d = self.samples.positions - p
+            return np.flatnonzero(np.einsum("ij,ij->i", d, d) <= radius * radius)
+        return np.sort(np.asarray(self._tree.query_ball_point(p, radius), np.int64))
 
 
 def texel_triangles(surface, width: int, height: int, udim: int = 1001) -> np.ndarray:

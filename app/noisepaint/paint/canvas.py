@@ -158,6 +158,8 @@ class Canvas:
         self._fields: dict = {}    # (layer uid, field) -> (version, TexelField of that image)
         self._blank = None         # a TexelField of ones at the canvas's size (prepare_fields)
         self._versions: dict = {}  # (layer uid, field) -> how often that image changed
+        # deferred: the impulse fields a stroke painted, refreshed once when it ends (_flush)
+        self._unrefreshed: dict = {}  # (layer uid, field) -> (pixel arrays, kernel reach before)
         for (k, name), image in (images or {}).items():
             self.images[(self.layers[k].uid, name)] = self._check_image(name, image)
         if not isinstance(combs, dict):
@@ -438,6 +440,9 @@ class Canvas:
         elif switches:
             self._field_changed(k, name)
             self._schedule(k, None)
+        elif self.deferred:  # a stroke's dabs only paint; its end refreshes the field once
+            held = self._unrefreshed.setdefault(key, ([], before))
+            held[0].append(pix)
         else:
             self._refresh_impulse_field(k, name, pix, before)
         return len(rows)
@@ -479,14 +484,18 @@ class Canvas:
         return self._blank, pl.layer.noise().field_reach(1.0 if freq is None else float(freq.min()))
 
     def fields_prepared(self, k: int) -> bool:
-        """Whether layer k's frequency and isotropy voxels have their closest-point map."""
-        return prepared(*self._field_box(k))
+        """Whether layer k's frequency and isotropy voxels have their closest-point map (and the
+        texels their search tree)."""
+        return prepared(*self._field_box(k)) and "_tree" in vars(self.texels)
 
     def prepare_fields(self, k: int) -> None:
         """Make the closest-point map layer k's frequency and isotropy voxels read (cached on
-        the surface; the first frequency or isotropy dab would otherwise wait for it). Changes
-        nothing of the canvas: a worker thread may run it."""
+        the surface; the first frequency or isotropy dab would otherwise wait for it), and the
+        texels' search tree that finds what a dab reaches. Changes nothing of the canvas: a
+        worker thread may run it."""
         prepare(*self._field_box(k))
+        if len(self.texels):
+            self.texels.rows_near(self.texels.samples.positions[0], 0.0)  # builds the tree
 
     def _reach(self, k: int, footprint: float | None = None) -> float:
         """How far from a changed texel of layer k's frequency or isotropy field its noise can
@@ -565,8 +574,18 @@ class Canvas:
         if not self.deferred:
             self.store_results(self.evaluate_rows(self.take_pending()))
 
+    def _flush(self) -> None:
+        """Refresh the impulse fields deferred dabs painted, once for all their pixels (the
+        voxels reading them, and what those reach, scheduled)."""
+        held, self._unrefreshed = self._unrefreshed, {}
+        uids = {pl.uid: k for k, pl in enumerate(self.layers)}
+        for (uid, name), (pixels, before) in held.items():
+            if uid in uids:
+                self._refresh_impulse_field(uids[uid], name, sets.unique(np.concatenate(pixels)), before)
+
     def take_pending(self) -> dict:
         """The pending re-evaluations ({layer uid: rows or None}), now no longer pending."""
+        self._flush()
         work, self.pending = self.pending, {}
         return work
 
@@ -626,19 +645,23 @@ class Canvas:
         return Recorder(label)
 
     def end_stroke(self, recorder: Recorder) -> Change:
-        """Close a stroke: its change joins the history; the padding is refreshed."""
+        """Close a stroke: its change joins the history, the fields it painted are refreshed
+        (deferred), the padding too."""
+        self._flush()
         change = recorder.finish(self.images)
         self.history.push(change)
         self.pad()
         return change
 
     def undo(self) -> Change | None:
+        self._flush()
         change = self.history.undo()
         if change is not None:
             self._apply(change, before=True)
         return change
 
     def redo(self) -> Change | None:
+        self._flush()
         change = self.history.redo()
         if change is not None:
             self._apply(change, before=False)
