@@ -119,10 +119,13 @@ def bench_mesh(path, args, app):
     for k in range(args.frequency_strokes):
         t0 = time.perf_counter()
         w.begin_stroke(hits[(k * 13) % len(hits)])
-        ui.append(time.perf_counter() - t0)  # the dab on the UI thread: the field and what it reaches
-        w.end_stroke()
+        w.end_stroke()  # the stroke's field refreshed, what it reaches found, the job started
+        ui.append(time.perf_counter() - t0)  # the UI thread's part
         w.wait(600)  # until the job's result is stored and rendered (its done callback)
-        freq.append(time.perf_counter() - t0)
+        # to that render, which put the texture on the screen: wait() itself polls events
+        # (up to 20 ms at a time, then sleeps 5 ms) after it, which a window's loop does not
+        assert w._last_render > t0, "the re-evaluated texture was not rendered"
+        freq.append(w._last_render - t0)
     freq = np.array(freq) * 1e3
     rows["frequency"] = (np.median(freq), np.percentile(freq, 95), float(np.median(ui) * 1e3), args.frequency_strokes)
     rss_frequency = _rss() - rss_before_frequency
@@ -170,7 +173,7 @@ def bench_mesh(path, args, app):
     med, p95, on_ui, count = rows["frequency"]
     print(f"  preparing layer 3's fields   {rows['prepare']:7.2f} s (on a worker, when the brush is chosen)")
     print(f"  frequency dab to screen      {med:7.1f} ms median, {p95:7.1f} ms p95 ({count} one-dab strokes, "
-          f"layer 3 re-evaluated where the dab reaches; {on_ui:.1f} ms of it the dab on the UI thread; "
+          f"layer 3 re-evaluated where the dab reaches; {on_ui:.1f} ms of it the press and release on the UI thread; "
           f"{rss_frequency / 1e6:.0f} MB more memory after them)")
     print(f"  orbit (a drag beside the mesh) {fps:5.1f} frames/s ({per_move:.2f} renders a mouse move)")
     print(f"  memory after {args.strokes} strokes       {rss_after / max(rss_open, 1):7.2f} x the opened "
