@@ -70,6 +70,13 @@ struct VoxelGeometry {
         const int64_t i = std::min(c[0] + a, n[0] - 1), j = std::min(c[1] + b, n[1] - 1), k = std::min(c[2] + e, n[2] - 1);
         return (i * n[1] + j) * n[2] + k;
     }
+    // index(c, a, b, e) for the 8 corners, in the order a, b, e (e fastest). locate keeps c below
+    // n - 1 where n > 1, so only an axis of one voxel clamps: its step is 0.
+    void corners(const int64_t* c, int64_t* out) const {
+        const int64_t base = (c[0] * n[1] + c[1]) * n[2] + c[2];
+        const int64_t s0 = n[0] > 1 ? n[1] * n[2] : 0, s1 = n[1] > 1 ? n[2] : 0, s2 = n[2] > 1 ? 1 : 0;
+        for (int k = 0; k < 8; ++k) out[k] = base + (k >> 2) * s0 + ((k >> 1) & 1) * s1 + (k & 1) * s2;
+    }
 };
 
 // A scale field on voxels: value[(i * n1 + j) * n2 + k], read trilinearly (clamped at the
@@ -84,14 +91,15 @@ struct VoxelField : VoxelGeometry {
 
     float corner(const float* grid, const int64_t* c, int a, int b, int e) const { return grid[index(c, a, b, e)]; }
     double at(const double* p) const {
-        int64_t c[3];
+        int64_t c[3], at[8];
         double f[3];
         locate(p, c, f);
+        corners(c, at);
         double v = 0.0;
         for (int a = 0; a < 2; ++a)
             for (int b = 0; b < 2; ++b)
                 for (int e = 0; e < 2; ++e)
-                    v += (a ? f[0] : 1 - f[0]) * (b ? f[1] : 1 - f[1]) * (e ? f[2] : 1 - f[2]) * corner(value, c, a, b, e);
+                    v += (a ? f[0] : 1 - f[0]) * (b ? f[1] : 1 - f[1]) * (e ? f[2] : 1 - f[2]) * value[at[4 * a + 2 * b + e]];
         return std::min(hi, std::max(lo, v));
     }
     // bounds of the field within `reach` of p: over the corners of p's cell
@@ -120,15 +128,16 @@ struct DirectionVoxels : VoxelGeometry {
     bool lines = false;
 
     void at(const double* p, double* out) const {
-        int64_t c[3];
+        int64_t c[3], at[8];
         double f[3];
         locate(p, c, f);
-        const float* ref = value + 3 * index(c, 0, 0, 0);
+        corners(c, at);
+        const float* ref = value + 3 * at[0];
         out[0] = out[1] = out[2] = 0.0;
         for (int a = 0; a < 2; ++a)
             for (int b = 0; b < 2; ++b)
                 for (int e = 0; e < 2; ++e) {
-                    const float* v = value + 3 * index(c, a, b, e);
+                    const float* v = value + 3 * at[4 * a + 2 * b + e];
                     double w = (a ? f[0] : 1 - f[0]) * (b ? f[1] : 1 - f[1]) * (e ? f[2] : 1 - f[2]);
                     if (lines && v[0] * ref[0] + v[1] * ref[1] + v[2] * ref[2] < 0) w = -w;
                     for (int k = 0; k < 3; ++k) out[k] += w * v[k];

@@ -113,7 +113,10 @@ inline VaryingScratch::Impulse varying_impulse(const Model& model, const Referen
 // cell miss.
 inline void impulse_fields_fast(const VoxelField& field, const DirectionVoxels* dirs, const VoxelField* iso,
                                 const VoxelField* ratio, const double* xi, int L, ImpulseFields& f) {
-    f.si = field.at(xi);
+    // at() clamps to [lo, hi]: a field of one value is that value, read without its voxels
+    // (directions or isotropy alone leave the scale field constant)
+    const auto read = [xi](const VoxelField& v) { return v.lo == v.hi ? v.lo : v.at(xi); };
+    f.si = read(field);
     double t;
     const int k = split_log2(f.si, &t);
     if (k != L && k != L - 1) {
@@ -125,8 +128,8 @@ inline void impulse_fields_fast(const VoxelField& field, const DirectionVoxels* 
     const double rel = f.si * pow2i(-L);
     f.grid_weight = (k == L ? c : s) * rel * std::sqrt(rel);
     if (dirs) dirs->at(xi, f.di);
-    if (iso) f.iso = iso->at(xi);
-    if (ratio) f.ratio = ratio->at(xi);
+    if (iso) f.iso = read(*iso);
+    if (ratio) f.ratio = read(*ratio);
 }
 
 // Gather into `set` the impulses of grid L's `box` that can reach the sample. A shared box
