@@ -54,6 +54,18 @@ def test_a_mask_shows_the_layer_inside_and_nothing_outside(plane):
     assert np.abs(got - expect).max() < 1e-5
 
 
+def test_a_stack_with_fields_gives_the_plain_stack_bit_for_bit_where_they_are_neutral(plane):
+    """Where a mask is 1 on every layer, a stack with fields sums what the stack without them
+    sums, in the same order and precision: the same bits. (A painting that gains its first field
+    keeps its cached texels exact where the field changes nothing.)"""
+    s = nzp.samples.random_points(plane, 20_000, seed=6)
+    plain = nzp.Layers((BASE, DETAIL)).evaluate(s, "surface", filtered=False, return_variance=True)
+    ones = paramfields.from_function(plane, lambda p: np.ones(len(p)), "mask")
+    fielded = nzp.Layers((BASE, DETAIL)).with_field(0, "mask", ones).with_field(1, "mask", ones)
+    got = fielded.evaluate(s, "surface", filtered=False, return_variance=True)
+    assert np.array_equal(got[0], plain[0]) and np.array_equal(got[1], plain[1])
+
+
 def test_a_masked_stack_keeps_unit_variance_in_every_region(plane):
     """Over 8 realisations (seeds), the variance inside, outside and in the transition is 1
     within 5 % (one realisation's estimate over a region scatters by about 4 %)."""

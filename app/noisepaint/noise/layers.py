@@ -20,7 +20,6 @@ any layer shows, ``Σ wᵢ mᵢ nᵢ / sqrt(Σ (wᵢ mᵢ)²)``, and is 0 (the m
 from __future__ import annotations
 
 import json
-import math
 import numbers
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
@@ -348,18 +347,21 @@ class Layers:
                  for aligned in {layer.isotropy < 1.0 for layer in self.layers}}
         import numpy as np
 
-        total_w2 = sum(layer.weight ** 2 for layer in self.layers)
-        value = var = None
+        # summed in double as _evaluate_fields sums, so that a layer's values do not change in
+        # the last bits where a painted field comes to exist elsewhere on it
+        n = len(samples)
+        value, w2, var = np.zeros(n), np.zeros(n), np.zeros(n)
         for layer in self.layers:
             out = calls[layer.isotropy < 1.0](layer.noise(filter_width), threads, return_variance)
             v, s = out if return_variance else (out, None)
-            w = layer.weight
-            value = w * v if value is None else value + w * v
+            w = np.full(n, layer.weight)
+            value += w * v
+            w2 += w * w
             if return_variance:
-                var = w * w * s if var is None else var + w * w * s
-        value = (value / math.sqrt(total_w2)).astype(np.float32)
+                var += w * w * s
+        value = (value / np.sqrt(w2)).astype(np.float32)
         if return_variance:
-            return value, (var / total_w2).astype(np.float32)
+            return value, (var / w2).astype(np.float32)
         return value
 
     def _evaluate_fields(self, samples, domain, filtered, compensate, filter_width, return_variance, threads,
