@@ -424,7 +424,9 @@ class Canvas:
         # everywhere, not only near the dab
         switches = name in IMPULSE_FIELDS and not self._directions_at_impulses(k) and \
             self._directions_at_impulses(k, also=name)
-        before = self._kernel_reach(k) if name in IMPULSE_FIELDS else None
+        # the reach before the change (a deferred stroke's: before its first dab)
+        before = self._kernel_reach(k) if name in IMPULSE_FIELDS and not (
+            self.deferred and key in self._unrefreshed) else None
         image = self.image(k, name, create=fill)
         pix = self.texels.index[rows]
         if recorder is not None:
