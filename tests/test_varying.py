@@ -105,6 +105,31 @@ def test_a_constant_field_scales_the_frequency_and_keeps_unit_variance():
         assert abs(np.mean(values) - 1.0) < 0.06, (s, values)
 
 
+def test_between_octave_grids_the_amplitudes_stay_gaussian():
+    """A scale between two octave grids: the coarser grid alone up to a quarter of the octave,
+    then the blend (varying.h). The sparsest mix, halfway (its kernels 2^0.5 times smaller than
+    the coarser grid's density is made for), keeps unit variance and a distribution as close to
+    a normal as the paper's Poisson process of 64 (measured on 150k solid samples: excess
+    kurtosis +0.13, KS 0.0044, against +0.05 to +0.24 and 0.004 to 0.010 for the process); a
+    blend that left the coarser grid alone over most of the octave (from 0.375) measured +0.21."""
+    from noisepaint import analysis
+
+    rng = np.random.default_rng(1)
+    P = rng.random((60_000, 3)) * 40.0
+    for isotropy in (0.0, 1.0):
+        noise = nzp.GaborNoise(frequency=8.0, isotropy=isotropy)
+        s = 2.0 ** 0.55
+        # two voxels apart by a hair: a field of one value would be read without its voxels
+        values = np.full((2, 2, 2), s)
+        values[0, 0, 0] *= 1.0 + 1e-7
+        field = paramfields.VoxelGrid((-1.0, -1.0, -1.0), 50.0, values, reach=noise.field_reach(s))
+        v = noise.varying(P, field=field)
+        st = analysis.amplitude_stats(v)
+        assert abs(v.std() - 1.0) < 0.02 and abs(v.mean()) < 0.02
+        assert abs(st["skewness"]) < 0.05
+        assert st["excess_kurtosis"] < 0.19 and st["ks"] < 0.008, (isotropy, st)
+
+
 def test_the_local_frequency_follows_a_ramp_on_a_plane():
     """Patches of ten local periods along the ramp: the measured frequency within 10 % of
     F0 s(x) everywhere (averaged over three realisations)."""

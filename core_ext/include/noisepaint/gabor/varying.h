@@ -22,10 +22,16 @@
 //
 // So that a kernel overlaps as many others as at a constant frequency, the impulse density
 // follows s^3, as uv noise's follows |det J|: octave grid L has cells 2^-L times the plain ones
-// (8^L times the density); an impulse of grid L at scale s_i = 2^(L + t), |t| < 1, weighs
-// cos(pi t / 2) (the two grids around any scale: cos^2 + sin^2 = 1) and (s_i / 2^L)^(3/2), which
-// makes its variance, density times kernel energy (s_i^-3), the plain noise's. Every weight is
-// a continuous function of s_i: where the field changes, no impulse appears or vanishes.
+// (8^L times the density). A scale 2^(L + t), t in [0, 1), lies between grids L and L + 1, which
+// weigh cos(pi b / 2) and sin(pi b / 2) (cos^2 + sin^2 = 1), b = blend(t) = clamp((t - 1/4) /
+// (3/4), 0, 1); each impulse also weighs (s_i / 2^L)^(3/2), which makes its variance, density
+// times kernel energy (s_i^-3), the plain noise's. Every weight is a continuous function of s_i:
+// where the field changes, no impulse appears or vanishes. The lowest quarter of an octave is
+// grid L's alone: the finer grid, with 8 times the impulses and the largest kernels at its lowest
+// scale, is read only from 2^(L + 1/4) up, which makes a painted frequency about 1.4 times cheaper
+// than a blend over the whole octave. Grid L alone keeps at least 16 / 8^(1/4) = 9.5 kernels per
+// support; over the octave the amplitude distribution stays within the paper's Poisson process of
+// 64 (measured: excess kurtosis at most +0.13, KS distance 0.0044; tests/test_varying.py).
 // Each kernel is filtered exactly with its own lobe, in the footprint's eigenbasis (below),
 // summed in double, one sample at a time.
 //
@@ -209,8 +215,13 @@ inline FootprintBasis footprint_basis(const double* F, double sigma) {
 
 namespace detail {
 
-// The smallest scale grid L serves, 2^(L - 1).
-inline double octave_floor(int L) { return std::ldexp(1.0, L - 1); }
+// Where between grids L and L + 1 (t = log2 s - L in [0, 1)) the finer one starts to weigh: the
+// blend b(t) above, its cos and sin the two grids' weights.
+constexpr double kBlendStart = 0.25;
+inline double blend(double t) { return std::min(1.0, std::max(0.0, (t - kBlendStart) / (1.0 - kBlendStart))); }
+
+// The smallest scale grid L serves with a nonzero weight, 2^(L - 3/4).
+inline double octave_floor(int L) { return std::exp2(L - 1 + kBlendStart); }
 
 // The kernel at scale si through filter.h (the readable algebra): the plain lobe A / si^2,
 // SG si^2, frequency F0 si ratio, filtered by F — for a sample's surviving variance.
@@ -351,7 +362,8 @@ inline bool varying_sample(const Model& model, const double* x, const double* n,
         st.u0[a] = st.fr.E[a * 3] * st.fr.v0[0] + st.fr.E[a * 3 + 1] * st.fr.v0[1] + st.fr.E[a * 3 + 2] * st.fr.v0[2];
     st.poisson = model.p.process == int(Process::Poisson);
     st.first = static_cast<int>(std::floor(std::log2(st.s_low)));
-    st.last = static_cast<int>(std::ceil(std::log2(st.s_high)));
+    // the finest grid with a weight at s_high: grid L weighs above octave_floor(L)
+    st.last = std::max(st.first, static_cast<int>(std::ceil(std::log2(st.s_high) + 1.0 - kBlendStart)) - 1);
     return true;
 }
 
@@ -382,9 +394,9 @@ inline OctaveBox octave_box(const Model& model, const VaryingSample& st, const d
 }
 
 // What an impulse of grid L at xi takes from the fields: its scale si and its weight on the grid,
-// cos(pi t / 2) (s_i / 2^L)^(3/2) with t = log2 s_i - L (0 where |t| >= 1: the grid does not
-// serve that scale); with a direction field, the direction there; with an isotropy or a ratio
-// field, those there.
+// (s_i / 2^L)^(3/2) times cos(pi blend(t) / 2) for t = log2 s_i - L in [0, 1) (the coarser of the
+// two grids around s_i) or sin(pi blend(t + 1) / 2) for t in (-1, 0) (the finer), 0 elsewhere;
+// with a direction field, the direction there; with an isotropy or a ratio field, those there.
 struct ImpulseFields {
     double si = 1.0, grid_weight = 0.0;
     double di[3] = {0, 0, 0};
@@ -401,8 +413,10 @@ inline void impulse_fields(const VoxelField& field, const DirectionVoxels* dirs,
         f.grid_weight = 0.0;
         return;
     }
+    const double w = t >= 0.0 ? std::cos(0.5 * kPi * blend(t)) : std::sin(0.5 * kPi * blend(t + 1.0));
     const double rel = f.si / base;  // (s_i / 2^L)^(3/2) without pow
-    f.grid_weight = std::cos(0.5 * kPi * t) * rel * std::sqrt(rel);
+    f.grid_weight = w * rel * std::sqrt(rel);
+    if (f.grid_weight == 0.0) return;  // the grid does not serve that scale yet
     if (dirs) dirs->at(xi, f.di);
     if (iso) f.iso = iso->at(xi);
     if (ratio) f.ratio = ratio->at(xi);

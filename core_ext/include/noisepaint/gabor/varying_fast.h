@@ -108,9 +108,8 @@ inline VaryingScratch::Impulse varying_impulse(const Model& model, const Referen
 }
 
 // impulse_fields (varying.h), its grid weight without libm: log2 s_i = k + t with t in [0, 1)
-// (split_log2), so |log2 s_i - L| < 1 leaves k = L (weight cos(pi t / 2)) or k = L - 1
-// (cos(pi (t - 1) / 2) = sin(pi t / 2)); both from quarter_sincos. libm's calls were most of a
-// cell miss.
+// (split_log2), so |log2 s_i - L| < 1 leaves k = L (weight cos(pi blend(t) / 2)) or k = L - 1
+// (sin(pi blend(t) / 2)); both from quarter_sincos. libm's calls were most of a cell miss.
 inline void impulse_fields_fast(const VoxelField& field, const DirectionVoxels* dirs, const VoxelField* iso,
                                 const VoxelField* ratio, const double* xi, int L, ImpulseFields& f) {
     // at() clamps to [lo, hi]: a field of one value is that value, read without its voxels
@@ -124,9 +123,10 @@ inline void impulse_fields_fast(const VoxelField& field, const DirectionVoxels* 
         return;
     }
     double c, s;
-    quarter_sincos(t, &c, &s);
+    quarter_sincos(blend(t), &c, &s);
     const double rel = f.si * pow2i(-L);
     f.grid_weight = (k == L ? c : s) * rel * std::sqrt(rel);
+    if (f.grid_weight == 0.0) return;  // the finer grid below its blend's start
     if (dirs) dirs->at(xi, f.di);
     if (iso) f.iso = read(*iso);
     if (ratio) f.ratio = read(*ratio);
