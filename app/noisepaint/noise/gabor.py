@@ -275,9 +275,9 @@ class GaborNoise:
         Samples where the field is 1 within a kernel's reach (every kernel that reaches them at
         scale 1) are the plain noise and take :meth:`surface` / :meth:`solid`'s fast path; the
         others the varying path (each kernel filtered with its own lobe, summed in float lanes):
-        6 to 11 times the cost of :meth:`surface` with a constant frequency on coherent samples
-        (texels, pixels) under a frequency or bandwidth ramp, 32 to 73 times on scattered ones;
-        isotropy and direction fields alone 1.0 to 1.8 times on coherent samples (11 to 16 on
+        5 to 9 times the cost of :meth:`surface` with a constant frequency on coherent samples
+        (texels, pixels) under a frequency or bandwidth ramp, 21 to 69 times on scattered ones;
+        isotropy and direction fields alone 0.9 to 1.9 times on coherent samples (10 to 17 on
         scattered ones)
         (benchmarks/bench_gabor.py).
         """
