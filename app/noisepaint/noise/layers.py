@@ -349,16 +349,16 @@ class Layers:
 
         # summed in double as _evaluate_fields sums, so that a layer's values do not change in
         # the last bits where a painted field comes to exist elsewhere on it
-        n = len(samples)
-        value, w2, var = np.zeros(n), np.zeros(n), np.zeros(n)
+        value = var = None
+        w2 = 0.0
         for layer in self.layers:
             out = calls[layer.isotropy < 1.0](layer.noise(filter_width), threads, return_variance)
             v, s = out if return_variance else (out, None)
-            w = np.full(n, layer.weight)
-            value += w * v
+            w = np.float64(layer.weight)  # a float64 scalar: the products are float64, as there
+            value = w * v if value is None else value + w * v
             w2 += w * w
             if return_variance:
-                var += w * w * s
+                var = (w * w) * s if var is None else var + (w * w) * s
         value = (value / np.sqrt(w2)).astype(np.float32)
         if return_variance:
             return value, (var / w2).astype(np.float32)
