@@ -540,7 +540,8 @@ class Canvas:
                 hops = np.minimum(_hop(radius, spacing, self._footprint_norms[near]), reach)
                 parts.append(near[nearby.within(close, spacing, positions[near], hops)])
             if len(self._wide) and len(points):
-                parts.append(self._wide[nearby.within(points, None, positions[self._wide], _hop(radius, spacing, wide))])
+                far = _hop(radius, spacing, wide)
+                parts.append(self._wide[nearby.within(points, None, positions[self._wide], far)])
             self._schedule(k, sets.unique(np.concatenate(parts)))
             return
         rows = self.row_of_pixel[pix]

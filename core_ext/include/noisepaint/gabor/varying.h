@@ -105,7 +105,8 @@ struct VoxelField : VoxelGeometry {
         for (int a = 0; a < 2; ++a)
             for (int b = 0; b < 2; ++b)
                 for (int e = 0; e < 2; ++e)
-                    v += (a ? f[0] : 1 - f[0]) * (b ? f[1] : 1 - f[1]) * (e ? f[2] : 1 - f[2]) * value[at[4 * a + 2 * b + e]];
+                    v += (a ? f[0] : 1 - f[0]) * (b ? f[1] : 1 - f[1]) * (e ? f[2] : 1 - f[2]) *
+                         value[at[4 * a + 2 * b + e]];
         return std::min(hi, std::max(lo, v));
     }
     // bounds of the field within `reach` of p: over the corners of p's cell
