@@ -72,12 +72,9 @@ struct VoxelGeometry {
             f[a] = n[a] > 1 ? u - static_cast<double>(c[a]) : 0.0;
         }
     }
-    int64_t index(const int64_t* c, int a, int b, int e) const {
-        const int64_t i = std::min(c[0] + a, n[0] - 1), j = std::min(c[1] + b, n[1] - 1), k = std::min(c[2] + e, n[2] - 1);
-        return (i * n[1] + j) * n[2] + k;
-    }
-    // index(c, a, b, e) for the 8 corners, in the order a, b, e (e fastest). locate keeps c below
-    // n - 1 where n > 1, so only an axis of one voxel clamps: its step is 0.
+    // The flat indices of the 8 corners c + (a, b, e) of cell c, clamped to the grid, in the order
+    // a, b, e (e fastest). locate keeps c below n - 1 where n > 1, so only an axis of one voxel
+    // clamps: its step is 0.
     void corners(const int64_t* c, int64_t* out) const {
         const int64_t base = (c[0] * n[1] + c[1]) * n[2] + c[2];
         const int64_t s0 = n[0] > 1 ? n[1] * n[2] : 0, s1 = n[1] > 1 ? n[2] : 0, s2 = n[2] > 1 ? 1 : 0;
@@ -95,7 +92,6 @@ struct VoxelField : VoxelGeometry {
     double reach = 0.0;
     double lo = 1.0, hi = 1.0;
 
-    float corner(const float* grid, const int64_t* c, int a, int b, int e) const { return grid[index(c, a, b, e)]; }
     double at(const double* p) const {
         int64_t c[3], at[8];
         double f[3];
@@ -111,17 +107,16 @@ struct VoxelField : VoxelGeometry {
     }
     // bounds of the field within `reach` of p: over the corners of p's cell
     void bounds(const double* p, double& low_out, double& high_out) const {
-        int64_t c[3];
+        int64_t c[3], at[8];
         double f[3];
         locate(p, c, f);
+        corners(c, at);
         low_out = hi;
         high_out = lo;
-        for (int a = 0; a < 2; ++a)
-            for (int b = 0; b < 2; ++b)
-                for (int e = 0; e < 2; ++e) {
-                    low_out = std::min(low_out, static_cast<double>(corner(low, c, a, b, e)));
-                    high_out = std::max(high_out, static_cast<double>(corner(high, c, a, b, e)));
-                }
+        for (int k = 0; k < 8; ++k) {
+            low_out = std::min(low_out, static_cast<double>(low[at[k]]));
+            high_out = std::max(high_out, static_cast<double>(high[at[k]]));
+        }
         low_out = std::max(lo, low_out);
         high_out = std::min(hi, high_out);
     }
