@@ -469,11 +469,12 @@ def test_colour_map_is_filtered_by_the_lost_variance(plane):
 
 
 # --- uv domain ------------------------------------------------------------------------------
-def _local_frequency(surface, result, faces_mask, rng, n=20_000):
-    """sqrt(E|grad n|^2) / (2 pi sd) over the faces in the mask, by central differences of
-    bilinear lookups along random tangent directions on the surface (isotropic noise:
-    E[(d n / d s)^2] = 2 pi^2 F0^2 for a ring at F0 along any one direction)."""
-    s = nzp.samples.random_points(surface, n * 4, seed=int(rng.integers(1 << 30)))
+def _local_frequency(surface, image, faces_mask, rng, n=20_000):
+    """sqrt(E|dn/ds|^2 / (2 pi^2 E n^2)) over the faces in the mask, by central differences of
+    bilinear lookups in `image` along random tangent directions on the surface (isotropic noise
+    of a ring at F0: E[(dn/ds)^2] = 2 pi^2 F0^2 E[n^2] along any one direction). The variance is
+    the region's own: a cap a few periods across realises a variance far from the global one."""
+    s = nzp.samples.random_points(surface, n * 30, seed=int(rng.integers(1 << 30)))
     sel = faces_mask[s.face]
     face, bary = s.face[sel][:n], s.barycentrics[sel][:n]
     D = surface.uv_to_surface[face]                            # dP/duv
@@ -482,37 +483,76 @@ def _local_frequency(surface, result, faces_mask, rng, n=20_000):
     t = np.cos(ang)[:, None] * fr[:, 0] + np.sin(ang)[:, None] * fr[:, 1]
     duv = np.einsum("kij,kj->ki", np.linalg.pinv(D), t)          # uv step per unit of surface length
     uv = np.einsum("kc,kcd->kd", bary, surface.uvs[surface.uv_faces[face]])
-    eps = 0.02
-    d = (lookup(result.value, uv + eps * duv) - lookup(result.value, uv - eps * duv)) / (2 * eps)
-    return np.sqrt(np.mean(d ** 2) / 2) / (np.pi * result.value[result.cover == 2].std())
+    eps = 0.01
+    d = (lookup(image, uv + eps * duv) - lookup(image, uv - eps * duv)) / (2 * eps)
+    return math.sqrt(np.mean(d ** 2) / (2 * np.mean(lookup(image, uv) ** 2))) / math.pi
+
+
+def _stretch_bands(surface):
+    """Faces by the uv map's σmax/σmin: near-conformal, and three bands of stretch."""
+    a = surface.uv_distortion()["angle"]
+    return {"mild": a <= 1.2, "1.5-3": (a > 1.5) & (a <= 3), "3-6": (a > 3) & (a <= 6), ">6": a > 6}
 
 
 def test_uv_compensation_keeps_frequency_uniform_on_the_surface(capsule):
     """The capsule's cylindrical uvs stretch the caps anisotropically (σmax/σmin of the uv map
     from 1 on the barrel to over 10 at the poles). With the uv Jacobians the noise's local
     frequency on the surface is the requested one on near-conformal faces; on faces stretched
-    1.5-3x it stays within 35 % (per-face Jacobians step between faces: 18-28 % high over seeds
-    0-3) where without them it is 55-85 % high: compensation removes most of the excess."""
-    d = capsule.uv_distortion()
-    mild = d["angle"] <= 1.2
-    stretched = (d["angle"] > 1.5) & (d["angle"] <= 3.0)
+    1.5-3x it is 13-25 % above the mild faces' (seeds 0-3: the kernels, radius 0.57, reach the
+    pole from there; see the next test) where without them it is 70-90 % high."""
+    bands = _stretch_bands(capsule)
+    mild, stretched = bands["mild"], bands["1.5-3"]
     assert mild.sum() > 1000 and stretched.sum() > 500
     F0 = 3.0
     # without compensation the frequency is in cycles per uv unit: pick it to match the mild
     # faces (uv length per world length there: sqrt(area ratio / surface area), the uvs
     # filling [0, 1]^2)
+    d = capsule.uv_distortion()
     per_uv = F0 * math.sqrt(capsule.area / np.nanmedian(d["area"][mild]))
     ratios = {True: [], False: []}
     for seed in (0, 1):
         for compensate, f in ((True, F0), (False, per_uv)):
             r = nzp.bake(capsule, nzp.Layers.single(frequency=f, isotropy=1.0, seed=seed), size=1024, domain="uv",
                          compensate=compensate)
-            f_mild = _local_frequency(capsule, r, mild, np.random.default_rng(0))
-            f_str = _local_frequency(capsule, r, stretched, np.random.default_rng(1))
+            f_mild = _local_frequency(capsule, r.value, mild, np.random.default_rng(0))
+            f_str = _local_frequency(capsule, r.value, stretched, np.random.default_rng(1))
             assert abs(f_mild / F0 - 1) < 0.1, (seed, compensate, f_mild)
             ratios[compensate].append(f_str / f_mild)
     comp, plain = np.mean(ratios[True]), np.mean(ratios[False])
-    assert comp < 1.35 and plain > 1.4 and comp - 1 < 0.5 * (plain - 1), ratios
+    assert comp < 1.3 and plain > 1.5 and comp - 1 < 0.4 * (plain - 1), ratios
+
+
+def _uv_bake(surface, frequency, seed, jacobians, size=1024):
+    """Unfiltered uv noise at the texels of a size² atlas image, with the given uv Jacobians."""
+    tex = nzp.samples.texels(surface, size, size, face_jacobians=jacobians)
+    v = nzp.Layers.single(frequency=frequency, isotropy=1.0, seed=seed).evaluate(tex.samples, "uv", filtered=False)
+    image = np.zeros(size * size, np.float32)
+    image[tex.index] = v
+    return image.reshape(size, size)
+
+
+def test_interpolated_jacobians_follow_the_stretch_between_faces(capsule):
+    """Per-face Jacobians step at every edge, so kernels straddling edges change shape there; on
+    the capsule's caps, where the stretch changes from face to face, the per-corner Jacobians
+    (interpolated) keep the local frequency near the mild faces' where the per-face ones do not.
+    A kernel that reaches the pole cannot stay rigid on the surface with any Jacobian (the polar
+    map turns within it), so the bands are those its radius clears: at F0 = 6 (radius 0.28)
+    σmax/σmin 1.5-3 (pole distance 0.15-0.28; measured 1-5 % high with corners, 10-14 % per face),
+    at F0 = 12 (radius 0.14) also 3-6 (0.07-0.14; 3-7 % against 7-11 %)."""
+    bands = _stretch_bands(capsule)
+    corner, face = nzp.fields.corner_uv_jacobians(capsule), nzp.fields.uv_jacobians(capsule)
+    excess = {}
+    for F0, band in ((6.0, "1.5-3"), (12.0, "3-6")):
+        for name, J in (("corner", corner), ("face", face)):
+            ratios = []
+            for seed in (0, 1, 2):
+                img = _uv_bake(capsule, F0, seed, J)
+                rng = np.random.default_rng(seed)
+                ratios.append(_local_frequency(capsule, img, bands[band], rng)
+                              / _local_frequency(capsule, img, bands["mild"], rng))
+            excess[F0, name] = np.mean(ratios) - 1
+    for F0 in (6.0, 12.0):
+        assert abs(excess[F0, "corner"]) < 0.08 and excess[F0, "face"] > 1.4 * excess[F0, "corner"], excess
 
 
 # --- normal maps and files ------------------------------------------------------------------

@@ -146,3 +146,83 @@ def test_field_input_errors():
         field.at(np.array([len(plane.faces)]), np.array([[1.0, 0, 0]]))
     with pytest.raises(ValueError, match="vectors must have shape"):
         nzp.fields.from_vectors(plane, np.zeros((3, 3)))
+
+
+def _uv_edge_midpoints(surface):
+    """Faces a, b sharing a uv edge (the same two uv vertices: inside a chart) and barycentrics
+    of that edge's midpoint in each."""
+    UF = surface.uv_faces
+    e = np.sort(UF[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    fid = np.repeat(np.arange(len(UF)), 3)
+    order = np.lexsort((e[:, 1], e[:, 0]))
+    e, fid = e[order], fid[order]
+    same = (e[1:] == e[:-1]).all(axis=1)
+    a, b, ends = fid[:-1][same], fid[1:][same], e[:-1][same]
+
+    def bary(face):
+        B = np.zeros((len(face), 3))
+        B[UF[face] == ends[:, :1]] = 0.5
+        B[UF[face] == ends[:, 1:]] = 0.5
+        return B
+
+    return a, bary(a), b, bary(b)
+
+
+@pytest.mark.parametrize("lines", [False, True])
+def test_corner_uv_jacobians_are_continuous_inside_charts(lines):
+    """Interpolated per-corner Jacobians agree at the midpoint of every uv edge inside a chart
+    (per-face ones step there: up to 30 % on the capsule's caps; a line field also at the few
+    edges beside its singularities, where it turns by 90°), keep each face's handedness and
+    sign (a line field's faces may carry J or -J), and stay near each face's own Jacobian."""
+    cap = nzp.load_surface(bundled_mesh("capsule_uv"))
+    field = None
+    if lines:
+        points = nzp.samples.random_points(cap, 12, seed=5).positions
+        field = nzp.fields.from_strokes(cap, [points[np.argsort(points[:, 0])]], symmetry=2)
+    Jf = nzp.fields.uv_jacobians(cap, field)
+    Jc = nzp.fields.corner_uv_jacobians(cap, field)
+    assert Jc.shape == (len(cap.faces), 3, 2, 2) and np.isfinite(Jc).all()
+    a, ba, b, bb = _uv_edge_midpoints(cap)
+    at = nzp.fields.jacobians_at
+    ja, jb = at(Jc, a, ba), at(Jc, b, bb)
+    scale = np.linalg.norm(Jf[a], axis=(1, 2))
+    if lines:  # across a comb cut the two faces carry opposite signs
+        s = np.sign(np.einsum("kij,kij->k", ja, jb))
+        jb = jb * s[:, None, None]
+    jump = np.linalg.norm(ja - jb, axis=(1, 2)) / scale
+    # a line field's singularities turn it by 90° between neighbours: a few edges there only
+    assert np.mean(jump > 1e-9) < (1e-3 if lines else 1e-12), np.sort(jump)[-5:]
+    step = np.linalg.norm(Jf[a] - Jf[b] * (np.sign(np.einsum("kij,kij->k", Jf[a], Jf[b]))[:, None, None]
+                                          if lines else 1), axis=(1, 2)) / scale
+    assert step.max() > 0.1  # what the per-face Jacobians do at the same edges
+    centre = at(Jc, np.arange(len(Jf)), np.full((len(Jf), 3), 1 / 3))
+    assert (np.einsum("kij,kij->k", centre, Jf) > 0).all()
+    assert np.all(np.sign(np.linalg.det(centre)) == np.sign(np.linalg.det(Jf)))
+    # the caps' faces differ most near the poles; elsewhere the mean is within a few per cent
+    rel = np.linalg.norm(centre - Jf, axis=(1, 2)) / np.linalg.norm(Jf, axis=(1, 2))
+    mild = cap.uv_distortion()["angle"] <= 1.2
+    assert np.median(rel[mild]) < 0.02 and rel.max() < 0.5, (np.median(rel[mild]), rel.max())
+
+
+def test_jacobians_at_takes_faces_or_corners():
+    J = np.arange(8.0).reshape(2, 2, 2)
+    assert np.array_equal(nzp.fields.jacobians_at(J, [1, 0], np.full((2, 3), 1 / 3)), J[[1, 0]])
+    Jc = np.stack([J, 2 * J, 3 * J], axis=1)  # corners of face k: J[k], 2 J[k], 3 J[k]
+    assert np.allclose(nzp.fields.jacobians_at(Jc, [1], [[0.5, 0.5, 0.0]]), 1.5 * J[[1]])
+    with pytest.raises(ValueError, match=r"\(m, 3, 2, 2\) per corner"):
+        nzp.fields.jacobians_at(np.zeros((2, 2, 2, 2)), [0], [[1, 0, 0]])
+
+
+def test_a_face_unlike_its_neighbours_keeps_its_own_uv_jacobian():
+    """A quad whose uvs are a square but whose second triangle is a sliver in 3D: the sliver's
+    map is its own (a quarter of the other's area factor), so its corners keep its Jacobian
+    rather than the mean, which its large neighbour dominates."""
+    V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0.55, 0.55, 0]], float)
+    uv = np.array([[0, 0], [1, 0], [0, 1], [1, 1]], float)
+    s = nzp.Surface(V, [[0, 1, 2], [1, 3, 2]], uvs=uv, uv_faces=[[0, 1, 2], [1, 3, 2]])
+    Jf = nzp.fields.uv_jacobians(s)
+    assert abs(np.linalg.det(Jf[1])) < 0.15 * abs(np.linalg.det(Jf[0]))
+    Jc = nzp.fields.corner_uv_jacobians(s)
+    centre = nzp.fields.jacobians_at(Jc, [0, 1], np.full((2, 3), 1 / 3))
+    assert np.allclose(centre[1], Jf[1], atol=1e-12)
+    assert np.linalg.norm(centre[0] - Jf[0]) < 0.1 * np.linalg.norm(Jf[0])

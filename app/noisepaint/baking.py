@@ -304,7 +304,7 @@ def plan_bake(surface, layers=None, *, size=2048, domain: str = "surface", filte
     layers = layers.resolve(math.sqrt(2.0) if domain == "uv" and not compensate else surface.diagonal).bind(surface)
     field_ = fields.for_layers(surface, directions, layers, domain)
     layers = layers.for_field(field_)
-    J = fields.uv_jacobians(surface, field_) if domain == "uv" and compensate else None
+    J = fields.corner_uv_jacobians(surface, field_) if domain == "uv" and compensate else None
     if not filtered:
         _check_point_samples(surface, layers, domain, compensate, width, height, aa)
     sizes = [(width, height)]

@@ -100,7 +100,7 @@ def _values(surface, mode, s, stack, per_uv, field, J):
     if mode in ("solid", "surface", "triplanar"):
         return stack.evaluate(s, mode, filtered=False)
     if mode == "uv":
-        return stack.evaluate(replace(s, uv_jacobians=J[s.face]), "uv", filtered=False)
+        return stack.evaluate(replace(s, uv_jacobians=fields.jacobians_at(J, s.face, s.barycentrics)), "uv", filtered=False)
     return per_uv.evaluate(s, "uv", filtered=False, compensate=False)
 
 
@@ -234,7 +234,7 @@ def measure(surface, layers: Layers, modes=MODES, *, direction=None, count: int 
     if any(m.startswith("uv") for m in modes):
         surface.require_uvs("the uv modes of a comparison")
     F0, stack, per_uv, field = mode_layers(surface, layers, direction)
-    J = fields.uv_jacobians(surface, field) if "uv" in modes else None
+    J = fields.corner_uv_jacobians(surface, field) if "uv" in modes else None
     s, frames, _centres, h = patches(surface, F0, count=count, size=size, seed=seed, field=field)
     k = len(s) // (size * size)
     if k == 0:

@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["DirectionField", "from_axis", "curvature_directions", "from_strokes", "from_vectors", "for_layers",
-           "uv_frames", "uv_jacobians"]
+           "uv_frames", "uv_jacobians", "corner_uv_jacobians", "jacobians_at"]
 
 
 class DirectionField:
@@ -321,3 +321,84 @@ def uv_jacobians(surface, field=None) -> np.ndarray:
     """(m, 2, 2) per-face uv Jacobians d(tangent frame)/d(u, v) in the frames of :func:`uv_frames`:
     what uv noise's distortion compensation takes (GaborNoise.uv(jacobians=...))."""
     return surface.uv_jacobians(uv_frames(surface, field))[0]
+
+
+def corner_uv_jacobians(surface, field=None) -> np.ndarray:
+    """(m, 3, 2, 2) uv Jacobians per face corner: at each uv vertex the area-weighted mean of its
+    faces' :func:`uv_jacobians`, so that :func:`jacobians_at` interpolates them continuously
+    across the faces of a chart (per-face Jacobians step at every edge, and the kernels that
+    straddle an edge change shape there). A line field's faces may carry J or -J (its two signs):
+    each face enters the mean in the sign that agrees with the vertex's first face, and takes it
+    back in its own. A corner whose mean has no area, or is mirrored against its face (a folded
+    chart), keeps the face's own Jacobian; so, gradually, does one whose face's map differs from
+    the mean by 40-80 % of its size or more.
+    """
+    Jf = uv_jacobians(surface, field)
+    m = len(Jf)
+    UF = surface.uv_faces
+    ok = np.isfinite(Jf).all(axis=(1, 2))
+    J0 = np.where(ok[:, None, None], Jf, 0.0)
+    w = np.where(ok, surface.face_areas, 0.0)
+    corner_face = np.repeat(np.arange(m), 3)
+    uvv = UF.ravel()
+    n_uv = len(surface.uvs)
+
+    def agree(A, B):  # +1 or -1 per row: the sign of B that agrees with A (Frobenius product)
+        return np.where(np.einsum("kij,kij->k", A, B) < 0, -1.0, 1.0)
+
+    lines = field is not None and field.symmetry == 2
+    flip = np.ones(3 * m)
+    if lines:
+        first = np.full(n_uv, -1)
+        first[uvv[::-1]] = corner_face[::-1]  # the lowest face index at each uv vertex
+        flip = agree(J0[first[uvv]], J0[corner_face])
+    acc = np.zeros((n_uv, 4))
+    for k in range(4):
+        acc[:, k] = np.bincount(uvv, w[corner_face] * flip * J0[corner_face].reshape(-1, 4)[:, k], n_uv)
+    total = np.bincount(uvv, w[corner_face], n_uv)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        Jv = (acc / total[:, None]).reshape(n_uv, 2, 2)
+    Jc = Jv[uvv]
+    if lines:
+        Jc = Jc * agree(J0[corner_face], Jc)[:, None, None]
+    # a face whose map differs from the mean by 40-80 % of its size or more (a sliver, a patch of
+    # another density) keeps its own Jacobian at that corner, blended in between: its map is
+    # genuinely its own, and the mean would misstate the frequency on it. Compared as the
+    # symmetric factors S of J = R S, which a direction field turning between faces (R) leaves alone
+    Jfc = J0[corner_face]
+    Sc, Sf = _stretch_factor(Jc), _stretch_factor(Jfc)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        differs = np.linalg.norm(Sc - Sf, axis=(1, 2)) / np.linalg.norm(Sf, axis=(1, 2))
+    own = np.clip((differs - 0.4) / 0.4, 0.0, 1.0)[:, None, None]
+    Jc = (1.0 - own) * Jc + own * Jfc
+    det_c = Jc[:, 0, 0] * Jc[:, 1, 1] - Jc[:, 0, 1] * Jc[:, 1, 0]
+    det_f = np.repeat(J0[:, 0, 0] * J0[:, 1, 1] - J0[:, 0, 1] * J0[:, 1, 0], 3)
+    good = np.isfinite(det_c) & (det_c * det_f > 0) & (np.abs(det_c) > 1e-6 * np.abs(det_f))
+    Jc[~good] = Jf[corner_face[~good]]
+    return Jc.reshape(m, 3, 2, 2)
+
+
+def _stretch_factor(J):
+    """(n, 2, 2) symmetric positive S = sqrt(J^T J) of the polar decomposition J = R S:
+    S = (G + sqrt(det G) I) / sqrt(tr G + 2 sqrt(det G)) for G = J^T J (Cayley-Hamilton)."""
+    G = np.einsum("kai,kaj->kij", J, J)
+    r = np.sqrt(np.maximum(G[:, 0, 0] * G[:, 1, 1] - G[:, 0, 1] * G[:, 1, 0], 0.0))
+    S = G + r[:, None, None] * np.eye(2)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return S / np.sqrt(G[:, 0, 0] + G[:, 1, 1] + 2 * r)[:, None, None]
+
+
+def jacobians_at(jacobians, face, barycentrics) -> np.ndarray:
+    """(n, 2, 2) uv Jacobians at surface samples from per-face (m, 2, 2) ones, taken as they are,
+    or per-corner (m, 3, 2, 2) ones (:func:`corner_uv_jacobians`), interpolated linearly."""
+    J = np.asarray(jacobians, dtype=np.float64)
+    face = np.asarray(face)
+    if J.ndim == 3:
+        return J[face]
+    if J.ndim != 4 or J.shape[1:] != (3, 2, 2):
+        raise ValueError(f"uv Jacobians must be (m, 2, 2) per face or (m, 3, 2, 2) per corner, got {J.shape}")
+    b = np.asarray(barycentrics, dtype=np.float64)
+    out = b[:, 0, None, None] * J[face, 0]
+    out += b[:, 1, None, None] * J[face, 1]
+    out += b[:, 2, None, None] * J[face, 2]
+    return out

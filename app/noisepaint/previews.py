@@ -130,10 +130,10 @@ def preview(surface, layers: Layers | None = None, camera: Camera | None = None,
     layers = layers.for_field(field)
     compensate = compensate and domain == "uv"
     J = None
-    if domain == "uv":  # per face, once: the passes below all use them
+    if domain == "uv":  # per corner, once: the passes below all use them
         surface.require_uvs("a uv-domain preview")
         if compensate:
-            J = fields.uv_jacobians(surface, field)
+            J = fields.corner_uv_jacobians(surface, field)
     W, H = camera.width, camera.height
     filtered = mode == "filtered"
 

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _validate as V
+from . import fields
 from .samples import Samples
 
 __all__ = ["Camera", "Hits", "cast", "pixels"]
@@ -252,8 +253,8 @@ def pixels(surface, camera, x=None, y=None, *, field=None, face_jacobians=None, 
     """The pixel sampler: camera rays through image points (x, y) — by default every pixel centre —
     as :class:`Hits` whose ``samples`` are the hits: positions, normals and
     footprints from ray differentials; with ``uv`` also uvs and their footprints; with `field`
-    the direction field's vectors; with `face_jacobians` (per face, ``fields.uv_jacobians``) the
-    uv Jacobians at the hits."""
+    the direction field's vectors; with `face_jacobians` (per face, ``fields.uv_jacobians``, or per
+    corner, ``fields.corner_uv_jacobians``) the uv Jacobians at the hits."""
     hits = cast(surface, camera, x, y)
     s = hits.samples
     changes = {}
@@ -265,7 +266,7 @@ def pixels(surface, camera, x=None, y=None, *, field=None, face_jacobians=None, 
         # du/d(x, y) = (dP/d(u, v))^+ dP/d(x, y): the face's uv gradients applied to the footprint
         changes["uv_footprints"] = np.einsum("kia,kaj->kij", surface.uv_gradients[s.face], s.footprints)
     if face_jacobians is not None:
-        changes["uv_jacobians"] = face_jacobians[s.face]
+        changes["uv_jacobians"] = fields.jacobians_at(face_jacobians, s.face, s.barycentrics)
     if changes:
         hits = dataclasses.replace(hits, samples=dataclasses.replace(s, **changes))
     return hits

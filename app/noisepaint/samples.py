@@ -33,6 +33,7 @@ from functools import cached_property
 import numpy as np
 
 from . import _validate as V
+from .fields import jacobians_at
 
 __all__ = ["Samples", "Texels", "texels", "texel_triangles", "vertices", "random_points", "closest_points"]
 
@@ -201,8 +202,9 @@ def texels(surface, width: int, height: int, *, rows=None, udim: int = 1001, fie
 
     rows : (y0, y1), optional — only these rows (a band, to bound memory)
     field : a DirectionField — also its unit vectors at the samples (``directions``)
-    face_jacobians : (m, 2, 2) per-face uv Jacobians (``fields.uv_jacobians``) — also
-        ``uv_jacobians`` at the samples (uv noise with distortion compensation)
+    face_jacobians : (m, 2, 2) per-face uv Jacobians (``fields.uv_jacobians``) or (m, 3, 2, 2)
+        per-corner ones (``fields.corner_uv_jacobians``, interpolated) — also ``uv_jacobians`` at
+        the samples (uv noise with distortion compensation)
     triangles : texel_triangles(surface, width, height, udim), when the caller has them
     """
     from . import _core
@@ -232,7 +234,7 @@ def texels(surface, width: int, height: int, *, rows=None, udim: int = 1001, fie
     uv_fp = np.broadcast_to(np.array([[1.0 / width, 0.0], [0.0, -1.0 / height]]), (len(index), 2, 2))
     s = Samples(face=face, barycentrics=bary, positions=pos, normals=normals, uvs=uvs, footprints=fp,
                 uv_footprints=uv_fp, directions=dirs,
-                uv_jacobians=None if face_jacobians is None else face_jacobians[face])
+                uv_jacobians=None if face_jacobians is None else jacobians_at(face_jacobians, face, bary))
     return Texels(s, index.astype(np.int64) + y0 * width, cover, width, height, y0, y1 - y0, int(overlaps))
 
 

@@ -492,14 +492,14 @@ def _along(samples, field, layer):
     """`samples` and `layer` as a layer with its own direction field `field` needs them: the
     samples' directions and uv Jacobians taken from it; along a line field (symmetry 2) an
     anisotropic layer gets zero-phase kernels (as :meth:`Layers.for_field` gives)."""
-    from ..fields import uv_jacobians
+    from ..fields import corner_uv_jacobians, jacobians_at
 
     changes = {"directions": field.at(samples.face, samples.barycentrics)}
     if samples.uv_jacobians is not None and field.surface.has_uvs:
         jac = field.__dict__.get("_uv_jacobians")
         if jac is None:
-            jac = field.__dict__["_uv_jacobians"] = uv_jacobians(field.surface, field)
-        changes["uv_jacobians"] = jac[samples.face]
+            jac = field.__dict__["_uv_jacobians"] = corner_uv_jacobians(field.surface, field)
+        changes["uv_jacobians"] = jacobians_at(jac, samples.face, samples.barycentrics)
     if field.symmetry == 2 and layer.isotropy < 1.0:
         layer = replace(layer, phase="zero")
     return replace(samples, **changes), layer

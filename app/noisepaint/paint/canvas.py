@@ -264,7 +264,7 @@ class Canvas:
         self.field = F.from_axis(self.surface, (0.0, 1.0, 0.0))
         s = self.texels.samples
         self.directions = self.field.at(s.face, s.barycentrics)
-        self.jacobians = F.uv_jacobians(self.surface, self.field)
+        self.jacobians = F.corner_uv_jacobians(self.surface, self.field)
 
     def _set_own_field(self, uid) -> None:
         """Layer `uid`'s direction field from its comb strokes: their line field, re-solved smoothly
@@ -276,7 +276,7 @@ class Canvas:
             return
         f = F.from_strokes(self.surface, strokes, symmetry=2)
         s = self.texels.samples
-        self._own_fields[uid] = (f, f.at(s.face, s.barycentrics), F.uv_jacobians(self.surface, f))
+        self._own_fields[uid] = (f, f.at(s.face, s.barycentrics), F.corner_uv_jacobians(self.surface, f))
 
     def layer_field(self, k):
         """The direction field layer k (an index or a PaintLayer) follows: its combed one, else
@@ -298,7 +298,7 @@ class Canvas:
         return S.Samples(face=s.face[rows], barycentrics=s.barycentrics[rows], positions=s.positions[rows],
                          normals=s.normals[rows], uvs=s.uvs[rows], footprints=s.footprints[rows],
                          uv_footprints=s.uv_footprints[rows], directions=directions[rows],
-                         uv_jacobians=jacobians[s.face[rows]])
+                         uv_jacobians=F.jacobians_at(jacobians, s.face[rows], s.barycentrics[rows]))
 
     # --- evaluation ----------------------------------------------------------------------------
 
