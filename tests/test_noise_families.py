@@ -114,6 +114,24 @@ def test_perlin_is_zero_on_the_lattice_and_worley_is_a_distance():
     assert v.min() >= 0.0 and v.max() < np.sqrt(2.0)
 
 
+@pytest.mark.parametrize("dim", [2, 3])
+def test_worley_lanes_give_the_point_by_point_search(dim):
+    """_core evaluates Worley noise 8 points at a time over the 3^d block and finishes the points
+    whose nearest feature may lie farther out one by one: the same values (to float32) as the
+    scalar search of each point, including those finished points (near block corners, where
+    the 5^d shell holds the nearest feature) and the padded last group (n not a multiple of 8)."""
+    from noisepaint import _core, _verify
+
+    rng = np.random.default_rng(dim)
+    p = rng.uniform(-300, 300, (200_003, dim))
+    ref = _verify.worley_reference(p, 0.7, 11)
+    got = _core.lattice_noise("worley", p, 0.7, 11, 2)
+    assert np.array_equal(got, ref.astype(np.float32))
+    fl = p * 0.7 - np.floor(p * 0.7)
+    reach = 1 + np.minimum(fl, 1 - fl).min(axis=1)
+    assert (ref > reach).sum() > 0  # some points went on to the 5^d shell
+
+
 def test_fractal_clamping_drops_the_octaves_a_footprint_cannot_hold():
     p = np.random.default_rng(1).random((5_000, 3)) * 10
     base = LatticeNoise("perlin", 1.0, seed=2)

@@ -4,8 +4,10 @@
 #include <nanobind/stl/optional.h>
 #include <nanobind/stl/string.h>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
+#include <type_traits>
 
 #include "noisepaint/lattice/better_gradient.h"
 #include "noisepaint/lattice/perlin.h"
@@ -51,6 +53,66 @@ nb::object evaluate_points(const Points& pts, double frequency, std::optional<in
     return nb::object(out[0]);
 }
 
+// As evaluate_points for a noise of points alone in D dimensions whose evaluation has no
+// branches (value, Perlin): the loop over points is vectorised, lanes of points evaluated side by
+// side. A non-finite point is evaluated at the origin and its value replaced by NaN.
+template <int D, class Noise>
+nb::object evaluate_points_simd(const Points& pts, double frequency, std::optional<int> threads, Noise&& noise) {
+    if (!(frequency > 0.0) || !std::isfinite(frequency)) throw nb::value_error("frequency must be > 0 and finite");
+    const double* x = pts.data();
+    const Coords coords{"points", x, D, frequency};
+    nb::tuple out = run(
+        pts.shape(0), threads, false,
+        [&](size_t begin, size_t end, uint64_t, Scratch&, float* values, float*, Scratch*) {
+#pragma omp simd
+            for (size_t i = begin; i < end; ++i) {
+                double p[D];
+                bool finite = true;
+                for (int a = 0; a < D; ++a) {
+                    p[a] = x[D * i + a] * frequency;
+                    finite = finite && std::isfinite(p[a]);
+                }
+                for (int a = 0; a < D; ++a) p[a] = finite ? p[a] : 0.0;
+                const float v = static_cast<float>(noise(p));
+                values[i] = finite ? v : NAN;
+            }
+        },
+        false, &coords);
+    return nb::object(out[0]);
+}
+
+// As evaluate_points for a noise that takes N points at once (noise(p, v): p N rows of D, v N
+// values): the points in groups of N, the last group padded with the origin, non-finite points
+// evaluated at the origin and their values replaced by NaN.
+template <int D, int N, class Noise>
+nb::object evaluate_lanes(const Points& pts, double frequency, std::optional<int> threads, Noise&& noise) {
+    if (!(frequency > 0.0) || !std::isfinite(frequency)) throw nb::value_error("frequency must be > 0 and finite");
+    const double* x = pts.data();
+    const Coords coords{"points", x, D, frequency};
+    nb::tuple out = run(
+        pts.shape(0), threads, false,
+        [&](size_t begin, size_t end, uint64_t, Scratch&, float* values, float*, Scratch*) {
+            for (size_t b = begin; b < end; b += N) {
+                const int n = static_cast<int>(std::min<size_t>(N, end - b));
+                double p[N * D] = {}, v[N];
+                bool finite[N];
+                for (int l = 0; l < n; ++l) {
+                    finite[l] = true;
+                    for (int a = 0; a < D; ++a) {
+                        p[D * l + a] = x[D * (b + l) + a] * frequency;
+                        finite[l] = finite[l] && std::isfinite(p[D * l + a]);
+                    }
+                    if (!finite[l])
+                        for (int a = 0; a < D; ++a) p[D * l + a] = 0.0;
+                }
+                noise(p, v);
+                for (int l = 0; l < n; ++l) values[b + l] = finite[l] ? static_cast<float>(v[l]) : NAN;
+            }
+        },
+        false, &coords);
+    return nb::object(out[0]);
+}
+
 }  // namespace
 
 void bind_lattice(nb::module_& m) {
@@ -65,18 +127,40 @@ void bind_lattice(nb::module_& m) {
                 return evaluate_points(pts, frequency, threads,
                                        [&](const double* p, int, size_t) { return noise(p, seed_k); });
             };
+            // the branch-free families in vectorised loops (2 and 3 columns; others: the shape error)
+            const auto simd = [&](auto noise2, auto noise3) {
+                if (pts.shape(1) == 3)
+                    return evaluate_points_simd<3>(pts, frequency, threads,
+                                                   [&](const double* p) { return noise3(p, seed_k); });
+                if (pts.shape(1) == 2)
+                    return evaluate_points_simd<2>(pts, frequency, threads,
+                                                   [&](const double* p) { return noise2(p, seed_k); });
+                return with(noise2);
+            };
             if (family == "perlin")
-                return three ? with([](const double* p, uint64_t s) { return L::perlin3(p, s); })
-                             : with([](const double* p, uint64_t s) { return L::perlin2(p, s); });
+                return simd([](const double* p, uint64_t s) { return L::perlin2(p, s); },
+                            [](const double* p, uint64_t s) { return L::perlin3(p, s); });
             if (family == "simplex")
-                return three ? with([](const double* p, uint64_t s) { return L::simplex3(p, s); })
-                             : with([](const double* p, uint64_t s) { return L::simplex2(p, s); });
+                return simd([](const double* p, uint64_t s) { return L::simplex2(p, s); },
+                            [](const double* p, uint64_t s) { return L::simplex3(p, s); });
             if (family == "value")
-                return three ? with([](const double* p, uint64_t s) { return L::value3(p, s); })
-                             : with([](const double* p, uint64_t s) { return L::value2(p, s); });
-            if (family == "worley")
-                return three ? with([](const double* p, uint64_t s) { return L::worley3(p, s); })
-                             : with([](const double* p, uint64_t s) { return L::worley2(p, s); });
+                return simd([](const double* p, uint64_t s) { return L::value2(p, s); },
+                            [](const double* p, uint64_t s) { return L::value3(p, s); });
+            if (family == "worley") {  // the 3^d block in lanes; the few points it leaves open, one by one
+                const auto lanes = [&](auto dim) {
+                    constexpr int D = decltype(dim)::value;
+                    return evaluate_lanes<D, L::kLanes>(
+                        pts, frequency, threads, [&](const double* p, double* v) {
+                            bool exact[L::kLanes];
+                            L::worley_block_lanes<D>(p, seed_k, v, exact);
+                            for (int l = 0; l < L::kLanes; ++l)
+                                if (!exact[l]) v[l] = L::worley<D>(p + D * l, seed_k);
+                        });
+                };
+                if (pts.shape(1) == 3) return lanes(std::integral_constant<int, 3>{});
+                if (pts.shape(1) == 2) return lanes(std::integral_constant<int, 2>{});
+                return with([](const double* p, uint64_t s) { return L::worley2(p, s); });
+            }
             throw nb::value_error(
                 ("no lattice noise named '" + family + "': perlin, simplex, value or worley").c_str());
         },

@@ -7,6 +7,8 @@
 //   impulses(keys, js, dim, poisson)         generate's vectorised draws beside reference_impulse's
 //   lagae2009(points, ...)                   the straightforward algorithm of Lagae et al. 2009
 //   scaling_probe(samples, threads)          register-resident arithmetic through run()'s threads
+//   worley_reference(points, frequency, seed) Worley noise point by point (lattice/worley.h's
+//                                            worley), beside _core's lanes
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/optional.h>
@@ -20,6 +22,7 @@
 #include "noisepaint/gabor.h"
 #include "noisepaint/gabor/reference.h"
 #include "noisepaint/lagae2009.h"
+#include "noisepaint/lattice/worley.h"
 #include "run.h"
 #include "voxels.h"
 
@@ -402,6 +405,29 @@ NB_MODULE(_verify, m) {
         "points"_a, "frequency"_a, "bandwidth"_a, "orientation"_a, "isotropic"_a, "impulses"_a = 64.0,
         "seed"_a = 0, "threads"_a.none() = nb::none(),
         "The plain Lagae et al. 2009 algorithm (Poisson process, 3^d cells, libm): the benchmark baseline.");
+
+    m.def(
+        "worley_reference",
+        [](nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu> pts, double frequency,
+           uint64_t seed) {
+            const size_t n = pts.shape(0);
+            const int dim = static_cast<int>(pts.shape(1));
+            if (dim != 2 && dim != 3) throw nb::value_error("points must be (n, 2) or (n, 3)");
+            const uint64_t seed_k = noisepaint::seed_key(seed);
+            const double* x = pts.data();
+            std::vector<double> out(n);
+            for (size_t i = 0; i < n; ++i) {
+                double p[3] = {0, 0, 0};
+                for (int a = 0; a < dim; ++a) p[a] = x[dim * i + a] * frequency;
+                out[i] = dim == 3 ? noisepaint::lattice::worley<3>(p, seed_k) : noisepaint::lattice::worley<2>(p, seed_k);
+            }
+            auto* data = new double[n];
+            std::memcpy(data, out.data(), n * sizeof(double));
+            nb::capsule owner(data, [](void* q) noexcept { delete[] static_cast<double*>(q); });
+            return nb::ndarray<nb::numpy, double, nb::ndim<1>>(data, {n}, owner);
+        },
+        "points"_a, "frequency"_a, "seed"_a,
+        "Worley F1 point by point with the scalar search (3^d block, then the 5^d shell), in double.");
 
     m.def(
         "scaling_probe",
