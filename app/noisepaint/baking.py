@@ -320,9 +320,10 @@ REFUSED_CYCLES = 1000.0  # and above which it is refused: nothing of the noise i
 
 
 def _check_point_samples(surface, layers, domain, compensate, width, height, aa):
-    """An unfiltered bake samples the noise once per texel (aa² times with aa): the finest layer's
-    cycles per sample, on the mean texel of the surface (its area over the texels its uvs cover),
-    decide whether it aliases (a warning) or is nothing but aliasing (refused, before any work)."""
+    """An unfiltered bake samples the noise once per texel (aa² times with aa): the cycles per
+    sample on the mean texel of the surface (its area over the texels its uvs cover) of the
+    finest layer decide whether it is nothing but aliasing (refused, before any work), and of the
+    finest octave of any layer whether it aliases (a warning)."""
     if domain == "uv" and not compensate:  # frequencies per uv unit
         step = 1.0 / (max(width, height) * aa)
     else:
@@ -337,6 +338,8 @@ def _check_point_samples(surface, layers, domain, compensate, width, height, aa)
                          "of it (an unfiltered bake) hold nothing of the noise, only aliasing; bake it filtered "
                          f"(drop --no-filter / filtered=False), or give a frequency below {frequency * 0.5 / cycles:.3g} "
                          "(half a cycle per texel)")
+    frequency = layers.finest_frequency  # a fractal layer's finest octave aliases first
+    cycles = frequency * step
     if cycles > ALIASING_CYCLES:
         import warnings
 

@@ -179,6 +179,13 @@ def _layer_arguments(parser):
                         help="sparse convolution noise's kernel (default lewis)")
     single.add_argument("--profile", choices=("sine", "square", "sawtooth"),
                         help="phasor noise's profile of its phase (default sine)")
+    single.add_argument("--octaves", type=_integer(1, 16),
+                        help="a fractal sum of this many octaves of the noise, each filtered as its family is "
+                             "(default 1)")
+    single.add_argument("--lacunarity", type=_number(1.0, 16.0, above=True),
+                        help="with --octaves: each octave's frequency over the one before (default 2)")
+    single.add_argument("--gain", type=_number(0.0, 4.0, above=True),
+                        help="with --octaves: each octave's weight over the one before (default 0.5)")
 
 
 def build_parser():

@@ -80,17 +80,25 @@ def inspect(args, outputs):
         print("  uvs: none (add --atlas to make an atlas)")
 
 
+# the single layer's noise on the command line: option attribute -> Layer field
+_SINGLE_NOISE = {"noise": "family", "profile": "profile", "kernel": "kernel",
+                 "octaves": "octaves", "lacunarity": "lacunarity", "gain": "gain"}
+
+
 def _layers_from_args(args):
     from .noise.layers import Layers
 
     single = {k: getattr(args, k) for k in ("frequency", "bandwidth", "isotropy", "orientation", "seed")
               if getattr(args, k) is not None}
-    for k in ("noise", "profile", "kernel"):  # the single layer's family, not a layer description of its own
-        if getattr(args, k, None) is not None:
+    for attr, key in _SINGLE_NOISE.items():  # the single layer's noise
+        if getattr(args, attr, None) is not None:
             if args.preset or args.layers:
-                raise ValueError(f"--{k} sets the single layer's noise: drop it with --preset or --layers "
-                                 "(a layers file gives each layer its \"family\")")
-            single["family" if k == "noise" else k] = getattr(args, k)
+                raise ValueError(f"--{attr.replace('_', '-')} sets the single layer's noise: drop it with --preset or "
+                                 f"--layers (a layers file gives each layer its own \"{key}\")")
+            single[key] = getattr(args, attr)
+    for k in ("lacunarity", "gain"):
+        if k in single and single.get("octaves", 1) < 2:
+            raise ValueError(f"--{k} shapes a fractal sum: give --octaves 2 or more with it")
     if (args.preset or args.layers) and single:
         raise ValueError(f"--{'preset' if args.preset else 'layers'} describes the layers already; drop "
                          + ", ".join("--" + k for k in single))
@@ -463,10 +471,8 @@ def compare(args, outputs):
     if args.preset or args.layers or "frequency" in single:
         layers = _layers_from_args(args)
     else:  # features small against the mesh's curvature, so that tangent patches lie flat
-        family = {"family": args.noise} if args.noise else {}
-        for k in ("profile", "kernel"):
-            if getattr(args, k):
-                family[k] = getattr(args, k)
+        family = {key: getattr(args, attr) for attr, key in _SINGLE_NOISE.items()
+                  if getattr(args, attr, None) is not None}
         layers = Layers.single(**{"frequency": 64.0, "isotropy": 1.0, "units": "diagonal", **single, **family})
     # the modes the layers' families support: all of them unless --modes named one they do not
     args.modes_given = args.modes is not None

@@ -48,7 +48,8 @@ class Layer:
     ``impulses`` per cell (default 8; :mod:`noisepaint.noise.sparse`); "wavelet" the frequency
     (the middle of its octave) and the seed (:mod:`noisepaint.noise.wavelet`); "anisotropic"
     Gabor's frequency, bandwidth, orientation, isotropy and seed, in uv and triplanar
-    (:mod:`noisepaint.noise.anisotropic`)."""
+    (:mod:`noisepaint.noise.anisotropic`). Any family sums ``octaves`` of itself, octave k at
+    frequency ``frequency · lacunarityᵏ`` with weight ``gainᵏ`` (:mod:`noisepaint.noise.fractal`)."""
 
     frequency: float
     bandwidth: float = 1.0
@@ -61,10 +62,22 @@ class Layer:
     family: str = "gabor"
     profile: object = "sine"  # phasor: "sine", "square", "sawtooth" or samples over one period
     kernel: str = "lewis"     # sparse_convolution: "lewis", "quartic" or "gaussian"
+    octaves: int = 1          # a fractal sum of this many octaves
+    lacunarity: float = 2.0   # each octave's frequency over the one before
+    gain: float = 0.5         # each octave's weight over the one before
 
     def __post_init__(self):
         if self.family not in FAMILIES:
             raise ValueError(f"family must be one of {', '.join(FAMILIES)}, got {self.family!r}")
+        if isinstance(self.octaves, bool) or not isinstance(self.octaves, numbers.Integral) \
+                or not 1 <= self.octaves <= 16:
+            raise ValueError(f"octaves must be an integer in 1..16, got {self.octaves!r}")
+        object.__setattr__(self, "octaves", int(self.octaves))
+        for name, low, high in (("lacunarity", 1.0, 16.0), ("gain", 0.0, 4.0)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, numbers.Real) or not low < v <= high:
+                raise ValueError(f"{name} must be a number in ({low:g}, {high:g}], got {v!r}")
+            object.__setattr__(self, name, float(v))
         if not isinstance(self.profile, str):  # a curve: a tuple, so the layer hashes
             try:
                 object.__setattr__(self, "profile", tuple(float(x) for x in self.profile))
@@ -91,6 +104,12 @@ class Layer:
 def _noise(layer: Layer, filter_width: float):
     from .gabor import GaborNoise
 
+    if layer.octaves > 1:
+        from .fractal import Fractal, octave_seed
+
+        return Fractal([replace(layer, octaves=1, frequency=layer.frequency * layer.lacunarity ** k,
+                                seed=octave_seed(layer.seed, k)).noise(filter_width)
+                        for k in range(layer.octaves)], layer.gain)
     if layer.family in ("perlin", "simplex", "value", "worley", "better_gradient", "sparse_convolution", "wavelet"):
         from .lattice import LatticeLayer
 
@@ -116,7 +135,7 @@ def _noise(layer: Layer, filter_width: float):
 
 
 _KEYS = {"frequency", "bandwidth", "orientation", "isotropy", "impulses", "seed", "weight", "phase", "family",
-         "profile", "kernel"}
+         "profile", "kernel", "octaves", "lacunarity", "gain"}
 
 
 @dataclass(frozen=True)
@@ -149,9 +168,11 @@ class Layers:
 
     @classmethod
     def single(cls, frequency=8.0, bandwidth=1.0, orientation=0.0, isotropy=0.0, impulses=None, seed=0,
-               units="world", family="gabor", profile="sine", kernel="lewis") -> "Layers":
+               units="world", family="gabor", profile="sine", kernel="lewis", octaves=1, lacunarity=2.0,
+               gain=0.5) -> "Layers":
         return cls((Layer(frequency, bandwidth, orientation, isotropy, impulses, seed, family=family,
-                          profile=profile, kernel=kernel),), units)
+                          profile=profile, kernel=kernel, octaves=octaves, lacunarity=lacunarity,
+                          gain=gain),), units)
 
     @classmethod
     def preset(cls, name: str) -> "Layers":
@@ -275,6 +296,8 @@ class Layers:
                 out["profile"] = layer.profile if isinstance(layer.profile, str) else list(layer.profile)
             if layer.family == "sparse_convolution":
                 out["kernel"] = layer.kernel
+            if layer.octaves > 1:
+                out.update(octaves=layer.octaves, lacunarity=layer.lacunarity, gain=layer.gain)
             return out
 
         return {"units": self.units, "layers": [entry(layer) for layer in self.layers]}
@@ -381,6 +404,11 @@ class Layers:
     @property
     def max_frequency(self) -> float:
         return max(layer.frequency for layer in self.layers)
+
+    @property
+    def finest_frequency(self) -> float:
+        """The highest frequency of any layer's octaves (a fractal layer's last one)."""
+        return max(layer.frequency * layer.lacunarity ** (layer.octaves - 1) for layer in self.layers)
 
     def evaluate(self, samples, domain: str = "surface", *, filtered: bool = True, compensate: bool = True,
                  filter_width: float = 0.5, return_variance: bool = False, threads=None, sharpness: float = 4.0):
