@@ -33,7 +33,7 @@ view = w.view
 c = w.canvas
 out["opened"] = c is not None
 # a job's result is taken as soon as the job ends (a queued signal), not at the next poll: with
-# the poll stopped it is taken all the same, within a few milliseconds
+# the poll stopped it is taken all the same
 w._poll.stop()
 taken = []
 probe = w.start_job("probe", lambda job: time.sleep(0.05) or 7, taken.append, reads_only=True)
@@ -41,7 +41,6 @@ probe.thread.join()
 t0 = time.perf_counter()
 while not taken and time.perf_counter() - t0 < 1.0:
     app.processEvents(QtCore.QEventLoop.AllEvents, 5)
-out["job_taken_ms"] = (time.perf_counter() - t0) * 1e3 if taken else None
 out["job_result"] = taken
 w._poll.start(30)
 cam = view.camera

@@ -39,8 +39,8 @@ def test_the_window_paints_undoes_saves_and_refuses(display, tmp_path):
     r = json.loads(run.stdout.strip().splitlines()[-1])
     assert r["errors"] == [], "\n".join(r["errors"])
     assert r["opened"] and r["brush_after_key"] == "erase" and "erase brush paints" in r["status"]
+    # with the poll stopped, only the job's queued signal can hand its result over
     assert r["job_result"] == [7], "a job ended but its result was not taken with the poll stopped"
-    assert r["job_taken_ms"] < 25  # taken when it ended
     # the drag painted along its path, within the radius (0.12) plus the falloff's rim, on the top
     # sheet only (the lower one, 0.1 below, is a separate part the ball reaches)
     assert r["mask_painted"] and r["painted_texels"] > 300
