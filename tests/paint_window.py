@@ -306,6 +306,16 @@ out["phasor_square_error"] = float(np.nanmax(np.abs(np.abs(c.noise[0]) - np.sqrt
 out["phasor_var_max"] = float(c.var[0].max())
 out["phasor_square_signs"] = sorted(set(np.sign(c.noise[0][c.var[0] > 0.5 * c.var[0].max()]).tolist()))
 out["phasor_controls"] = w.controls["profile"].isEnabled() and w.controls["bandwidth"].isEnabled()
+# three octaves of it, then a frequency stroke: phasor kernels take a painted frequency
+before = c.noise[0].copy()
+w.controls["octaves"].setValue(3)
+w.wait()
+out["octaves_set"] = c.layers[0].layer.octaves == 3
+out["octaves_noise_changed"] = float(np.nanmax(np.abs(c.noise[0] - before)))
+key("3")
+drag([(0.4, 0.5, 0.0), (0.6, 0.5, 0.0)])
+w.wait()
+out["phasor_frequency_painted"] = c.image(0, "frequency") is not None and float(c.image(0, "frequency").max()) > 1.0
 key("1")
 drag([(0.4, 0.6, 0.0), (0.6, 0.6, 0.0)])
 w.answer = False

@@ -62,6 +62,8 @@ def test_the_window_paints_undoes_saves_and_refuses(display, tmp_path):
     # square profile: ±1 times the filter's fade
     assert r["family_set"] and r["family_controls"] and r["family_noise_changed"] > 0.5
     assert r["family_frequency_refused"]
+    assert r["octaves_set"] and r["octaves_noise_changed"] > 0.05  # measured 0.2: finer octaves, filtered
+    assert r["phasor_frequency_painted"], "a frequency stroke on a phasor layer"
     assert r["phasor_controls"] and r["phasor_var_max"] > 0.1
     assert r["phasor_square_error"] < 1e-3 and r["phasor_square_signs"] == [-1.0, 1.0]
     assert r["dirty_after_stroke"] and r["clean_after_save"]

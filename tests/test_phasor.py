@@ -80,3 +80,69 @@ def test_bad_input():
     with pytest.raises(ValueError, match="random phases"):
         PhasorNoise(phase="zero")
     assert np.isnan(PhasorNoise().uv(np.array([[np.nan, 0.0]])).phase[0])
+
+
+def test_a_bake_stores_the_phase_and_the_intensity_of_the_same_noise():
+    """`--phasor-output phase` / `intensity`: a stack of that one layer bakes the quantity as it
+    is, at the same texels as the value; the phase uniform on [0, 1), the intensity of root mean
+    square 1, and the sine profile's standardised value √2 sin(2π phase) of the same seed."""
+    surface = nzp.load_surface(nzp.data.bundled_mesh("tilted_plane"))
+    out = {}
+    for output in ("value", "phase", "intensity"):
+        layers = nzp.Layers.single(6.0, isotropy=1.0, seed=4, family="phasor", output=output)
+        r = nzp.bake(surface, layers, size=256, filtered=False, domain="solid")
+        out[output] = r.value[r.cover == 2].astype(np.float64)
+    phase, intensity = out["phase"], out["intensity"]
+    assert phase.min() >= 0 and phase.max() < 1
+    assert stats.kstest(phase, "uniform").statistic < 0.03
+    assert abs(np.sqrt(np.mean(intensity ** 2)) - 1) < 0.1 and intensity.min() >= 0
+    assert np.allclose(out["value"], np.sqrt(2) * np.sin(2 * np.pi * phase), atol=2e-3)
+
+
+def test_phase_and_intensity_are_refused_where_they_would_be_mixed():
+    with pytest.raises(ValueError, match="only layer, of one octave"):
+        nzp.Layers((nzp.Layer(4.0, family="phasor", output="phase"), nzp.Layer(8.0)))
+    with pytest.raises(ValueError, match="only layer, of one octave"):
+        nzp.Layers.single(4.0, family="phasor", output="intensity", octaves=3)
+    with pytest.raises(ValueError, match="phasor noise's: a perlin layer gives its value"):
+        nzp.Layer(4.0, family="perlin", output="phase")
+    with pytest.raises(ValueError, match="output must be one of value, phase, intensity"):
+        nzp.Layers.single(4.0, family="phasor", output="angle")
+
+
+def test_a_painted_frequency_scales_phasor_noise_where_its_impulses_lie():
+    """A frequency field ×2.5 (GaborNoise.varying's fields): the sum and its quadrature partner
+    share the scaled impulses, so the aligned profile oscillates 2.5 times as fast (a Hann-windowed
+    periodogram's centroid along the kernels, within 10 %) with its phase still uniform; a
+    phasor layer takes it through a stack's painted frequency."""
+    from noisepaint import paramfields
+
+    noise = PhasorNoise(frequency=F0, seed=3)
+    field = paramfields.VoxelGrid.from_function(lambda Q: np.full(len(Q), 2.5), (-1, -1, -1), (12, 12, 1), 0.5,
+                                                reach=noise.gabor.field_reach())
+    n, size = 128, 4.0  # 16 and 40 periods across, 4096 samples per unit area
+    u = (np.arange(n) + 0.5) * (size / n)
+    X, Y = np.meshgrid(u, u)
+    P = np.c_[X.ravel(), Y.ravel(), np.zeros(n * n)]
+    up, along = np.tile([0.0, 0.0, 1.0], (n * n, 1)), np.tile([1.0, 0.0, 0.0], (n * n, 1))
+
+    def centroid(v):
+        w = np.hanning(n)
+        spec = np.abs(np.fft.fft2((v - v.mean()) * np.outer(w, w))) ** 2
+        fx = np.abs(np.fft.fftfreq(n, size / n))[None, :]
+        return float((fx * spec).sum() / spec.sum())
+
+    plain = noise.surface(P, up, along)
+    scaled = noise.varying(P, up, along, field=field)
+    # the centroid sits below F0 alike in both (the phase's jumps where the sum vanishes add low
+    # frequencies): their ratio is the field's
+    ratio = centroid(scaled.value.reshape(n, n)) / centroid(plain.value.reshape(n, n))
+    assert abs(ratio / 2.5 - 1) < 0.1, ratio  # measured 2.49
+    assert stats.kstest(scaled.phase[np.isfinite(scaled.phase)], "uniform").statistic < 0.05
+    # through a stack: a phasor layer with a painted frequency (per vertex, bound to a surface)
+    surface = nzp.load_surface(nzp.data.bundled_mesh("tilted_plane"))
+    layers = nzp.Layers.single(F0, isotropy=1.0, family="phasor").with_field(
+        0, "frequency", np.full(len(surface.vertices), 2.0)).bind(surface)
+    s = nzp.samples.random_points(surface, 2000, seed=1)
+    v = layers.evaluate(s, "surface", filtered=False)
+    assert np.isfinite(v).all() and abs(v.std() - 1) < 0.1

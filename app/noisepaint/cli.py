@@ -179,6 +179,9 @@ def _layer_arguments(parser):
                         help="sparse convolution noise's kernel (default lewis)")
     single.add_argument("--profile", choices=("sine", "square", "sawtooth"),
                         help="phasor noise's profile of its phase (default sine)")
+    single.add_argument("--phasor-output", choices=("value", "phase", "intensity"),
+                        help="phasor noise's output to bake: its profile's value (default), its phase in [0, 1) "
+                             "or its intensity (root mean square 1), as Blender's Gabor node gives them")
     single.add_argument("--octaves", type=_integer(1, 16),
                         help="a fractal sum of this many octaves of the noise, each filtered as its family is "
                              "(default 1)")

@@ -81,7 +81,7 @@ def inspect(args, outputs):
 
 
 # the single layer's noise on the command line: option attribute -> Layer field
-_SINGLE_NOISE = {"noise": "family", "profile": "profile", "kernel": "kernel",
+_SINGLE_NOISE = {"noise": "family", "profile": "profile", "kernel": "kernel", "phasor_output": "output",
                  "octaves": "octaves", "lacunarity": "lacunarity", "gain": "gain"}
 
 

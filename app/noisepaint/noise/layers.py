@@ -33,6 +33,8 @@ __all__ = ["Layer", "Layers", "PRESETS", "DOMAINS", "FAMILIES"]
 DOMAINS = ("surface", "solid", "uv", "triplanar")
 
 
+# the families whose kernels take painted frequency, isotropy and bandwidth where their impulses lie
+IMPULSE_FAMILIES = ("gabor", "phasor")
 FAMILIES = ("gabor", "phasor", "perlin", "simplex", "value", "worley", "better_gradient", "sparse_convolution",
             "wavelet", "anisotropic")
 
@@ -62,6 +64,7 @@ class Layer:
     family: str = "gabor"
     profile: object = "sine"  # phasor: "sine", "square", "sawtooth" or samples over one period
     kernel: str = "lewis"     # sparse_convolution: "lewis", "quartic" or "gaussian"
+    output: str = "value"     # phasor: "value", or "phase" or "intensity" (a stack of one layer)
     octaves: int = 1          # a fractal sum of this many octaves
     lacunarity: float = 2.0   # each octave's frequency over the one before
     gain: float = 0.5         # each octave's weight over the one before
@@ -69,6 +72,8 @@ class Layer:
     def __post_init__(self):
         if self.family not in FAMILIES:
             raise ValueError(f"family must be one of {', '.join(FAMILIES)}, got {self.family!r}")
+        if self.output != "value" and self.family != "phasor":
+            raise ValueError(f"output {self.output!r} is phasor noise's: a {self.family} layer gives its value")
         if isinstance(self.octaves, bool) or not isinstance(self.octaves, numbers.Integral) \
                 or not 1 <= self.octaves <= 16:
             raise ValueError(f"octaves must be an integer in 1..16, got {self.octaves!r}")
@@ -126,7 +131,7 @@ def _noise(layer: Layer, filter_width: float):
     if layer.family == "phasor":
         from .phasor import PhasorLayer
 
-        return PhasorLayer(layer.profile, frequency=layer.frequency, bandwidth=layer.bandwidth,
+        return PhasorLayer(layer.profile, output=layer.output, frequency=layer.frequency, bandwidth=layer.bandwidth,
                            orientation=layer.orientation, isotropy=layer.isotropy, impulses=layer.impulses,
                            seed=layer.seed, filter_width=filter_width)
     return GaborNoise(frequency=layer.frequency, bandwidth=layer.bandwidth, orientation=layer.orientation,
@@ -135,7 +140,7 @@ def _noise(layer: Layer, filter_width: float):
 
 
 _KEYS = {"frequency", "bandwidth", "orientation", "isotropy", "impulses", "seed", "weight", "phase", "family",
-         "profile", "kernel", "octaves", "lacunarity", "gain"}
+         "profile", "kernel", "output", "octaves", "lacunarity", "gain"}
 
 
 @dataclass(frozen=True)
@@ -165,13 +170,16 @@ class Layers:
             if w <= 0.0:
                 raise ValueError(f"layers[{k}].weight must be > 0, got {layer.weight!r}")
             layer.noise()  # validates every parameter, with GaborNoise's messages
+            if layer.output != "value" and (len(self.layers) > 1 or layer.octaves > 1):
+                raise ValueError(f"layers[{k}] outputs phasor noise's {layer.output}, a quantity to store rather "
+                                 "than a noise to mix: give it as the only layer, of one octave")
 
     @classmethod
     def single(cls, frequency=8.0, bandwidth=1.0, orientation=0.0, isotropy=0.0, impulses=None, seed=0,
-               units="world", family="gabor", profile="sine", kernel="lewis", octaves=1, lacunarity=2.0,
-               gain=0.5) -> "Layers":
+               units="world", family="gabor", profile="sine", kernel="lewis", output="value", octaves=1,
+               lacunarity=2.0, gain=0.5) -> "Layers":
         return cls((Layer(frequency, bandwidth, orientation, isotropy, impulses, seed, family=family,
-                          profile=profile, kernel=kernel, octaves=octaves, lacunarity=lacunarity,
+                          profile=profile, kernel=kernel, output=output, octaves=octaves, lacunarity=lacunarity,
                           gain=gain),), units)
 
     @classmethod
@@ -294,6 +302,8 @@ class Layers:
                 out["family"] = layer.family
             if layer.family == "phasor":
                 out["profile"] = layer.profile if isinstance(layer.profile, str) else list(layer.profile)
+                if layer.output != "value":
+                    out["output"] = layer.output
             if layer.family == "sparse_convolution":
                 out["kernel"] = layer.kernel
             if layer.octaves > 1:
@@ -487,9 +497,10 @@ class Layers:
                 along = own["direction"]
                 part, layer = _along(part, along, layer)
             if "frequency" in own or "isotropy" in own or "bandwidth" in own:
-                if layer.family != "gabor":
+                if layer.family not in IMPULSE_FAMILIES:
                     raise ValueError(f"layers[{k}] is {layer.family} noise: painted frequency, isotropy and bandwidth "
-                                     "act on Gabor kernels where their impulses lie; paint them on a gabor layer")
+                                     "act on Gabor kernels where their impulses lie; paint them on a gabor or "
+                                     "phasor layer")
                 out = _varying_call(part, domain, filtered, oriented(layer, own),
                                     own.get("frequency"), k, along, own.get("isotropy"), own.get("bandwidth"))(
                     layer.noise(filter_width), threads, return_variance)

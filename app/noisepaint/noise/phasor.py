@@ -29,7 +29,7 @@ import numpy as np
 
 from .gabor import GaborNoise
 
-__all__ = ["PROFILES", "PhasorNoise", "Phasor", "PhasorLayer"]
+__all__ = ["PROFILES", "OUTPUTS", "PhasorNoise", "Phasor", "PhasorLayer"]
 
 PROFILES = ("sine", "square", "sawtooth")
 
@@ -110,13 +110,31 @@ class PhasorNoise:
         """Phasor noise on a surface (:meth:`GaborNoise.surface`)."""
         return self._both("surface", points, normals, directions, footprints=footprints, threads=threads)
 
+    def varying(self, points, normals=None, directions=None, footprints=None, threads=None, **fields) -> Phasor:
+        """Phasor noise of kernels whose parameters painted fields set where their impulses lie
+        (:meth:`GaborNoise.varying` and its fields): the sum and its quadrature partner share
+        those impulses, so the phase follows the painted frequency as the kernels do."""
+        re, var = self.gabor.varying(points, normals, directions, footprints, threads=threads, return_variance=True,
+                                     **fields)
+        im = self._quadrature.varying(points, normals, directions, footprints, threads=threads, **fields)
+        return self._combine(re, im, None if footprints is None else var)
+
+
+OUTPUTS = ("value", "phase", "intensity")
+
 
 class PhasorLayer:
     """Phasor noise as a layer of a stack evaluates it (GaborNoise's domain methods): the
     profile's value standardised (its mean subtracted, divided by its standard deviation over a
-    period), and the surviving variance that of the faded profile, v²."""
+    period), and the surviving variance that of the faded profile, v². With `output` "phase" or
+    "intensity" the layer gives that instead, as it is (the phase in [0, 1), 0 where the sum
+    has none; the intensity, root mean square 1 unfiltered) for a bake to store, with the
+    surviving variance 1 (a colour map reads them unblurred)."""
 
-    def __init__(self, profile="sine", **gabor):
+    def __init__(self, profile="sine", output="value", **gabor):
+        if output not in OUTPUTS:
+            raise ValueError(f"a phasor layer's output must be one of {', '.join(OUTPUTS)}, got {output!r}")
+        self.output = output
         self.phasor = PhasorNoise(profile, **gabor)
         shape, mean = _profile(profile)
         period = (np.arange(4096) + 0.5) / 4096
@@ -124,11 +142,18 @@ class PhasorLayer:
         if not self.sd > 0:
             raise ValueError("a phasor profile must not be constant")
         g = self.phasor.gabor
-        self.frequency, self.radius, self.field_reach = g.frequency, g.radius, g.field_reach
+        self.frequency, self.bandwidth, self.radius, self.field_reach = g.frequency, g.bandwidth, g.radius, \
+            g.field_reach
 
     def _out(self, out: Phasor, return_variance):
-        value = ((out.value.astype(np.float64) - self.mean) / self.sd).astype(np.float32)
-        return (value, (out.variance * out.variance).astype(np.float32)) if return_variance else value
+        if self.output == "value":
+            value = ((out.value.astype(np.float64) - self.mean) / self.sd).astype(np.float32)
+            var = out.variance * out.variance
+        else:
+            value = out.phase if self.output == "phase" else out.intensity
+            value = np.where(np.isnan(value) & np.isfinite(out.value), 0.0, value).astype(np.float32)
+            var = np.ones_like(value)
+        return (value, var.astype(np.float32)) if return_variance else value
 
     def uv(self, uv, jacobians=None, footprints=None, threads=None, return_variance=False):
         return self._out(self.phasor.uv(uv, jacobians, footprints, threads), return_variance)
@@ -139,5 +164,7 @@ class PhasorLayer:
     def surface(self, points, normals, directions=None, footprints=None, threads=None, return_variance=False):
         return self._out(self.phasor.surface(points, normals, directions, footprints, threads), return_variance)
 
-    def varying(self, *args, **kwargs):
-        raise ValueError("phasor noise takes no painted frequency or isotropy yet: paint those on a gabor layer")
+    def varying(self, points, normals=None, directions=None, footprints=None, threads=None, return_variance=False,
+                **fields):
+        return self._out(self.phasor.varying(points, normals, directions, footprints, threads, **fields),
+                         return_variance)

@@ -29,7 +29,7 @@ import numpy as np
 from .. import colormaps, resources, sets
 from .. import fields as F
 from .. import samples as S
-from ..noise.layers import DOMAINS, Layer, Layers, oriented
+from ..noise.layers import DOMAINS, IMPULSE_FAMILIES, Layer, Layers, oriented
 from ..paramfields import FIELDS, TexelField, mask_weights, prepare, prepared
 from ..udim import tiles as udim_tiles
 from . import nearby
@@ -410,8 +410,9 @@ class Canvas:
         name, target = BRUSHES[brush]
         if name is None:
             raise ValueError(f"the {brush} brush paints strokes, not dabs (Canvas.comb)")
-        if name in IMPULSE_FIELDS and self.layers[k].layer.family != "gabor":
-            raise ValueError(f"the {brush} brush paints Gabor kernels where their impulses lie: "
+        if name in IMPULSE_FIELDS and self.layers[k].layer.family not in IMPULSE_FAMILIES:
+            raise ValueError(f"the {brush} brush paints Gabor kernels where their impulses lie (gabor and phasor "
+                             "layers): "
                              f"{self.layers[k].name} is {self.layers[k].layer.family} noise")
         target = float(value if target is None else target)
         lo, hi = FIELDS[name]
@@ -723,9 +724,9 @@ class Canvas:
         painted = [name for name in IMPULSE_FIELDS if self.image(k, name) is not None]
         if painted and domain not in IMPULSE_DOMAINS:
             raise ValueError(f"a layer with a painted {painted[0]} lives in the surface or solid domain, not {domain}")
-        if painted and new_layer.family != "gabor":
-            raise ValueError(f"a layer with a painted {painted[0]} stays Gabor noise (its kernels take it where their "
-                             f"impulses lie); clear it or add a {new_layer.family} layer")
+        if painted and new_layer.family not in IMPULSE_FAMILIES:
+            raise ValueError(f"a layer with a painted {painted[0]} stays Gabor or phasor noise (its kernels take it "
+                             f"where their impulses lie); clear it or add a {new_layer.family} layer")
         Layers((new_layer,)).check_domain(domain)  # a family that has no such domain says so
         iso_image = self.image(k, "isotropy")
         if iso_image is not None and new_layer.isotropy != pl.layer.isotropy:

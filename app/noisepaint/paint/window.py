@@ -25,7 +25,7 @@ from PySide6 import QtCore, QtGui, QtWidgets
 from .. import colormaps
 from .. import raycast
 from ..resources import NotEnoughMemory
-from ..noise.layers import DOMAINS, FAMILIES, Layer, Layers, PRESETS
+from ..noise.layers import DOMAINS, FAMILIES, IMPULSE_FAMILIES, Layer, Layers, PRESETS
 from ..noise.phasor import PROFILES
 from . import session as SF
 from .brush import Spacing
@@ -227,6 +227,7 @@ class PaintWindow(QtWidgets.QMainWindow):
             "orientation": self._spin(-math.pi, math.pi, 0.0, 0.1, 3),
             "impulses": self._spin(0, 256, 0, 1, integer=True),
             "seed": self._spin(0, 2 ** 31 - 1, 0, 1, integer=True),
+            "octaves": self._spin(1, 16, 1, 1, integer=True),
             "weight": self._spin(0.01, 100.0, 1.0, 0.1, 2),
         }
         self.controls["family"].addItems(FAMILIES)
@@ -584,8 +585,7 @@ class PaintWindow(QtWidgets.QMainWindow):
         elif name == "impulses":
             changes = {"impulses": None if w.value() == 0 else float(w.value())}
         else:
-            changes = {name: type(getattr(self.canvas.layers[k].layer, name, 0.0))(w.value())
-                       if name == "seed" else float(w.value())}
+            changes = {name: int(w.value()) if name in ("seed", "octaves") else float(w.value())}
         self._reevaluate(k, changes)
         if name == "family":
             self._layer_selected(k)  # the controls the family takes, and the domain it moved to
@@ -728,7 +728,7 @@ class PaintWindow(QtWidgets.QMainWindow):
         if mode in ("frequency", "isotropy") and c.layers[self.current].domain not in IMPULSE_DOMAINS:
             self._report(f"a {mode} field needs a surface or solid layer; this one is {c.layers[self.current].domain}")
             return False
-        if mode in ("frequency", "isotropy") and c.layers[self.current].layer.family != "gabor":
+        if mode in ("frequency", "isotropy") and c.layers[self.current].layer.family not in IMPULSE_FAMILIES:
             self._report(f"a {mode} field acts on Gabor kernels; “{c.layers[self.current].name}” is "
                          f"{c.layers[self.current].layer.family} noise")
             return False
