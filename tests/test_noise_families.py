@@ -132,6 +132,32 @@ def test_worley_lanes_give_the_point_by_point_search(dim):
     assert (ref > reach).sum() > 0  # some points went on to the 5^d shell
 
 
+def test_wavelet_reads_in_cpp_are_the_numpy_sums():
+    """_core reads wavelet noise's tile (2D, 3D) and integrates it along normals (surfaces): the
+    same sums as the readable NumPy versions, to float32, at negative and distant cells, with
+    NaN where a cell or a normal is not finite."""
+    from noisepaint.noise.wavelet import WaveletNoise
+
+    w = WaveletNoise(0.7, seed=3)
+    rng = np.random.default_rng(4)
+    for dim in (2, 3):
+        w._coefficients(dim)
+        cells = rng.uniform(-3000, 3000, (20_001, dim))
+        cells[::1000, 0] = np.nan
+        got = w._read(cells, dim)
+        finite = np.isfinite(cells).all(axis=1)
+        assert np.isnan(got[~finite]).all() and np.isfinite(got[finite]).all()
+        assert np.allclose(got[finite], w._read_reference(cells[finite], dim), atol=1e-6, rtol=1e-6)
+    unit = rng.normal(size=(5_001, 3))
+    unit /= np.linalg.norm(unit, axis=1, keepdims=True)
+    unit[7] = np.nan
+    cells = rng.uniform(-300, 300, (5_001, 3))
+    got = w._projected(cells, unit)
+    assert np.isnan(got[7]) and np.isfinite(np.delete(got, 7)).all()
+    keep = np.arange(len(cells)) != 7
+    assert np.allclose(got[keep], w._projected_reference(cells[keep], unit[keep]), atol=1e-6, rtol=1e-6)
+
+
 def test_fractal_clamping_drops_the_octaves_a_footprint_cannot_hold():
     p = np.random.default_rng(1).random((5_000, 3)) * 10
     base = LatticeNoise("perlin", 1.0, seed=2)

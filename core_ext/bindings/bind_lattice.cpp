@@ -15,6 +15,7 @@
 #include "noisepaint/lattice/value.h"
 #include "noisepaint/lattice/worley.h"
 #include "noisepaint/sparse_convolution.h"
+#include "noisepaint/wavelet.h"
 #include "run.h"
 
 namespace nb = nanobind;
@@ -191,6 +192,57 @@ void bind_lattice(nb::module_& m) {
         "points"_a, "frequency"_a, "seed"_a, "normals"_a.none(), "threads"_a.none(),
         "Better gradient noise (Kensler, Knoll and Shirley 2008) at points (n, 2) or (n, 3), lattice cells of "
         "1 / frequency; with unit normals (n, 3), its stencil projected onto each point's tangent plane.");
+
+    using Tile = nb::ndarray<const float, nb::c_contig, nb::device::cpu>;
+    using Vector = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+    // a square (n, n) or cubic (n, n, n) tile of n in 4..4096 for points of its dimension
+    const auto tile_side = [](const Tile& tile, int dim) {
+        const int64_t n = tile.ndim() > 0 ? static_cast<int64_t>(tile.shape(0)) : 0;
+        bool ok = static_cast<int>(tile.ndim()) == dim && n >= 4 && n <= 4096;
+        for (size_t a = 0; ok && a < tile.ndim(); ++a) ok = static_cast<int64_t>(tile.shape(a)) == n;
+        if (!ok) throw nb::value_error("the tile must be (n, n) for 2D points or (n, n, n) for 3D ones, n in 4..4096");
+        return n;
+    };
+
+    m.def(
+        "wavelet_read",
+        [tile_side](Tile tile, Points cells, std::optional<int> threads) {
+            namespace W = noisepaint::wavelet;
+            const int dim = static_cast<int>(cells.shape(1));
+            const int64_t n = tile_side(tile, dim);
+            const float* t = tile.data();
+            if (dim == 3)
+                return evaluate_points_simd<3>(cells, 1.0, threads,
+                                               [&](const double* p) { return W::wavelet_read<3>(t, n, p); });
+            return evaluate_points_simd<2>(cells, 1.0, threads,
+                                           [&](const double* p) { return W::wavelet_read<2>(t, n, p); });
+        },
+        "tile"_a, "cells"_a, "threads"_a.none(),
+        "Wavelet noise's tile (n, n) or (n, n, n), float32, read by quadratic B-splines at cells (k, 2) or (k, 3) "
+        "(in tile cells, periodic): float32 (k,), NaN at non-finite cells.");
+
+    m.def(
+        "wavelet_projected",
+        [tile_side](Tile tile, Points cells, Points normals, Vector steps, Vector weights,
+                    std::optional<int> threads) {
+            namespace W = noisepaint::wavelet;
+            const int64_t n = tile_side(tile, 3);
+            if (cells.shape(1) != 3 || normals.shape(0) != cells.shape(0) || normals.shape(1) != 3)
+                throw nb::value_error("wavelet_projected takes cells and unit normals, both (k, 3)");
+            if (steps.shape(0) != weights.shape(0) || steps.shape(0) < 1 || steps.shape(0) > 1024)
+                throw nb::value_error("steps and weights must be 1..1024 values each, as many of one as the other");
+            const float* t = tile.data();
+            const double *nrm = normals.data(), *st = steps.data(), *wt = weights.data();
+            const int m = static_cast<int>(steps.shape(0));
+            return evaluate_points(cells, 1.0, threads, [&](const double* p, int, size_t i) {
+                const double* u = nrm + 3 * i;
+                if (!std::isfinite(u[0]) || !std::isfinite(u[1]) || !std::isfinite(u[2])) return static_cast<double>(NAN);
+                return W::wavelet_projected(t, n, p, u, st, wt, m);
+            });
+        },
+        "tile"_a, "cells"_a, "normals"_a, "steps"_a, "weights"_a, "threads"_a.none(),
+        "Wavelet noise's 3D tile integrated along unit normals: the sum of weights[s] times the tile read at "
+        "cells + steps[s] normals, per cell (k, 3).");
 
     m.def(
         "sparse_convolution_noise",

@@ -91,6 +91,7 @@ class WaveletNoise:
         if dim not in self._tiles:
             n = self.tile or (128 if dim == 2 else 64)
             t = wavelet_tile(dim, n, self.seed)
+            t = np.ascontiguousarray(t, np.float32)
             self._tiles[dim] = (t, 1.0)
             # the unit variance of the function, measured on a fixed set of points over the tile
             probe = np.random.default_rng(12345).random((200_000, dim)) * n
@@ -103,7 +104,15 @@ class WaveletNoise:
         """Bytes per tile as float32, by dimension."""
         return {d: 4 * (self.tile or (128 if d == 2 else 64)) ** d for d in (2, 3)}
 
-    def _read(self, cells, dim):
+    def _read(self, cells, dim, threads=None):
+        """Σ nᵢ N(x − i) at `cells` (k, dim) in tile cells, in C++ (noisepaint/wavelet.h); the
+        same sum as :meth:`_read_reference`."""
+        from .. import _core
+
+        t, scale = self._tiles[dim]
+        return _core.wavelet_read(t, np.ascontiguousarray(cells, np.float64), threads).astype(np.float64) * scale
+
+    def _read_reference(self, cells, dim):
         """Σ nᵢ N(x − i) at `cells` (k, dim) in tile cells: 3^dim coefficients each."""
         t, scale = self._tiles[dim]
         n = t.shape[0]
@@ -122,20 +131,16 @@ class WaveletNoise:
             out += weight * t[tuple(idx)]
         return out * scale
 
-    def _eval(self, points, dim):
+    def _eval(self, points, dim, threads=None):
         p = np.asarray(points, dtype=np.float64)
         if p.ndim != 2 or p.shape[1] != dim:
             raise ValueError(f"points must be (n, {dim}), got shape {np.shape(points)}")
         self._coefficients(dim)
-        cells = p * (self.frequency / _CELLS_PER_PERIOD)
-        finite = np.isfinite(cells).all(axis=1)
-        out = np.full(len(p), np.nan)
-        out[finite] = self._read(cells[finite], dim)
-        return out.astype(np.float32)
+        return self._read(p * (self.frequency / _CELLS_PER_PERIOD), dim, threads).astype(np.float32)
 
     def plane(self, points, threads=None) -> np.ndarray:
         """The 2D noise at `points` (n, 2)."""
-        return self._eval(points, 2)
+        return self._eval(points, 2, threads)
 
     def surface(self, points, normals, threads=None) -> np.ndarray:
         """The 3D noise projected onto the tangent plane at `points` (n, 3) with `normals` (n, 3):
@@ -153,10 +158,7 @@ class WaveletNoise:
         with np.errstate(invalid="ignore", divide="ignore"):
             unit = n / np.linalg.norm(n, axis=1, keepdims=True)
         cells = p * (self.frequency / _CELLS_PER_PERIOD)
-        finite = np.isfinite(cells).all(axis=1) & np.isfinite(unit).all(axis=1)
-        out = np.full(len(p), np.nan)
-        out[finite] = self._projected(cells[finite], unit[finite]) * self._projection_scale()
-        return out.astype(np.float32)
+        return (self._projected(cells, unit, threads) * self._projection_scale()).astype(np.float32)
 
     _SIGMA = 2.0  # cells
     _STEPS = np.linspace(-6.0, 6.0, 25)
@@ -166,10 +168,19 @@ class WaveletNoise:
     _WEIGHTS = _WEIGHTS * np.exp(-0.5 * (_STEPS / _SIGMA) ** 2)
     _WEIGHTS = _WEIGHTS / _WEIGHTS.sum()
 
-    def _projected(self, cells, unit):
+    def _projected(self, cells, unit, threads=None):
+        """The window's sum along the unit normals, in C++ (:meth:`_projected_reference`'s)."""
+        from .. import _core
+
+        t, scale = self._tiles[3]
+        out = _core.wavelet_projected(t, np.ascontiguousarray(cells, np.float64), np.ascontiguousarray(unit, np.float64),
+                                      self._STEPS, self._WEIGHTS, threads)
+        return out.astype(np.float64) * scale
+
+    def _projected_reference(self, cells, unit):
         total = np.zeros(len(cells))
         for t, w in zip(self._STEPS, self._WEIGHTS):
-            total += w * self._read(cells + t * unit, 3)
+            total += w * self._read_reference(cells + t * unit, 3)
         return total
 
     def _projection_scale(self) -> float:
@@ -183,4 +194,4 @@ class WaveletNoise:
 
     def solid(self, points, threads=None) -> np.ndarray:
         """The 3D noise at `points` (n, 3)."""
-        return self._eval(points, 3)
+        return self._eval(points, 3, threads)
