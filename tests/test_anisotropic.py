@@ -91,3 +91,21 @@ def test_bad_input():
     with pytest.raises(ValueError, match="no surface domain"):
         AnisotropicNoise().surface(np.zeros((3, 3)), np.zeros((3, 3)))
     assert np.isnan(AnisotropicNoise().uv(np.array([[np.nan, 0.0]]))[0])
+
+
+def test_the_cpp_sum_is_the_numpy_one():
+    """_core sums the sub-bands per sample (noisepaint/anisotropic.h): the values and surviving
+    variances of AnisotropicNoise.uv_reference, with and without Jacobians (sheared, mirrored,
+    spanning density octaves) and footprints, NaN where a uv is not finite."""
+    rng = np.random.default_rng(7)
+    a = AnisotropicNoise(frequency=6.0, orientation=0.4, isotropy=0.3, seed=2)
+    n = 20_000
+    uv = rng.uniform(-5, 5, (n, 2))
+    uv[::997] = np.nan
+    J = rng.normal(size=(n, 2, 2)) * 0.6 + np.eye(2) * np.exp(rng.uniform(-2, 2, (n, 1, 1)))
+    F = rng.normal(size=(n, 2, 2)) * np.exp(rng.uniform(-7, -2, (n, 1, 1)))
+    for args in ({}, {"jacobians": J}, {"footprints": F}, {"jacobians": J, "footprints": F}):
+        v, s = a.uv(uv, return_variance=True, **args)
+        r, rs = a.uv_reference(uv, return_variance=True, **args)
+        assert np.array_equal(np.isnan(v), np.isnan(r)) and np.isnan(v[::997]).all()
+        assert np.allclose(v, r, atol=1e-5, equal_nan=True) and np.allclose(s, rs, atol=1e-6), list(args)

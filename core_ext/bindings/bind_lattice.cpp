@@ -9,6 +9,7 @@
 #include <string>
 #include <type_traits>
 
+#include "noisepaint/anisotropic.h"
 #include "noisepaint/lattice/better_gradient.h"
 #include "noisepaint/lattice/perlin.h"
 #include "noisepaint/lattice/simplex.h"
@@ -243,6 +244,47 @@ void bind_lattice(nb::module_& m) {
         "tile"_a, "cells"_a, "normals"_a, "steps"_a, "weights"_a, "threads"_a.none(),
         "Wavelet noise's 3D tile integrated along unit normals: the sum of weights[s] times the tile read at "
         "cells + steps[s] normals, per cell (k, 3).");
+
+    m.def(
+        "anisotropic_noise",
+        [](nb::ndarray<const float, nb::ndim<4>, nb::c_contig, nb::device::cpu> tiles, Points uv,
+           std::optional<nb::ndarray<const double, nb::ndim<3>, nb::c_contig, nb::device::cpu>> jacobians,
+           std::optional<nb::ndarray<const double, nb::ndim<3>, nb::c_contig, nb::device::cpu>> footprints,
+           double frequency, double log2_sd, double orientation, double spread, double f_band, double filter_width,
+           std::optional<int> threads) {
+            namespace A = noisepaint::anisotropic;
+            const size_t k = uv.shape(0);
+            if (uv.shape(1) != 2) throw nb::value_error("uv must be (k, 2)");
+            if (tiles.shape(1) != tiles.shape(2) || tiles.shape(1) < 4 || tiles.shape(0) < 1 || tiles.shape(3) < 1 ||
+                tiles.shape(3) > static_cast<size_t>(A::kMaxSectors))
+                throw nb::value_error("tiles must be (octaves, n, n, sectors), 1..64 sectors");
+            for (const auto* a : {jacobians ? &*jacobians : nullptr, footprints ? &*footprints : nullptr})
+                if (a && (a->shape(0) != k || a->shape(1) != 2 || a->shape(2) != 2))
+                    throw nb::value_error("jacobians and footprints must be (k, 2, 2), as many as the uv");
+            if (!(frequency > 0) || !(log2_sd > 0) || !(spread > 0) || !(f_band > 0))
+                throw nb::value_error("frequency, log2_sd, spread and f_band must be > 0");
+            const A::Spec spec{tiles.data(), static_cast<int>(tiles.shape(0)), static_cast<int>(tiles.shape(3)),
+                               static_cast<int64_t>(tiles.shape(1)), frequency, log2_sd, orientation, spread, f_band,
+                               filter_width};
+            const double* x = uv.data();
+            const double* J = jacobians ? jacobians->data() : nullptr;
+            const double* F = footprints ? footprints->data() : nullptr;
+            nb::tuple out = run(
+                k, threads, true,
+                [&](size_t begin, size_t end, uint64_t, Scratch&, float* values, float* var, Scratch*) {
+                    for (size_t i = begin; i < end; ++i) {
+                        double v, s;
+                        A::anisotropic_sample(spec, x + 2 * i, J ? J + 4 * i : nullptr, F ? F + 4 * i : nullptr, &v, &s);
+                        values[i] = static_cast<float>(v);
+                        var[i] = static_cast<float>(s);
+                    }
+                });
+            return out;
+        },
+        "tiles"_a, "uv"_a, "jacobians"_a.none(), "footprints"_a.none(), "frequency"_a, "log2_sd"_a,
+        "orientation"_a, "spread"_a, "f_band"_a, "filter_width"_a, "threads"_a.none(),
+        "Anisotropic noise at uv (k, 2) from its sub-band tiles (octaves, n, n, sectors), float32, with optional "
+        "uv Jacobians and footprints (k, 2, 2): (values, surviving variance), float32 (k,) each.");
 
     m.def(
         "sparse_convolution_noise",

@@ -138,11 +138,30 @@ class AnisotropicNoise:
                          + (1 - fx) * fy * T[:, y1, x0].T + fx * fy * T[:, y1, x1].T)
         return out
 
+    def _prepare(self):
+        """The sub-band tiles, made and scaled on first use, with the sectors innermost
+        (octaves, n, n, sectors): one texel's sub-bands on one cache line for the C++ sum."""
+        if self._tiles is None:
+            self._read(np.zeros((1, 2)))
+        if getattr(self, "_interleaved", None) is None:
+            self._interleaved = np.ascontiguousarray(self._tiles.transpose(0, 2, 3, 1))
+        return self._interleaved
+
     def uv(self, uv, jacobians=None, footprints=None, threads=None, return_variance=False):
         """The noise at uv (n, 2); `jacobians` (n, 2, 2) d(surface tangent frame)/d(uv) per
         sample, as GaborNoise.uv takes them (fields.uv_jacobians), for distortion compensation;
-        `footprints` (n, 2, 2) d(uv)/d(pixel) for filtering."""
-        uv = np.asarray(uv, dtype=np.float64)
+        `footprints` (n, 2, 2) d(uv)/d(pixel) for filtering. In C++ (noisepaint/anisotropic.h):
+        the sum :meth:`uv_reference` writes in NumPy."""
+        from .. import _core
+
+        uv, J, F = self._checked(uv, jacobians, footprints)
+        spread = max(self.isotropy * math.pi / 2, math.pi / (2 * self.sectors))
+        value, surviving = _core.anisotropic_noise(self._prepare(), uv, J, F, self.frequency, self.bandwidth / 2.3548,
+                                                   self.orientation, spread, self._f_band, self.filter_width, threads)
+        return (value, surviving) if return_variance else value
+
+    def _checked(self, uv, jacobians, footprints):
+        uv = np.ascontiguousarray(uv, dtype=np.float64)
         if uv.ndim != 2 or uv.shape[1] != 2:
             raise ValueError(f"uv must be (n, 2), got shape {uv.shape}")
         n = len(uv)
@@ -155,6 +174,12 @@ class AnisotropicNoise:
             F = np.asarray(footprints, dtype=np.float64)
             if F.shape != (n, 2, 2):
                 raise ValueError(f"footprints must be (n, 2, 2), got shape {F.shape}")
+        return uv, None if J is None else np.ascontiguousarray(J), None if F is None else np.ascontiguousarray(F)
+
+    def uv_reference(self, uv, jacobians=None, footprints=None, return_variance=False):
+        """:meth:`uv` the readable way, in NumPy: the reference the tests hold the C++ sum to."""
+        uv, J, F = self._checked(uv, jacobians, footprints)
+        n = len(uv)
         # the octaves a sample reads are centred on the uv frequency of a surface frequency F0,
         # about F0 sqrt|det J|: a shift of whole octaves, the same on a face
         shift = np.zeros(n, np.int64)
@@ -189,7 +214,7 @@ class AnisotropicNoise:
         return value
 
     def plane(self, points, threads=None):
-        return self.uv(points)
+        return self.uv(points, threads=threads)
 
     # --- as a layer of a stack (GaborNoise's domain methods) ---------------------------------
     @property
