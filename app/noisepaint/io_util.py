@@ -18,6 +18,7 @@ import contextlib
 import contextvars
 import errno
 import os
+import secrets
 import signal
 import tempfile
 import threading
@@ -116,13 +117,24 @@ def atomic_path(path, suffix: str | None = None, *, output: bool = True):
     directory = path.parent if str(path.parent) else Path(".")
     if not directory.is_dir():
         raise FileNotFoundError(f"cannot write {path}: folder {directory} does not exist")
+    tmp = None
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=suffix or path.suffix, dir=directory)
-    except OSError as exc:
-        raise WriteError(explain(exc, path)) from None
-    os.close(fd)
-    tmp = Path(tmp)
-    try:
+        try:
+            # the name is known before the file exists, so that a signal arriving at any moment
+            # (a test sends one the instant the file appears) finds it to remove
+            for _ in range(100):
+                tmp = directory / f".{path.stem}-{secrets.token_hex(4)}{suffix or path.suffix}"
+                try:
+                    os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600))
+                    break
+                except FileExistsError:  # another file's name: never ours to remove
+                    tmp = None
+            else:
+                raise WriteError(f"cannot write {path}: no free temporary name beside it")
+        except WriteError:
+            raise
+        except OSError as exc:
+            raise WriteError(explain(exc, path)) from None
         try:
             yield tmp
             _sync(tmp)
@@ -140,8 +152,9 @@ def atomic_path(path, suffix: str | None = None, *, output: bool = True):
         else:
             outputs._pending.append((tmp, path))
     except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
+        if tmp is not None:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
         raise
 
 
