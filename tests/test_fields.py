@@ -29,9 +29,9 @@ def fields_of(surface):
     return _FIELDS.setdefault(surface.name, fields)
 
 
-def edge_midpoint_values(surface, field):
-    """The field at the midpoint of every interior edge, evaluated from each of its two faces."""
-    F = surface.faces
+def shared_edge_midpoints(F):
+    """Faces a, b sharing an edge of the index array F (faces, or uv faces: edges inside a
+    chart), and barycentrics of that edge's midpoint in each."""
     e = np.sort(F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
     fid = np.repeat(np.arange(len(F)), 3)
     order = np.lexsort((e[:, 1], e[:, 0]))
@@ -41,12 +41,17 @@ def edge_midpoint_values(surface, field):
 
     def bary(face):
         B = np.zeros((len(face), 3))
-        corners = F[face]
-        B[corners == ends[:, :1]] = 0.5
-        B[corners == ends[:, 1:]] = 0.5
+        B[F[face] == ends[:, :1]] = 0.5
+        B[F[face] == ends[:, 1:]] = 0.5
         return B
 
-    return field.at(a, bary(a)), field.at(b, bary(b))
+    return a, bary(a), b, bary(b)
+
+
+def edge_midpoint_values(surface, field):
+    """The field at the midpoint of every interior edge, evaluated from each of its two faces."""
+    a, ba, b, bb = shared_edge_midpoints(surface.faces)
+    return field.at(a, ba), field.at(b, bb)
 
 
 def test_fields_are_unit_and_tangent(surface):
@@ -148,26 +153,6 @@ def test_field_input_errors():
         nzp.fields.from_vectors(plane, np.zeros((3, 3)))
 
 
-def _uv_edge_midpoints(surface):
-    """Faces a, b sharing a uv edge (the same two uv vertices: inside a chart) and barycentrics
-    of that edge's midpoint in each."""
-    UF = surface.uv_faces
-    e = np.sort(UF[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-    fid = np.repeat(np.arange(len(UF)), 3)
-    order = np.lexsort((e[:, 1], e[:, 0]))
-    e, fid = e[order], fid[order]
-    same = (e[1:] == e[:-1]).all(axis=1)
-    a, b, ends = fid[:-1][same], fid[1:][same], e[:-1][same]
-
-    def bary(face):
-        B = np.zeros((len(face), 3))
-        B[UF[face] == ends[:, :1]] = 0.5
-        B[UF[face] == ends[:, 1:]] = 0.5
-        return B
-
-    return a, bary(a), b, bary(b)
-
-
 @pytest.mark.parametrize("lines", [False, True])
 def test_corner_uv_jacobians_are_continuous_inside_charts(lines):
     """Interpolated per-corner Jacobians agree at the midpoint of every uv edge inside a chart
@@ -182,7 +167,7 @@ def test_corner_uv_jacobians_are_continuous_inside_charts(lines):
     Jf = nzp.fields.uv_jacobians(cap, field)
     Jc = nzp.fields.corner_uv_jacobians(cap, field)
     assert Jc.shape == (len(cap.faces), 3, 2, 2) and np.isfinite(Jc).all()
-    a, ba, b, bb = _uv_edge_midpoints(cap)
+    a, ba, b, bb = shared_edge_midpoints(cap.uv_faces)
     at = nzp.fields.jacobians_at
     ja, jb = at(Jc, a, ba), at(Jc, b, bb)
     scale = np.linalg.norm(Jf[a], axis=(1, 2))
