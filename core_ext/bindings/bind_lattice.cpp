@@ -55,9 +55,10 @@ nb::object evaluate_points(const Points& pts, double frequency, std::optional<in
     return nb::object(out[0]);
 }
 
-// As evaluate_points for a noise of points alone in D dimensions whose evaluation has no
-// branches (value, Perlin): the loop over points is vectorised, lanes of points evaluated side by
-// side. A non-finite point is evaluated at the origin and its value replaced by NaN.
+// As evaluate_points for a noise of points alone in a loop specialised for D dimensions: no
+// branch on the dimension or around the call (a non-finite point is evaluated at the origin and
+// its value replaced by NaN). The compiler does not vectorise it (the body has inner loops), but
+// this loop, with its omp simd hint, measured 1.3-1.6x as fast for value noise.
 template <int D, class Noise>
 nb::object evaluate_points_simd(const Points& pts, double frequency, std::optional<int> threads, Noise&& noise) {
     if (!(frequency > 0.0) || !std::isfinite(frequency)) throw nb::value_error("frequency must be > 0 and finite");
@@ -129,7 +130,7 @@ void bind_lattice(nb::module_& m) {
                 return evaluate_points(pts, frequency, threads,
                                        [&](const double* p, int, size_t) { return noise(p, seed_k); });
             };
-            // the branch-free families in vectorised loops (2 and 3 columns; others: the shape error)
+            // the branch-free families in loops specialised for 2 or 3 columns (others: the shape error)
             const auto simd = [&](auto noise2, auto noise3) {
                 if (pts.shape(1) == 3)
                     return evaluate_points_simd<3>(pts, frequency, threads,
