@@ -100,7 +100,8 @@ def _values(surface, mode, s, stack, per_uv, field, J):
     if mode in ("solid", "surface", "triplanar"):
         return stack.evaluate(s, mode, filtered=False)
     if mode == "uv":
-        return stack.evaluate(replace(s, uv_jacobians=fields.jacobians_at(J, s.face, s.barycentrics)), "uv", filtered=False)
+        J_s = fields.jacobians_at(J, s.face, s.barycentrics)
+        return stack.evaluate(replace(s, uv_jacobians=J_s), "uv", filtered=False)
     return per_uv.evaluate(s, "uv", filtered=False, compensate=False)
 
 

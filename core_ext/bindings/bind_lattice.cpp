@@ -238,7 +238,8 @@ void bind_lattice(nb::module_& m) {
             const int m = static_cast<int>(steps.shape(0));
             return evaluate_points(cells, 1.0, threads, [&](const double* p, int, size_t i) {
                 const double* u = nrm + 3 * i;
-                if (!std::isfinite(u[0]) || !std::isfinite(u[1]) || !std::isfinite(u[2])) return static_cast<double>(NAN);
+                if (!std::isfinite(u[0]) || !std::isfinite(u[1]) || !std::isfinite(u[2]))
+                    return static_cast<double>(NAN);
                 return W::wavelet_projected(t, n, p, u, st, wt, m);
             });
         },
@@ -275,7 +276,8 @@ void bind_lattice(nb::module_& m) {
                 [&](size_t begin, size_t end, uint64_t, Scratch&, float* values, float* var, Scratch*) {
                     for (size_t i = begin; i < end; ++i) {
                         double v, s;
-                        A::anisotropic_sample(spec, x + 2 * i, J ? J + 4 * i : nullptr, F ? F + 4 * i : nullptr, &v, &s);
+                        A::anisotropic_sample(spec, x + 2 * i, J ? J + 4 * i : nullptr, F ? F + 4 * i : nullptr, &v,
+                                              &s);
                         values[i] = static_cast<float>(v);
                         var[i] = static_cast<float>(s);
                     }

@@ -419,7 +419,8 @@ NB_MODULE(_verify, m) {
             for (size_t i = 0; i < n; ++i) {
                 double p[3] = {0, 0, 0};
                 for (int a = 0; a < dim; ++a) p[a] = x[dim * i + a] * frequency;
-                out[i] = dim == 3 ? noisepaint::lattice::worley<3>(p, seed_k) : noisepaint::lattice::worley<2>(p, seed_k);
+                namespace L = noisepaint::lattice;
+                out[i] = dim == 3 ? L::worley<3>(p, seed_k) : L::worley<2>(p, seed_k);
             }
             auto* data = new double[n];
             std::memcpy(data, out.data(), n * sizeof(double));

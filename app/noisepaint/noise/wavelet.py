@@ -173,8 +173,8 @@ class WaveletNoise:
         from .. import _core
 
         t, scale = self._tiles[3]
-        out = _core.wavelet_projected(t, np.ascontiguousarray(cells, np.float64), np.ascontiguousarray(unit, np.float64),
-                                      self._STEPS, self._WEIGHTS, threads)
+        out = _core.wavelet_projected(t, np.ascontiguousarray(cells, np.float64),
+                                      np.ascontiguousarray(unit, np.float64), self._STEPS, self._WEIGHTS, threads)
         return out.astype(np.float64) * scale
 
     def _projected_reference(self, cells, unit):

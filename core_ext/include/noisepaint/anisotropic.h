@@ -94,7 +94,8 @@ inline void anisotropic_sample(const Spec& s, const double* uv, const double* J,
             if (finite) {
                 const float* t = s.tiles + static_cast<int64_t>(tile) * s.n * s.n * s.sectors + o;
                 const int64_t c = s.sectors;
-                const double band = (1 - fx) * (1 - fy) * t[(y0 * s.n + x0) * c] + fx * (1 - fy) * t[(y0 * s.n + x1) * c] +
+                const double band = (1 - fx) * (1 - fy) * t[(y0 * s.n + x0) * c] +
+                                    fx * (1 - fy) * t[(y0 * s.n + x1) * c] +
                                     (1 - fx) * fy * t[(y1 * s.n + x0) * c] + fx * fy * t[(y1 * s.n + x1) * c];
                 acc += std::sqrt(w2) * band;
             }
