@@ -66,6 +66,33 @@ def test_the_surviving_variance_is_the_filtered_values_variance(family):
     assert abs(full.var() - 1) < 0.06
 
 
+@pytest.mark.parametrize("family, domains", [("gabor", ("surface", "solid", "uv", "triplanar")),
+                                             ("phasor", ("surface", "solid", "uv", "triplanar")),
+                                             ("perlin", ("solid", "triplanar")), ("anisotropic", ("uv", "triplanar"))])
+def test_a_fractal_layer_evaluates_in_every_domain_of_its_family(family, domains):
+    """Through a stack, filtered, with the surviving variance: unit variance unfiltered and a
+    variance below 1 where the texels' footprints drop octaves (a 64² atlas of the capsule)."""
+    import noisepaint as nzp
+
+    surface = nzp.load_surface(nzp.data.bundled_mesh("capsule_uv"))
+    s = nzp.samples.texels(surface, 64, 64, field=nzp.fields.from_axis(surface, (0.0, 1.0, 0.0)),
+                           face_jacobians=nzp.fields.corner_uv_jacobians(surface)).samples
+    layers = Layers.single(6.0, isotropy=1.0, family=family, octaves=4)
+    for domain in domains:
+        v = layers.evaluate(s, domain, filtered=False)
+        assert abs(v.std() - 1) < 0.25 and np.isfinite(v).all(), (domain, v.std())
+        fv, sv = layers.evaluate(s, domain, return_variance=True)
+        assert np.isfinite(fv).all() and 0 < sv.mean() < 0.99, (domain, sv.mean())
+
+
+def test_compare_and_preview_take_a_fractal_layer(tmp_path):
+    assert cli.main(["compare", "capsule_uv", "--noise", "phasor", "--octaves", "2", "--patches", "4", "-q",
+                     "-o", str(tmp_path / "c.png")]) == 0
+    assert cli.main(["preview", "capsule_uv", "--noise", "perlin", "--domain", "triplanar", "--octaves", "3",
+                     "--width", "64", "--height", "48", "-q", "-o", str(tmp_path / "p.png")]) == 0
+    assert (tmp_path / "c.png").exists() and (tmp_path / "p.png").exists()
+
+
 def test_layers_files_keep_the_octaves_and_refuse_bad_ones(tmp_path):
     stack = Layers((Layer(3.0, family="perlin", octaves=6, lacunarity=2.5, gain=0.4), Layer(5.0)))
     path = stack.save(tmp_path / "fbm.json")

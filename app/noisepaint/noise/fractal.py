@@ -35,6 +35,11 @@ class Fractal:
         self.weights = w / np.sqrt(np.sum(w * w))
 
     @property
+    def frequency(self) -> float:
+        """The first (lowest) octave's frequency."""
+        return self.octaves[0].frequency
+
+    @property
     def bandwidth(self) -> float:
         return self.octaves[0].bandwidth
 
