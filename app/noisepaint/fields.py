@@ -349,8 +349,8 @@ def corner_uv_jacobians(surface, field=None) -> np.ndarray:
     lines = field is not None and field.symmetry == 2
     flip = np.ones(3 * m)
     if lines:
-        first = np.full(n_uv, -1)
-        first[uvv[::-1]] = corner_face[::-1]  # the lowest face index at each uv vertex
+        first = np.full(n_uv, m - 1)
+        np.minimum.at(first, uvv, corner_face)  # the lowest face index at each uv vertex
         flip = agree(J0[first[uvv]], J0[corner_face])
     acc = np.zeros((n_uv, 4))
     for k in range(4):
