@@ -81,7 +81,8 @@ class AnisotropicNoise:
         # (the band's upper edge at 1/6: bilinear reading keeps it); a tile of 256 repeats every
         # 21 periods of its band
         self._f_band = 1.0 / 12.0
-        self._tiles = None
+        self._tiles = None        # (octaves, sectors, n, n): what uv_reference reads
+        self._interleaved = None  # (octaves, n, n, sectors), _tiles its view: what the C++ sum reads
 
     @property
     def storage(self) -> int:
@@ -143,8 +144,9 @@ class AnisotropicNoise:
         (octaves, n, n, sectors): one texel's sub-bands on one cache line for the C++ sum."""
         if self._tiles is None:
             self._read(np.zeros((1, 2)))
-        if getattr(self, "_interleaved", None) is None:
+        if self._interleaved is None:
             self._interleaved = np.ascontiguousarray(self._tiles.transpose(0, 2, 3, 1))
+            self._tiles = self._interleaved.transpose(0, 3, 1, 2)  # a view: one copy of the tiles
         return self._interleaved
 
     def uv(self, uv, jacobians=None, footprints=None, threads=None, return_variance=False):
