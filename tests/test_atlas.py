@@ -173,3 +173,15 @@ def test_an_elongated_chart_keeps_square_texels():
     assert np.allclose(lengths[:, 0], lengths[:, 1], rtol=0.01), np.percentile(lengths[:, 0] / lengths[:, 1], [0, 100])
     check_atlas_covers(strip)
     assert 0.1 < info["utilization"] < 0.35  # the square's share the strip fills, honestly reported
+
+
+def test_a_mesh_far_from_the_origin_gets_the_same_atlas():
+    """Survey and map coordinates lie some 10^7 from the origin, where float32 (xatlas's) keeps
+    about one unit: positions go to xatlas about their box's centre, so the charts are those of
+    the same mesh at the origin (before, a 10-unit triangle there collapsed to a point)."""
+    s = nzp.load_surface(bundled_mesh("sphere"))
+    far = nzp.Surface(s.vertices * 10.0 + np.array([7.1e6, 9.8e6, 1.0e2]), s.faces, name="far")
+    near = nzp.Surface(s.vertices * 10.0, s.faces, name="near")
+    a, b = far.with_atlas(resolution=512), near.with_atlas(resolution=512)
+    check_atlas_covers(a)
+    assert np.abs(a.uvs[a.uv_faces] - b.uvs[b.uv_faces]).max() < 1e-3

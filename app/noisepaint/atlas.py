@@ -32,7 +32,7 @@ import numpy as np
 
 from .io_util import atomic_path, cache_dir
 
-ATLAS_VERSION = 3  # bump when the stored atlas changes meaning (2: ignored faces; 3: square texel density)
+ATLAS_VERSION = 4  # bump when the stored atlas changes (2: ignored faces; 3: square texel density; 4: centred)
 PERTURBATIONS = (0.0, 1e-5, 1e-4, 1e-3)  # relative to the bounding-box diagonal
 MODES = ("auto", "quality", "fast")
 AUTO_QUALITY_FACES = 100_000   # auto: xatlas's charts up to this many faces
@@ -218,8 +218,12 @@ def compute_atlas(surface, *, resolution=2048, texels_per_unit=None, padding=Non
 def _xatlas_charts(surface, options: dict, timeout: float, progress: bool, expected: float):
     """xatlas's charts and packing in worker processes, retried on perturbed copies after a crash
     or a failure (not after a timeout)."""
-    V, F = surface.vertices, surface.faces
-    diag = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0))) or 1.0
+    F = surface.faces
+    # about the box's centre: xatlas works in float32, which far from the origin (survey and
+    # map coordinates of 10^7) leaves too few bits for the faces; charts do not move with it
+    lower, upper = surface.vertices.min(axis=0), surface.vertices.max(axis=0)
+    V = surface.vertices - 0.5 * (lower + upper)
+    diag = float(np.linalg.norm(upper - lower)) or 1.0
     outcomes = []
     result = None
     with tempfile.TemporaryDirectory(prefix="noisepaint-atlas-") as tmp:
