@@ -147,6 +147,23 @@ def test_footprints_match_finite_differences_of_rays(plane, sphere):
             assert ok.mean() > 0.9 and np.percentile(rel, 95) < tol, (k, np.percentile(rel, 95))
 
 
+def test_rays_hit_a_mesh_far_from_the_origin_as_at_the_origin(sphere):
+    """Embree works in float32, which keeps about one unit at 10^7 from the origin (map
+    coordinates): its scene lies about the surface's centre, so a 10-unit sphere there is hit on
+    the faces and at the points (less the offset) of the same sphere, and camera, at the origin."""
+    offset = np.array([7.1e6, 9.8e6, 100.0])
+    near = nzp.Surface(sphere.vertices * 10.0, sphere.faces, name="near")
+    far = nzp.Surface(sphere.vertices * 10.0 + offset, sphere.faces, name="far")
+    cam = nzp.Camera.framing(near, 96, 72)
+    moved = nzp.Camera(tuple(np.array(cam.position) + offset), tuple(np.array(cam.focal_point) + offset),
+                       cam.up, cam.fov, cam.width, cam.height)
+    a, b = raycast.cast(near, cam), raycast.cast(far, moved)
+    assert a.hit.mean() > 0.3
+    assert (a.face != b.face).mean() < 0.005
+    both = (a.face == b.face) & a.hit
+    assert np.abs(b.image("positions")[both] - offset - a.image("positions")[both]).max() < 1e-6
+
+
 def test_regression_image(tmp_path):
     """A small filtered preview of the capsule against the committed reference image (8-bit;
     tolerance for rounding and FMA differences between CPUs: mean 1/255, 99th percentile 8/255).

@@ -216,7 +216,7 @@ def cast(surface, camera: Camera, x=None, y=None, batch: int = 1 << 20) -> Hits:
     face = np.full(n, -1, np.int64)
     uu = np.zeros(n, np.float32)
     vv = np.zeros(n, np.float32)
-    o32 = np.ascontiguousarray(np.broadcast_to(origin.astype(np.float32), (min(n, batch), 3)))
+    o32 = np.ascontiguousarray(np.broadcast_to((origin - surface.bvh_centre).astype(np.float32), (min(n, batch), 3)))
     for a in range(0, n, batch):
         b = min(n, a + batch)
         res = scene.run(o32[: b - a], D32[a:b], output=1)
