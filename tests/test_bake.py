@@ -594,6 +594,27 @@ def test_exported_mesh_reloads_with_its_uvs_and_texture(capsule, tmp_path, ext):
     assert np.array_equal(np.asarray(image.convert("RGB")), np.asarray(Image.open(png).convert("RGB")))
 
 
+@pytest.mark.parametrize("ext", [".glb", ".obj"])
+def test_an_exported_mesh_far_from_the_origin_keeps_its_shape(capsule, tmp_path, ext):
+    """Map coordinates (10^7) in float32 keep about a unit: a GLB holds the positions about the
+    box's centre with the node's translation putting them back, an OBJ as many digits as they
+    need. Reloaded (transforms applied), every corner within 1e-6 of the mesh's size."""
+    import trimesh
+
+    offset = np.array([7.1e6, 9.8e6, 123.0])
+    far = nzp.Surface(capsule.vertices + offset, capsule.faces, uvs=capsule.uvs, uv_faces=capsule.uv_faces,
+                      name="far")
+    r = nzp.bake(capsule, nzp.Layers.single(frequency=3.0), size=32)
+    png = texio.write_color(tmp_path / "c.png", r, "viridis")
+    out = nzp.meshio.write_mesh(tmp_path / f"m{ext}", far, png)
+    loaded = trimesh.load(out, force="mesh", process=False)
+    from scipy.spatial import cKDTree
+
+    size = np.ptp(capsule.vertices, axis=0).max()
+    assert cKDTree(loaded.vertices - offset).query(capsule.vertices)[0].max() < 1e-6 * size
+    assert cKDTree(capsule.vertices).query(loaded.vertices - offset)[0].max() < 1e-6 * size
+
+
 def test_writers_are_atomic_and_check_their_input(plane, tmp_path):
     r = nzp.bake(plane, nzp.Layers.single(frequency=2.0), size=32)
     target = tmp_path / "keep.png"

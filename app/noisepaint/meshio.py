@@ -8,6 +8,7 @@ Every file is written atomically (io_util.atomic_path).
 """
 from __future__ import annotations
 
+import math
 import warnings
 from pathlib import Path
 
@@ -283,9 +284,14 @@ def _write_glb(path: Path, surface, groups: dict, colors: dict, normals: dict | 
     for img in list(colors.values()) + list((normals or {}).values()):
         if img.suffix.lower() != ".png":
             raise ValueError(f"a GLB embeds PNG textures; {img} is not a PNG")
+    # glTF positions are float32, which keeps about one unit at 10^7 from the origin (map
+    # coordinates): they are written about the box's centre, which the node's translation (JSON,
+    # double) puts back; an importer keeps the shape, and Blender the offset as the location
+    centre = _centre(surface.vertices)
     scene = trimesh.Scene()
     for tile, faces in groups.items():
         pos, nrm, uvs, tri = split_corners(surface, faces)
+        pos = pos - centre
         with Image.open(staged(colors[tile])) as im:  # written in this command: still a temporary file
             base = im.convert("RGB")
         normal = None
@@ -297,17 +303,25 @@ def _write_glb(path: Path, surface, groups: dict, colors: dict, normals: dict | 
         mesh = trimesh.Trimesh(pos, tri, vertex_normals=nrm, process=False,
                                visual=trimesh.visual.TextureVisuals(uv=uvs, material=material))
         scene.add_geometry(mesh, geom_name=_material_name(tile))
-    data = scene.export(file_type="glb")
-    if len(groups) > 1:
-        data = _one_mesh(data)
+    data = _one_mesh(scene.export(file_type="glb"), centre)
     with atomic_path(path) as tmp:
         tmp.write_bytes(data)
     return path
 
 
-def _one_mesh(glb: bytes) -> bytes:
+def _centre(V: np.ndarray) -> np.ndarray:
+    """The centre of the box of `V`, rounded to a whole unit so the translation reads plainly;
+    (0, 0, 0) for a mesh near the origin, which float32 holds well."""
+    lower, upper = V.min(axis=0), V.max(axis=0)
+    if np.abs(np.r_[lower, upper]).max() <= 1e3 * max(float(np.max(upper - lower)), 1e-300):
+        return np.zeros(3)
+    return np.round(0.5 * (lower + upper))
+
+
+def _one_mesh(glb: bytes, translation) -> bytes:
     """A GLB whose meshes (one primitive each, identity transforms) become the primitives of one
-    mesh on one node: one object with a material per primitive when imported."""
+    mesh on one node, moved by `translation`: one object with a material per primitive when
+    imported."""
     import json
     import struct
 
@@ -320,6 +334,8 @@ def _one_mesh(glb: bytes) -> bytes:
     primitives = [p for m in doc["meshes"] for p in m["primitives"]]
     doc["meshes"] = [{"name": "noisepaint", "primitives": primitives}]
     doc["nodes"] = [{"name": "noisepaint", "mesh": 0}]
+    if np.any(translation):
+        doc["nodes"][0]["translation"] = [float(t) for t in translation]
     doc["scenes"] = [{"nodes": [0]}]
     doc["scene"] = 0
     text = json.dumps(doc, separators=(",", ":")).encode()
@@ -347,7 +363,11 @@ def _write_obj(path: Path, surface, groups: dict, colors: dict, normals: dict | 
     N = surface.vertex_normals
     body = [f"# noisepaint: {len(V)} vertices, {len(F)} faces", f"mtllib {mtl.name}", "o noisepaint"]
     chunks = ["\n".join(body), "\n"]
-    chunks.append("\n".join("v %.9g %.9g %.9g" % tuple(p) for p in V))
+    # digits for a part in 10^9 of the mesh's size wherever it lies (17 at most: a double's)
+    size = float(np.ptp(V, axis=0).max()) if len(V) else 0.0
+    far = float(np.abs(V).max()) if len(V) else 0.0
+    digits = 9 if not (size > 0 and far > size) else min(17, 9 + math.ceil(math.log10(far / size)))
+    chunks.append("\n".join(f"v %.{digits}g %.{digits}g %.{digits}g" % tuple(p) for p in V))
     chunks.append("\n")
     chunks.append("\n".join("vt %.9g %.9g" % tuple(t) for t in UV))
     chunks.append("\n")
