@@ -56,6 +56,7 @@ def test_bad_arguments_get_one_line_naming_the_option(capsys):
                                 "filter: add --no-filter"),
         (["bake", "--preset", "marble"], "argument --preset: invalid choice: 'marble'"),
         (["bake", "--nope"], "unrecognized arguments: --nope"),
+        (["bake", "--orientation", "nan"], "argument --orientation: must be a finite number, got 'nan'"),
     ]
     for argv, message in cases:
         assert cli.main(argv + ["-q"]) == 2, argv
@@ -192,6 +193,10 @@ def test_bake_errors_leave_nothing_behind(tmp_path, capsys):
         (["bake", "capsule_uv", "-o", str(existing), "--layers", str(tmp_path / "none.json")], "does not exist"),
         (["bake", "capsule_uv", "-o", str(existing), "--direction", "up"], "--direction"),
         (["bake", "capsule_uv", "-o", str(tmp_path / "no" / "dir.exr")], "does not exist"),
+        (["bake", "capsule_uv", "--atlas", "-o", str(existing), "--size", "8"],
+         "--size 8: an atlas (--atlas) needs at least 16 texels per side"),
+        (["bake", "sphere", "-o", str(existing), "--size", "8"],
+         "--size 8: an atlas (sphere.obj has no uvs) needs at least 16 texels per side"),
     ]
     for argv, message in cases:
         assert cli.main(argv + ["-q"]) == 2, argv

@@ -73,9 +73,10 @@ def _number(lo: float, hi: float = math.inf, *, above: bool = False):
         except ValueError:
             value = math.nan
         low = f"> {lo:g}" if above else f">= {lo:g}"
-        expected = low if hi == math.inf else f"{low} and <= {hi:g}"
+        expected = "a finite number" if lo == -math.inf and hi == math.inf else \
+            f"a number {low}" if hi == math.inf else f"a number {low} and <= {hi:g}"
         if not math.isfinite(value) or value < lo or (above and value == lo) or value > hi:
-            raise argparse.ArgumentTypeError(f"must be a number {expected}, got {text!r}")
+            raise argparse.ArgumentTypeError(f"must be {expected}, got {text!r}")
         return value
 
     return parse

@@ -224,6 +224,9 @@ def bake(args, outputs):
     surface = meshio.load_surface(path)
     start = time.perf_counter()
     if args.atlas or not surface.has_uvs:
+        if args.size < 16:
+            why = "--atlas" if args.atlas else f"{path.name} has no uvs"
+            raise ValueError(f"--size {args.size}: an atlas ({why}) needs at least 16 texels per side")
         surface = surface.with_atlas(resolution=args.size, progress=not args.quiet, mode=args.atlas_mode)
     elif args.wrap_uvs:
         surface, (du, dv) = udim.wrap(surface)
