@@ -63,6 +63,9 @@ def test_the_window_paints_undoes_saves_and_refuses(display, tmp_path):
     assert r["family_set"] and r["family_controls"] and r["family_noise_changed"] > 0.5
     assert r["family_frequency_refused"]
     assert r["octaves_set"] and r["octaves_noise_changed"] > 0.05  # measured 0.2: finer octaves, filtered
+    # a fractal layer's lacunarity and gain boxes (greyed out for one octave) set the sum
+    assert r["fractal_controls"] and r["fractal_set"] == [3.0, 0.8]
+    assert r["fractal_noise_changed"] > 0.05 and r["fractal_cache_exact"] < 1e-5
     assert r["phasor_frequency_painted"], "a frequency stroke on a phasor layer"
     assert r["phasor_controls"] and r["phasor_var_max"] > 0.1
     assert r["phasor_square_error"] < 1e-3 and r["phasor_square_signs"] == [-1.0, 1.0]

@@ -228,6 +228,8 @@ class PaintWindow(QtWidgets.QMainWindow):
             "impulses": self._spin(0, 256, 0, 1, integer=True),
             "seed": self._spin(0, 2 ** 31 - 1, 0, 1, integer=True),
             "octaves": self._spin(1, 16, 1, 1, integer=True),
+            "lacunarity": self._spin(1.01, 16.0, 2.0, 0.1, 3),
+            "gain": self._spin(0.01, 4.0, 0.5, 0.05, 3),
             "weight": self._spin(0.01, 100.0, 1.0, 0.1, 2),
         }
         self.controls["family"].addItems(FAMILIES)
@@ -520,7 +522,8 @@ class PaintWindow(QtWidgets.QMainWindow):
         # wavelet noise frequency and seed alone (sparse convolution its impulses per cell too);
         # anisotropic noise Gabor's parameters but impulses (it has sub-band tiles)
         family = pl.layer.family
-        takes = {"profile": family == "phasor", "impulses": family in ("gabor", "phasor", "sparse_convolution")}
+        takes = {"profile": family == "phasor", "impulses": family in ("gabor", "phasor", "sparse_convolution"),
+                 "lacunarity": pl.layer.octaves > 1, "gain": pl.layer.octaves > 1}  # a fractal sum's
         if family not in ("gabor", "phasor", "anisotropic"):
             takes.update(bandwidth=False, isotropy=False, orientation=False)
         for name, w in self.controls.items():
@@ -587,8 +590,8 @@ class PaintWindow(QtWidgets.QMainWindow):
         else:
             changes = {name: int(w.value()) if name in ("seed", "octaves") else float(w.value())}
         self._reevaluate(k, changes)
-        if name == "family":
-            self._layer_selected(k)  # the controls the family takes, and the domain it moved to
+        if name in ("family", "octaves"):
+            self._layer_selected(k)  # the controls the family (a fractal sum) takes, and the domain it moved to
 
     def _reevaluate(self, k, changes):
         """Apply `changes` to layer k; its noise is re-evaluated on a worker thread."""
