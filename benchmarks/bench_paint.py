@@ -52,6 +52,25 @@ def _own_display():
     return server
 
 
+def _settle(w, timeout=600.0):
+    """Until no job runs, in an event loop like the window's own: idle until a job's end wakes it
+    (PaintWindow.wait polls, sleeping 5 ms between polls, which a user's window does not)."""
+    from PySide6 import QtCore
+
+    loop = QtCore.QEventLoop()
+    timer = QtCore.QTimer()
+    timer.setSingleShot(True)
+    timer.timeout.connect(loop.quit)
+    timer.start(int(timeout * 1000))
+    # queued after the window's own slot: the job's result is stored and rendered first
+    w._wake.ended.connect(loop.quit, QtCore.Qt.QueuedConnection)
+    try:
+        while w.jobs and timer.isActive():
+            loop.exec()
+    finally:
+        w._wake.ended.disconnect(loop.quit)
+
+
 def bench_mesh(path, args, app):
     from noisepaint.paint.window import PaintWindow
 
@@ -121,9 +140,7 @@ def bench_mesh(path, args, app):
         w.begin_stroke(hits[(k * 13) % len(hits)])
         w.end_stroke()  # the stroke's field refreshed, what it reaches found, the job started
         ui.append(time.perf_counter() - t0)  # the UI thread's part
-        w.wait(600)  # until the job's result is stored and rendered (its done callback)
-        # to that render, which put the texture on the screen: wait() itself polls events
-        # (up to 20 ms at a time, then sleeps 5 ms) after it, which a window's loop does not
+        _settle(w)  # until the job's result is stored and rendered (its done callback)
         assert w._last_render > t0, "the re-evaluated texture was not rendered"
         freq.append(w._last_render - t0)
     freq = np.array(freq) * 1e3
