@@ -22,8 +22,11 @@ absolute rate alone means little):
             slows the CPU time with the wall time, so this reads the same when rates do not
 
 Then, for surface noise whose frequency follows a field taken at each impulse (a ramp x1 -> x4,
-GaborNoise.varying), "cost": its time over the same noise at a constant frequency (1 thread),
-and its 2-thread ratio; then the same for an isotropy ramp 0 -> 1, a bandwidth ramp 0.5 -> 2 octaves
+GaborNoise.varying), "cost": its time over the same noise at a constant frequency F0 (1 thread);
+"vs m.": over the same noise with constant parameters at each sample's own frequency ("matched":
+the samples in 16 bins of the field, each evaluated at its bin's frequency, since finer noise on
+the same samples costs more without any field); and its 2-thread ratio; then the same for an
+isotropy ramp 0 -> 1, a bandwidth ramp 0.5 -> 2 octaves (matched: at each sample's own bandwidth)
 and a direction field turning 90 degrees, taken at each impulse, at a constant frequency. It also prints the amplitude statistics of both on the random points (equal or better quality
 is the condition for a fair speed comparison). The best of --repeat runs is kept, and the
 runs of one row's four timings (unfiltered and filtered, 1 and 2 threads) are interleaved, so
@@ -165,6 +168,23 @@ def run(args):
                   f"{st['excess_kurtosis']:+.4f}  KS {st['ks']:.4f}")
 
 
+def matched_runs(values, make, bins=16):
+    """The same noise with constant parameters, sample by sample: the samples split into `bins`
+    log-spaced bins of their own parameter `values` (the field there), each bin evaluated by the
+    constant noise `make(value)` at its bin's geometric centre. Returns (noises, index sets) for
+    matched_time; what a texture of those local frequencies costs without a field."""
+    edges = np.geomspace(values.min(), values.max() * (1 + 1e-9), bins + 1)
+    which = np.clip(np.searchsorted(edges, values, side="right") - 1, 0, bins - 1)
+    parts = [np.flatnonzero(which == b) for b in range(bins)]
+    return [(make(float(np.sqrt(edges[b] * edges[b + 1]))), idx) for b, idx in enumerate(parts) if len(idx)]
+
+
+def matched_time(parts, p3, normals, dirs, f3):
+    for noise, idx in parts:
+        noise.surface(p3[idx], normals[idx], None if dirs is None else dirs[idx],
+                      footprints=None if f3 is None else f3[idx], threads=1)
+
+
 def varying_rows(sets, args):
     """Surface noise whose frequency follows a field taken at each impulse (GaborNoise.varying):
     a ramp x1 -> x4 across the samples, against the same noise at a constant frequency, on the
@@ -174,7 +194,10 @@ def varying_rows(sets, args):
 
     print(f"\n# varying frequency: a ramp x1 -> x4 along x, taken at each impulse, surface noise, "
           f"{args.varying} samples per set")
-    print(f"{'iso':>3s} {'set':6s} {'mode':10s} {'const':>10s} {'varying':>10s} {'cost':>6s} {'2 thr':>6s}")
+    print("  const: the noise at the constant frequency F0; matched: each sample at its own F0 s(x), constant "
+          "(16 bins of s); cost, vs m.: varying time over theirs")
+    print(f"{'iso':>3s} {'set':6s} {'mode':10s} {'const':>10s} {'matched':>10s} {'varying':>10s} {'cost':>6s} "
+          f"{'vs m.':>6s} {'2 thr':>6s}")
     for iso in args.isotropy:
         noise = nzp.GaborNoise(frequency=F0, isotropy=float(iso))
         for name, s in sets.items():
@@ -183,25 +206,33 @@ def varying_rows(sets, args):
             dirs = None if iso == 1 else s["dirs"][:k]
             lo, hi = p3.min(axis=0) - 0.2, p3.max(axis=0) + 0.2
             width = hi[0] - lo[0]
-            ramp = VoxelGrid.from_function(lambda q: 1.0 + 3.0 * (q[:, 0] - lo[0]) / width, lo, hi,
-                                           max(width / 64, (hi - lo).prod() ** (1 / 3) / 128), reach=noise.field_reach())
+            scale = lambda q: 1.0 + 3.0 * (q[:, 0] - lo[0]) / width  # noqa: E731
+            ramp = VoxelGrid.from_function(scale, lo, hi, max(width / 64, (hi - lo).prod() ** (1 / 3) / 128),
+                                           reach=noise.field_reach())
+            parts = matched_runs(scale(p3), lambda v: nzp.GaborNoise(frequency=F0 * v, isotropy=float(iso)))
             for fp in (False, True):
                 f3 = s["f3"][:k] if fp else None
                 runs = {
                     "const": lambda: noise.surface(p3, normals, dirs, footprints=f3, threads=1),
+                    "matched": lambda: matched_time(parts, p3, normals, dirs, f3),
                     ("varying", 1): lambda: noise.varying(p3, normals, dirs, f3, field=ramp, threads=1),
                     ("varying", 2): lambda: noise.varying(p3, normals, dirs, f3, field=ramp, threads=2),
                 }
                 times, _ = best_times(runs, max(1, args.repeat // 2))
-                r_const, r1, r2 = k / times["const"], k / times[("varying", 1)], k / times[("varying", 2)]
+                r_const, r_match = k / times["const"], k / times["matched"]
+                r1, r2 = k / times[("varying", 1)], k / times[("varying", 2)]
                 print(f"{iso:3g} {name:6s} {'filtered' if fp else 'unfiltered':10s} {r_const / 1e6:8.3f} M "
-                      f"{r1 / 1e6:8.3f} M {r_const / r1:6.1f} {r2 / r1:6.2f}")
+                      f"{r_match / 1e6:8.3f} M {r1 / 1e6:8.3f} M {r_const / r1:6.1f} {r_match / r1:6.1f} "
+                      f"{r2 / r1:6.2f}")
 
     # fields of the other parameters, at a constant frequency: an isotropy ramp, a bandwidth ramp,
     # an orientation field (directions taken where each impulse lies)
     print(f"\n# other fields taken at each impulse, surface noise of isotropy 0, {args.varying} samples per set: "
           "isotropy 0 -> 1, bandwidth 0.5 -> 2 octaves along x; orientation: a direction turning 90 degrees")
-    print(f"{'field':11s} {'set':6s} {'mode':10s} {'const':>10s} {'varying':>10s} {'cost':>6s} {'2 thr':>6s}")
+    print("  matched: the bandwidth ramp's samples each at their own bandwidth, constant (16 bins); the "
+          "isotropy and orientation rows' matched is const")
+    print(f"{'field':11s} {'set':6s} {'mode':10s} {'const':>10s} {'matched':>10s} {'varying':>10s} {'cost':>6s} "
+          f"{'vs m.':>6s} {'2 thr':>6s}")
     noise = nzp.GaborNoise(frequency=F0, isotropy=0.0)
     for name, s in sets.items():
         k = min(args.varying, len(s["p3"]))
@@ -217,6 +248,7 @@ def varying_rows(sets, args):
             lambda q: np.c_[np.cos(0.5 * np.pi * t(q)), np.sin(0.5 * np.pi * t(q)), np.zeros(len(q))], lo, hi, h)
         cases = {"isotropy": (dirs, dict(isotropy_field=iso)), "bandwidth": (dirs, dict(bandwidth_field=bw)),
                  "orientation": (None, dict(direction_field=turning))}
+        parts = matched_runs(0.5 * 4.0 ** t(p3), lambda v: nzp.GaborNoise(frequency=F0, bandwidth=v, isotropy=0.0))
         for field_name, (d, kw) in cases.items():
             for fp in (False, True):
                 f3 = s["f3"][:k] if fp else None
@@ -225,10 +257,14 @@ def varying_rows(sets, args):
                     ("varying", 1): lambda: noise.varying(p3, normals, d, f3, threads=1, **kw),
                     ("varying", 2): lambda: noise.varying(p3, normals, d, f3, threads=2, **kw),
                 }
+                if field_name == "bandwidth":
+                    runs["matched"] = lambda: matched_time(parts, p3, normals, dirs, f3)
                 times, _ = best_times(runs, max(1, args.repeat // 2))
                 r_const, r1, r2 = k / times["const"], k / times[("varying", 1)], k / times[("varying", 2)]
+                r_match = k / times.get("matched", times["const"])
                 print(f"{field_name:11s} {name:6s} {'filtered' if fp else 'unfiltered':10s} {r_const / 1e6:8.3f} M "
-                      f"{r1 / 1e6:8.3f} M {r_const / r1:6.1f} {r2 / r1:6.2f}")
+                      f"{r_match / 1e6:8.3f} M {r1 / 1e6:8.3f} M {r_const / r1:6.1f} {r_match / r1:6.1f} "
+                      f"{r2 / r1:6.2f}")
 
 
 def main():
