@@ -261,6 +261,77 @@ w5.dirty = False
 w5.close()
 view = w.view
 
+# --- a large mesh orbits as a coarse proxy (the torus, its 20k faces over a lowered threshold) ----------
+from noisepaint.data import bundled_mesh  # noqa: E402
+
+w6 = PaintWindow(None, size=128, threads=2)
+w6.dialogs = False
+w6.lod_faces, w6.lod_target = 10_000, 4_000
+w6.resize(900, 700)
+w6.show()
+w6.open_mesh(bundled_mesh("torus"))
+w6.wait()
+app.processEvents()
+v6 = w6.view
+proxy = w6._proxy
+out["proxy_faces"] = [int(proxy.mapper.dataset.n_cells) if proxy is not None else 0, len(w6.canvas.surface.faces)]
+
+
+def shot6():
+    w6.draw()  # what the view shows now (a screenshot reads the last frame)
+    return np.asarray(v6.screenshot(return_img=True), np.float64)
+
+
+def orbit_press():
+    QTest.mousePress(v6, QtCore.Qt.LeftButton, QtCore.Qt.NoModifier, QtCore.QPoint(3, 3))  # beside the mesh
+    app.processEvents()
+
+
+def orbit_release():
+    QTest.mouseRelease(v6, QtCore.Qt.LeftButton, QtCore.Qt.NoModifier, QtCore.QPoint(3, 3))
+    app.processEvents()
+    app.processEvents()
+
+
+full_shot = shot6()
+orbit_press()
+out["proxy_while_orbiting"] = [bool(proxy.GetVisibility()), bool(v6.actors["mesh"].GetVisibility())]
+proxy_shot = shot6()
+orbit_release()
+out["mesh_after_orbit"] = [bool(proxy.GetVisibility()), bool(v6.actors["mesh"].GetVisibility())]
+# the same camera: the proxy covers the mesh's pixels, in the texture's colours on average
+background = np.abs(full_shot - full_shot[0, 0]).sum(axis=2) > 0
+covered = np.abs(proxy_shot - proxy_shot[0, 0]).sum(axis=2) > 0
+both = background & covered
+out["proxy_overlap"] = float(both.sum() / max((background | covered).sum(), 1))
+out["proxy_mean_colour_diff"] = float(np.abs(full_shot[both].mean(axis=0) - proxy_shot[both].mean(axis=0)).max())
+# and where: 12-pixel blocks inside the mesh, their mean brightness in both (the proxy blurs detail)
+b = 12
+hb, wb = full_shot.shape[0] // b, full_shot.shape[1] // b
+
+
+def blocks(img):
+    return img[:hb * b, :wb * b].mean(axis=2).reshape(hb, b, wb, b).mean(axis=(1, 3))
+
+
+inside = both[:hb * b, :wb * b].reshape(hb, b, wb, b).all(axis=(1, 3))
+out["proxy_blocks"] = int(inside.sum())
+out["proxy_block_correlation"] = float(np.corrcoef(blocks(full_shot)[inside], blocks(proxy_shot)[inside])[0, 1])
+# a stroke changes the texture; the next orbit shows the proxy in its new colours
+w6.set_brush(mode="erase", radius=0.3 * w6.canvas.surface.diagonal, strength=1.0)
+hit = w6.pick(v6.width() / 2, v6.height() / 2) or next(h for h in (w6.pick(x, v6.height() / 2)
+                                                          for x in range(0, v6.width(), 8)) if h is not None)
+w6.begin_stroke(hit)
+w6.end_stroke()
+w6.wait()
+orbit_press()
+shown = np.asarray(proxy.mapper.dataset.point_data["rgb"])
+out["proxy_colours_follow"] = bool(np.array_equal(shown, w6._proxy_colours.of(w6.canvas.rgb)))
+orbit_release()
+w6.dirty = False
+w6.close()
+app.processEvents()
+
 # --- shortcuts, preview, quitting with unsaved work ------------------------------------------------------
 key("?")
 out["shortcuts_listed"] = "Ctrl+Z" in w.last_message and "F1" in w.last_message
@@ -337,5 +408,5 @@ w.answer = True
 w.close()
 app.processEvents()
 out["closed"] = not w.isVisible()
-out["errors"] = w.errors + w2.errors + w3.errors + w4.errors + w5.errors
+out["errors"] = w.errors + w2.errors + w3.errors + w4.errors + w5.errors + w6.errors
 print(json.dumps(out))

@@ -62,6 +62,17 @@ def test_the_window_paints_undoes_saves_and_refuses(display, tmp_path):
     # square profile: ±1 times the filter's fade
     assert r["family_set"] and r["family_controls"] and r["family_noise_changed"] > 0.5
     assert r["family_frequency_refused"]
+    # a mesh over the window's face threshold orbits as its clustered proxy, shown only while the
+    # drag lasts, over the mesh's pixels and in the texture's colours, which follow the painting
+    assert 3000 < r["proxy_faces"][0] < 6000 and r["proxy_faces"][1] == 20480, r["proxy_faces"]
+    assert r["proxy_while_orbiting"] == [True, False] and r["mesh_after_orbit"] == [False, True]
+    assert r["proxy_overlap"] > 0.95 and r["proxy_mean_colour_diff"] < 8, (r["proxy_overlap"],
+                                                                           r["proxy_mean_colour_diff"])
+    # in 12-pixel blocks inside the mesh, brightness follows the mesh's (measured 0.82; a texture read
+    # at the wrong places gives about 0)
+    assert r["proxy_blocks"] > 50 and r["proxy_block_correlation"] > 0.6, (r["proxy_blocks"],
+                                                                           r["proxy_block_correlation"])
+    assert r["proxy_colours_follow"]
     assert r["octaves_set"] and r["octaves_noise_changed"] > 0.05  # measured 0.2: finer octaves, filtered
     # a fractal layer's lacunarity and gain boxes (greyed out for one octave) set the sum
     assert r["fractal_controls"] and r["fractal_set"] == [3.0, 0.8]

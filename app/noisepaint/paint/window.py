@@ -27,6 +27,7 @@ from .. import raycast
 from ..resources import NotEnoughMemory
 from ..noise.layers import DOMAINS, FAMILIES, IMPULSE_FAMILIES, Layer, Layers, PRESETS
 from ..noise.phasor import PROFILES
+from . import proxy
 from . import session as SF
 from .brush import Spacing
 from .canvas import BRUSHES, FIELD_DOMAINS, IMPULSE_DOMAINS, Canvas, PaintLayer
@@ -148,6 +149,11 @@ class PaintWindow(QtWidgets.QMainWindow):
         self.errors: list[str] = []  # every exception a callback raised (tests read it)
         self._stroke = None
         self._last_render = 0.0
+        # meshes of more than lod_faces faces orbit as a proxy of about lod_target (paint/proxy.py)
+        self.lod_faces, self.lod_target = 150_000, 60_000
+        self._proxy = None
+        self._proxy_shown = False
+        self._tex_version = 0  # counts the texture's changes: the proxy's colours follow it
         self._previewed = None  # the camera and size of the last preview
         self.dirty_since_preview = True
         self.brush = {"mode": "mask", "radius": 0.05, "strength": 0.8, "value": 2.0, "isotropy": 1.0, "spacing": 0.25}
@@ -473,6 +479,9 @@ class PaintWindow(QtWidgets.QMainWindow):
         self._tex = _texture_array(self.texture)
         self.view.clear()
         self.view.add_mesh(mesh, texture=self.texture, smooth_shading=True, name="mesh", show_scalar_bar=False)
+        self._proxy, self._proxy_shown = None, False
+        if len(s.faces) > self.lod_faces:
+            self._build_proxy(canvas)
         self.ring = pv.PolyData(np.zeros((64, 3)), lines=np.r_[65, np.arange(64), 0])
         self.view.add_mesh(self.ring, color="#ffcc33", line_width=2, name="ring", lighting=False, pickable=False,
                            reset_camera=False)
@@ -808,12 +817,43 @@ class PaintWindow(QtWidgets.QMainWindow):
         self._run_pending()
         self._changed()
 
+    def _build_proxy(self, canvas):
+        """The coarse mesh drawn while the view moves (paint/proxy.py), hidden until then."""
+        import pyvista as pv
+
+        s = canvas.surface
+        points, tri, cluster = proxy.clustered(s.vertices, s.faces, self.lod_target)
+        self._proxy_colours = proxy.Colours(cluster, s.faces, canvas.uv_corners, canvas.size)
+        mesh = pv.PolyData(points, np.c_[np.full(len(tri), 3), tri].ravel())
+        mesh.point_data["rgb"] = self._proxy_colours.of(canvas.rgb)
+        self._proxy = self.view.add_mesh(mesh, scalars="rgb", rgb=True, smooth_shading=True, name="proxy",
+                                         show_scalar_bar=False, reset_camera=False, pickable=False)
+        self._proxy.SetVisibility(False)
+        self._proxy_version = self._tex_version
+
+    def _orbit_proxy(self, on: bool):
+        """Draw the proxy instead of the mesh (on) while a drag moves the view, its colours brought
+        up to the texture first; off: the mesh again, rendered."""
+        if self._proxy is None or on == self._proxy_shown:
+            return
+        if on and self._proxy_version != self._tex_version:
+            shown = self._proxy.mapper.dataset  # the mapper's copy (with its normals)
+            shown.point_data["rgb"][:] = self._proxy_colours.of(self.canvas.rgb)
+            shown.GetPointData().GetArray("rgb").Modified()
+            self._proxy_version = self._tex_version
+        self.view.actors["mesh"].SetVisibility(not on)
+        self._proxy.SetVisibility(on)
+        self._proxy_shown = on
+        if not on:
+            self.draw()
+
     def _changed(self, render=True):
         """Push the canvas's changed texels into the texture and re-render."""
         self.dirty = True
         self.dirty_since_preview = True
         pix = self.canvas.take_changed()
         if len(pix):
+            self._tex_version += 1
             n = self.canvas.size
             y, x = np.divmod(pix, n)
             self._tex[(n - 1 - y) * n + x] = self.canvas.rgb.reshape(-1, 3)[pix]
@@ -849,12 +889,19 @@ class PaintWindow(QtWidgets.QMainWindow):
         if self.canvas is None or kind not in (E.MouseButtonPress, E.MouseMove, E.MouseButtonRelease):
             return False
         pos = event.position()
+        if kind == E.MouseButtonRelease and self._proxy_shown:
+            QtCore.QTimer.singleShot(0, self._guard(lambda: self._orbit_proxy(False)))  # after VTK's release
+        if kind == E.MouseButtonPress and event.button() != QtCore.Qt.LeftButton:
+            self._orbit_proxy(True)  # a drag that zooms or pans
+            return False
         if kind == E.MouseButtonPress and event.button() == QtCore.Qt.LeftButton:
             mods = event.modifiers()
             if mods & (QtCore.Qt.AltModifier | QtCore.Qt.ShiftModifier | QtCore.Qt.ControlModifier):
+                self._orbit_proxy(True)
                 return False  # orbit / pan as VTK does
             hit = self.pick(pos.x(), pos.y())
             if hit is None:
+                self._orbit_proxy(True)
                 return False  # beside the mesh: orbit
             return self.begin_stroke(hit)
         if kind == E.MouseMove:
