@@ -52,7 +52,7 @@ def write_obj(surface, path):
     """An OBJ with the surface's positions, faces and (when it has them) uvs (v/vt)."""
     with open(path, "w") as fh:
         for p in surface.vertices:
-            fh.write(f"v {p[0]:.9g} {p[1]:.9g} {p[2]:.9g}\n")
+            fh.write(f"v {p[0]:.17g} {p[1]:.17g} {p[2]:.17g}\n")
         if not surface.has_uvs:
             for f in surface.faces + 1:
                 fh.write(f"f {f[0]} {f[1]} {f[2]}\n")

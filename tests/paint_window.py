@@ -332,6 +332,26 @@ w6.dirty = False
 w6.close()
 app.processEvents()
 
+# --- the sheets 10^7 from the origin (map coordinates): the view shows them, a click picks them ----------
+sheets = two_sheets()
+offset = np.array([7.1e6, 9.8e6, 0.0])
+from noisepaint.surface import Surface  # noqa: E402
+
+w7 = PaintWindow(write_obj(Surface(sheets.vertices + offset, sheets.faces, sheets.uvs, sheets.uv_faces, name="far"),
+                           folder / "far.obj"), size=128, threads=2)
+w7.dialogs = False
+w7.resize(900, 700)
+w7.show()
+w7.wait()
+app.processEvents()
+w7.draw()
+far_shot = np.asarray(w7.view.screenshot(return_img=True), np.float64)
+out["far_mesh_pixels"] = float((np.abs(far_shot - far_shot[0, 0]).sum(axis=2) > 0).mean())
+hit = w7.pick(w7.view.width() / 2, w7.view.height() / 2)
+out["far_pick"] = None if hit is None else (hit[0] - offset).tolist()
+w7.close()
+app.processEvents()
+
 # --- shortcuts, preview, quitting with unsaved work ------------------------------------------------------
 key("?")
 out["shortcuts_listed"] = "Ctrl+Z" in w.last_message and "F1" in w.last_message
@@ -408,5 +428,5 @@ w.answer = True
 w.close()
 app.processEvents()
 out["closed"] = not w.isVisible()
-out["errors"] = w.errors + w2.errors + w3.errors + w4.errors + w5.errors + w6.errors
+out["errors"] = w.errors + w2.errors + w3.errors + w4.errors + w5.errors + w6.errors + w7.errors
 print(json.dumps(out))

@@ -73,6 +73,10 @@ def test_the_window_paints_undoes_saves_and_refuses(display, tmp_path):
     assert r["proxy_blocks"] > 50 and r["proxy_block_correlation"] > 0.6, (r["proxy_blocks"],
                                                                            r["proxy_block_correlation"])
     assert r["proxy_colours_follow"]
+    # 10^7 from the origin the sheets show in the view (the cursor ring, parked at the
+    # origin, once stretched the clipping range past them), and a click at the centre hits the top one
+    assert r["far_mesh_pixels"] > 0.05, r["far_mesh_pixels"]  # measured 0.13; 0 before
+    assert r["far_pick"] is not None and abs(r["far_pick"][2]) < 1e-6 and 0 < r["far_pick"][0] < 1, r["far_pick"]
     assert r["octaves_set"] and r["octaves_noise_changed"] > 0.05  # measured 0.2: finer octaves, filtered
     # a fractal layer's lacunarity and gain boxes (greyed out for one octave) set the sum
     assert r["fractal_controls"] and r["fractal_set"] == [3.0, 0.8]

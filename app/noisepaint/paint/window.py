@@ -483,8 +483,11 @@ class PaintWindow(QtWidgets.QMainWindow):
         if len(s.faces) > self.lod_faces:
             self._build_proxy(canvas)
         self.ring = pv.PolyData(np.zeros((64, 3)), lines=np.r_[65, np.arange(64), 0])
-        self.view.add_mesh(self.ring, color="#ffcc33", line_width=2, name="ring", lighting=False, pickable=False,
-                           reset_camera=False)
+        ring = self.view.add_mesh(self.ring, color="#ffcc33", line_width=2, name="ring", lighting=False,
+                                  pickable=False, reset_camera=False)
+        # out of the bounds the clipping range is fitted to: parked at the origin, the ring would
+        # stretch them to a mesh 10^7 away and put the near plane beyond the mesh
+        ring.SetUseBounds(False)
         canvas.take_changed()
         self._frame = raycast.Camera.framing(s, *self.view.window_size)  # the previews' framing, up axis found
         self.reset_camera()
