@@ -481,7 +481,7 @@ class PaintWindow(QtWidgets.QMainWindow):
         self.view.add_mesh(mesh, texture=self.texture, smooth_shading=True, name="mesh", show_scalar_bar=False)
         self._proxy, self._proxy_shown = None, False
         if len(s.faces) > self.lod_faces:
-            self._build_proxy(canvas)
+            self._start_proxy(canvas)
         self.ring = pv.PolyData(np.zeros((64, 3)), lines=np.r_[65, np.arange(64), 0])
         ring = self.view.add_mesh(self.ring, color="#ffcc33", line_width=2, name="ring", lighting=False,
                                   pickable=False, reset_camera=False)
@@ -820,15 +820,28 @@ class PaintWindow(QtWidgets.QMainWindow):
         self._run_pending()
         self._changed()
 
-    def _build_proxy(self, canvas):
-        """The coarse mesh drawn while the view moves (paint/proxy.py), hidden until then."""
+    def _start_proxy(self, canvas):
+        """Make the coarse mesh drawn while the view moves (paint/proxy.py) on a worker (a second
+        on a million faces); until it is there, the view moves with the mesh itself."""
+        s, target, size, corners = canvas.surface, self.lod_target, canvas.size, canvas.uv_corners
+
+        def work(job):
+            points, tri, cluster = proxy.clustered(s.vertices, s.faces, target)
+            return points, tri, proxy.Colours(cluster, s.faces, corners, size)
+
+        def done(result):
+            if self.canvas is canvas:  # not another mesh opened meanwhile
+                self._add_proxy(*result)
+
+        self.start_job(f"preparing the orbit view of {self.mesh_path.name}", work, done, reads_only=True)
+
+    def _add_proxy(self, points, tri, colours):
+        """The proxy's actor, hidden until a drag moves the view."""
         import pyvista as pv
 
-        s = canvas.surface
-        points, tri, cluster = proxy.clustered(s.vertices, s.faces, self.lod_target)
-        self._proxy_colours = proxy.Colours(cluster, s.faces, canvas.uv_corners, canvas.size)
+        self._proxy_colours = colours
         mesh = pv.PolyData(points, np.c_[np.full(len(tri), 3), tri].ravel())
-        mesh.point_data["rgb"] = self._proxy_colours.of(canvas.rgb)
+        mesh.point_data["rgb"] = colours.of(self.canvas.rgb)
         self._proxy = self.view.add_mesh(mesh, scalars="rgb", rgb=True, smooth_shading=True, name="proxy",
                                          show_scalar_bar=False, reset_camera=False, pickable=False)
         self._proxy.SetVisibility(False)
