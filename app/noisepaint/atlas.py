@@ -219,11 +219,8 @@ def _xatlas_charts(surface, options: dict, timeout: float, progress: bool, expec
     """xatlas's charts and packing in worker processes, retried on perturbed copies after a crash
     or a failure (not after a timeout)."""
     F = surface.faces
-    # about the box's centre: xatlas works in float32, which far from the origin (survey and
-    # map coordinates of 10^7) leaves too few bits for the faces; charts do not move with it
-    lower, upper = surface.vertices.min(axis=0), surface.vertices.max(axis=0)
-    V = surface.vertices - 0.5 * (lower + upper)
-    diag = float(np.linalg.norm(upper - lower)) or 1.0
+    V = surface.vertices - surface.centre  # xatlas is float32 (Surface.centre); charts do not move
+    diag = surface.diagonal or 1.0
     outcomes = []
     result = None
     with tempfile.TemporaryDirectory(prefix="noisepaint-atlas-") as tmp:

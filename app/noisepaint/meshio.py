@@ -287,7 +287,7 @@ def _write_glb(path: Path, surface, groups: dict, colors: dict, normals: dict | 
     # glTF positions are float32, which keeps about one unit at 10^7 from the origin (map
     # coordinates): they are written about the box's centre, which the node's translation (JSON,
     # double) puts back; an importer keeps the shape, and Blender the offset as the location
-    centre = _centre(surface.vertices)
+    centre = _centre(surface)
     scene = trimesh.Scene()
     for tile, faces in groups.items():
         pos, nrm, uvs, tri = split_corners(surface, faces)
@@ -309,13 +309,14 @@ def _write_glb(path: Path, surface, groups: dict, colors: dict, normals: dict | 
     return path
 
 
-def _centre(V: np.ndarray) -> np.ndarray:
-    """The centre of the box of `V`, rounded to a whole unit so the translation reads plainly;
-    (0, 0, 0) for a mesh near the origin, which float32 holds well."""
+def _centre(surface) -> np.ndarray:
+    """The surface's centre rounded to a whole unit, so the translation reads plainly; (0, 0, 0)
+    for a mesh near the origin, which float32 holds well."""
+    V = surface.vertices
     lower, upper = V.min(axis=0), V.max(axis=0)
     if np.abs(np.r_[lower, upper]).max() <= 1e3 * max(float(np.max(upper - lower)), 1e-300):
         return np.zeros(3)
-    return np.round(0.5 * (lower + upper))
+    return np.round(surface.centre)
 
 
 def _one_mesh(glb: bytes, translation) -> bytes:

@@ -119,8 +119,7 @@ class Camera:
         from . import upaxis
 
         cls((0.0, 0.0, 1.0), (0.0, 0.0, 0.0), (0.0, 1.0, 0.0), fov, width, height)  # size and fov checks first
-        lo, hi = surface.vertices.min(axis=0), surface.vertices.max(axis=0)
-        centre = 0.5 * (lo + hi)
+        centre = surface.centre
         radius = float(np.linalg.norm(surface.vertices - centre, axis=1).max())
         d = _vec3("direction", direction)
         d /= np.linalg.norm(d)
@@ -216,7 +215,7 @@ def cast(surface, camera: Camera, x=None, y=None, batch: int = 1 << 20) -> Hits:
     face = np.full(n, -1, np.int64)
     uu = np.zeros(n, np.float32)
     vv = np.zeros(n, np.float32)
-    o32 = np.ascontiguousarray(np.broadcast_to((origin - surface.bvh_centre).astype(np.float32), (min(n, batch), 3)))
+    o32 = np.ascontiguousarray(np.broadcast_to((origin - surface.centre).astype(np.float32), (min(n, batch), 3)))
     for a in range(0, n, batch):
         b = min(n, a + batch)
         res = scene.run(o32[: b - a], D32[a:b], output=1)

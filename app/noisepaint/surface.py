@@ -278,6 +278,12 @@ class Surface:
         """The length of the bounding box's diagonal (presets measure frequencies in it)."""
         return float(np.linalg.norm(self.vertices.max(axis=0) - self.vertices.min(axis=0)))
 
+    @cached_property
+    def centre(self) -> np.ndarray:
+        """The centre of the bounding box. What goes to float32 code (embree, xatlas, glTF) is
+        taken about it: float32 keeps about one unit at 10⁷ from the origin (map coordinates)."""
+        return 0.5 * (self.vertices.min(axis=0) + self.vertices.max(axis=0))
+
     @frozen_property
     def face_normals(self) -> np.ndarray:
         V, F = self.vertices, self.faces
@@ -509,20 +515,14 @@ class Surface:
 
     # --- ray casting --------------------------------------------------------------------------
     @cached_property
-    def bvh_centre(self) -> np.ndarray:
-        """The origin of :attr:`bvh`'s frame, the centre of the surface's box: embree works in
-        float32, which keeps about one unit at 10⁷ from the origin (survey and map coordinates)."""
-        return 0.5 * (self.vertices.min(axis=0) + self.vertices.max(axis=0))
-
-    @cached_property
     def bvh(self):
         """The embree scene of the surface (built on first use), its vertices less
-        :attr:`bvh_centre`: rays go in from their origins less it."""
+        :attr:`centre` (embree is float32): rays go in from their origins less it."""
         from embreex import rtcore_scene
         from embreex.mesh_construction import TriangleMesh
 
         scene = rtcore_scene.EmbreeScene()
-        TriangleMesh(scene, np.ascontiguousarray(self.vertices[self.faces] - self.bvh_centre, dtype=np.float32))
+        TriangleMesh(scene, np.ascontiguousarray(self.vertices[self.faces] - self.centre, dtype=np.float32))
         # a first query commits (builds) the scene
         scene.run(np.zeros((1, 3), np.float32), np.array([[0, 0, 1]], np.float32), output=False)
         return scene
