@@ -907,19 +907,15 @@ class PaintWindow(QtWidgets.QMainWindow):
         pos = event.position()
         if kind == E.MouseButtonRelease and self._proxy_shown:
             QtCore.QTimer.singleShot(0, self._guard(lambda: self._orbit_proxy(False)))  # after VTK's release
-        if kind == E.MouseButtonPress and event.button() != QtCore.Qt.LeftButton:
-            self._orbit_proxy(True)  # a drag that zooms or pans
+        if kind == E.MouseButtonPress:
+            mods = event.modifiers() & (QtCore.Qt.AltModifier | QtCore.Qt.ShiftModifier | QtCore.Qt.ControlModifier)
+            if event.button() == QtCore.Qt.LeftButton and not mods:
+                hit = self.pick(pos.x(), pos.y())
+                if hit is not None:
+                    return self.begin_stroke(hit)
+            # beside the mesh, with a modifier or another button: VTK orbits, pans or zooms
+            self._orbit_proxy(True)
             return False
-        if kind == E.MouseButtonPress and event.button() == QtCore.Qt.LeftButton:
-            mods = event.modifiers()
-            if mods & (QtCore.Qt.AltModifier | QtCore.Qt.ShiftModifier | QtCore.Qt.ControlModifier):
-                self._orbit_proxy(True)
-                return False  # orbit / pan as VTK does
-            hit = self.pick(pos.x(), pos.y())
-            if hit is None:
-                self._orbit_proxy(True)
-                return False  # beside the mesh: orbit
-            return self.begin_stroke(hit)
         if kind == E.MouseMove:
             if self._stroke is None and event.buttons() != QtCore.Qt.NoButton:
                 return False  # VTK orbits, pans or zooms and renders once; no ring to move
