@@ -275,6 +275,18 @@ app.processEvents()
 v6 = w6.view
 proxy = w6._proxy
 out["proxy_faces"] = [int(proxy.mapper.dataset.n_cells) if proxy is not None else 0, len(w6.canvas.surface.faces)]
+# the view shades with the surface's normals: the copies of a vertex split along a uv seam show
+# one normal (normals the renderer computed on the split mesh would give each side its own)
+shown = v6.actors["mesh"].mapper.dataset
+points, normals = np.asarray(shown.points), np.asarray(shown.point_data.active_normals)
+_, where = np.unique(np.round(points, 9), axis=0, return_inverse=True)
+where = where.ravel()
+mean = np.zeros((where.max() + 1, 3))
+np.add.at(mean, where, normals)
+mean /= np.linalg.norm(mean, axis=1, keepdims=True)
+cos = np.einsum("ij,ij->i", normals / np.linalg.norm(normals, axis=1, keepdims=True), mean[where])
+out["seam_points"] = [len(points), int(where.max() + 1)]
+out["seam_normal_spread"] = float(np.degrees(np.arccos(np.clip(cos.min(), -1.0, 1.0))))
 
 
 def shot6():

@@ -65,6 +65,8 @@ def test_the_window_paints_undoes_saves_and_refuses(display, tmp_path):
     # a mesh over the window's face threshold orbits as its clustered proxy, shown only while the
     # drag lasts, over the mesh's pixels and in the texture's colours, which follow the painting
     assert 3000 < r["proxy_faces"][0] < 6000 and r["proxy_faces"][1] == 20480, r["proxy_faces"]
+    assert r["seam_points"][0] > r["seam_points"][1], r["seam_points"]  # the atlas has seams
+    assert r["seam_normal_spread"] < 0.5, r["seam_normal_spread"]  # degrees
     assert r["proxy_while_orbiting"] == [True, False] and r["mesh_after_orbit"] == [False, True]
     assert r["proxy_overlap"] > 0.95 and r["proxy_mean_colour_diff"] < 8, (r["proxy_overlap"],
                                                                            r["proxy_mean_colour_diff"])

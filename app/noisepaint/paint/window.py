@@ -118,7 +118,9 @@ def _display_mesh(canvas):
 
     positions, normals, uvs, tri = split_corners(canvas.surface)
     mesh = pv.PolyData(positions, np.c_[np.full(len(tri), 3), tri].ravel())
-    mesh.point_data["Normals"] = normals
+    # active, so smooth shading keeps them: normals pyvista computed on the split mesh would
+    # average each side of a seam alone, and show the seam as a crease
+    mesh.point_data.active_normals = normals
     mesh.active_texture_coordinates = uvs.astype(np.float32)
     return mesh
 
