@@ -14,6 +14,8 @@ Xvfb server of its own when DISPLAY is not set), with the granite preset's three
 * "frequency": one-dab strokes of the frequency brush on the third layer, from the press to the
   texture on the screen with the layer re-evaluated where the dab reaches (on a worker, kernels
   taking the field where their impulses lie), and the memory the painted field holds after them;
+* "freeze": the longest the window's event loop did not run while the mesh opened (loading, the
+  atlas and the texels are on workers; the first render of the mesh is not);
 * "render": one render of the view alone, the baseline every dab pays, measured in the same run;
 * "orbit": frames per second of a drag beside the mesh (mouse events through the window to VTK's
   trackball, each move one frame), and the renders each move cost;
@@ -71,19 +73,40 @@ def _settle(w, timeout=600.0):
         w._wake.ended.disconnect(loop.quit)
 
 
+class _Stall:
+    """The longest the event loop went without running a 5 ms timer: how long the window did not
+    answer (a freeze) while it ran."""
+
+    def __init__(self):
+        from PySide6 import QtCore
+
+        self.ticks = [time.perf_counter()]
+        self.timer = QtCore.QTimer()
+        self.timer.timeout.connect(lambda: self.ticks.append(time.perf_counter()))
+        self.timer.start(5)
+
+    def longest(self) -> float:
+        self.timer.stop()
+        self.ticks.append(time.perf_counter())
+        return float(np.diff(self.ticks).max())
+
+
 def bench_mesh(path, args, app):
     from noisepaint.paint.window import PaintWindow
 
     rss0 = _rss()
+    rows = {}
     start = time.perf_counter()
     w = PaintWindow(None, size=args.size, threads=args.threads)
     w.dialogs = False  # no question can block the run (an autosave offered, say)
     w.answer = False
     w.resize(1200, 800)
     w.show()
+    stall = _Stall()
     w.open_mesh(path)
-    w.wait(600)
+    _settle(w)
     opened = time.perf_counter() - start
+    rows["stall"] = stall.longest()
     c = w.canvas
     view = w.view
     app.processEvents()
@@ -94,7 +117,6 @@ def bench_mesh(path, args, app):
     if len(hits) < 10:
         raise SystemExit(f"{path}: the view's middle row misses the mesh")
     radius = 0.04 * c.surface.diagonal
-    rows = {}
 
     def dabs(mode, count):
         w.set_brush(mode=mode, radius=radius, strength=0.5, value=2.0)
@@ -183,6 +205,7 @@ def bench_mesh(path, args, app):
     name = Path(path).name
     print(f"\n{name}: {len(c.surface.faces)} faces, {len(c.texels)} texels of {args.size}², "
           f"{len(c.layers)} layers, opened in {opened:.1f} s; view {W} x {H}")
+    print(f"  longest freeze while opening {rows['stall'] * 1e3:7.0f} ms (the event loop not running)")
     print(f"  render alone (baseline)      {render_ms:7.1f} ms")
     med, p95, paint, count = rows["mask"]
     print(f"  mask dab to screen           {med:7.1f} ms median, {p95:7.1f} ms p95 ({count} dabs); "

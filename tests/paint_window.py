@@ -257,6 +257,13 @@ w5.open_mesh(mesh)
 w5.wait()
 out["autosave_offered"] = "was autosaved" in w5.last_message
 out["autosave_restored"] = w5.canvas is not None and w5.canvas.image(0, "mask") is not None and w5.dirty
+# a broken mesh opened from the menu (loaded on a worker): refused with its reason, the painting kept
+broken = folder / "broken.obj"
+broken.write_text("v 0 0 0\nv 1 0 0\nf 1 2 7\n")
+canvas5 = w5.canvas
+w5.open_mesh(broken)
+w5.wait()
+out["broken_mesh"] = [w5.last_message, w5.canvas is canvas5]
 w5.dirty = False
 w5.close()
 view = w.view

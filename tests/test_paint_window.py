@@ -62,6 +62,8 @@ def test_the_window_paints_undoes_saves_and_refuses(display, tmp_path):
     # square profile: ±1 times the filter's fade
     assert r["family_set"] and r["family_controls"] and r["family_noise_changed"] > 0.5
     assert r["family_frequency_refused"]
+    assert "broken.obj" in r["broken_mesh"][0] and "line 3" in r["broken_mesh"][0] and r["broken_mesh"][1], \
+        r["broken_mesh"]
     # a mesh over the window's face threshold orbits as its clustered proxy, shown only while the
     # drag lasts, over the mesh's pixels and in the texture's colours, which follow the painting
     assert 3000 < r["proxy_faces"][0] < 6000 and r["proxy_faces"][1] == 20480, r["proxy_faces"]

@@ -125,6 +125,18 @@ def _display_mesh(canvas):
     return mesh
 
 
+def _load(path):
+    """The surface at `path` and what loading it warned of (the mesh's report, for the status
+    bar). On a worker, the warnings of other threads meanwhile are caught too: none run then
+    but read-only jobs, which do not warn."""
+    from ..meshio import load_surface
+
+    with warnings.catch_warnings(record=True) as said:
+        warnings.simplefilter("always")
+        surface = load_surface(path)
+    return surface, [str(w.message) for w in said]
+
+
 class PaintWindow(QtWidgets.QMainWindow):
     """The window. `mesh_path`: the mesh to paint; `session_path`: a session to open instead (at
     `session_size` texels, its painted fields resampled, or at its own size)."""
@@ -144,6 +156,7 @@ class PaintWindow(QtWidgets.QMainWindow):
         self.size = int(size)
         self.canvas: Canvas | None = None
         self.mesh_path: Path | None = None
+        self._display = None  # the canvas's display mesh (_display_mesh)
         self.session_path: Path | None = None
         self.dirty = False
         self._autosaved_at = None
@@ -184,10 +197,12 @@ class PaintWindow(QtWidgets.QMainWindow):
         self._rest = QtCore.QTimer(self)
         self._rest.setSingleShot(True)
         self._rest.timeout.connect(self._guard(self._view_rests))
+        # a mesh or session the command names is loaded now: a bad one ends the command with its
+        # message; one opened from the menu loads on a worker
         if session_path:
-            self.open_session(session_path, mesh_path=mesh_path, size=session_size)
+            self.open_session(session_path, mesh_path=mesh_path, size=session_size, now=True)
         elif mesh_path:
-            self.open_mesh(mesh_path, atlas=atlas)
+            self.open_mesh(mesh_path, atlas=atlas, loaded=_load(mesh_path))
 
     # --- building ------------------------------------------------------------------------------
 
@@ -395,43 +410,49 @@ class PaintWindow(QtWidgets.QMainWindow):
         if path:
             self.open_session(path)
 
-    def open_mesh(self, path, layers: Layers | None = None, atlas: bool = False):
+    def open_mesh(self, path, layers: Layers | None = None, atlas: bool = False, loaded=None):
         """Load a mesh and start painting it (the granite preset's layers, a fresh canvas); with
-        `atlas`, on a fresh xatlas atlas instead of the file's uvs."""
-        from ..meshio import load_surface
-
+        `atlas`, on a fresh xatlas atlas instead of the file's uvs. `loaded`: what _load(path)
+        gave, where the caller has loaded it already; else the mesh is loaded on the worker."""
         path = Path(path)
         auto = SF.newer_autosave(None, path)
         if auto is not None and self._ask(f"An unsaved painting of {path.name} was autosaved "
                                           f"{time.strftime('%Y-%m-%d %H:%M', time.localtime(auto.stat().st_mtime))}. "
                                           "Open it?"):
             return self._open_autosave(auto, path)
-        with warnings.catch_warnings(record=True) as said:  # the mesh's report, for the status bar
-            warnings.simplefilter("always")
-            surface = load_surface(path)
-        if said:
-            self.statusBar().showMessage("; ".join(str(w.message) for w in said))
-        if atlas:
-            size = self.size
-
-            def with_atlas(job):
-                return surface.with_atlas(resolution=size)
-        else:
-            def with_atlas(job):
-                return surface
-        stack = (layers or Layers.preset("granite")).resolve(surface.diagonal)
-        paint_layers = [PaintLayer(l, "surface", f"layer {k + 1}") for k, l in enumerate(stack.layers)]
         size, threads = self.size, self.threads
 
         def work(job):
-            return Canvas(with_atlas(job), paint_layers, size, colormap="YlOrBr_r", threads=threads)
+            surface, said = loaded or _load(path)
+            if atlas:
+                surface = surface.with_atlas(resolution=size)
+            stack = (layers or Layers.preset("granite")).resolve(surface.diagonal)
+            paint_layers = [PaintLayer(l, "surface", f"layer {k + 1}") for k, l in enumerate(stack.layers)]
+            return Canvas(surface, paint_layers, size, colormap="YlOrBr_r", threads=threads), said
 
-        self.start_job(f"evaluating {path.name} at {size} x {size} texels", work,
-                       lambda canvas: self._set_canvas(canvas, path, None, None))
+        def done(result):
+            (canvas, said), display = result
+            self._set_canvas(canvas, display, path, None, None)
+            if said:
+                self.statusBar().showMessage("; ".join(said))
 
-    def open_session(self, path, offer_autosave: bool = True, mesh_path=None, size: int | None = None):
+        self.start_job(f"opening {path.name} at {size} x {size} texels", self._with_display(work), done)
+
+    @staticmethod
+    def _with_display(work):
+        """`work`, which makes a canvas (or a canvas and more), followed on its worker by the
+        canvas's display mesh (seconds on a million faces): the window does not freeze for it.
+        Gives (what work gave, the display mesh)."""
+        def run(job):
+            result = work(job)
+            return result, _display_mesh(result[0] if isinstance(result, tuple) else result)
+        return run
+
+    def open_session(self, path, offer_autosave: bool = True, mesh_path=None, size: int | None = None,
+                     now: bool = False):
         """Open a session file (offering a newer autosave), at `size` texels (its painted fields
-        resampled) or its own size."""
+        resampled) or its own size; its mesh loaded on the worker, or `now` (the window's
+        constructor: a missing or changed mesh ends the command with its message)."""
         path = Path(path)
         source = path
         if offer_autosave:
@@ -439,23 +460,23 @@ class PaintWindow(QtWidgets.QMainWindow):
             if auto is not None and self._ask(f"An autosave of {path.name} is newer than the file. Open the autosave?"):
                 source = auto
         sess = SF.load(source)
-        surface = SF.surface_for(sess, mesh_path)
+        surface = SF.surface_for(sess, mesh_path) if now else None
         threads = self.threads
 
         def work(job):
-            return SF.canvas_for(sess, surface, size=size, threads=threads)
+            return SF.canvas_for(sess, surface if now else SF.surface_for(sess, mesh_path), size=size, threads=threads)
 
-        self.start_job(f"opening {path.name}", work,
-                       lambda canvas: self._set_canvas(canvas, sess.mesh_path, path, sess.camera, dirty=source != path))
+        self.start_job(f"opening {path.name}", self._with_display(work),
+                       lambda r: self._set_canvas(*r, sess.mesh_path, path, sess.camera, dirty=source != path))
 
     def _open_autosave(self, auto, mesh_path):
         """Open an unsaved painting's autosave: it stays unsaved (Ctrl+S asks for a name)."""
         sess = SF.load(auto)
-        surface = SF.surface_for(sess, mesh_path)
         threads = self.threads
         self.start_job(f"opening the autosave of {Path(mesh_path).name}",
-                       lambda job: SF.canvas_for(sess, surface, threads=threads),
-                       lambda canvas: self._set_canvas(canvas, mesh_path, None, sess.camera, dirty=True))
+                       self._with_display(lambda job: SF.canvas_for(sess, SF.surface_for(sess, mesh_path),
+                                                                    threads=threads)),
+                       lambda r: self._set_canvas(*r, mesh_path, None, sess.camera, dirty=True))
 
     def _ask(self, question: str) -> bool:
         if not self.dialogs:
@@ -463,7 +484,8 @@ class PaintWindow(QtWidgets.QMainWindow):
             return bool(self.answer)
         return QtWidgets.QMessageBox.question(self, "noisepaint", question) == QtWidgets.QMessageBox.Yes
 
-    def _set_canvas(self, canvas: Canvas, mesh_path, session_path, camera, dirty=False):
+    def _set_canvas(self, canvas: Canvas, mesh, mesh_path, session_path, camera, dirty=False):
+        """Show `canvas` (its display mesh `mesh`, made on the worker that made the canvas)."""
         import pyvista as pv
 
         self.canvas = canvas
@@ -472,7 +494,7 @@ class PaintWindow(QtWidgets.QMainWindow):
         self.session_path = Path(session_path) if session_path else None
         self.dirty = dirty
         s = canvas.surface
-        mesh = _display_mesh(canvas)
+        self._display = mesh  # the compare dialog's too
         n = canvas.size
         image = pv.ImageData(dimensions=(n, n, 1))
         image.point_data["rgb"] = canvas.rgb[::-1].reshape(-1, 3)  # VTK's rows run up (v = 0 first)
@@ -480,19 +502,21 @@ class PaintWindow(QtWidgets.QMainWindow):
         self.texture.interpolate = True
         self._tex = _texture_array(self.texture)
         self.view.clear()
-        self.view.add_mesh(mesh, texture=self.texture, smooth_shading=True, name="mesh", show_scalar_bar=False)
+        # render=False: one render at the end, not one per step (each a second on a million faces)
+        self.view.add_mesh(mesh, texture=self.texture, smooth_shading=True, name="mesh", show_scalar_bar=False,
+                           render=False)
         self._proxy, self._proxy_shown = None, False
         if len(s.faces) > self.lod_faces:
             self._start_proxy(canvas)
         self.ring = pv.PolyData(np.zeros((64, 3)), lines=np.r_[65, np.arange(64), 0])
         ring = self.view.add_mesh(self.ring, color="#ffcc33", line_width=2, name="ring", lighting=False,
-                                  pickable=False, reset_camera=False)
+                                  pickable=False, reset_camera=False, render=False)
         # out of the bounds the clipping range is fitted to: parked at the origin, the ring would
         # stretch them to a mesh 10^7 away and put the near plane beyond the mesh
         ring.SetUseBounds(False)
         canvas.take_changed()
         self._frame = raycast.Camera.framing(s, *self.view.window_size)  # the previews' framing, up axis found
-        self.reset_camera()
+        self.reset_camera(draw=False)  # drawn once, below
         if camera:
             cam = self.view.camera
             cam.position, cam.focal_point, cam.up = camera["position"], camera["focal_point"], camera["up"]
@@ -500,7 +524,7 @@ class PaintWindow(QtWidgets.QMainWindow):
         self.brush_radius.setValue(round(0.04 * s.diagonal, 4))
         self.colormap.setCurrentText(canvas.colormap)
         self._refresh_layers(0)
-        self.view.render()
+        self.draw()
         self.setWindowTitle(f"noisepaint — {self.mesh_path.name}" + (f" ({self.session_path.name})"
                                                                       if self.session_path else ""))
         self._show_status()
@@ -845,7 +869,7 @@ class PaintWindow(QtWidgets.QMainWindow):
         mesh = pv.PolyData(points, np.c_[np.full(len(tri), 3), tri].ravel())
         mesh.point_data["rgb"] = colours.of(self.canvas.rgb)
         self._proxy = self.view.add_mesh(mesh, scalars="rgb", rgb=True, smooth_shading=True, name="proxy",
-                                         show_scalar_bar=False, reset_camera=False, pickable=False)
+                                         show_scalar_bar=False, reset_camera=False, pickable=False, render=False)
         self._proxy.SetVisibility(False)
         self._proxy_version = self._tex_version
 
@@ -1052,7 +1076,7 @@ class PaintWindow(QtWidgets.QMainWindow):
         view = QtInteractor(dialog, shape=(1, len(images)), auto_update=False)
         box.addWidget(view)
         for col, (domain, image) in enumerate(images.items()):
-            mesh = _display_mesh(self.canvas)
+            mesh = self._display
             view.subplot(0, col)
             view.add_text(labels[domain], font_size=10)
             view.add_mesh(mesh, texture=pv.Texture(np.ascontiguousarray(image[::-1])), smooth_shading=True)
@@ -1061,16 +1085,18 @@ class PaintWindow(QtWidgets.QMainWindow):
         self.compare_dialog, self.compare_view, self.compare_images = dialog, view, images
         dialog.show()
 
-    def reset_camera(self):
+    def reset_camera(self, draw: bool = True):
         """Frame the mesh as previews do: from the front, above and to the right, its up axis up."""
         frame = getattr(self, "_frame", None)
         if frame is None:
             return
+        self.view.camera_set = True  # else reading the camera resets it first, with a render
         cam = self.view.camera
         cam.position, cam.focal_point, cam.up = frame.position, frame.focal_point, frame.up
         cam.view_angle = frame.fov
         self.view.renderer.ResetCameraClippingRange()
-        self.draw()
+        if draw:
+            self.draw()
 
     def ask_bake(self):
         if self.canvas is None:
