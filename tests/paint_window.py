@@ -9,7 +9,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from PySide6 import QtCore, QtWidgets
+from PySide6 import QtCore, QtGui, QtWidgets
 from PySide6.QtTest import QTest
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -318,6 +318,19 @@ out["proxy_while_orbiting"] = [bool(proxy.GetVisibility()), bool(v6.actors["mesh
 proxy_shot = shot6()
 orbit_release()
 out["mesh_after_orbit"] = [bool(proxy.GetVisibility()), bool(v6.actors["mesh"].GetVisibility())]
+# a wheel zoom: the proxy while the wheel turns, the mesh once it rests
+centre6 = QtCore.QPointF(v6.width() / 2, v6.height() / 2)
+distance = v6.camera.distance
+wheel = QtGui.QWheelEvent(centre6, v6.mapToGlobal(centre6), QtCore.QPoint(0, 0), QtCore.QPoint(0, 120),
+                          QtCore.Qt.NoButton, QtCore.Qt.NoModifier, QtCore.Qt.NoScrollPhase, False)
+QtWidgets.QApplication.sendEvent(v6, wheel)
+app.processEvents()
+out["proxy_while_wheeling"] = [bool(proxy.GetVisibility()), bool(v6.actors["mesh"].GetVisibility()),
+                               v6.camera.distance < distance]
+end = time.monotonic() + 5
+while proxy.GetVisibility() and time.monotonic() < end:
+    app.processEvents(QtCore.QEventLoop.AllEvents, 20)
+out["mesh_after_wheel"] = [bool(proxy.GetVisibility()), bool(v6.actors["mesh"].GetVisibility())]
 # the same camera: the proxy covers the mesh's pixels, in the texture's colours on average
 background = np.abs(full_shot - full_shot[0, 0]).sum(axis=2) > 0
 covered = np.abs(proxy_shot - proxy_shot[0, 0]).sum(axis=2) > 0

@@ -70,6 +70,7 @@ def test_the_window_paints_undoes_saves_and_refuses(display, tmp_path):
     assert r["seam_points"][0] > r["seam_points"][1], r["seam_points"]  # the atlas has seams
     assert r["seam_normal_spread"] < 0.5, r["seam_normal_spread"]  # degrees
     assert r["proxy_while_orbiting"] == [True, False] and r["mesh_after_orbit"] == [False, True]
+    assert r["proxy_while_wheeling"] == [True, False, True] and r["mesh_after_wheel"] == [False, True]
     assert r["proxy_overlap"] > 0.95 and r["proxy_mean_colour_diff"] < 8, (r["proxy_overlap"],
                                                                            r["proxy_mean_colour_diff"])
     # in 12-pixel blocks inside the mesh, brightness follows the mesh's (measured 0.82; a texture read

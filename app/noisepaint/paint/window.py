@@ -197,6 +197,11 @@ class PaintWindow(QtWidgets.QMainWindow):
         self._rest = QtCore.QTimer(self)
         self._rest.setSingleShot(True)
         self._rest.timeout.connect(self._guard(self._view_rests))
+        # wheel zooms show the proxy too, until the wheel has rested this long
+        self._wheel_rest = QtCore.QTimer(self)
+        self._wheel_rest.setSingleShot(True)
+        self._wheel_rest.setInterval(250)
+        self._wheel_rest.timeout.connect(self._guard(self._wheel_rested))
         # a mesh or session the command names is loaded now: a bad one ends the command with its
         # message; one opened from the menu loads on a worker
         if session_path:
@@ -889,6 +894,10 @@ class PaintWindow(QtWidgets.QMainWindow):
         if not on:
             self.draw()
 
+    def _wheel_rested(self):
+        if QtWidgets.QApplication.mouseButtons() == QtCore.Qt.NoButton:  # else a drag's release ends it
+            self._orbit_proxy(False)
+
     def _changed(self, render=True):
         """Push the canvas's changed texels into the texture and re-render."""
         self.dirty = True
@@ -928,6 +937,10 @@ class PaintWindow(QtWidgets.QMainWindow):
             self._rest.start(1500)
         if kind == E.KeyPress:
             return self._key(event)
+        if kind == E.Wheel and self._proxy is not None:  # VTK zooms and renders the proxy
+            self._orbit_proxy(True)
+            self._wheel_rest.start()
+            return False
         if self.canvas is None or kind not in (E.MouseButtonPress, E.MouseMove, E.MouseButtonRelease):
             return False
         pos = event.position()
@@ -1233,6 +1246,7 @@ class PaintWindow(QtWidgets.QMainWindow):
         self._poll.stop()
         self._autosave.stop()
         self._rest.stop()
+        self._wheel_rest.stop()
         self.view.close()
         event.accept()
 
