@@ -384,6 +384,45 @@ out["far_pick"] = None if hit is None else (hit[0] - offset).tolist()
 w7.close()
 app.processEvents()
 
+# --- the sheets in another unit, 10^-4 and 10^5 times as large: the panel shows and steps the layer's
+# frequency and the brush's radius at the mesh's scale, and the default brush paints its 4 % of the diagonal
+w8 = PaintWindow(None, size=128, threads=2)
+w8.dialogs = False
+w8.resize(900, 700)
+w8.show()
+view = w8.view
+out["scaled"] = {}
+for scale in (1e-4, 1e5):
+    w8.open_mesh(write_obj(Surface(sheets.vertices * scale, sheets.faces, sheets.uvs, sheets.uv_faces, name="scaled"),
+                           folder / f"scaled{scale:g}.obj"))
+    w8.wait()
+    c8, box, ring = w8.canvas, w8.controls["frequency"], w8.brush_radius
+    w8.layer_list.setCurrentRow(0)
+    got = {"frequency": box.value() / c8.layers[0].layer.frequency,
+           "frequency_text": float(box.text()) / c8.layers[0].layer.frequency,
+           "radius": ring.value() / (0.04 * c8.surface.diagonal), "brush": w8.brush["radius"] / ring.value()}
+    before = c8.layers[0].layer.frequency
+    box.stepBy(1)
+    w8.wait()
+    got["frequency_step"] = c8.layers[0].layer.frequency / before
+    w8.set_brush(mode="erase", strength=1.0)
+    drag([(0.45 * scale, 0.5 * scale, 0.0), (0.55 * scale, 0.5 * scale, 0.0)])
+    m8 = c8.image(0, "mask")
+    rows8 = c8.row_of_pixel[np.flatnonzero(m8.ravel() < 0.999)] if m8 is not None else np.empty(0, int)
+    pos8 = c8.texels.samples.positions[rows8[rows8 >= 0]] / scale
+    got["painted"] = int(len(pos8))
+    got["painted_reach"] = float(np.abs(pos8[:, 1] - 0.5).max() / (0.04 * c8.surface.diagonal / scale)) \
+        if len(pos8) else None
+    radius8 = w8.brush["radius"]
+    for text in "[[[[[]]]]]":  # five steps down, five up: back where it was, never rounded to 0
+        key(text)
+    got["radius_keys"] = w8.brush["radius"] / radius8
+    out["scaled"][f"{scale:g}"] = got
+    w8.dirty = False
+w8.close()
+app.processEvents()
+view = w.view
+
 # --- shortcuts, preview, quitting with unsaved work ------------------------------------------------------
 key("?")
 out["shortcuts_listed"] = "Ctrl+Z" in w.last_message and "F1" in w.last_message
@@ -460,5 +499,5 @@ w.answer = True
 w.close()
 app.processEvents()
 out["closed"] = not w.isVisible()
-out["errors"] = w.errors + w2.errors + w3.errors + w4.errors + w5.errors + w6.errors + w7.errors
+out["errors"] = w.errors + w2.errors + w3.errors + w4.errors + w5.errors + w6.errors + w7.errors + w8.errors
 print(json.dumps(out))

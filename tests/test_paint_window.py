@@ -82,6 +82,14 @@ def test_the_window_paints_undoes_saves_and_refuses(display, tmp_path):
     # origin, once stretched the clipping range past them), and a click at the centre hits the top one
     assert r["far_mesh_pixels"] > 0.05, r["far_mesh_pixels"]  # measured 0.13; 0 before
     assert r["far_pick"] is not None and abs(r["far_pick"][2]) < 1e-6 and 0 < r["far_pick"][0] < 1, r["far_pick"]
+    # the panel at a mesh's own scale: the frequency shown and stepped by a tenth of its order of magnitude,
+    # the brush's 4 % of the diagonal painted
+    for scale, got in r["scaled"].items():
+        assert abs(got["frequency"] - 1) < 1e-4 and abs(got["frequency_text"] - 1) < 1e-3, (scale, got)
+        assert abs(got["radius"] - 1) < 1e-4 and abs(got["brush"] - 1) < 1e-4, (scale, got)
+        assert 1.01 < got["frequency_step"] < 1.2, (scale, got)
+        assert got["painted"] > 20 and got["painted_reach"] < 1.05, (scale, got)
+        assert abs(got["radius_keys"] - 1) < 1e-9, (scale, got)
     assert r["octaves_set"] and r["octaves_noise_changed"] > 0.05  # measured 0.2: finer octaves, filtered
     # a fractal layer's lacunarity and gain boxes (greyed out for one octave) set the sum
     assert r["fractal_controls"] and r["fractal_set"] == [3.0, 0.8]

@@ -137,6 +137,29 @@ def _load(path):
     return surface, [str(w.message) for w in said]
 
 
+class _Scaled(QtWidgets.QDoubleSpinBox):
+    """A spin box for a length or a frequency, whose scale is the mesh's: shown to 4 significant
+    digits, held to 10 decimals, stepped by a tenth of its order of magnitude (a fixed number of
+    decimals and a fixed step would round a frequency of 0.00045 cycles a metre to 0.0005 and
+    step it to 0.5005). Its range follows the mesh (set_scale)."""
+
+    def __init__(self, lo, hi, value):
+        super().__init__()
+        self.setDecimals(10)
+        self.setRange(lo, hi)
+        self.setStepType(QtWidgets.QAbstractSpinBox.AdaptiveDecimalStepType)
+        self.setValue(value)
+        self.setKeyboardTracking(False)
+
+    def textFromValue(self, value):
+        return np.format_float_positional(value, precision=4, unique=False, fractional=False, trim="-")
+
+    def set_scale(self, lo, hi):
+        self.blockSignals(True)
+        self.setRange(lo, hi)
+        self.blockSignals(False)
+
+
 class PaintWindow(QtWidgets.QMainWindow):
     """The window. `mesh_path`: the mesh to paint; `session_path`: a session to open instead (at
     `session_size` texels, its painted fields resampled, or at its own size)."""
@@ -249,7 +272,7 @@ class PaintWindow(QtWidgets.QMainWindow):
             "family": QtWidgets.QComboBox(),
             "profile": QtWidgets.QComboBox(),
             "domain": QtWidgets.QComboBox(),
-            "frequency": self._spin(1e-4, 1e5, 8.0, 0.5, 4),
+            "frequency": _Scaled(1e-4, 1e5, 8.0),  # cycles per world unit: ranged by the mesh
             "bandwidth": self._spin(0.1, 4.0, 1.0, 0.1, 2),
             "isotropy": self._spin(0.0, 1.0, 0.0, 0.1, 2),
             "orientation": self._spin(-math.pi, math.pi, 0.0, 0.1, 3),
@@ -281,7 +304,7 @@ class PaintWindow(QtWidgets.QMainWindow):
         self.brush_mode = QtWidgets.QComboBox()
         self.brush_mode.addItems(list(BRUSHES))
         self.brush_mode.currentTextChanged.connect(lambda t: self._call(lambda: self.set_brush(mode=t)))
-        self.brush_radius = self._spin(1e-4, 1e4, 0.05, 0.01, 4)
+        self.brush_radius = _Scaled(1e-4, 1e4, 0.05)  # world units: ranged by the mesh
         self.brush_radius.valueChanged.connect(lambda v: self._call(lambda: self.set_brush(radius=v)))
         self.brush_strength = self._spin(0.0, 1.0, 0.8, 0.05, 2)
         self.brush_strength.valueChanged.connect(lambda v: self._call(lambda: self.set_brush(strength=v)))
@@ -526,7 +549,10 @@ class PaintWindow(QtWidgets.QMainWindow):
             cam = self.view.camera
             cam.position, cam.focal_point, cam.up = camera["position"], camera["focal_point"], camera["up"]
             cam.view_angle = camera.get("fov", cam.view_angle)
-        self.brush_radius.setValue(round(0.04 * s.diagonal, 4))
+        # lengths and frequencies from 10^-4 to 2 diagonals, 10^-2 to 10^6 cycles a diagonal
+        self.brush_radius.set_scale(1e-4 * s.diagonal, 2.0 * s.diagonal)
+        self.controls["frequency"].set_scale(1e-2 / s.diagonal, 1e6 / s.diagonal)
+        self.set_brush(radius=0.04 * s.diagonal)
         self.colormap.setCurrentText(canvas.colormap)
         self._refresh_layers(0)
         self.draw()
@@ -982,10 +1008,10 @@ class PaintWindow(QtWidgets.QMainWindow):
         modes = {"1": "mask", "2": "erase", "3": "frequency", "4": "comb", "5": "isotropy"}
         if text in modes:
             self.set_brush(mode=modes[text])
-        elif text == "[":
-            self.set_brush(radius=round(self.brush["radius"] / 1.25, 6))
-        elif text == "]":
-            self.set_brush(radius=round(self.brush["radius"] * 1.25, 6))
+        elif text in ("[", "]"):  # unrounded (a mesh may be 10^-4 units across), within the box's range
+            box = self.brush_radius
+            r = self.brush["radius"] * (1.25 if text == "]" else 1 / 1.25)
+            self.set_brush(radius=min(max(r, box.minimum()), box.maximum()))
         elif text == "-":
             self.set_brush(strength=max(0.05, round(self.brush["strength"] - 0.1, 2)))
         elif text in ("=", "+"):
