@@ -28,6 +28,17 @@ def test_clustering_keeps_the_shape_and_its_winding():
     assert agree.mean() > 0.95, agree.mean()
 
 
+def test_a_stray_vertex_neither_coarsens_the_proxy_nor_pulls_its_points():
+    s = nzp.load_surface(bundled_mesh("torus"))
+    V = np.r_[s.vertices, [[40.0, -30.0, 55.0]]]
+    clean = proxy.clustered(s.vertices, s.faces, 4000)
+    points, tri, cluster = proxy.clustered(V, s.faces, 4000)
+    assert abs(len(tri) / len(clean[1]) - 1) < 0.02, (len(tri), len(clean[1]))
+    shown = points[np.unique(tri)]
+    lo, hi = s.vertices.min(axis=0), s.vertices.max(axis=0)
+    assert ((shown >= lo) & (shown <= hi)).all()
+
+
 def test_colours_are_the_texture_means_at_the_merged_corners():
     s = nzp.load_surface(bundled_mesh("capsule_uv"))
     points, tri, cluster = proxy.clustered(s.vertices, s.faces, len(s.faces) // 4)

@@ -178,6 +178,26 @@ def test_non_manifold_and_components_are_reported_not_fatal():
         nzp.Surface(np.r_[V[5:], V[5:] + 3], np.r_[F[3:] - 5, F[3:] - 2])
 
 
+def test_stray_vertices_stay_out_of_the_bounds_framing_and_up_axis():
+    """A vertex no face uses (a modeller's leftover, a scan's outlier) far from the mesh: the box,
+    its diagonal (presets' unit), centre, the camera's framing, the up axis and the voxels of
+    painted fields are the mesh's own."""
+    from noisepaint import paramfields, upaxis
+
+    clean = nzp.load_surface(bundled_mesh("torus"))
+    V = np.r_[clean.vertices, [[40.0, -30.0, 55.0]]]
+    stray = nzp.Surface(V, clean.faces)
+    assert stray.report.unreferenced_vertices == 1 and len(stray.used_vertices) == len(clean.vertices)
+    for a, b in zip(stray.bounds, clean.bounds):
+        assert np.array_equal(a, b)
+    assert stray.diagonal == clean.diagonal and np.array_equal(stray.centre, clean.centre)
+    cams = [nzp.Camera.framing(s, 64, 48) for s in (stray, clean)]
+    assert cams[0].position == cams[1].position and cams[0].up == cams[1].up
+    assert upaxis.up_axis(stray) == upaxis.up_axis(clean)
+    boxes = [paramfields._box(s, 0.1, None) for s in (stray, clean)]
+    assert all(np.array_equal(a, b) for a, b in zip(boxes[0], boxes[1]))
+
+
 def test_coordinates_too_large_to_measure_are_refused():
     V = np.array([[0, 0, 0], [1e300, 0, 0], [0, 1, 0]], float)
     with pytest.raises(nzp.SurfaceError) as caught:

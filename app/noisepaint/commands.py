@@ -47,7 +47,7 @@ def inspect(args, outputs):
     print(f"  {surface.report}")
     for w in caught:
         print(f"  warning: {w.message}")
-    lo, hi = surface.vertices.min(axis=0), surface.vertices.max(axis=0)
+    lo, hi = surface.bounds
     print(f"  bounds {np.round(lo, 4).tolist()} .. {np.round(hi, 4).tolist()}, area {surface.area:.6g}")
     from .upaxis import up_axis
 

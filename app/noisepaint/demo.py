@@ -119,7 +119,7 @@ def run_demo(out="noisepaint-demo.png", mesh="straw_hat", frequency=None, bandwi
     straw = Layers.single(frequency=frequency, bandwidth=bandwidth, orientation=math.pi / 2, isotropy=0.08, seed=seed)
     solid = iso.evaluate(at, "solid")
     surface = iso.evaluate(at, "surface")
-    centre = 0.5 * (m.vertices.min(axis=0) + m.vertices.max(axis=0))
+    centre = m.centre
     flow = straw.evaluate(dataclasses.replace(at, directions=_azimuthal(at.positions, at.normals, u, centre)),
                           "surface")
     steps.update()

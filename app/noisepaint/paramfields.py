@@ -373,8 +373,8 @@ def _box(surface, reach: float, spacing: float | None, detail: float | None = No
     million voxels."""
     reach = float(reach)
     grow = 2.0 ** math.ceil(math.log2(reach)) if reach > 0 else 0.0
-    lower = surface.vertices.min(axis=0) - grow
-    upper = surface.vertices.max(axis=0) + grow
+    lower = surface.bounds[0] - grow
+    upper = surface.bounds[1] + grow
     if spacing is not None:
         return lower, upper, float(spacing)
     if detail is None:  # the mean edge, kept on the (immutable) surface

@@ -120,7 +120,7 @@ class Camera:
 
         cls((0.0, 0.0, 1.0), (0.0, 0.0, 0.0), (0.0, 1.0, 0.0), fov, width, height)  # size and fov checks first
         centre = surface.centre
-        radius = float(np.linalg.norm(surface.vertices - centre, axis=1).max())
+        radius = float(np.linalg.norm(surface.used_vertices - centre, axis=1).max())
         d = _vec3("direction", direction)
         d /= np.linalg.norm(d)
         if isinstance(up, str):

@@ -119,7 +119,7 @@ class frozen_property(cached_property):
 # what the geometry determines: a new atlas (with_uvs) keeps these
 _FARTHEST = 1e15  # the largest coordinate: squared lengths stay finite in float32 (embree) and areas exact
 
-_GEOMETRY_CACHES = ("face_areas", "area", "diagonal", "face_normals", "vertex_normals", "face_pairs",
+_GEOMETRY_CACHES = ("face_areas", "area", "used_vertices", "bounds", "diagonal", "face_normals", "vertex_normals", "face_pairs",
                     "face_pair_starts", "face_components", "hash", "_aabb", "bvh")
 
 
@@ -273,16 +273,35 @@ class Surface:
     def area(self) -> float:
         return float(self.face_areas.sum())
 
+    @frozen_property
+    def used_vertices(self) -> np.ndarray:
+        """The vertices some face uses: all of them, unless the file holds strays (a modeller's
+        leftover, a scan's outlier), which the bounds, the framing and the up axis leave out."""
+        if self.report.unreferenced_vertices == 0:
+            return self.vertices
+        used = np.zeros(len(self.vertices), bool)
+        used[self.faces.ravel()] = True
+        return self.vertices[used]
+
+    @frozen_property
+    def bounds(self) -> tuple:
+        """(lowest, highest) corners of the bounding box of the surface (its used vertices): a
+        stray vertex would stretch the diagonal presets measure frequencies in, and the voxels
+        of painted fields."""
+        return self.used_vertices.min(axis=0), self.used_vertices.max(axis=0)
+
     @cached_property
     def diagonal(self) -> float:
         """The length of the bounding box's diagonal (presets measure frequencies in it)."""
-        return float(np.linalg.norm(self.vertices.max(axis=0) - self.vertices.min(axis=0)))
+        lo, hi = self.bounds
+        return float(np.linalg.norm(hi - lo))
 
     @cached_property
     def centre(self) -> np.ndarray:
         """The centre of the bounding box. What goes to float32 code (embree, xatlas, glTF) is
         taken about it: float32 keeps about one unit at 10⁷ from the origin (map coordinates)."""
-        return 0.5 * (self.vertices.min(axis=0) + self.vertices.max(axis=0))
+        lo, hi = self.bounds
+        return 0.5 * (lo + hi)
 
     @frozen_property
     def face_normals(self) -> np.ndarray:

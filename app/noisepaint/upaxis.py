@@ -45,7 +45,7 @@ def up_axis(surface) -> tuple[str, str]:
     source = getattr(surface, "source", None)
     if source is not None and str(source).lower().endswith((".glb", ".gltf")):
         return "+y", "glTF is y-up"
-    V = surface.vertices
+    V = surface.used_vertices
     if len(V) > _HULL_POINTS:
         V = V[np.random.default_rng(0).choice(len(V), _HULL_POINTS, replace=False)]
     base = _base(V)

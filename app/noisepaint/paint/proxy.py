@@ -12,12 +12,11 @@ from __future__ import annotations
 import numpy as np
 
 
-def _clusters(vertices: np.ndarray, cells: int):
-    """Each vertex's grid cell (cells along the box's longest side), as consecutive labels, and
-    the number of cells in use."""
-    lo = vertices.min(axis=0)
-    extent = float(np.ptp(vertices, axis=0).max()) or 1.0
-    ijk = np.minimum(np.floor((vertices - lo) * (cells / extent)).astype(np.int64), cells - 1)
+def _clusters(vertices: np.ndarray, cells: int, lo: np.ndarray, hi: np.ndarray):
+    """Each vertex's grid cell (cells along the longest side of the box lo..hi, into which
+    vertices beyond it are clamped), as consecutive labels, and the number of cells in use."""
+    extent = float((hi - lo).max()) or 1.0
+    ijk = np.clip(np.floor((vertices - lo) * (cells / extent)).astype(np.int64), 0, cells - 1)
     key = (ijk[:, 0] * cells + ijk[:, 1]) * cells + ijk[:, 2]
     _, label = np.unique(key, return_inverse=True)
     label = label.ravel()
@@ -33,14 +32,20 @@ def clustered(vertices, faces, target_faces: int):
     F = np.asarray(faces, np.int64)
     if target_faces >= len(F):
         return V.copy(), F.copy(), np.arange(len(V))
+    # the box of the vertices the faces use, and their means alone: a stray vertex would
+    # coarsen the grid and pull its cluster's point away
+    used_vertex = np.zeros(len(V))
+    used_vertex[F.ravel()] = 1.0
+    corners = V[used_vertex > 0]
+    lo, hi = corners.min(axis=0), corners.max(axis=0)
     cells = 64
     for _ in range(3):  # points grow with the square of the cells on a surface
-        _, used = _clusters(V, cells)
+        _, used = _clusters(V, cells, lo, hi)
         cells = int(np.clip(round(cells * np.sqrt(0.5 * target_faces / max(used, 1))), 2, 1 << 20))
-    label, used = _clusters(V, cells)
-    counts = np.bincount(label, minlength=used)
-    points = np.stack([np.bincount(label, weights=V[:, a], minlength=used) for a in range(3)], axis=1)
-    points /= counts[:, None]
+    label, used = _clusters(V, cells, lo, hi)
+    counts = np.bincount(label, weights=used_vertex, minlength=used)
+    points = np.stack([np.bincount(label, weights=V[:, a] * used_vertex, minlength=used) for a in range(3)], axis=1)
+    points /= np.maximum(counts, 1.0)[:, None]  # a cluster of strays alone: no face uses its point
     tri = label[F]
     tri = tri[(tri[:, 0] != tri[:, 1]) & (tri[:, 1] != tri[:, 2]) & (tri[:, 2] != tri[:, 0])]
     # one copy of each triangle: turned so that its smallest label comes first (winding kept)
