@@ -36,8 +36,12 @@ def test_the_up_axis_is_found_whichever_way_a_mesh_is_turned(name, why, axis):
 def test_a_shape_with_no_base_is_y_up_and_gltf_says_so_itself(tmp_path):
     sphere = _turned("sphere", "+z")
     assert upaxis.up_axis(sphere) == ("+y", "the OBJ convention (no base, not flat)")
-    glb = tmp_path / "vase.glb"
+    stl = tmp_path / "sphere.stl"  # an STL's is z, as its CAD and printers have it
     import trimesh
+
+    trimesh.Trimesh(sphere.vertices, sphere.faces, process=False).export(stl)
+    assert upaxis.up_axis(load_surface(stl))[0] == "+z"
+    glb = tmp_path / "vase.glb"
 
     v = _turned("vase", "+z")
     trimesh.Trimesh(v.vertices, v.faces, process=False).export(glb)

@@ -9,7 +9,8 @@ z-up scan from below. In order:
    hull's area facing down along it less the share facing up: a base shows as a clear difference
    (0.05–0.25 on the meshes we tried), a symmetric shape (a sphere, a cow's two flanks) as none.
 3. **Flat meshes** (a terrain tile, a plate): the thin axis, seen from above.
-4. Else y-up, the convention of OBJ exporters (Blender, Maya) and of the Stanford scans.
+4. Else the format's habit: z-up for **STL** (CAD and 3D printers build along z), y-up for the
+   rest, the convention of OBJ exporters (Blender, Maya) and of the Stanford scans.
 """
 from __future__ import annotations
 
@@ -56,6 +57,8 @@ def up_axis(surface) -> tuple[str, str]:
     order = np.argsort(extent)
     if extent[order[0]] <= 0.4 * extent[order[2]] and extent[order[1]] >= 1.5 * extent[order[0]]:
         return "+" + "xyz"[order[0]], "it is flat"
+    if source is not None and str(source).lower().endswith(".stl"):
+        return "+z", "the STL convention, z-up as CAD and 3D printers build (no base, not flat)"
     return "+y", "the OBJ convention (no base, not flat)"
 
 
