@@ -184,6 +184,32 @@ def test_ply_uvs_per_vertex_and_per_corner(tmp_path, fmt):
     assert np.allclose(s.uvs[s.uv_faces], want, atol=1e-6)
 
 
+@pytest.mark.parametrize("fmt", ["ascii", "binary_little_endian"])
+def test_ply_elements_in_any_order_and_crlf_headers(tmp_path, fmt):
+    """The PLY format lets elements come in any order (some exporters write the faces first), and
+    ascii files edited on Windows end their lines with CR LF: both read as the plain file does."""
+    plain = _ply(fmt, QUAD_V, QUAD_F)
+    head, body = plain.split(b"end_header\n")
+    lines = head.decode().split("\n")
+    at = lines.index(next(line for line in lines if line.startswith("element face")))
+    reordered = "\n".join(lines[:3] + lines[at:at + 2] + lines[3:at]) + "\nend_header\n"
+    if fmt == "ascii":
+        rows = body.decode().splitlines(keepends=True)
+        data = reordered.encode() + "".join(rows[len(QUAD_V):] + rows[:len(QUAD_V)]).encode()
+    else:
+        split = struct.calcsize("<" + "fff" * len(QUAD_V))
+        data = reordered.encode() + body[split:] + body[:split]
+    variants = {"faces_first.ply": data}
+    if fmt == "ascii":
+        variants["crlf.ply"] = plain.replace(b"\n", b"\r\n")
+    for name, content in variants.items():
+        path = tmp_path / name
+        path.write_bytes(content)
+        s = nzp.load_surface(path)
+        assert np.array_equal(s.vertices, np.array(QUAD_V, float)), name
+        assert s.faces.tolist() == [[0, 1, 2], [0, 2, 3], [1, 4, 5], [1, 5, 2]], name
+
+
 @pytest.mark.parametrize("strip", [
     (4, 0, 5, 1, 6, 2, 7, 3, -1, 8, 4, 9, 5, 10, 6, 11, 7),      # two strips, -1 restarts
     (4, 0, 5, 1, 6, 2, 7, 3, 3, 8, 8, 4, 9, 5, 10, 6, 11, 7),    # one, joined by repeated indices

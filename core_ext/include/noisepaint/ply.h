@@ -194,7 +194,10 @@ inline PlyMesh read_ply(const char* data, size_t size) {
     // --- the body: every element in turn ---------------------------------------------------------
     PlyMesh m;
     Body body(p, end, format);
-    int64_t nv = -1;
+    int64_t nv = -1;  // from the header: faces may come before the vertices
+    for (const Element& e : elements)
+        if (e.name == "vertex" && nv < 0) nv = e.count;
+    if (nv < 0) throw MeshError(0, "the file has no vertex element");
     std::vector<double> vertex_uvs;
     std::vector<double> row;
     std::vector<int64_t> poly;
@@ -213,7 +216,6 @@ inline PlyMesh read_ply(const char* data, size_t size) {
                     ui = e.index(pr[0]);
                     vi = e.index(pr[1]);
                 }
-            nv = e.count;
             m.positions.reserve(static_cast<size_t>(3 * e.count));
         }
         if (is_face || is_strip) {
@@ -222,7 +224,6 @@ inline PlyMesh read_ply(const char* data, size_t size) {
             if (fi >= 0 && e.props[fi].count == Type::None) throw MeshError(0, e.name + " vertex_indices must be a list");
             if (is_face) ti = e.index("texcoord");
             if (ti >= 0 && e.props[ti].count == Type::None) throw MeshError(0, "face texcoord must be a list");
-            if (fi >= 0 && nv < 0) throw MeshError(0, e.name + " comes before the vertex element");
         }
         for (int64_t r = 0; r < e.count; ++r) {
             double x[3] = {0, 0, 0}, uv[2] = {0, 0};
@@ -284,7 +285,6 @@ inline PlyMesh read_ply(const char* data, size_t size) {
             }
         }
     }
-    if (nv < 0) throw MeshError(0, "the file has no vertex element");
     if (m.faces.empty()) throw MeshError(0, "the file holds no faces");
     bool corner_uvs = false;
     for (const Element& e : elements)
