@@ -237,13 +237,18 @@ view = w4.view  # widget_point and drag work on this window's view now
 w4.view.camera.position, w4.view.camera.focal_point, w4.view.camera.up = (0.5, 0.5, 2.5), (0.5, 0.5, 0), (0, 1, 0)
 w4.draw()
 w4.set_brush(mode="erase", radius=0.1)
+started4 = []
+start_job4 = w4.start_job
+w4.start_job = lambda label, *a, **k: started4.append(label) or start_job4(label, *a, **k)
 drag([(0.2, 0.2, 0.0), (0.4, 0.3, 0.0)])
 end = time.monotonic() + 10
 auto = SF.autosave_path(None, mesh)
 while not auto.exists() and time.monotonic() < end:
     app.processEvents()
     time.sleep(0.05)
+w4.wait()
 out["autosaved"] = auto.exists() and (0, "mask") in SF.load(auto).images
+out["autosaved_on_a_worker"] = any(label.startswith("autosaving") for label in started4)
 crashed = auto.read_bytes()
 w4.answer = True
 w4.close()  # discarding on purpose removes the autosave

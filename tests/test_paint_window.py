@@ -104,7 +104,7 @@ def test_the_window_paints_undoes_saves_and_refuses(display, tmp_path):
     # on an 80-face sphere, with the mouse jumping a sixth of the view at a time, every painted face
     # faces the camera (dabs go where rays from the cursor's path hit, not on chords through it)
     assert r["coarse_painted_faces"] >= 6 and r["coarse_faces_facing_away"] == 0
-    assert r["autosaved"] and r["autosave_removed_on_discard"]
+    assert r["autosaved"] and r["autosaved_on_a_worker"] and r["autosave_removed_on_discard"]
     assert r["autosave_offered"] and r["autosave_restored"]
     assert r["shortcuts_listed"] and r["preview_shown"]
     assert r["compare_domains"] == ["surface", "solid", "uv", "triplanar"]

@@ -58,9 +58,10 @@ class Job:
     """Work on a worker thread; `done(result)` or `failed(message)` runs on the UI thread.
     `ended` is called on the worker thread when the work is over (the window's wake-up)."""
 
-    def __init__(self, label, work, done, failed, reads_only=False, ended=None):
+    def __init__(self, label, work, done, failed, reads_only=False, ended=None, writes=False):
         self.label, self.work, self.done, self.failed = label, work, done, failed
         self.reads_only = reads_only  # a preview, a comparison, a bake: painting may go on meanwhile
+        self.writes = writes  # writes a file: closing the window waits for it (no temporary file left)
         self.result = self.error = None
         self.ended = ended
         self.over = False  # set before `ended`: the thread may still be finishing when it is read
@@ -384,8 +385,8 @@ class PaintWindow(QtWidgets.QMainWindow):
 
     # --- jobs ----------------------------------------------------------------------------------
 
-    def start_job(self, label, work, done, failed=None, reads_only=False):
-        job = Job(label, work, done, failed, reads_only, ended=self._wake.emit)
+    def start_job(self, label, work, done, failed=None, reads_only=False, writes=False):
+        job = Job(label, work, done, failed, reads_only, ended=self._wake.emit, writes=writes)
         self.jobs.append(job)
         job.thread.start()
         self._show_status()
@@ -1196,7 +1197,7 @@ class PaintWindow(QtWidgets.QMainWindow):
             progress.close()
             self._report(message)
 
-        job = self.start_job(f"baking {Path(path).name}", work, done, failed, reads_only=True)
+        job = self.start_job(f"baking {Path(path).name}", work, done, failed, reads_only=True, writes=True)
         job.step = 0
         progress.canceled.connect(job.cancelled.set)
         timer = QtCore.QTimer(progress)
@@ -1233,24 +1234,39 @@ class PaintWindow(QtWidgets.QMainWindow):
         SF.save(SF.of_canvas(self.canvas, self.mesh_path, self.camera_dict()), path)
         self.session_path = path
         self.dirty = False
+        self._finish_writes()  # an autosave under way would land after the clean-up below
         for auto in (SF.autosave_path(path, self.mesh_path), SF.autosave_path(None, self.mesh_path)):
             auto.unlink(missing_ok=True)  # saved: neither the session's autosave nor an unsaved one is newer
         self.statusBar().showMessage(f"saved {path}")
         self.setWindowTitle(f"noisepaint — {self.mesh_path.name} ({path.name})")
         return True
 
+    def _finish_writes(self, timeout: float = 120.0):
+        """Wait for the jobs writing files (autosaves, bakes) to end."""
+        for job in list(self.jobs):
+            if job.writes:
+                job.thread.join(timeout=timeout)
+
     def autosave(self):
-        """Save a copy beside the session (or in the cache folder) when something changed."""
-        if self.canvas is None or not self.dirty or self._stroke is not None:
+        """Save a copy beside the session (or in the cache folder) when something changed: a
+        snapshot taken here, written on a worker (compressing a large mesh's session takes
+        seconds, which would freeze the window every minute while it paints)."""
+        if self.canvas is None or not self.dirty or self._stroke is not None or \
+                any(j.label.startswith("autosaving") for j in self.jobs):
             return
-        if self._autosaved_at is not None and self._autosaved_at >= self._dirty_count():
+        count = self._dirty_count()
+        if self._autosaved_at is not None and self._autosaved_at >= count:
             return
-        try:
-            SF.save(SF.of_canvas(self.canvas, self.mesh_path, self.camera_dict()),
-                    SF.autosave_path(self.session_path, self.mesh_path))
-            self._autosaved_at = self._dirty_count()
-        except OSError as exc:
-            self.statusBar().showMessage(f"autosave failed: {exc}")
+        snapshot = SF.of_canvas(self.canvas, self.mesh_path, self.camera_dict())  # copies: ms
+        target, canvas = SF.autosave_path(self.session_path, self.mesh_path), self.canvas
+
+        def done(_):
+            if self.canvas is canvas:  # not another painting opened meanwhile
+                self._autosaved_at = count
+
+        self.start_job(f"autosaving {target.name}", lambda job: SF.save(snapshot, target), done,
+                       failed=lambda message: self.statusBar().showMessage(f"autosave failed: {message}"),
+                       reads_only=True, writes=True)
 
     def _dirty_count(self):
         return len(self.canvas.history.undo_steps) + 1000 * len(self.canvas.history.redo_steps) + \
@@ -1265,10 +1281,11 @@ class PaintWindow(QtWidgets.QMainWindow):
         if not self._may_discard():
             event.ignore()
             return
-        if self.canvas is not None and self.dirty:  # discarded on purpose: no autosave offered next time
-            SF.autosave_path(self.session_path, self.mesh_path).unlink(missing_ok=True)
         for job in self.jobs:
             job.cancelled.set()
+        self._finish_writes()  # cancelled bakes stop before they write; a write under way ends
+        if self.canvas is not None and self.dirty:  # discarded on purpose: no autosave offered next time
+            SF.autosave_path(self.session_path, self.mesh_path).unlink(missing_ok=True)
         self._poll.stop()
         self._autosave.stop()
         self._rest.stop()
