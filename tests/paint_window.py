@@ -177,7 +177,13 @@ w.save_to(session)
 key("1")
 drag([(0.5, y, 0.0) for y in np.linspace(0.3, 0.7, 5)])
 out["dirty_after_stroke"] = w.dirty
+started = []
+start_job = w.start_job
+w.start_job = lambda label, *a, **k: started.append(label) or start_job(label, *a, **k)
 key("S", QtCore.Qt.ControlModifier, w)
+w.wait()
+w.start_job = start_job
+out["saved_on_a_worker"] = any(label.startswith("saving") for label in started)
 out["clean_after_save"] = not w.dirty
 saved = SF.load(session)
 same = saved.images.keys() == {(k, n) for k in range(len(c.layers)) for n in ("mask", "frequency", "isotropy")

@@ -1213,11 +1213,12 @@ class PaintWindow(QtWidgets.QMainWindow):
                 "fov": float(cam.view_angle)}
 
     def save(self):
+        """Ctrl+S: the session, written on a worker (see save_to)."""
         if self.canvas is None:
             return False
         if self.session_path is None:
             return self.save_as()
-        return self.save_to(self.session_path)
+        return self.save_to(self.session_path, background=True)
 
     def save_as(self):
         if self.canvas is None:
@@ -1225,20 +1226,37 @@ class PaintWindow(QtWidgets.QMainWindow):
         path, _ = QtWidgets.QFileDialog.getSaveFileName(self, "Save session",
                                                         str(self.mesh_path.with_suffix(SF.SUFFIX)),
                                                         f"Sessions (*{SF.SUFFIX})")
-        return self.save_to(path) if path else False
+        return self.save_to(path, background=True) if path else False
 
-    def save_to(self, path) -> bool:
+    def save_to(self, path, background: bool = False) -> bool:
+        """Save the session to `path`: now, or with `background` a snapshot written on a worker
+        (a large mesh's session takes seconds to compress) while painting goes on; the painting
+        counts as saved if nothing changed meanwhile."""
         path = Path(path)
         if path.suffix != SF.SUFFIX:
             path = path.with_name(path.name + SF.SUFFIX)
-        SF.save(SF.of_canvas(self.canvas, self.mesh_path, self.camera_dict()), path)
-        self.session_path = path
-        self.dirty = False
-        self._finish_writes()  # an autosave under way would land after the clean-up below
-        for auto in (SF.autosave_path(path, self.mesh_path), SF.autosave_path(None, self.mesh_path)):
-            auto.unlink(missing_ok=True)  # saved: neither the session's autosave nor an unsaved one is newer
-        self.statusBar().showMessage(f"saved {path}")
-        self.setWindowTitle(f"noisepaint — {self.mesh_path.name} ({path.name})")
+        if any(j.label.startswith("saving") for j in self.jobs):
+            self.statusBar().showMessage("a save is under way")
+            return False
+        snapshot, count, canvas = SF.of_canvas(self.canvas, self.mesh_path, self.camera_dict()), \
+            self._dirty_count(), self.canvas
+
+        def done(_):
+            if self.canvas is not canvas:  # another painting opened meanwhile: its state is its own
+                return
+            self.session_path = path
+            self.dirty = self._dirty_count() != count
+            self._finish_writes()  # an autosave under way would land after the clean-up below
+            for auto in (SF.autosave_path(path, self.mesh_path), SF.autosave_path(None, self.mesh_path)):
+                auto.unlink(missing_ok=True)  # saved: neither the session's autosave nor an unsaved one is newer
+            self.statusBar().showMessage(f"saved {path}")
+            self.setWindowTitle(f"noisepaint — {self.mesh_path.name} ({path.name})")
+
+        if not background:
+            done(SF.save(snapshot, path))
+            return True
+        self.start_job(f"saving {path.name}", lambda job: SF.save(snapshot, path), done, reads_only=True,
+                       writes=True)
         return True
 
     def _finish_writes(self, timeout: float = 120.0):
