@@ -82,13 +82,15 @@ outputs = ["out/{{job}}-{{mesh}}.tx", {{path = "out/{{job}}-{{mesh}}.png", color
 
 def test_a_broken_mesh_and_a_killed_worker_fail_alone(tmp_path, monkeypatch, capfd):
     (tmp_path / "out").mkdir()
+    _write(tmp_path / "blocker", "a file where an output folder would be made\n")
     _write(tmp_path / "broken.obj", "v 0 0 0\nv 1 0 0\nf 1 2 7\n")  # a face with a vertex that is not there
     # three faces on one edge: usable, with a warning that belongs in the summary
     _write(tmp_path / "fin.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 -1 0\nv 0 0 1\nf 1 2 3\nf 1 2 4\nf 1 2 5\n")
     job = _write(tmp_path / "jobs.json", json.dumps({
         "defaults": {"size": 64, "outputs": ["out/{mesh}.exr", "out/{mesh}.png"]},
         "job": [{"mesh": ["sphere", "broken.obj", "torus", "vase", "fin.obj"]},
-                {"name": "nowhere", "mesh": "capsule_uv", "outputs": ["missing-folder/{mesh}.exr"]}]}))
+                {"name": "nowhere", "mesh": "capsule_uv", "outputs": ["blocker/maps/{mesh}.exr"]},
+                {"name": "made", "mesh": "sphere", "outputs": ["made/{mesh}/{size}.exr"]}]}))
     # the first unit to start kills its worker process (os._exit): Dask runs it again elsewhere
     monkeypatch.setenv("NOISEPAINT_BATCH_TEST_CRASH", str(tmp_path / "crashed"))
     status, text, summary = _run(job)
@@ -98,13 +100,15 @@ def test_a_broken_mesh_and_a_killed_worker_fail_alone(tmp_path, monkeypatch, cap
     assert bakes[("broken.obj", "job 1")]["status"] == "failed"
     assert "broken.obj" in bakes[("broken.obj", "job 1")]["reason"]
     assert bakes[("capsule_uv.obj", "job 2")]["status"] == "failed"
-    assert "missing-folder" in bakes[("capsule_uv.obj", "job 2")]["reason"]
+    assert "cannot make folder" in bakes[("capsule_uv.obj", "job 2")]["reason"]
+    assert "blocker is a file" in bakes[("capsule_uv.obj", "job 2")]["reason"]
+    assert bakes[("sphere.obj", "job 3")]["status"] == "done" and (tmp_path / "made/sphere/64.exr").is_file()
     for name in ("sphere.obj", "torus.obj", "vase.obj", "fin.obj"):
         assert bakes[(name, "job 1")]["status"] == "done"
         assert len(bakes[(name, "job 1")]["files"]) == 2
     assert any("non-manifold" in w for w in bakes[("fin.obj", "job 1")]["warnings"])
     assert "SurfaceWarning" not in capfd.readouterr().err  # not a worker's raw warning line
-    assert summary["lost_workers"] >= 1 and summary["done"] == 4 and summary["failed"] == 2
+    assert summary["lost_workers"] >= 1 and summary["done"] == 5 and summary["failed"] == 2
     assert "lost 1 time" in text and "failed" in text, text  # the table says what happened
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == sorted(
         f"{m}.{e}" for m in ("sphere", "torus", "vase", "fin") for e in ("exr", "png"))

@@ -258,14 +258,24 @@ def run(job, *, scheduler: str | None = None, workers: int | None = None, resume
 
 
 def _check_targets(runs: list[_Run]) -> None:
-    """Before any work, each bake's output folders must take new files; a bake whose do not fails
+    """Before any work, each bake's output folders are made where missing (a library's paths
+    name folders per mesh: out/{mesh}/...) and must take new files; a bake whose do not fails
     with the reason, the others go on."""
     from ..io_util import check_outputs
 
     for r in runs:
+        targets = [tasks.tile_path(o.path, 1001, [1001]) for o in r.bake.outputs]
         try:
-            check_outputs([(tasks.tile_path(o.path, 1001, [1001]), "output") for o in r.bake.outputs],
-                          inputs=[(r.bake.mesh, "mesh")] if r.bake.mesh else [])
+            for target in targets:
+                folder = Path(target).parent
+                try:
+                    folder.mkdir(parents=True, exist_ok=True)
+                except OSError as exc:
+                    if not folder.is_dir():
+                        blocked = next((f for f in (folder, *folder.parents) if f.exists()), folder)
+                        why = f"{blocked} is a file" if blocked.is_file() else (exc.strerror or str(exc))
+                        raise OSError(f"output {target}: cannot make folder {folder}: {why}") from None
+            check_outputs([(t, "output") for t in targets], inputs=[(r.bake.mesh, "mesh")] if r.bake.mesh else [])
         except (ValueError, OSError) as exc:
             r.fail(str(exc))
 
