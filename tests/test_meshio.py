@@ -106,6 +106,26 @@ def test_obj_with_uvs_on_some_faces_only_warns_and_drops_them(tmp_path):
     assert not s.has_uvs and len(s.faces) == 2
 
 
+def test_obj_lines_continue_after_a_backslash(tmp_path):
+    """A line ending in '\\' continues on the next (blanks and CR after it allowed), not a
+    comment's; the result is the file written on one line."""
+    one = tmp_path / "one.obj"
+    one.write_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nf 1/1 2/2 3/3 4/4\n")
+    split = tmp_path / "split.obj"
+    split.write_bytes(b"v 0 0 0\nv 1 \\\n0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n"
+                      b"# a comment ending in a backslash \\\nf 1/1 2/2 \\ \r\n  3/3 \\\n 4/4\n")
+    a, b = nzp.load_surface(one), nzp.load_surface(split)
+    assert np.array_equal(a.vertices, b.vertices) and np.array_equal(a.faces, b.faces)
+    assert np.array_equal(a.uvs[a.uv_faces], b.uvs[b.uv_faces])
+    bad = tmp_path / "bad.obj"  # an error names the line the statement starts on
+    bad.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 \\\n 3 9\nf 1 2 3\n")
+    with pytest.raises(nzp.SurfaceError, match="bad.obj: line 4: vertex index 9 is past the last of the 3"):
+        nzp.load_surface(bad)
+    bad.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 \\\n 3\nf 1 2 x\n")
+    with pytest.raises(nzp.SurfaceError, match="bad.obj: line 6: a face corner must start"):
+        nzp.load_surface(bad)
+
+
 @pytest.mark.parametrize("content, message", [
     ("v 0 0 zero\nf 1 2 3\n", "line 1: a 'v' line needs three numbers"),
     ("v 0 0 0\nv 1 0\nf 1 2 3\n", "line 2: a 'v' line needs three numbers"),

@@ -6,7 +6,8 @@
 // data of the file still lines up. uvs keep their own indices (seams stay seams). Negative indices
 // count back from the last element defined before the face. 'v' needs three coordinates (a fourth
 // is ignored), 'vt' one or two; normals, groups, objects, materials, smoothing, lines and points
-// are skipped. Faces that give uv indices and faces that do not may mix: uv_complete says whether
+// are skipped. A line ending in '\' continues on the next (long faces of some exporters); errors
+// name the line a statement starts on. Faces that give uv indices and faces that do not may mix: uv_complete says whether
 // every face gave them (without it the uvs are unusable).
 // ------------------------------------------------------------------------------------------
 #pragma once
@@ -39,6 +40,16 @@ namespace obj_detail {
 
 inline bool blank(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v'; }
 
+// Where a line [s, eol) that is not a comment ends in a continuation backslash (blanks after it
+// allowed), or nullptr.
+inline const char* continuation(const char* s, const char* eol) {
+    while (s < eol && blank(*s)) ++s;
+    if (s >= eol || *s == '#') return nullptr;
+    const char* e = eol;
+    while (e > s && blank(e[-1])) --e;
+    return e > s && e[-1] == '\\' ? e - 1 : nullptr;
+}
+
 // A number at p (a leading '+' allowed, as Python's float and int take it); advances p.
 template <class T>
 inline bool number(const char*& p, const char* end, T& out) {
@@ -63,19 +74,37 @@ inline ObjMesh read_obj(const char* data, size_t size) {
     // still define them, so they are judged at the end (empty for a file in the usual order)
     std::vector<std::pair<int64_t, int64_t>> ahead_v, ahead_t;
     std::vector<int64_t> vi, ti;
-    while (p < end) {
-        ++line;
-        const char* eol = static_cast<const char*>(std::memchr(p, '\n', static_cast<size_t>(end - p)));
+    std::string joined;  // a statement continued over several lines, joined with blanks
+    const auto next_line = [&](const char*& s, const char*& eol) {
+        eol = static_cast<const char*>(std::memchr(p, '\n', static_cast<size_t>(end - p)));
         if (!eol) eol = end;
-        const char* s = p;
+        s = p;
         p = eol + 1;
+    };
+    while (p < end) {
+        const int64_t at = ++line;  // where the statement starts
+        const char* s;
+        const char* eol;
+        next_line(s, eol);
+        if (const char* cut = continuation(s, eol)) {
+            joined.assign(s, cut);
+            while (cut && p < end) {
+                ++line;
+                next_line(s, eol);
+                cut = continuation(s, eol);
+                joined.push_back(' ');
+                joined.append(s, cut ? cut : eol);
+            }
+            s = joined.data();
+            eol = s + joined.size();
+        }
         while (s < eol && blank(*s)) ++s;
         if (s >= eol || *s == '#') continue;
         const char* k = s;
         while (s < eol && !blank(*s)) ++s;
         const size_t klen = static_cast<size_t>(s - k);
         const auto fail = [&](const std::string& why) {
-            throw MeshError(line, why);
+            throw MeshError(at, why);
         };
         if (klen == 1 && k[0] == 'v') {
             double x[3];
@@ -108,7 +137,7 @@ inline ObjMesh read_obj(const char* data, size_t size) {
                     a += nv;
                 } else {
                     a -= 1;
-                    if (a >= nv) ahead_v.emplace_back(line, a + 1);
+                    if (a >= nv) ahead_v.emplace_back(at, a + 1);
                 }
                 vi.push_back(a);
                 int64_t t = -1;
@@ -121,7 +150,7 @@ inline ObjMesh read_obj(const char* data, size_t size) {
                             t += nt;
                         } else {
                             t -= 1;
-                            if (t >= nt) ahead_t.emplace_back(line, t + 1);
+                            if (t >= nt) ahead_t.emplace_back(at, t + 1);
                         }
                     }
                     if (s < eol && *s == '/') {  // a normal index: skipped
