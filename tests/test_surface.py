@@ -165,6 +165,17 @@ def test_zero_area_faces_dropped_with_a_count_and_alignment_kept():
     assert s.report.dropped_faces == 2 and s.report.unreferenced_vertices == 1
 
 
+def test_repeated_faces_are_dropped_with_a_count():
+    V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]], float)
+    F = np.array([[0, 1, 2], [1, 3, 2], [1, 2, 0], [0, 1, 2]])  # faces 2 and 3: face 0 again
+    with pytest.warns(nzp.SurfaceWarning, match="dropped 2 faces that repeat the corners of another"):
+        s = nzp.Surface(V, F, uvs=V[:, :2], uv_faces=F)
+    assert s.faces.tolist() == [[0, 1, 2], [1, 3, 2]] and s.source_faces.tolist() == [0, 1]
+    assert s.uv_faces.tolist() == s.faces.tolist()
+    assert s.report.repeated_faces == 2 and "2 repeated faces dropped" in str(s.report)
+    assert s.report.non_manifold_edges == 0 and s.area == pytest.approx(1.0)
+
+
 def test_non_manifold_and_components_are_reported_not_fatal():
     V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [5, 5, 5], [6, 5, 5], [5, 6, 5]], float)
     F = np.array([[0, 1, 2], [1, 0, 3], [0, 1, 4], [5, 6, 7]])  # edge (0, 1) in three faces

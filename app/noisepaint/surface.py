@@ -56,11 +56,13 @@ class MeshReport:
     boundary_edges: int         # edges of one face only (open surfaces have them)
     components: int             # connected pieces (through shared vertices)
     turned_faces: int = 0       # faces wound against their neighbours, turned to agree
+    repeated_faces: int = 0     # faces on the corners of an earlier one, removed
 
     def __str__(self) -> str:
+        repeated = f"{self.repeated_faces} repeated faces dropped, " if self.repeated_faces else ""
         return (f"{self.vertices} vertices, {self.faces} faces, {self.components} component(s), "
                 f"{self.boundary_edges} boundary edges, {self.non_manifold_edges} non-manifold edges, "
-                f"{self.dropped_faces} zero-area faces dropped, {self.welded_vertices} duplicate "
+                f"{self.dropped_faces} zero-area faces dropped, {repeated}{self.welded_vertices} duplicate "
                 f"positions welded, {self.unreferenced_vertices} unreferenced vertices, "
                 f"{self.turned_faces} faces turned to their neighbours' winding")
 
@@ -176,18 +178,38 @@ class Surface:
             F = F[keep]
             if UVF is not None:
                 UVF = UVF[keep]
+        kept = np.flatnonzero(keep)
+        dbl = dbl[keep]
+        repeated = 0
+        edges, counts, components = _topology(F, len(V))
+        # a face on the corners of an earlier one, wound the same way (a doubled export, merged
+        # scans), repeats its surface: dropped, counted (wound the other way it is a back face).
+        # Only an edge of three or more faces can hold one.
+        if len(counts) and counts.max() > 2:
+            start = np.argmin(F, axis=1)[:, None]  # each face turned to start at its least corner
+            _, first = np.unique(np.take_along_axis(F, (start + np.arange(3)) % 3, axis=1), axis=0, return_index=True)
+            if len(first) < len(F):
+                alone = np.zeros(len(F), bool)
+                alone[first] = True
+                warnings.warn(f"{name}: dropped {len(F) - len(first)} faces that repeat the corners of another "
+                              "(source_faces maps kept faces to the original order)", SurfaceWarning, stacklevel=2)
+                F, kept, dbl = F[alone], kept[alone], dbl[alone]
+                if UVF is not None:
+                    UVF = UVF[alone]
+                repeated = int((~alone).sum())
+                edges, counts, components = _topology(F, len(V))
         d = self.__dict__
         d["name"] = name
         d["normal_weighting"] = normal_weighting
         d["source"] = None if source is None else Path(source)
-        d["source_faces"] = _frozen(np.flatnonzero(keep))
+        d["source_faces"] = _frozen(kept)
         d["vertices"] = _frozen(V, vertices)
         d["faces"] = _frozen(np.ascontiguousarray(F), faces)
-        d["_double_areas"] = _frozen(dbl[keep])
+        d["_double_areas"] = _frozen(dbl)
         d["atlas_info"] = None
         # faces wound against their neighbours (a bad export's) would turn their normals, and so
         # the vertex normals, frames and charts around them, the other way: they are turned
-        edges, counts, components = _topology(self.faces, len(V))  # the same after any turning
+        # (edges, counts and components are the same after any turning)
         turn = None if _no_edge_twice(self.faces, len(V)) else \
             _against_neighbours(V, self.faces, self.face_pairs, self.face_pair_starts, self._double_areas, edges,
                                 counts)
@@ -210,7 +232,7 @@ class Surface:
         d["report"] = MeshReport(vertices=len(V), faces=len(self.faces), dropped_faces=dropped, welded_vertices=_welded,
                                  unreferenced_vertices=int((~used).sum()), non_manifold_edges=int((counts > 2).sum()),
                                  boundary_edges=int((counts == 1).sum()), components=components,
-                                 turned_faces=turned)
+                                 turned_faces=turned, repeated_faces=repeated)
         if self.report.non_manifold_edges:  # several components are no problem: the report counts them
             warnings.warn(f"{name}: {self.report.non_manifold_edges} non-manifold edges (shared by three or more "
                           "faces): vertex normals there average all of them; the mesh is still usable",
