@@ -121,8 +121,8 @@ class frozen_property(cached_property):
 # what the geometry determines: a new atlas (with_uvs) keeps these
 _FARTHEST = 1e15  # the largest coordinate: squared lengths stay finite in float32 (embree) and areas exact
 
-_GEOMETRY_CACHES = ("face_areas", "area", "used_vertices", "bounds", "diagonal", "face_normals", "vertex_normals", "face_pairs",
-                    "face_pair_starts", "face_components", "hash", "_aabb", "bvh")
+_GEOMETRY_CACHES = ("face_areas", "area", "used_vertices", "bounds", "diagonal", "face_normals", "vertex_normals",
+                    "face_pairs", "face_pair_starts", "face_components", "hash", "_aabb", "bvh")
 
 
 class Surface:

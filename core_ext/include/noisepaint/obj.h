@@ -7,8 +7,8 @@
 // count back from the last element defined before the face. 'v' needs three coordinates (a fourth
 // is ignored), 'vt' one or two; normals, groups, objects, materials, smoothing, lines and points
 // are skipped. A line ending in '\' continues on the next (long faces of some exporters); errors
-// name the line a statement starts on. Faces that give uv indices and faces that do not may mix: uv_complete says whether
-// every face gave them (without it the uvs are unusable).
+// name the line a statement starts on. Faces that give uv indices and faces that do not may mix:
+// uv_complete says whether every face gave them (without it the uvs are unusable).
 // ------------------------------------------------------------------------------------------
 #pragma once
 #include <charconv>
