@@ -275,6 +275,25 @@ canvas5 = w5.canvas
 w5.open_mesh(broken)
 w5.wait()
 out["broken_mesh"] = [w5.last_message, w5.canvas is canvas5]
+# uvs over two UDIM tiles cannot hold a painting: the window offers a fresh atlas, and keeps the
+# painting when refused
+sheets5 = two_sheets()
+tiled = sheets5.uvs + np.where(np.arange(len(sheets5.uvs)) >= len(sheets5.uvs) // 2, 1.0, 0.0)[:, None] * [1, 0]
+from noisepaint.surface import Surface  # noqa: E402
+
+udim = write_obj(Surface(sheets5.vertices, sheets5.faces, tiled, sheets5.uv_faces, name="udim"), folder / "udim.obj")
+w5.answer = False
+w5.open_mesh(udim)
+w5.wait()
+out["udim_refused"] = ["UDIM tiles [1001, 1002]" in w5.last_message and "fresh atlas instead" in w5.last_message,
+                       w5.canvas is canvas5]
+w5.answer = True
+w5.open_mesh(udim)
+w5.wait()
+from noisepaint.udim import tiles as udim_tiles  # noqa: E402
+
+out["udim_on_a_fresh_atlas"] = [w5.canvas is not canvas5, w5.canvas.surface.atlas_info is not None,
+                                udim_tiles(w5.canvas.surface) == [1001]]
 w5.dirty = False
 w5.close()
 view = w.view
@@ -378,7 +397,6 @@ app.processEvents()
 # --- the sheets 10^7 from the origin (map coordinates): the view shows them, a click picks them ----------
 sheets = two_sheets()
 offset = np.array([7.1e6, 9.8e6, 0.0])
-from noisepaint.surface import Surface  # noqa: E402
 
 w7 = PaintWindow(write_obj(Surface(sheets.vertices + offset, sheets.faces, sheets.uvs, sheets.uv_faces, name="far"),
                            folder / "far.obj"), size=128, threads=2)

@@ -62,6 +62,8 @@ def test_the_window_paints_undoes_saves_and_refuses(display, tmp_path):
     # square profile: ±1 times the filter's fade
     assert r["family_set"] and r["family_controls"] and r["family_noise_changed"] > 0.5
     assert r["family_frequency_refused"]
+    assert r["udim_refused"] == [True, True] and r["udim_on_a_fresh_atlas"] == [True, True, True], \
+        (r["udim_refused"], r["udim_on_a_fresh_atlas"])
     assert "broken.obj" in r["broken_mesh"][0] and "line 3" in r["broken_mesh"][0] and r["broken_mesh"][1], \
         r["broken_mesh"]
     # a mesh over the window's face threshold orbits as its clustered proxy, shown only while the

@@ -36,7 +36,7 @@ from . import nearby
 from .brush import Reach, falloff
 from .history import Change, History, Recorder
 
-__all__ = ["PaintLayer", "Canvas", "BRUSHES", "PAINTED_FIELDS"]
+__all__ = ["PaintLayer", "Canvas", "NeedsAtlas", "BRUSHES", "PAINTED_FIELDS"]
 
 # brush name: (field it paints, the value it moves the field toward; None: the brush's value)
 BRUSHES = {"mask": ("mask", 1.0), "erase": ("mask", 0.0), "frequency": ("frequency", None),
@@ -49,6 +49,15 @@ FIELD_DOMAINS = ("surface", "uv")       # the domains a direction field (a comb)
 PAINTED_FIELDS = ("mask",) + IMPULSE_FIELDS
 
 _uid = itertools.count(1)
+
+
+class NeedsAtlas(ValueError):
+    """A surface whose uvs cannot hold a painting (they span UDIM tiles); `reason` says so in a
+    sentence. A fresh atlas (Surface.with_atlas) can hold one."""
+
+    def __init__(self, reason: str):
+        super().__init__(f"{reason}: paint it on a fresh atlas (`noisepaint paint --atlas`, surface.with_atlas())")
+        self.reason = reason
 
 
 @dataclass
@@ -126,8 +135,7 @@ class Canvas:
             surface = surface.with_atlas(resolution=self.size)
         tiles = udim_tiles(surface)
         if tiles != [1001]:
-            raise ValueError(f"{surface.name}: its uvs span UDIM tiles {tiles}; painting needs one atlas in tile 1001: "
-                             "paint it on a fresh atlas (`noisepaint paint --atlas`, surface.with_atlas())")
+            raise NeedsAtlas(f"{surface.name}: its uvs span UDIM tiles {tiles}; painting needs one atlas in tile 1001")
         self.surface = surface
         self.colormap = colormap
         self.filtered = filtered

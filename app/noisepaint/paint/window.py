@@ -30,7 +30,7 @@ from ..noise.phasor import PROFILES
 from . import proxy
 from . import session as SF
 from .brush import Spacing
-from .canvas import BRUSHES, FIELD_DOMAINS, IMPULSE_DOMAINS, Canvas, PaintLayer
+from .canvas import BRUSHES, FIELD_DOMAINS, IMPULSE_DOMAINS, Canvas, NeedsAtlas, PaintLayer
 
 __all__ = ["PaintWindow", "run", "SHORTCUTS"]
 
@@ -341,6 +341,7 @@ class PaintWindow(QtWidgets.QMainWindow):
 
         m = bar.addMenu("&File")
         add(m, "Open mesh…", self.ask_open_mesh, "Ctrl+O")
+        add(m, "Open mesh on a fresh atlas…", lambda: self.ask_open_mesh(atlas=True))
         add(m, "Open session…", self.ask_open_session, "Ctrl+Shift+O")
         add(m, "Save session", self.save, "Ctrl+S")
         add(m, "Save session as…", self.save_as, "Ctrl+Shift+S")
@@ -424,13 +425,15 @@ class PaintWindow(QtWidgets.QMainWindow):
 
     # --- opening -------------------------------------------------------------------------------
 
-    def ask_open_mesh(self):
+    def ask_open_mesh(self, atlas: bool = False):
+        """The Open mesh dialog; with `atlas`, the mesh painted on a fresh xatlas atlas (uvs that
+        overlap, mirror or span UDIM tiles cannot hold a painting apart)."""
         if not self._may_discard():
             return
-        path, _ = QtWidgets.QFileDialog.getOpenFileName(self, "Open mesh", "",
-                                                        "Meshes (*.obj *.ply *.stl *.glb *.gltf *.off)")
+        path, _ = QtWidgets.QFileDialog.getOpenFileName(self, "Open mesh on a fresh atlas" if atlas else "Open mesh",
+                                                        "", "Meshes (*.obj *.ply *.stl *.glb *.gltf *.off)")
         if path:
-            self.open_mesh(path)
+            self.open_mesh(path, atlas=atlas)
 
     def ask_open_session(self):
         if not self._may_discard():
@@ -457,10 +460,20 @@ class PaintWindow(QtWidgets.QMainWindow):
                 surface = surface.with_atlas(resolution=size)
             stack = (layers or Layers.preset("granite")).resolve(surface.diagonal)
             paint_layers = [PaintLayer(l, "surface", f"layer {k + 1}") for k, l in enumerate(stack.layers)]
-            return Canvas(surface, paint_layers, size, colormap="YlOrBr_r", threads=threads), said
+            try:
+                return Canvas(surface, paint_layers, size, colormap="YlOrBr_r", threads=threads), said, None
+            except NeedsAtlas as exc:  # asked on the UI thread
+                return None, said, (surface, exc)
 
         def done(result):
-            (canvas, said), display = result
+            (canvas, said, refused), display = result
+            if canvas is None:
+                surface, exc = refused
+                if self._ask(f"{exc.reason}. Paint it on a fresh atlas instead?"):
+                    self.open_mesh(path, layers, atlas=True, loaded=(surface, said))
+                else:
+                    self.statusBar().showMessage(f"not opened: {exc}")
+                return
             self._set_canvas(canvas, display, path, None, None)
             if said:
                 self.statusBar().showMessage("; ".join(said))
@@ -474,7 +487,8 @@ class PaintWindow(QtWidgets.QMainWindow):
         Gives (what work gave, the display mesh)."""
         def run(job):
             result = work(job)
-            return result, _display_mesh(result[0] if isinstance(result, tuple) else result)
+            canvas = result[0] if isinstance(result, tuple) else result
+            return result, None if canvas is None else _display_mesh(canvas)
         return run
 
     def open_session(self, path, offer_autosave: bool = True, mesh_path=None, size: int | None = None,
@@ -562,8 +576,8 @@ class PaintWindow(QtWidgets.QMainWindow):
         self._show_status()
         if canvas.texels.overlaps > 1e-3 * len(canvas.texels):
             self._report(f"{self.mesh_path.name}: {canvas.texels.overlaps} texels lie in two uv triangles (mirrored or "
-                         "stacked charts): painting one side paints the other too; open it with a fresh atlas "
-                         "(noisepaint paint --atlas) to paint them apart")
+                         "stacked charts): painting one side paints the other too; open it on a fresh atlas "
+                         "(File ▸ Open mesh on a fresh atlas, or noisepaint paint --atlas) to paint them apart")
 
     # --- layers panel ----------------------------------------------------------------------------
 
