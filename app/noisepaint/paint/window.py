@@ -128,8 +128,8 @@ def _display_mesh(canvas):
 
 def _load(path):
     """The surface at `path` and what loading it warned of (the mesh's report, for the status
-    bar). On a worker, the warnings of other threads meanwhile are caught too: none run then
-    but read-only jobs, which do not warn."""
+    bar). Python's warning filters are the process's: on a worker, what another thread warns of
+    meanwhile (a preview running beside) is caught here too."""
     from ..meshio import load_surface
 
     with warnings.catch_warnings(record=True) as said:
