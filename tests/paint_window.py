@@ -5,6 +5,7 @@ and key events, and prints what it found as JSON on its last line. Not a test mo
 """
 import json
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -184,6 +185,13 @@ key("S", QtCore.Qt.ControlModifier, w)
 w.wait()
 w.start_job = start_job
 out["saved_on_a_worker"] = any(label.startswith("saving") for label in started)
+# a save waits for an autosave under way, not for a bake's evaluation (a job that writes a file too)
+gate = threading.Event()
+slow = w.start_job("baking slow.exr", lambda job: gate.wait(30), lambda _: None, reads_only=True, writes=True)
+w.save_to(session)
+out["save_waits_not_for_bakes"] = slow.thread.is_alive()
+gate.set()
+w.wait()
 out["clean_after_save"] = not w.dirty
 saved = SF.load(session)
 same = saved.images.keys() == {(k, n) for k in range(len(c.layers)) for n in ("mask", "frequency", "isotropy")

@@ -100,6 +100,7 @@ def test_the_window_paints_undoes_saves_and_refuses(display, tmp_path):
     assert r["phasor_controls"] and r["phasor_var_max"] > 0.1
     assert r["phasor_square_error"] < 1e-3 and r["phasor_square_signs"] == [-1.0, 1.0]
     assert r["dirty_after_stroke"] and r["saved_on_a_worker"] and r["clean_after_save"]
+    assert r["save_waits_not_for_bakes"]
     assert r["saved_equals_canvas"] and r["saved_layers"]
     assert "not a noisepaint session, or truncated or corrupt" in r["corrupt_message"] and r["canvas_kept"]
     assert r["reopened_equal"]

@@ -1260,7 +1260,7 @@ class PaintWindow(QtWidgets.QMainWindow):
                 return
             self.session_path = path
             self.dirty = self._dirty_count() != count
-            self._finish_writes()  # an autosave under way would land after the clean-up below
+            self._finish_writes("autosaving")  # one under way would land after the clean-up below
             for auto in (SF.autosave_path(path, self.mesh_path), SF.autosave_path(None, self.mesh_path)):
                 auto.unlink(missing_ok=True)  # saved: neither the session's autosave nor an unsaved one is newer
             self.statusBar().showMessage(f"saved {path}")
@@ -1273,10 +1273,11 @@ class PaintWindow(QtWidgets.QMainWindow):
                        writes=True)
         return True
 
-    def _finish_writes(self, timeout: float = 120.0):
-        """Wait for the jobs writing files (autosaves, bakes) to end."""
+    def _finish_writes(self, label: str = "", timeout: float = 120.0):
+        """Wait for the jobs writing files (saves, autosaves, bakes) to end; those whose label
+        starts with `label` alone (a save waits for an autosave, not for a bake's evaluation)."""
         for job in list(self.jobs):
-            if job.writes:
+            if job.writes and job.label.startswith(label):
                 job.thread.join(timeout=timeout)
 
     def autosave(self):
