@@ -312,8 +312,7 @@ def _write_glb(path: Path, surface, groups: dict, colors: dict, normals: dict | 
 def _centre(surface) -> np.ndarray:
     """The surface's centre rounded to a whole unit, so the translation reads plainly; (0, 0, 0)
     for a mesh near the origin, which float32 holds well."""
-    V = surface.vertices
-    lower, upper = V.min(axis=0), V.max(axis=0)
+    lower, upper = surface.bounds
     if np.abs(np.r_[lower, upper]).max() <= 1e3 * max(float(np.max(upper - lower)), 1e-300):
         return np.zeros(3)
     return np.round(surface.centre)
