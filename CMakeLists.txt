@@ -33,7 +33,8 @@ nanobind_add_module(_core NB_STATIC NOMINSIZE
   core_ext/bindings/bind_gabor.cpp
   core_ext/bindings/bind_raster.cpp
   core_ext/bindings/bind_mesh.cpp
-  core_ext/bindings/bind_lattice.cpp)
+  core_ext/bindings/bind_lattice.cpp
+  core_ext/bindings/bind_voxels.cpp)
 noisepaint_kernel_options(_core)
 
 # noisepaint._verify: what the tests and benchmarks check _core against (gabor/reference.h, the

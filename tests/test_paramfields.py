@@ -281,6 +281,24 @@ def test_a_repainted_texel_field_carries_its_voxels_exactly():
     assert np.array_equal(field.voxels(wider).low, TexelField(plane, uvs, image, "frequency").voxels(wider).low)
 
 
+@pytest.mark.parametrize("shape", [(1, 1, 1), (1, 6, 1), (7, 1, 3), (9, 10, 11), (40, 3, 70), (33, 34, 35)])
+def test_the_fast_dilation_is_the_reference_bit_for_bit(shape):
+    """The bounds a voxel field keeps (the C++ van Herk / Gil-Werman passes) against scipy's
+    minimum and maximum filters: equal for half-widths from none to wider than the grid, on
+    random values and on plateaus (ties), whatever the grid's shape."""
+    rng = np.random.default_rng(sum(shape))
+    for values in (rng.random(shape, np.float32), np.floor(4 * rng.random(shape, np.float32))):
+        for r in (0, 1, 2, 3, 5, 8, 50):
+            low, high = paramfields._dilated(values, r)
+            ref_low, ref_high = paramfields.dilated_reference(values, r)
+            assert low.dtype == high.dtype == np.float32 and low.shape == values.shape
+            assert np.array_equal(low, ref_low) and np.array_equal(high, ref_high), (shape, r)
+    sliced = rng.random((20, 30, 40), np.float32)[2:15, ::2, 5:31]  # a slab: not contiguous
+    assert np.array_equal(paramfields._dilated(sliced, 4)[1], paramfields.dilated_reference(sliced, 4)[1])
+    with pytest.raises(ValueError, match="half-width"):
+        nzp._core.dilate_min_max(np.zeros((2, 2, 2), np.float32), -1)
+
+
 def test_a_mask_that_rounds_to_almost_zero_hides_its_layer(plane):
     """A lone layer is normalised back to full strength wherever its mask is above 0, so a mask
     read as 1e-14 beside painted texels (bilinear rounding) would show it in full where the

@@ -8,6 +8,7 @@ void bind_gabor(nb::module_& m);
 void bind_raster(nb::module_& m);
 void bind_mesh(nb::module_& m);
 void bind_lattice(nb::module_& m);
+void bind_voxels(nb::module_& m);
 
 NB_MODULE(_core, m) {
     m.doc() = "noisepaint's C++ kernels. Use the noisepaint package; this module is internal.";
@@ -15,6 +16,7 @@ NB_MODULE(_core, m) {
     bind_raster(m);
     bind_mesh(m);
     bind_lattice(m);
+    bind_voxels(m);
     // how floating point was compiled: results agree bit for bit between builds that agree here
     m.def("build_info", [] {
         nb::dict d;
