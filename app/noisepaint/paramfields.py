@@ -144,6 +144,29 @@ class ScalarField:
                 f"range {self.values.min():g}..{self.values.max():g})")
 
 
+class _Reads:
+    """Which texels a field's voxels read: each voxel's uv, and the voxels grouped by the texel
+    their bilinear lookups start from (``order[offsets[s]:offsets[s + 1]]`` start at texel s), so
+    a dab finds the voxels it changes without visiting every voxel."""
+
+    def __init__(self, uv, order, offsets):
+        self.uv, self.order, self.offsets = uv, order, offsets
+
+    @classmethod
+    def of(cls, uv, start, texels: int) -> "_Reads":
+        order = np.argsort(start, kind="stable").astype(np.int32)
+        offsets = np.zeros(texels + 1, np.int32 if len(start) < 2 ** 31 else np.int64)
+        np.cumsum(np.bincount(start, minlength=texels), out=offsets[1:])
+        return cls(uv, order, offsets)
+
+    def starting_at(self, texels) -> np.ndarray:
+        """The voxels (sorted flat indices) whose lookups start at any of `texels`."""
+        first = self.offsets[texels].astype(np.int64)
+        count = self.offsets[np.asarray(texels) + 1] - first
+        at = np.repeat(first - (np.cumsum(count) - count), count) + np.arange(int(count.sum()))
+        return np.unique(self.order[at]).astype(np.int64)
+
+
 class TexelField:
     """Field `name` painted per texel: an image (height, width) over the uv square, read at a
     sample through `uvs`, the corner uvs (m, 3, 2) of the surface's faces (the atlas it was
@@ -195,12 +218,11 @@ class TexelField:
 
     def _lookups(self, n, face, bary):
         """The voxel values at closest points (face, bary) of a grid of `n` voxels, and what
-        :meth:`repainted` needs to redo them: each voxel's uv and the texel its bilinear lookup
-        starts from."""
+        :meth:`repainted` needs to redo them (:class:`_Reads`)."""
         uv = np.einsum("kc,kcd->kd", bary, self.uvs[face])
         values = np.asarray(bilinear(self.image, uv), np.float32).reshape(n)
         x0, y0, _, _ = _bilinear_corner(self.image.shape, uv)
-        return values, (uv, (y0 * self.image.shape[1] + x0).astype(np.int32))
+        return values, _Reads.of(uv, (y0 * self.image.shape[1] + x0).astype(np.int32), self.image.size)
 
     def repainted(self, image, pixels) -> tuple:
         """This field with `image`, which differs from this field's image only at the flat texel
@@ -217,23 +239,22 @@ class TexelField:
         if not held:
             return new, None, None
         h, w = self.image.shape
-        mark = np.zeros(h * w, bool)
-        mark[np.asarray(pixels, np.int64)] = True
-        mark = mark.reshape(h, w)
-        starts = mark.copy()  # starts[y, x]: a lookup starting at texel (x, y) reads a marked texel
-        starts[:, :-1] |= mark[:, 1:]
-        starts[:-1, :] |= starts[1:, :]
-        starts = starts.ravel()
+        # a lookup starting at texel s reads s, s + 1, s + w and s + w + 1: the starts that read a
+        # changed texel p are p and its neighbours to the left and above
+        p = np.asarray(pixels, np.int64).reshape(-1)
+        x, y = p % w, p // w
+        starts = np.concatenate([p, (p - 1)[x > 0], (p - w)[y > 0], (p - w - 1)[(x > 0) & (y > 0)]])
         grids = list(self.__dict__.get("_voxels", {}).items())
         points, depths = [], []
         new_values, new_grids = {}, {}
-        for box, (values, (uv, start)) in held:
-            idx = np.flatnonzero(starts[start])
+        for box, (values, reads) in held:
+            idx = reads.starting_at(starts)
+            uv = reads.uv
             looked = np.asarray(bilinear(new.image, uv[idx]), np.float32)
             changed = idx[looked != values.reshape(-1)[idx]]
             values = values.copy()
             values.reshape(-1)[idx] = looked
-            new_values[box] = (values, (uv, start))
+            new_values[box] = (values, reads)
             for key, grid in grids:
                 if key[0] == box:
                     new_grids[key] = grid.repainted(values, changed, new.range)

@@ -73,9 +73,15 @@ def within(centres, spacing: float | None, points, hops) -> np.ndarray:
 
 
 def _queried(centres, points, hops) -> np.ndarray:
-    """within() by a nearest-neighbour query per point."""
+    """within() by a nearest-neighbour query per point; points farther than their hop from the
+    centres' bounding box (no nearer to any centre) are answered without one."""
     from scipy.spatial import cKDTree
 
-    d, _ = cKDTree(centres).query(points, distance_upper_bound=float(np.max(hops)) * (1 + 1e-12) + 1e-300,
-                                  workers=2)
-    return d <= hops
+    out = np.zeros(len(points), bool)
+    lo, hi = centres.min(axis=0), centres.max(axis=0)
+    near = np.flatnonzero(np.linalg.norm(np.maximum(np.maximum(lo - points, points - hi), 0.0), axis=1) <= hops)
+    if len(near):
+        d, _ = cKDTree(centres).query(points[near], distance_upper_bound=float(np.max(hops[near])) * (1 + 1e-12)
+                                      + 1e-300, workers=2 if len(near) > 4096 else 1)
+        out[near] = d <= hops[near]
+    return out
