@@ -333,6 +333,27 @@ cos = np.einsum("ij,ij->i", normals / np.linalg.norm(normals, axis=1, keepdims=T
 out["seam_points"] = [len(points), int(where.max() + 1)]
 out["seam_normal_spread"] = float(np.degrees(np.arccos(np.clip(cos.min(), -1.0, 1.0))))
 
+# a closed surface turned outward is drawn without its far faces, and shows the same from any side
+# (the first window's two sheets are open: both sides drawn)
+mesh_prop = v6.actors["mesh"].GetProperty()
+out["culling"] = [bool(mesh_prop.GetBackfaceCulling()), bool(w.view.actors["mesh"].GetProperty().GetBackfaceCulling())]
+culled_diff = []
+saved = v6.camera_position
+for azimuth, elevation in ((0, 0), (90, 35), (110, -80)):
+    v6.camera.Azimuth(azimuth)
+    v6.camera.Elevation(elevation)
+    v6.camera.OrthogonalizeViewUp()
+    v6.renderer.ResetCameraClippingRange()
+    frames = []
+    for cull in (True, False):
+        mesh_prop.SetBackfaceCulling(cull)
+        w6.draw()
+        frames.append(np.asarray(v6.screenshot(return_img=True), np.float64))
+    culled_diff.append(float(np.abs(frames[0] - frames[1]).max(axis=2).mean()))
+mesh_prop.SetBackfaceCulling(True)
+v6.camera_position = saved
+out["culled_diff"] = culled_diff
+
 
 def shot6():
     w6.draw()  # what the view shows now (a screenshot reads the last frame)

@@ -189,6 +189,22 @@ def test_non_manifold_and_components_are_reported_not_fatal():
         nzp.Surface(np.r_[V[5:], V[5:] + 3], np.r_[F[3:] - 5, F[3:] - 2])
 
 
+def test_a_surface_encloses_only_when_every_piece_is_closed_and_turned_out():
+    """What lets the paint view cull back faces: closed pieces, wound alike, facing out."""
+    sphere = nzp.load_surface(bundled_mesh("sphere"))
+    V, F = sphere.vertices, sphere.faces
+    assert sphere.encloses and nzp.load_surface(bundled_mesh("torus")).encloses
+    assert not nzp.Surface(V, F[:, [0, 2, 1]]).encloses  # inside out: seen from outside, its far side shows
+    assert not nzp.load_surface(bundled_mesh("straw_hat")).encloses  # open
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert not nzp.Surface(V, F[1:]).encloses  # a hole of one face
+    # two spheres apart: both out, or one of them in
+    both = nzp.Surface(np.r_[V, V + 3.0], np.r_[F, F + len(V)])
+    assert both.encloses
+    assert not nzp.Surface(np.r_[V, V + 3.0], np.r_[F, F[:, [0, 2, 1]] + len(V)]).encloses
+
+
 def test_stray_vertices_stay_out_of_the_bounds_framing_and_up_axis():
     """A vertex no face uses (a modeller's leftover, a scan's outlier) far from the mesh: the box,
     its diagonal (presets' unit), centre, the camera's framing, the up axis and the voxels of

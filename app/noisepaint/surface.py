@@ -393,6 +393,21 @@ class Surface:
         return _core.connected_pieces(np.ascontiguousarray(self.face_pairs), len(self.faces))[1]
 
     @frozen_property
+    def encloses(self) -> bool:
+        """Whether every piece is closed (each edge shared by two faces), its faces wound alike
+        and turned out of the volume it bounds: then, seen from outside, the nearest face along
+        any ray faces the viewer, and a renderer may skip the faces turned away (about half the
+        paint view's render)."""
+        r = self.report
+        if r.boundary_edges or r.non_manifold_edges or not _no_edge_twice(self.faces, len(self.vertices)):
+            return False
+        # six times each piece's volume (divergence theorem; any origin, the piece being closed),
+        # about the box centre to keep the products small
+        P = self.vertices[self.faces] - self.centre
+        signed = np.einsum("ij,ij->i", P[:, 0], np.cross(P[:, 1], P[:, 2]))
+        return bool((np.bincount(self.face_components, signed) > 0).all())
+
+    @frozen_property
     def uv_areas(self) -> np.ndarray:
         """(m,) signed area of each face's uv triangle (negative: wound against the surface)."""
         self.require_uvs("uv areas")

@@ -123,6 +123,7 @@ def _display_mesh(canvas):
     # average each side of a seam alone, and show the seam as a crease
     mesh.point_data.active_normals = normals
     mesh.active_texture_coordinates = uvs.astype(np.float32)
+    canvas.surface.encloses  # found (and kept) here on the worker: the view reads it to cull
     return mesh
 
 
@@ -546,8 +547,11 @@ class PaintWindow(QtWidgets.QMainWindow):
         self._tex = _texture_array(self.texture)
         self.view.clear()
         # render=False: one render at the end, not one per step (each a second on a million faces)
-        self.view.add_mesh(mesh, texture=self.texture, smooth_shading=True, name="mesh", show_scalar_bar=False,
-                           render=False)
+        actor = self.view.add_mesh(mesh, texture=self.texture, smooth_shading=True, name="mesh",
+                                   show_scalar_bar=False, render=False)
+        # a closed surface turned outward shows only faces towards the viewer: drawing the others
+        # too was half of each render (software OpenGL spends its time per triangle)
+        actor.GetProperty().SetBackfaceCulling(s.encloses)
         self._proxy, self._proxy_shown = None, False
         if len(s.faces) > self.lod_faces:
             self._start_proxy(canvas)
@@ -1133,7 +1137,8 @@ class PaintWindow(QtWidgets.QMainWindow):
             mesh = self._display
             view.subplot(0, col)
             view.add_text(labels[domain], font_size=10)
-            view.add_mesh(mesh, texture=pv.Texture(np.ascontiguousarray(image[::-1])), smooth_shading=True)
+            actor = view.add_mesh(mesh, texture=pv.Texture(np.ascontiguousarray(image[::-1])), smooth_shading=True)
+            actor.GetProperty().SetBackfaceCulling(self.canvas.surface.encloses)
             view.camera_position = self.view.camera_position
         view.link_views()
         self.compare_dialog, self.compare_view, self.compare_images = dialog, view, images
