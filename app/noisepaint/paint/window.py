@@ -116,8 +116,11 @@ def _display_mesh(canvas):
     import pyvista as pv
 
     from ..meshio import split_corners
+    from .draw_order import local_order
 
     positions, normals, uvs, tri = split_corners(canvas.surface)
+    keep, tri = local_order(positions, tri)  # nearby triangles drawn together: fewer vertices shaded
+    positions, normals, uvs = positions[keep], normals[keep], uvs[keep]
     mesh = pv.PolyData(positions, np.c_[np.full(len(tri), 3), tri].ravel())
     # active, so smooth shading keeps them: normals pyvista computed on the split mesh would
     # average each side of a seam alone, and show the seam as a crease
