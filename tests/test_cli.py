@@ -322,6 +322,40 @@ def test_work_beyond_the_memory_is_refused_before_it_starts(tmp_path, capsys, mo
     assert resources.bake_bytes(1024, 1024, variance=True) < 2_000_000_000 < resources.bake_bytes(16384, 16384, variance=True)
 
 
+def test_memory_a_worker_freed_goes_back_to_the_system():
+    """What the paint window's long jobs do when they end (resources.give_back): a thread that
+    freed 240 MB of arrays leaves them resident (glibc keeps them in its arena) until given back."""
+    import subprocess
+    import sys
+
+    code = """
+import os, threading
+import numpy as np
+from noisepaint import resources
+def rss():
+    return int(open('/proc/self/statm').read().split()[1]) * os.sysconf('SC_PAGE_SIZE')
+kept = []
+def work():
+    big = np.ones(4_000_000)  # 32 MB, mapped and unmapped: glibc's mmap threshold rises past 800 kB
+    del big
+    parts = [np.ones(100_000) for _ in range(300)]  # 240 MB in 800 kB blocks, from this thread's arena
+    kept.append(np.ones(1000))  # allocated after them: the arena's top stays in use
+    del parts
+base = rss()
+thread = threading.Thread(target=work)
+thread.start()
+thread.join()
+before = rss()
+given = resources.give_back()
+print(given, before - base, rss() - base)
+"""
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    given, before, after = run.stdout.split()
+    if given != "True":
+        pytest.skip("the C library has no malloc_trim")
+    assert int(before) > 150e6 and int(after) < 30e6, (before, after)  # measured 240 MB, then 0
+
+
 def test_the_parsers_choices_are_the_modules_and_parsing_imports_no_numpy():
     """The parser spells its choices itself, so that building it imports nothing heavy."""
     import subprocess

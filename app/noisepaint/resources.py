@@ -7,12 +7,17 @@ surviving variance (4, when a colour output or --variance-channel asks for it) a
 (1), and the padding's pull-push pyramid about as much again while it runs — 14.5 bytes per texel
 measured at 8192² with variance, 6.2 without. A filtered preview holds the hits, their
 footprints and the image: 210 bytes per pixel at 2048 x 1536; a reference one 440.
+
+Memory freed by long work is given back to the system (:func:`give_back`): the C allocator
+otherwise keeps a worker's freed temporaries resident.
 """
 from __future__ import annotations
 
+import ctypes
 from pathlib import Path
 
-__all__ = ["NotEnoughMemory", "available", "require", "bake_bytes", "preview_bytes", "paint_bytes", "gigabytes"]
+__all__ = ["NotEnoughMemory", "available", "require", "bake_bytes", "preview_bytes", "paint_bytes", "gigabytes",
+           "give_back"]
 
 _BAKE_TEXEL = {False: 7, True: 16}        # bytes per texel, without and with the variance
 _PREVIEW_PIXEL = {"filtered": 250, "unfiltered": 250, "reference": 500}
@@ -54,6 +59,26 @@ def available() -> int | None:
     if limit is not None and used is not None:
         found = limit - used if found is None else min(found, limit - used)
     return found
+
+
+def give_back() -> bool:
+    """Return the C allocator's free memory to the system where it can (glibc's malloc_trim,
+    about 10 ms): freed blocks inside its arenas stay resident otherwise, and a thread's arena
+    keeps what its work peaked at (300-400 MB after a frequency brush's preparation, 30 MB of it
+    still in use). Whether the allocator could be asked."""
+    global _trim
+    if _trim is None:
+        try:
+            _trim = ctypes.CDLL(None).malloc_trim
+        except (OSError, AttributeError):  # not glibc
+            _trim = False
+    if _trim is False:
+        return False
+    _trim(0)
+    return True
+
+
+_trim = None
 
 
 def require(nbytes: float, what: str, advice: str) -> None:

@@ -24,6 +24,7 @@ from PySide6 import QtCore, QtGui, QtWidgets
 
 from .. import colormaps
 from .. import raycast
+from .. import resources
 from ..resources import NotEnoughMemory
 from ..noise.layers import DOMAINS, FAMILIES, IMPULSE_FAMILIES, Layer, Layers, PRESETS
 from ..noise.phasor import PROFILES
@@ -77,6 +78,9 @@ class Job:
             self.over = True
             if self.ended is not None:
                 self.ended()
+            # what the work freed, given back while the UI takes the result: each job runs on a
+            # thread of its own, whose allocator arena would keep its temporaries resident
+            resources.give_back()
 
 
 class _Wake(QtCore.QObject):
