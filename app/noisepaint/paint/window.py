@@ -57,10 +57,12 @@ SHORTCUTS = [
 
 class Job:
     """Work on a worker thread; `done(result)` or `failed(message)` runs on the UI thread.
-    `ended` is called on the worker thread when the work is over (the window's wake-up)."""
+    `ended` is called on the worker thread when the work is over (the window's wake-up). `label`
+    is what the status bar says; `kind` what the window asks of running jobs ("evaluate",
+    "prepare", "save", "autosave": one of each at a time)."""
 
-    def __init__(self, label, work, done, failed, reads_only=False, ended=None, writes=False):
-        self.label, self.work, self.done, self.failed = label, work, done, failed
+    def __init__(self, label, work, done, failed, reads_only=False, ended=None, writes=False, kind=None):
+        self.label, self.work, self.done, self.failed, self.kind = label, work, done, failed, kind
         self.reads_only = reads_only  # a preview, a comparison, a bake: painting may go on meanwhile
         self.writes = writes  # writes a file: closing the window waits for it (no temporary file left)
         self.result = self.error = None
@@ -394,8 +396,8 @@ class PaintWindow(QtWidgets.QMainWindow):
 
     # --- jobs ----------------------------------------------------------------------------------
 
-    def start_job(self, label, work, done, failed=None, reads_only=False, writes=False):
-        job = Job(label, work, done, failed, reads_only, ended=self._wake.emit, writes=writes)
+    def start_job(self, label, work, done, failed=None, reads_only=False, writes=False, kind=None):
+        job = Job(label, work, done, failed, reads_only, ended=self._wake.emit, writes=writes, kind=kind)
         self.jobs.append(job)
         job.thread.start()
         self._show_status()
@@ -645,10 +647,10 @@ class PaintWindow(QtWidgets.QMainWindow):
         before its first dab needs it (seconds on a large mesh; then cached)."""
         c, k = self.canvas, self.current
         if c is None or self.brush["mode"] not in ("frequency", "isotropy") or c.fields_prepared(k) or \
-                any(j.label.startswith("preparing") for j in self.jobs):
+                self._running("prepare"):
             return
         self.start_job(f"preparing the fields of {c.layers[k].name}", lambda job: c.prepare_fields(k),
-                       lambda _: self._prepare_fields(), reads_only=True)
+                       lambda _: self._prepare_fields(), reads_only=True, kind="prepare")
 
     def _layer_item_changed(self, item):
         if self.canvas is None:
@@ -700,7 +702,7 @@ class PaintWindow(QtWidgets.QMainWindow):
         """Run the canvas's pending re-evaluations on a worker thread, one batch at a time (a
         batch asked for meanwhile starts when this one is stored); whether a batch started."""
         c = self.canvas
-        if c is None or not c.pending or any(j.label.startswith("re-evaluating") for j in self.jobs):
+        if c is None or not c.pending or self._running("evaluate"):
             return False
         work = c.take_pending()
         names = ", ".join(pl.name for pl in c.layers if pl.uid in work)
@@ -710,7 +712,7 @@ class PaintWindow(QtWidgets.QMainWindow):
             self._changed()
             self._run_pending()
 
-        self.start_job(f"re-evaluating {names}", lambda job: c.evaluate_rows(work), done)
+        self.start_job(f"re-evaluating {names}", lambda job: c.evaluate_rows(work), done, kind="evaluate")
         return True
 
     def add_layer(self):
@@ -1261,7 +1263,7 @@ class PaintWindow(QtWidgets.QMainWindow):
         path = Path(path)
         if path.suffix != SF.SUFFIX:
             path = path.with_name(path.name + SF.SUFFIX)
-        if any(j.label.startswith("saving") for j in self.jobs):
+        if self._running("save"):
             self.statusBar().showMessage("a save is under way")
             return False
         snapshot, count, canvas = SF.of_canvas(self.canvas, self.mesh_path, self.camera_dict()), \
@@ -1272,7 +1274,7 @@ class PaintWindow(QtWidgets.QMainWindow):
                 return
             self.session_path = path
             self.dirty = self._dirty_count() != count
-            self._finish_writes("autosaving")  # one under way would land after the clean-up below
+            self._finish_writes("autosave")  # one under way would land after the clean-up below
             for auto in (SF.autosave_path(path, self.mesh_path), SF.autosave_path(None, self.mesh_path)):
                 auto.unlink(missing_ok=True)  # saved: neither the session's autosave nor an unsaved one is newer
             self.statusBar().showMessage(f"saved {path}")
@@ -1282,22 +1284,26 @@ class PaintWindow(QtWidgets.QMainWindow):
             done(SF.save(snapshot, path))
             return True
         self.start_job(f"saving {path.name}", lambda job: SF.save(snapshot, path), done, reads_only=True,
-                       writes=True)
+                       writes=True, kind="save")
         return True
 
-    def _finish_writes(self, label: str = "", timeout: float = 120.0):
-        """Wait for the jobs writing files (saves, autosaves, bakes) to end; those whose label
-        starts with `label` alone (a save waits for an autosave, not for a bake's evaluation)."""
+    def _finish_writes(self, kind: str | None = None, timeout: float = 120.0):
+        """Wait for the jobs writing files (saves, autosaves, bakes) to end; those of `kind`
+        alone (a save waits for an autosave, not for a bake's evaluation)."""
         for job in list(self.jobs):
-            if job.writes and job.label.startswith(label):
+            if job.writes and kind in (None, job.kind):
                 job.thread.join(timeout=timeout)
+
+    def _running(self, kind: str) -> bool:
+        """Whether a job of `kind` runs."""
+        return any(j.kind == kind for j in self.jobs)
 
     def autosave(self):
         """Save a copy beside the session (or in the cache folder) when something changed: a
         snapshot taken here, written on a worker (compressing a large mesh's session takes
         seconds, which would freeze the window every minute while it paints)."""
         if self.canvas is None or not self.dirty or self._stroke is not None or \
-                any(j.label.startswith("autosaving") for j in self.jobs):
+                self._running("autosave"):
             return
         count = self._dirty_count()
         if self._autosaved_at is not None and self._autosaved_at >= count:
@@ -1311,7 +1317,7 @@ class PaintWindow(QtWidgets.QMainWindow):
 
         self.start_job(f"autosaving {target.name}", lambda job: SF.save(snapshot, target), done,
                        failed=lambda message: self.statusBar().showMessage(f"autosave failed: {message}"),
-                       reads_only=True, writes=True)
+                       reads_only=True, writes=True, kind="autosave")
 
     def _dirty_count(self):
         return len(self.canvas.history.undo_steps) + 1000 * len(self.canvas.history.redo_steps) + \
