@@ -323,8 +323,9 @@ def test_work_beyond_the_memory_is_refused_before_it_starts(tmp_path, capsys, mo
 
 
 def test_memory_a_worker_freed_goes_back_to_the_system():
-    """What the paint window's long jobs do when they end (resources.give_back): a thread that
-    freed 240 MB of arrays leaves them resident (glibc keeps them in its arena) until given back."""
+    """What the paint window's jobs do when they end (resources.give_back): a thread that freed
+    240 MB of arrays leaves them resident (glibc keeps them in its arena) until given back, and
+    a call asking for growth since the last gives nothing back when there was none."""
     import subprocess
     import sys
 
@@ -347,13 +348,16 @@ thread.start()
 thread.join()
 before = rss()
 given = resources.give_back()
-print(given, before - base, rss() - base)
+after = rss()
+# the next job's call: nothing grew since, so nothing to give back (faults saved)
+print(given, before - base, after - base, resources.give_back(grown=64 << 20))
 """
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
-    given, before, after = run.stdout.split()
+    given, before, after, again = run.stdout.split()
     if given != "True":
         pytest.skip("the C library has no malloc_trim")
     assert int(before) > 150e6 and int(after) < 30e6, (before, after)  # measured 240 MB, then 0
+    assert again == "False"
 
 
 def test_the_parsers_choices_are_the_modules_and_parsing_imports_no_numpy():

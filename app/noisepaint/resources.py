@@ -14,6 +14,7 @@ otherwise keeps a worker's freed temporaries resident.
 from __future__ import annotations
 
 import ctypes
+import os
 from pathlib import Path
 
 __all__ = ["NotEnoughMemory", "available", "require", "bake_bytes", "preview_bytes", "paint_bytes", "gigabytes",
@@ -61,12 +62,14 @@ def available() -> int | None:
     return found
 
 
-def give_back() -> bool:
+def give_back(grown: int = 0) -> bool:
     """Return the C allocator's free memory to the system where it can (glibc's malloc_trim,
     about 10 ms): freed blocks inside its arenas stay resident otherwise, and a thread's arena
     keeps what its work peaked at (300-400 MB after a frequency brush's preparation, 30 MB of it
-    still in use). Whether the allocator could be asked."""
-    global _trim
+    still in use). Only once the resident memory has `grown` bytes since the last time: memory
+    given back is faulted in again by the next allocation (a dab's copies of its field: 20 ms of
+    its 80 when every job gave back). Whether the allocator was asked."""
+    global _trim, _resident_after
     if _trim is None:
         try:
             _trim = ctypes.CDLL(None).malloc_trim
@@ -74,11 +77,25 @@ def give_back() -> bool:
             _trim = False
     if _trim is False:
         return False
+    if grown > 0 and _resident_after is not None and resident() - _resident_after < grown:
+        return False
     _trim(0)
+    _resident_after = resident()
     return True
 
 
+def resident() -> int:
+    """This process's resident memory in bytes (0 where /proc does not say)."""
+    try:
+        with open("/proc/self/statm") as fh:
+            return int(fh.read().split()[1]) * _PAGE
+    except (OSError, ValueError, IndexError):
+        return 0
+
+
 _trim = None
+_resident_after = None
+_PAGE = os.sysconf("SC_PAGE_SIZE") if hasattr(os, "sysconf") else 4096
 
 
 def require(nbytes: float, what: str, advice: str) -> None:

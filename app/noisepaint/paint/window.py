@@ -55,6 +55,9 @@ SHORTCUTS = [
 ]
 
 
+_GIVE_BACK_AFTER = 96 << 20  # bytes of growth in resident memory before freed memory is given back
+
+
 class Job:
     """Work on a worker thread; `done(result)` or `failed(message)` runs on the UI thread.
     `ended` is called on the worker thread when the work is over (the window's wake-up). `label`
@@ -82,7 +85,7 @@ class Job:
                 self.ended()
             # what the work freed, given back while the UI takes the result: each job runs on a
             # thread of its own, whose allocator arena would keep its temporaries resident
-            resources.give_back()
+            resources.give_back(grown=_GIVE_BACK_AFTER)
 
 
 class _Wake(QtCore.QObject):
