@@ -58,36 +58,28 @@ inline void along(float* lo, float* hi, int64_t outer, int64_t n, int64_t inner,
             const int64_t c = std::min(chunk, inner - k0);
             float* L = lo + o * n * inner + k0;
             float* H = hi + o * n * inner + k0;
+            // the running extremes over padded rows first..last (step +1: ahead, -1: behind)
+            auto running = [&](int64_t first, int64_t last, int64_t step, float* run_lo, float* run_hi) {
+                std::copy(L + row(first), L + row(first) + c, run_lo + first * chunk);
+                std::copy(H + row(first), H + row(first) + c, run_hi + first * chunk);
+                for (int64_t j = first + step; j != last + step; j += step) {
+                    const float* l = L + row(j);
+                    const float* h = H + row(j);
+                    float* rl = run_lo + j * chunk;
+                    float* rh = run_hi + j * chunk;
+                    const float* pl = rl - step * chunk;
+                    const float* ph = rh - step * chunk;
+#pragma omp simd
+                    for (int64_t k = 0; k < c; ++k) {
+                        rl[k] = std::min(pl[k], l[k]);
+                        rh[k] = std::max(ph[k], h[k]);
+                    }
+                }
+            };
             for (int64_t b = 0; b < m; b += w) {
                 const int64_t e = std::min(b + w, m);
-                // ahead: from the block's start
-                std::copy(L + row(b), L + row(b) + c, &ahead_lo[b * chunk]);
-                std::copy(H + row(b), H + row(b) + c, &ahead_hi[b * chunk]);
-                for (int64_t j = b + 1; j < e; ++j) {
-                    const float* l = L + row(j);
-                    const float* h = H + row(j);
-                    float* al = &ahead_lo[j * chunk];
-                    float* ah = &ahead_hi[j * chunk];
-#pragma omp simd
-                    for (int64_t k = 0; k < c; ++k) {
-                        al[k] = std::min(al[k - chunk], l[k]);
-                        ah[k] = std::max(ah[k - chunk], h[k]);
-                    }
-                }
-                // behind: to the block's end
-                std::copy(L + row(e - 1), L + row(e - 1) + c, &behind_lo[(e - 1) * chunk]);
-                std::copy(H + row(e - 1), H + row(e - 1) + c, &behind_hi[(e - 1) * chunk]);
-                for (int64_t j = e - 2; j >= b; --j) {
-                    const float* l = L + row(j);
-                    const float* h = H + row(j);
-                    float* bl = &behind_lo[j * chunk];
-                    float* bh = &behind_hi[j * chunk];
-#pragma omp simd
-                    for (int64_t k = 0; k < c; ++k) {
-                        bl[k] = std::min(bl[k + chunk], l[k]);
-                        bh[k] = std::max(bh[k + chunk], h[k]);
-                    }
-                }
+                running(b, e - 1, 1, ahead_lo.data(), ahead_hi.data());
+                running(e - 1, b, -1, behind_lo.data(), behind_hi.data());
             }
             for (int64_t i = 0; i < n; ++i) {
                 const float* bl = &behind_lo[i * chunk];
