@@ -428,8 +428,8 @@ def dilated_reference(values, r: int):
 
 
 def _dilated(values, r: int):
-    """:func:`dilated_reference` in C++ (noisepaint/dilate.h): 5-6 times faster, a dab's
-    repainted bounds being most of what it redoes."""
+    """:func:`dilated_reference` in C++ (noisepaint/dilate.h): a dab redoes the bounds around
+    the voxels it changed, and scipy's filters were most of that."""
     from . import _core
 
     return _core.dilate_min_max(np.ascontiguousarray(values, np.float32), int(r))

@@ -63,12 +63,11 @@ def available() -> int | None:
 
 
 def give_back(grown: int = 0) -> bool:
-    """Return the C allocator's free memory to the system where it can (glibc's malloc_trim,
-    about 10 ms): freed blocks inside its arenas stay resident otherwise, and a thread's arena
-    keeps what its work peaked at (300-400 MB after a frequency brush's preparation, 30 MB of it
-    still in use). Only once the resident memory has `grown` bytes since the last time: memory
-    given back is faulted in again by the next allocation (a dab's copies of its field: 20 ms of
-    its 80 when every job gave back). Whether the allocator was asked."""
+    """Return the C allocator's free memory to the system where it can (glibc's malloc_trim, a
+    few ms): freed blocks inside its arenas stay resident otherwise, a thread's arena keeping
+    what its work peaked at. Only once the resident memory has `grown` bytes since the last
+    time: memory given back is faulted in again by the next allocations, which a dab would pay
+    for. Whether the allocator was asked."""
     global _trim, _resident_after
     if _trim is None:
         try:

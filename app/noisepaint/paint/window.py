@@ -561,8 +561,8 @@ class PaintWindow(QtWidgets.QMainWindow):
         # render=False: one render at the end, not one per step (each a second on a million faces)
         actor = self.view.add_mesh(mesh, texture=self.texture, smooth_shading=True, name="mesh",
                                    show_scalar_bar=False, render=False)
-        # a closed surface turned outward shows only faces towards the viewer: drawing the others
-        # too was half of each render (software OpenGL spends its time per triangle)
+        # a closed surface turned outward shows only faces towards the viewer: the others would
+        # double the triangles software OpenGL sets up, where its render spends its time
         actor.GetProperty().SetBackfaceCulling(s.encloses)
         self._proxy, self._proxy_shown = None, False
         if len(s.faces) > self.lod_faces:
