@@ -170,6 +170,35 @@ mesh = ["sphere", "torus", "vase", "tilted_plane", "capsule_uv", "straw_hat"]
     assert fourth["done"] == 6 and fourth["skipped"] == 0
 
 
+def test_a_ctrl_c_while_the_batch_winds_down_still_leaves_its_summary(tmp_path, monkeypatch, capsys):
+    """An interrupt that lands after the last bake, while the cluster closes, must not cut the
+    wind-down short (it had ended the command with "no file was written or replaced" and no
+    summary, after every file was written): the batch is complete, and says so."""
+    import signal
+
+    (tmp_path / "out").mkdir()
+    job = _write(tmp_path / "jobs.toml", """
+[defaults]
+size = 32
+outputs = ["out/{mesh}.exr"]
+
+[[job]]
+mesh = ["sphere", "torus"]
+""")
+    close = runner._close
+
+    def interrupted_close(client, cluster):
+        os.kill(os.getpid(), signal.SIGINT)  # the user's Ctrl-C, as the cluster closes
+        close(client, cluster)
+
+    monkeypatch.setattr(runner, "_close", interrupted_close)
+    status, text, summary = _run(job)
+    assert status == 0 and summary["ended"] == "completed" and summary["done"] == 2, (status, summary)
+    assert "the interrupt came after the last bake" in capsys.readouterr().err
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["sphere.exr", "torus.exr"]
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # Ctrl-C works again after
+
+
 def test_a_job_file_with_errors_is_refused_whole_before_any_work(tmp_path, capsys):
     (tmp_path / "out").mkdir()
     job = _write(tmp_path / "jobs.toml", """

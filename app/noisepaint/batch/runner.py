@@ -20,6 +20,7 @@ import os
 import shutil
 import sys
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -186,6 +187,26 @@ def _temporary_files(target: Path, since: float) -> list[Path]:
 
 # --- the batch --------------------------------------------------------------------------------
 
+@contextmanager
+def _signals_deferred():
+    """Ctrl-C and SIGTERM noted, not raised, while the batch winds down (on the main thread):
+    the cluster is closed, the scratch removed and the state and summary written whenever they
+    arrive. Yields the list of the signals that came."""
+    import signal
+    import threading
+
+    came: list = []
+    if threading.current_thread() is not threading.main_thread():
+        yield came
+        return
+    kept = {s: signal.signal(s, lambda signum, frame: came.append(signum)) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield came
+    finally:
+        for s, handler in kept.items():
+            signal.signal(s, handler)
+
+
 def run(job, *, scheduler: str | None = None, workers: int | None = None, resume: bool = False,
         summary=None, quiet: bool = False, out=None) -> int:
     """Run job file `job`. Returns the exit status: 0 every bake done or skipped, 1 some
@@ -227,31 +248,38 @@ def run(job, *, scheduler: str | None = None, workers: int | None = None, resume
     except KeyboardInterrupt as exc:
         interrupted = exc
     finally:
-        if bar is not None:
-            bar.close()
-        if client is not None:
+        with _signals_deferred() as late:
+            if bar is not None:
+                bar.close()
+            if client is not None:
+                try:
+                    if interrupted is None:
+                        lost = client.run_on_scheduler(_lost_workers, since)
+                except Exception:  # noqa: BLE001 (the count is a courtesy; the scheduler may be gone)
+                    pass
+                _close(client, cluster)
+            for r in runs:
+                for folder in r.scratch:
+                    shutil.rmtree(folder, ignore_errors=True)
+                for f in [tasks.tile_path(o.path, t, r.tiles or [1001]) for o in r.bake.outputs
+                          for t in r.tiles or [1001]]:
+                    for tmp in _temporary_files(Path(f), started):
+                        tmp.unlink(missing_ok=True)
+                if interrupted is not None and r.status in ("waiting", "running"):
+                    r.status, r.reason = "interrupted", "the batch was interrupted before it was done"
             try:
-                if interrupted is None:
-                    lost = client.run_on_scheduler(_lost_workers, since)
-            except Exception:  # noqa: BLE001 (the count is a courtesy; the scheduler may be gone)
-                pass
-            _close(client, cluster)
-        for r in runs:
-            for folder in r.scratch:
-                shutil.rmtree(folder, ignore_errors=True)
-            for f in [tasks.tile_path(o.path, t, r.tiles or [1001]) for o in r.bake.outputs for t in r.tiles or [1001]]:
-                for tmp in _temporary_files(Path(f), started):
-                    tmp.unlink(missing_ok=True)
-            if interrupted is not None and r.status in ("waiting", "running"):
-                r.status, r.reason = "interrupted", "the batch was interrupted before it was done"
-        try:
-            state.save()
-        except OSError as exc:
-            print(f"noisepaint batch: warning: the state file {state.path} was not written ({exc})", file=sys.stderr)
+                state.save()
+            except OSError as exc:
+                print(f"noisepaint batch: warning: the state file {state.path} was not written ({exc})",
+                      file=sys.stderr)
     from ..cli import Terminated
 
+    # a Ctrl-C while the batch winds down comes after its last bake: the batch is complete
     ended = "completed" if interrupted is None else "terminated" if isinstance(interrupted, Terminated) else "interrupted"
-    _report(job, runs, time.time() - started, described, lost, summary, out, ended)
+    with _signals_deferred() as later:
+        _report(job, runs, time.time() - started, described, lost, summary, out, ended)
+    if (late or later) and interrupted is None:
+        print("noisepaint batch: the interrupt came after the last bake; the batch is complete", file=sys.stderr)
     if interrupted is not None:
         return 143 if ended == "terminated" else 130
     return 1 if any(r.status == "failed" for r in runs) else 0
