@@ -190,12 +190,20 @@ mesh = ["sphere", "torus"]
     def interrupted_close(client, cluster):
         os.kill(os.getpid(), signal.SIGINT)  # the user's Ctrl-C, as the cluster closes
         close(client, cluster)
+        try:  # a second one is not deferred: a user who insists stops the wind-down
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(1.0)
+        except KeyboardInterrupt:
+            seconds.append(True)
+
+    seconds = []
 
     monkeypatch.setattr(runner, "_close", interrupted_close)
     status, text, summary = _run(job)
     assert status == 0 and summary["ended"] == "completed" and summary["done"] == 2, (status, summary)
     assert "the interrupt came after the last bake" in capsys.readouterr().err
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["sphere.exr", "torus.exr"]
+    assert seconds == [True]
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # Ctrl-C works again after
 
 

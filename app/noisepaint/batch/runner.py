@@ -189,9 +189,10 @@ def _temporary_files(target: Path, since: float) -> list[Path]:
 
 @contextmanager
 def _signals_deferred():
-    """Ctrl-C and SIGTERM noted, not raised, while the batch winds down (on the main thread):
-    the cluster is closed, the scratch removed and the state and summary written whenever they
-    arrive. Yields the list of the signals that came."""
+    """A first Ctrl-C or SIGTERM noted, not raised, while the batch winds down (on the main
+    thread): the cluster is closed, the scratch removed and the state and summary written
+    whenever it arrives. A second one is raised as usual (a user who insists, a close that
+    hangs). Yields the list of the signals noted."""
     import signal
     import threading
 
@@ -199,7 +200,15 @@ def _signals_deferred():
     if threading.current_thread() is not threading.main_thread():
         yield came
         return
-    kept = {s: signal.signal(s, lambda signum, frame: came.append(signum)) for s in (signal.SIGINT, signal.SIGTERM)}
+
+    def note(signum, frame):
+        came.append(signum)
+        for s, handler in kept.items():  # the next one is raised
+            signal.signal(s, handler)
+
+    kept = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    for s in kept:
+        signal.signal(s, note)
     try:
         yield came
     finally:
