@@ -256,42 +256,52 @@ def run(job, *, scheduler: str | None = None, workers: int | None = None, resume
             lost = _drive(client, todo, threads, state, bar)
     except KeyboardInterrupt as exc:
         interrupted = exc
-    finally:
-        with _signals_deferred() as late:
-            if bar is not None:
-                bar.close()
-            if client is not None:
-                try:
-                    if interrupted is None:
-                        lost = client.run_on_scheduler(_lost_workers, since)
-                except Exception:  # noqa: BLE001 (the count is a courtesy; the scheduler may be gone)
-                    pass
-                _close(client, cluster)
-            for r in runs:
-                for folder in r.scratch:
-                    shutil.rmtree(folder, ignore_errors=True)
-                for f in [tasks.tile_path(o.path, t, r.tiles or [1001]) for o in r.bake.outputs
-                          for t in r.tiles or [1001]]:
-                    for tmp in _temporary_files(Path(f), started):
-                        tmp.unlink(missing_ok=True)
-                if interrupted is not None and r.status in ("waiting", "running"):
-                    r.status, r.reason = "interrupted", "the batch was interrupted before it was done"
-            try:
-                state.save()
-            except OSError as exc:
-                print(f"noisepaint batch: warning: the state file {state.path} was not written ({exc})",
-                      file=sys.stderr)
+    except BaseException:  # anything else: wound down, then raised
+        with _signals_deferred():
+            _wind_down(client, cluster, bar, runs, state, started, since, lost, interrupted)
+        raise
     from ..cli import Terminated
 
     # a Ctrl-C while the batch winds down comes after its last bake: the batch is complete
-    ended = "completed" if interrupted is None else "terminated" if isinstance(interrupted, Terminated) else "interrupted"
-    with _signals_deferred() as later:
+    with _signals_deferred() as late:
+        lost = _wind_down(client, cluster, bar, runs, state, started, since, lost, interrupted)
+        ended = "completed" if interrupted is None else "terminated" if isinstance(interrupted, Terminated) \
+            else "interrupted"
         _report(job, runs, time.time() - started, described, lost, summary, out, ended)
-    if (late or later) and interrupted is None:
+    if late and interrupted is None:
         print("noisepaint batch: the interrupt came after the last bake; the batch is complete", file=sys.stderr)
     if interrupted is not None:
         return 143 if ended == "terminated" else 130
     return 1 if any(r.status == "failed" for r in runs) else 0
+
+
+def _wind_down(client, cluster, bar, runs, state, started, since, lost, interrupted) -> int:
+    """After the work, whatever ended it: the progress bar and the cluster closed, the scratch
+    folders and temporary files removed, runs still waiting or running marked interrupted, the
+    state written. Returns the workers lost (asked of the scheduler after a batch that ran to its
+    end; `lost` otherwise)."""
+    if bar is not None:
+        bar.close()
+    if client is not None:
+        try:
+            if interrupted is None:
+                lost = client.run_on_scheduler(_lost_workers, since)
+        except Exception:  # noqa: BLE001 (the count is a courtesy; the scheduler may be gone)
+            pass
+        _close(client, cluster)
+    for r in runs:
+        for folder in r.scratch:
+            shutil.rmtree(folder, ignore_errors=True)
+        for f in [tasks.tile_path(o.path, t, r.tiles or [1001]) for o in r.bake.outputs for t in r.tiles or [1001]]:
+            for tmp in _temporary_files(Path(f), started):
+                tmp.unlink(missing_ok=True)
+        if interrupted is not None and r.status in ("waiting", "running"):
+            r.status, r.reason = "interrupted", "the batch was interrupted before it was done"
+    try:
+        state.save()
+    except OSError as exc:
+        print(f"noisepaint batch: warning: the state file {state.path} was not written ({exc})", file=sys.stderr)
+    return lost
 
 
 def _check_targets(runs: list[_Run]) -> None:
