@@ -122,7 +122,7 @@ class frozen_property(cached_property):
 _FARTHEST = 1e15  # the largest coordinate: squared lengths stay finite in float32 (embree) and areas exact
 
 _GEOMETRY_CACHES = ("face_areas", "area", "used_vertices", "bounds", "diagonal", "face_normals", "vertex_normals",
-                    "face_pairs", "face_pair_starts", "face_components", "hash", "_aabb", "bvh")
+                    "face_pairs", "face_pair_starts", "face_components", "encloses", "hash", "_aabb", "bvh")
 
 
 class Surface:
