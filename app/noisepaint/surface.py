@@ -122,7 +122,8 @@ class frozen_property(cached_property):
 _FARTHEST = 1e15  # the largest coordinate: squared lengths stay finite in float32 (embree) and areas exact
 
 _GEOMETRY_CACHES = ("face_areas", "area", "used_vertices", "bounds", "diagonal", "face_normals", "vertex_normals",
-                    "face_pairs", "face_pair_starts", "face_components", "encloses", "hash", "_aabb", "bvh")
+                    "face_pairs", "face_pair_starts", "face_components", "encloses", "back_faces", "hash", "_aabb",
+                    "bvh")
 
 
 class Surface:
@@ -406,6 +407,14 @@ class Surface:
         P = self.vertices[self.faces] - self.centre
         signed = np.einsum("ij,ij->i", P[:, 0], np.cross(P[:, 1], P[:, 2]))
         return bool((np.bincount(self.face_components, signed) > 0).all())
+
+    @cached_property
+    def back_faces(self):
+        """From which cameras the faces turned away cannot show (a `backfaces.BackFaces`): from
+        outside for a surface that encloses its volume, from above its holes for an open one."""
+        from .backfaces import BackFaces
+
+        return BackFaces(self)
 
     @frozen_property
     def uv_areas(self) -> np.ndarray:

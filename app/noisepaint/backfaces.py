@@ -1,0 +1,279 @@
+"""When a view of a surface may skip the faces turned away from it.
+
+Software OpenGL spends a render setting up triangles; skipping those turned away from the camera
+(back-face culling) removes about half of them. It is exact when no ray from the camera meets the
+back of a face before anything else.
+
+The argument, by winding numbers. Close each hole of the surface with a cap (a fan of triangles
+from its boundary loop's centroid). If the capped surface is closed, wound alike and turned outward,
+its winding number w is 0 outside and never negative, and crossing a face along its normal lowers
+w by one. A ray from a camera outside (w = 0) that meets the back of a face first, crossing it along
+its normal, must have w ≥ 1 just before that face, so it has crossed a cap against the cap's normal
+on the way: the camera lies in front of that cap's plane. Hence culling is exact while the camera
+is outside the surface's box, behind the plane of every cap triangle, and the near plane cuts
+nothing. A closed surface has no caps: only the first and last conditions remain. A scan open at
+its base (the Stanford bunny) is culled from anywhere above its holes.
+
+The assumption is the one any outward-turned surface makes: it does not pass through itself (nor
+through its caps), which would leave regions of negative winding.
+"""
+from __future__ import annotations
+
+from functools import cached_property
+
+import numpy as np
+
+
+def hole_caps(vertices, faces, components) -> np.ndarray | None:
+    """(k, 3, 3) triangles closing each hole of the surface, wound against the faces along its
+    boundary loop so that the capped surface is wound alike (each loop triangulated within its
+    outline as seen along its vector area, `_ear_clip`), or None when the capped surface would not
+    enclose its volume: an edge run twice in one direction or shared by three faces, a boundary
+    that touches itself at a vertex, a loop whose outline crosses itself (or of more than
+    `_LONGEST_LOOP` edges), a cap that passes through a face (`_caps_clear`), or a piece whose
+    capped volume is not positive (turned inward)."""
+    V = np.asarray(vertices, np.float64)
+    F = np.asarray(faces, np.int64)
+    n = len(V)
+    a, b = F.ravel(), F[:, [1, 2, 0]].ravel()
+    order = np.sort(a * n + b)
+    if (order[1:] == order[:-1]).any():  # two faces run an edge alike: wound apart, or three on it
+        return None
+    reverse = b * n + a
+    found = np.searchsorted(order, reverse)
+    boundary = order[np.minimum(found, len(order) - 1)] != reverse  # no face runs it back
+    ba, bb = a[boundary], b[boundary]  # along each boundary edge, its face's way round
+    edge_piece = np.asarray(components)[np.repeat(np.arange(len(F)), 3)[boundary]]
+    if len(ba) == 0:
+        return np.zeros((0, 3, 3)) if _volumes_positive(V, F, components, None, None) else None
+    by_start = np.argsort(ba)
+    if (np.diff(ba[by_start]) == 0).any():  # a vertex where the boundary touches itself: no one loop
+        return None
+    # each boundary edge's successor starts where it ends: the edges fall into cycles (the loops)
+    at = np.searchsorted(ba[by_start], bb)
+    if (at >= len(ba)).any() or (ba[by_start][np.minimum(at, len(ba) - 1)] != bb).any():
+        return None
+    successor = by_start[at].tolist()
+    seen = np.zeros(len(ba), bool)
+    caps, pieces = [], []
+    for start in range(len(ba)):
+        if seen[start]:
+            continue
+        loop, k = [], start
+        while not seen[k]:
+            seen[k] = True
+            loop.append(k)
+            k = successor[k]
+        if len(loop) > _LONGEST_LOOP:
+            return None
+        ring = ba[loop][::-1]  # the cap runs the loop backwards
+        triangles = _ear_clip(_outline(V[ring]))
+        if triangles is None:
+            return None
+        caps.append(ring[triangles])
+        pieces.append(np.full(len(triangles), edge_piece[start]))
+    caps = np.concatenate(caps)
+    if not _caps_clear(V, F, caps, boundary.reshape(-1, 3)):
+        return None
+    caps = V[caps]
+    return caps if _volumes_positive(V, F, components, caps, np.concatenate(pieces)) else None
+
+
+def _caps_clear(V, F, caps, on_boundary, margin: float = 1e-4) -> bool:
+    """Whether no cap triangle (caps: (k, 3) vertex indices) passes through a face: no edge of the
+    surface crosses a cap and no edge a cap adds crosses a face, away from their ends (two
+    triangles that cross meet along a segment that starts on an edge of one of them). Embree
+    rays along the edges, as segments (far distance 1 along the edge's vector)."""
+    from embreex import rtcore_scene
+    from embreex.mesh_construction import TriangleMesh
+
+    centre = 0.5 * (V.min(axis=0) + V.max(axis=0))
+    n = len(V)
+
+    def edges(T, skip=None):
+        a, b = T.ravel(), T[:, [1, 2, 0]].ravel()
+        keep = np.ones(len(a), bool) if skip is None else ~skip.ravel()
+        key = np.unique(np.minimum(a, b)[keep] * n + np.maximum(a, b)[keep])
+        return key // n, key % n
+
+    def crossed(triangles, a, b) -> bool:
+        scene = rtcore_scene.EmbreeScene()
+        TriangleMesh(scene, np.ascontiguousarray(V[triangles] - centre, dtype=np.float32))
+        origin = np.ascontiguousarray(V[a] - centre, dtype=np.float32)
+        direction = np.ascontiguousarray(V[b] - V[a], dtype=np.float32)
+        t = scene.run(origin, direction, dists=np.ones(len(a), np.float32), output=1)["tfar"]
+        return bool(((t > margin) & (t < 1.0 - margin)).any())
+
+    a, b = edges(F, on_boundary)  # the surface's edges but the loops' (which the caps share)
+    la, lb = edges(F, ~on_boundary)  # the loops'
+    ca, cb = edges(caps)
+    diagonal = ~np.isin(ca * n + cb, la * n + lb)  # a cap's edges inside its loop
+    return not crossed(caps, a, b) and not crossed(F, ca[diagonal], cb[diagonal])
+
+
+_LONGEST_LOOP = 20_000  # ear clipping costs the square of a loop's length
+_MISSED = 1e30  # embree's far distance for a ray that met nothing is 1e37
+
+
+def _outline(P: np.ndarray) -> np.ndarray:
+    """(m, 2) the loop P (m, 3) seen along its vector area (½ Σ p_i × p_i+1, the same for every
+    surface the loop bounds), so that it runs counter-clockwise."""
+    Q = P - P.mean(axis=0)
+    area = 0.5 * np.cross(Q, np.roll(Q, -1, axis=0)).sum(axis=0)
+    length = np.linalg.norm(area)
+    normal = area / length if length > 0 else np.array([0.0, 0.0, 1.0])
+    e1 = np.cross(normal, [1.0, 0.0, 0.0] if abs(normal[0]) < 0.9 else [0.0, 1.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(normal, e1)
+    return np.stack([Q @ e1, Q @ e2], axis=1)
+
+
+def _ear_clip(P: np.ndarray) -> np.ndarray | None:
+    """(m - 2, 3) triangles of the counter-clockwise polygon P (m, 2), by clipping ears (a convex
+    corner with no other corner in its triangle), or None when it has none left (its outline
+    crosses itself, or its triangles fold over each other). Corners on a straight run are clipped
+    last, as triangles of no area."""
+    left = list(range(len(P)))
+    out = []
+    scale = float(np.abs(P).max()) or 1.0
+    flat = 1e-12 * scale * scale
+    while len(left) > 3:
+        Q = P[left]
+        prev, after = np.roll(Q, 1, axis=0), np.roll(Q, -1, axis=0)
+        turn = _cross(Q - prev, after - Q)
+        ear = None
+        for i in np.flatnonzero(turn > flat):
+            a, b, c = prev[i], Q[i], after[i]
+            others = np.ones(len(Q), bool)
+            others[[i - 1, i, (i + 1) % len(Q)]] = False
+            others &= turn <= flat  # only corners that are not convex can lie inside an ear
+            R = Q[others]
+            inside = ((_cross(b - a, R - a) >= -flat) & (_cross(c - b, R - b) >= -flat) &
+                      (_cross(a - c, R - c) >= -flat))
+            if not inside.any():
+                ear = i
+                break
+        if ear is None:
+            straight = np.flatnonzero(np.abs(turn) <= flat)
+            if len(straight) == 0:
+                return None
+            ear = int(straight[0])
+        m = len(left)
+        out.append((left[ear - 1], left[ear], left[(ear + 1) % m]))
+        del left[ear]
+    out.append(tuple(left))
+    T = np.array(out, np.int64)
+    # an outline that crosses itself can still lose all its corners, folding triangles over others
+    a, b, c = P[T[:, 0]], P[T[:, 1]], P[T[:, 2]]
+    areas = _cross(b - a, c - a)
+    if not areas.sum() > 0 or np.abs(areas).sum() > areas.sum() * (1 + 1e-9) + flat:
+        return None
+    return T
+
+
+def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+
+
+def _volumes_positive(V, F, components, caps, piece) -> bool:
+    """Whether each piece, with its caps, bounds a volume (six times it by the divergence theorem,
+    about the box centre to keep the products small) that is positive beyond rounding: a flat
+    sheet and its lid bound none."""
+    centre = 0.5 * (V[F].reshape(-1, 3).min(axis=0) + V[F].reshape(-1, 3).max(axis=0))
+
+    def six_volumes(T):
+        P = T - centre
+        return np.einsum("ij,ij->i", P[:, 0], np.cross(P[:, 1], P[:, 2]))
+
+    pieces = int(np.max(components)) + 1
+    volume = np.bincount(components, six_volumes(V[F]), minlength=pieces)
+    area = np.bincount(components, np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1),
+                       minlength=pieces)
+    if caps is not None and len(caps):
+        volume += np.bincount(piece, six_volumes(caps), minlength=pieces)
+    return bool((volume > 1e-9 * area ** 1.5).all())
+
+
+class BackFaces:
+    """What decides, for a camera, whether the faces turned away from it can show (see the module
+    docstring). Made once per surface; :meth:`hidden` costs a few dot products, and a few rays
+    where a cap faces the camera."""
+
+    # the pixels (summed over the caps' boxes on the screen) :meth:`hidden` looks at before it gives up
+    most_pixels = 250_000
+
+    def __init__(self, surface):
+        self.surface = surface
+        self.lo, self.hi = (np.asarray(c, np.float64) for c in surface.bounds)
+        self.diagonal = float(surface.diagonal)
+        caps = hole_caps(surface.vertices, surface.faces, surface.face_components)
+        self.possible = caps is not None
+        self.caps = np.zeros((0, 3, 3)) if caps is None else caps
+        self.cap_normals = np.cross(self.caps[:, 1] - self.caps[:, 0], self.caps[:, 2] - self.caps[:, 0])
+
+    def hidden(self, camera, near: float, parallel: bool = False) -> bool:
+        """Whether no face turned away from `camera` (a raycast.Camera: position, focal point, view
+        up, field of view, pixels) can show at a pixel: the whole box beyond the near plane (at
+        depth `near`), and every cap either turned away or, at each pixel over it, behind the
+        surface. A parallel view (rays along the view's direction from its near plane) is decided
+        by the caps' planes alone."""
+        if not self.possible:
+            return False
+        p = np.asarray(camera.position, np.float64)
+        f, r, u, s = camera.basis()
+        # the whole box beyond the near plane: the camera outside it, and the near plane cuts nothing
+        corners = np.array(np.meshgrid(*zip(self.lo, self.hi), indexing="ij")).reshape(3, -1).T
+        if not ((corners - p) @ f > near).all():
+            return False
+        if parallel:
+            return bool((self.cap_normals @ f >= 0).all())
+        facing = np.einsum("ij,ij->i", p - self.caps[:, 0], self.cap_normals) > 0
+        return not facing.any() or self._covered(self.caps[facing], p, (f, r, u, s), camera.width, camera.height)
+
+    @cached_property
+    def _cap_scene(self):
+        """The caps alone as an embree scene (vertices less the surface's centre, as its bvh)."""
+        from embreex import rtcore_scene
+        from embreex.mesh_construction import TriangleMesh
+
+        scene = rtcore_scene.EmbreeScene()
+        TriangleMesh(scene, np.ascontiguousarray(self.caps - self.surface.centre, dtype=np.float32))
+        return scene
+
+    def _covered(self, caps, p, basis, width: int, height: int) -> bool:
+        """Whether the surface lies in front of every cap at every pixel centre of the boxes that the
+        caps turned to the camera (`caps`, (k, 3, 3)) cover on the screen: then no ray gets in
+        through a cap before it meets a face."""
+        f, r, u, s = basis
+        d = caps - p
+        depth = d @ f
+        if not (depth > 0).all():  # a cap reaching behind the camera: not worth deciding
+            return False
+        x = 0.5 * width + (d @ r) / depth / s  # pixel coordinates, as raycast.Camera.directions
+        y = 0.5 * height - (d @ u) / depth / s
+        x0 = np.clip(np.floor(x.min(axis=1)) - 1, 0, width).astype(np.int64)
+        x1 = np.clip(np.ceil(x.max(axis=1)) + 1, 0, width).astype(np.int64)
+        y0 = np.clip(np.floor(y.min(axis=1)) - 1, 0, height).astype(np.int64)
+        y1 = np.clip(np.ceil(y.max(axis=1)) + 1, 0, height).astype(np.int64)
+        if ((x1 - x0) * (y1 - y0)).sum() > self.most_pixels:
+            return False
+        if not ((x1 > x0) & (y1 > y0)).any():  # every cap off the screen
+            return True
+        bx, by = int(x0.min()), int(y0.min())  # the boxes' pixels, each once, in the box around them all
+        screen = np.zeros((int(y1.max()) - by, int(x1.max()) - bx), bool)
+        for a, b, c, e in zip((x0 - bx).tolist(), (x1 - bx).tolist(), (y0 - by).tolist(), (y1 - by).tolist()):
+            screen[c:e, a:b] = True
+        iy, ix = np.nonzero(screen)
+        ix, iy = ix + bx, iy + by
+        rays = (f + ((ix + 0.5 - 0.5 * width) * s)[:, None] * r - ((iy + 0.5 - 0.5 * height) * s)[:, None] * u)
+        rays = rays.astype(np.float32)
+        origin = np.ascontiguousarray(np.broadcast_to((p - self.surface.centre).astype(np.float32), rays.shape))
+        # the first cap each ray meets (any cap: one turned away, met first, would mean negative winding)
+        t_cap = self._cap_scene.run(origin, rays, query="DISTANCE")
+        through = t_cap < _MISSED
+        if not through.any():
+            return True
+        # a face strictly before that cap (float32 on both sides: with a margin)
+        blocked = self.surface.bvh.run(np.ascontiguousarray(origin[through]), np.ascontiguousarray(rays[through]),
+                                       query="OCCLUDED", dists=(t_cap[through] * (1.0 - 1e-5)).astype(np.float32))
+        return bool((blocked >= 0).all())
