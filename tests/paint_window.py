@@ -333,26 +333,39 @@ cos = np.einsum("ij,ij->i", normals / np.linalg.norm(normals, axis=1, keepdims=T
 out["seam_points"] = [len(points), int(where.max() + 1)]
 out["seam_normal_spread"] = float(np.degrees(np.arccos(np.clip(cos.min(), -1.0, 1.0))))
 
-# a closed surface turned outward is drawn without its far faces, and shows the same from any side
-# (the first window's two sheets are open: both sides drawn)
-mesh_prop = v6.actors["mesh"].GetProperty()
-out["culling"] = [bool(mesh_prop.GetBackfaceCulling()), bool(w.view.actors["mesh"].GetProperty().GetBackfaceCulling())]
-culled_diff = []
-saved = v6.camera_position
-for azimuth, elevation in ((0, 0), (90, 35), (110, -80)):
-    v6.camera.Azimuth(azimuth)
-    v6.camera.Elevation(elevation)
-    v6.camera.OrthogonalizeViewUp()
-    v6.renderer.ResetCameraClippingRange()
-    frames = []
-    for cull in (True, False):
-        mesh_prop.SetBackfaceCulling(cull)
-        w6.draw()
-        frames.append(np.asarray(v6.screenshot(return_img=True), np.float64))
-    culled_diff.append(float(np.abs(frames[0] - frames[1]).max(axis=2).mean()))
-mesh_prop.SetBackfaceCulling(True)
-v6.camera_position = saved
-out["culled_diff"] = culled_diff
+# where no back face can show (the closed torus from outside) the view culls them, and the picture
+# is the one drawn whole; the first window's two sheets (flat: their lids close no volume) never cull
+from noisepaint.paint import culling  # noqa: E402
+
+
+def culled_both_ways(window, views):
+    """For each (position, up) around the mesh: whether the view decided to cull, and the mean
+    pixel difference between its picture culled and drawn whole."""
+    v = window.view
+    mesh_prop = v.actors["mesh"].GetProperty()
+    backs = window.canvas.surface.back_faces
+    saved = v.camera_position
+    decided, diffs = [], []
+    v.renderer.RemoveObserver(window._cull_tag)  # forced both ways here
+    for position, up in views:
+        v.camera_position = [tuple(position), tuple(window.canvas.surface.centre), tuple(up)]
+        v.renderer.ResetCameraClippingRange()
+        decided.append(bool(culling.decide(v.renderer, backs)))
+        frames = []
+        for cull in (True, False):
+            mesh_prop.SetBackfaceCulling(cull)
+            window.draw()
+            frames.append(np.asarray(v.screenshot(return_img=True), np.float64))
+        diffs.append(float(np.abs(frames[0] - frames[1]).max(axis=2).mean()))
+    window._cull_tag = culling.cull_when_hidden(v.renderer, v.actors["mesh"], backs)
+    v.camera_position = saved
+    return decided, diffs
+
+
+t6 = w6.canvas.surface
+around = [(t6.centre + 1.6 * t6.diagonal * np.asarray(d) / np.linalg.norm(d), up)
+          for d, up in (((0, -1, 0.3), (0, 0, 1)), ((1, 0.6, 0.8), (0, 0, 1)), ((0.3, 0.2, -1), (0, 1, 0)))]
+out["culling"] = [culled_both_ways(w6, around), bool(w.view.actors["mesh"].GetProperty().GetBackfaceCulling())]
 
 
 def shot6():
@@ -419,6 +432,15 @@ orbit_press()
 shown = np.asarray(proxy.mapper.dataset.point_data["rgb"])
 out["proxy_colours_follow"] = bool(np.array_equal(shown, w6._proxy_colours.of(w6.canvas.rgb)))
 orbit_release()
+# the vase, open at its ends: from beside it no hole shows and it is culled; looking into its mouth
+# the inside (the back of its faces) shows, and it is drawn whole
+w6.dirty = False
+w6.open_mesh(bundled_mesh("vase"))
+w6.wait()
+app.processEvents()
+vase = w6.canvas.surface
+out["vase_culling"] = culled_both_ways(w6, [(vase.centre + [3.0, 0.2, 2.0], (0, 1, 0)),
+                                            (vase.centre + [0.3, 4.0, 0.2], (0, 0, 1))])
 w6.dirty = False
 w6.close()
 app.processEvents()

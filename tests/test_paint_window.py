@@ -71,8 +71,13 @@ def test_the_window_paints_undoes_saves_and_refuses(display, tmp_path):
     assert 3000 < r["proxy_faces"][0] < 6000 and r["proxy_faces"][1] == 20480, r["proxy_faces"]
     assert r["seam_points"][0] > r["seam_points"][1], r["seam_points"]  # the atlas has seams
     assert r["seam_normal_spread"] < 0.5, r["seam_normal_spread"]  # degrees
-    # the closed torus culls its far faces and looks the same from three sides; the open sheets do not cull
-    assert r["culling"] == [True, False] and max(r["culled_diff"]) < 0.05, (r["culling"], r["culled_diff"])
+    # the closed torus culls its far faces and looks the same from three sides; the flat sheets never
+    # cull; the vase, open at its ends, culls from beside it (the same picture) and not looking into its
+    # mouth, where culling would change the picture
+    (decided, diffs), sheets_culled = r["culling"]
+    assert decided == [True] * 3 and max(diffs) < 0.05 and not sheets_culled, r["culling"]
+    decided, diffs = r["vase_culling"]
+    assert decided == [True, False] and diffs[0] < 0.05 and diffs[1] > 1.0, r["vase_culling"]
     assert r["proxy_while_orbiting"] == [True, False] and r["mesh_after_orbit"] == [False, True]
     assert r["proxy_while_wheeling"] == [True, False, True] and r["mesh_after_wheel"] == [False, True]
     assert r["proxy_overlap"] > 0.95 and r["proxy_mean_colour_diff"] < 8, (r["proxy_overlap"],

@@ -28,6 +28,7 @@ from .. import resources
 from ..resources import NotEnoughMemory
 from ..noise.layers import DOMAINS, FAMILIES, IMPULSE_FAMILIES, Layer, Layers, PRESETS
 from ..noise.phasor import PROFILES
+from . import culling
 from . import proxy
 from . import session as SF
 from .brush import Spacing
@@ -135,7 +136,7 @@ def _display_mesh(canvas):
     # average each side of a seam alone, and show the seam as a crease
     mesh.point_data.active_normals = normals
     mesh.active_texture_coordinates = uvs.astype(np.float32)
-    canvas.surface.encloses  # found (and kept) here on the worker: the view reads it to cull
+    canvas.surface.back_faces  # found (and kept) here on the worker: the view reads it to cull
     return mesh
 
 
@@ -205,6 +206,7 @@ class PaintWindow(QtWidgets.QMainWindow):
         self.lod_faces, self.lod_target = 150_000, 60_000
         self._proxy = None
         self._proxy_shown = False
+        self._cull_tag = None  # the observer that decides the mesh's culling before each render
         self._tex_version = 0  # counts the texture's changes: the proxy's colours follow it
         self._previewed = None  # the camera and size of the last preview
         self.dirty_since_preview = True
@@ -561,9 +563,12 @@ class PaintWindow(QtWidgets.QMainWindow):
         # render=False: one render at the end, not one per step (each a second on a million faces)
         actor = self.view.add_mesh(mesh, texture=self.texture, smooth_shading=True, name="mesh",
                                    show_scalar_bar=False, render=False)
-        # a closed surface turned outward shows only faces towards the viewer: the others would
-        # double the triangles software OpenGL sets up, where its render spends its time
-        actor.GetProperty().SetBackfaceCulling(s.encloses)
+        # where only faces towards the viewer can show (a closed surface from outside, an open one
+        # from above its holes), the others are culled: they would double the triangles software
+        # OpenGL sets up, where its render spends its time
+        if self._cull_tag is not None:  # the last mesh's
+            self.view.renderer.RemoveObserver(self._cull_tag)
+        self._cull_tag = culling.cull_when_hidden(self.view.renderer, actor, s.back_faces)
         self._proxy, self._proxy_shown = None, False
         if len(s.faces) > self.lod_faces:
             self._start_proxy(canvas)
@@ -1150,7 +1155,7 @@ class PaintWindow(QtWidgets.QMainWindow):
             view.subplot(0, col)
             view.add_text(labels[domain], font_size=10)
             actor = view.add_mesh(mesh, texture=pv.Texture(np.ascontiguousarray(image[::-1])), smooth_shading=True)
-            actor.GetProperty().SetBackfaceCulling(self.canvas.surface.encloses)
+            culling.cull_when_hidden(view.renderer, actor, self.canvas.surface.back_faces)
             view.camera_position = self.view.camera_position
         view.link_views()
         self.compare_dialog, self.compare_view, self.compare_images = dialog, view, images
