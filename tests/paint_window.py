@@ -403,6 +403,31 @@ end = time.monotonic() + 5
 while proxy.GetVisibility() and time.monotonic() < end:
     app.processEvents(QtCore.QEventLoop.AllEvents, 20)
 out["mesh_after_wheel"] = [bool(proxy.GetVisibility()), bool(v6.actors["mesh"].GetVisibility())]
+# the orbit is a turntable: a sideways drag beside the mesh turns the camera about the view's up
+# (the mesh's up axis), its height over the focal point kept; the view never rolls
+cam6 = v6.camera
+up0 = np.array(cam6.up)
+rel0 = np.array(cam6.position) - np.array(cam6.focal_point)
+
+
+def drag_event(kind, x, y, buttons):
+    pos = QtCore.QPointF(x, y)
+    button = QtCore.Qt.NoButton if kind == QtCore.QEvent.MouseMove else QtCore.Qt.LeftButton
+    QtWidgets.QApplication.sendEvent(v6, QtGui.QMouseEvent(kind, pos, v6.mapToGlobal(pos), button, buttons,
+                                                          QtCore.Qt.NoModifier))
+    app.processEvents()
+
+
+drag_event(QtCore.QEvent.MouseButtonPress, 3, 3, QtCore.Qt.LeftButton)  # beside the mesh
+for k in range(1, 21):
+    drag_event(QtCore.QEvent.MouseMove, 3 + 10 * k, 3, QtCore.Qt.LeftButton)
+drag_event(QtCore.QEvent.MouseButtonRelease, 203, 3, QtCore.Qt.NoButton)
+rel1 = np.array(cam6.position) - np.array(cam6.focal_point)
+flat0, flat1 = rel0 - (rel0 @ up0) * up0, rel1 - (rel1 @ up0) * up0
+out["turntable"] = [float(np.degrees(np.arccos(np.clip(np.array(cam6.up) @ up0, -1, 1)))),
+                    float(abs(rel1 @ up0 - rel0 @ up0) / np.linalg.norm(rel0)),
+                    float(np.degrees(np.arccos(np.clip(flat0 @ flat1 / np.linalg.norm(flat0) / np.linalg.norm(flat1),
+                                                       -1, 1))))]
 # the same camera: the proxy covers the mesh's pixels, in the texture's colours on average
 background = np.abs(full_shot - full_shot[0, 0]).sum(axis=2) > 0
 covered = np.abs(proxy_shot - proxy_shot[0, 0]).sum(axis=2) > 0

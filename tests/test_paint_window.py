@@ -80,6 +80,9 @@ def test_the_window_paints_undoes_saves_and_refuses(display, tmp_path):
     assert decided == [True, False] and diffs[0] < 0.05 and diffs[1] > 1.0, r["vase_culling"]
     assert r["proxy_while_orbiting"] == [True, False] and r["mesh_after_orbit"] == [False, True]
     assert r["proxy_while_wheeling"] == [True, False, True] and r["mesh_after_wheel"] == [False, True]
+    # a sideways orbit turns about the up axis (degrees turned), keeping the up and the camera's height
+    rolled, height, turned = r["turntable"]
+    assert rolled < 0.01 and height < 1e-6 and turned > 20, r["turntable"]
     assert r["proxy_overlap"] > 0.95 and r["proxy_mean_colour_diff"] < 8, (r["proxy_overlap"],
                                                                            r["proxy_mean_colour_diff"])
     # in 12-pixel blocks inside the mesh, brightness follows the mesh's (measured 0.82; a texture read

@@ -1,10 +1,11 @@
 """The paint window: a 3D view of the mesh with its noise texture, a panel of layers and brushes.
 
 Drag on the mesh to paint with the current brush; drag beside it (or Alt+drag anywhere) to
-orbit, right-drag to zoom, middle-drag to pan. Every key goes to the window, none to VTK (whose
-own bindings — w, s, e, p, v… — would change the view under the artist's hands). Long work (the
-first evaluation, re-evaluating a layer, combing, previews, bakes) runs on worker threads; the
-window stays live and the status bar says what is running.
+orbit (a turntable about the mesh's up axis), right-drag or the wheel to zoom, middle-drag to pan.
+Every key goes to the window, none to VTK (whose own bindings — w, s, e, p, v… — would change the
+view under the artist's hands). Long work (the first evaluation, re-evaluating a layer, combing,
+previews, bakes) runs on worker threads; the window stays live and the status bar says what is
+running.
 
 The texture is the canvas's (:mod:`noisepaint.paint.canvas`): a dab changes its texels in place
 and the view re-renders. F1 or ? lists the shortcuts.
@@ -38,7 +39,7 @@ __all__ = ["PaintWindow", "run", "SHORTCUTS"]
 
 SHORTCUTS = [
     ("Left-drag on the mesh", "paint with the current brush"),
-    ("Left-drag beside the mesh, Alt+left-drag", "orbit"),
+    ("Left-drag beside the mesh, Alt+left-drag", "orbit (about the mesh's up axis)"),
     ("Right-drag / wheel", "zoom"),
     ("Middle-drag, Shift+left-drag", "pan"),
     ("1 2 3 4 5", "brush: mask, erase, frequency, comb, isotropy"),
@@ -214,6 +215,9 @@ class PaintWindow(QtWidgets.QMainWindow):
         split = QtWidgets.QSplitter(self)
         # no multisampling: 4 samples cost 4x the frame under software GL (298 against 81 ms)
         self.view = QtInteractor(split, multi_samples=0, auto_update=False)  # it renders when something changes
+        # a turntable, as in modelling tools: a sideways drag turns the mesh about its up axis and
+        # never rolls it (VTK's trackball swings the camera under the mesh); the wheel is ours (_zoom)
+        self.view.enable_terrain_style(mouse_wheel_zooms=False, shift_pans=True)
         self.view.set_background("#3a3a3a")
         split.addWidget(self.view)
         self.panel = self._build_panel()
@@ -956,6 +960,18 @@ class PaintWindow(QtWidgets.QMainWindow):
         if not on:
             self.draw()
 
+    def _zoom(self, notches: float):
+        """Move the camera towards its focal point (away for negative `notches`), 1.21 times closer
+        a notch of the wheel (as VTK's trackball does), and render once."""
+        cam = self.view.camera
+        factor = 1.21 ** notches
+        if cam.GetParallelProjection():
+            cam.Zoom(factor)
+        else:
+            cam.Dolly(factor)
+        self.view.renderer.ResetCameraClippingRange()
+        self.draw()
+
     def _wheel_rested(self):
         if QtWidgets.QApplication.mouseButtons() == QtCore.Qt.NoButton:  # else a drag's release ends it
             self._orbit_proxy(False)
@@ -999,10 +1015,13 @@ class PaintWindow(QtWidgets.QMainWindow):
             self._rest.start(1500)
         if kind == E.KeyPress:
             return self._key(event)
-        if kind == E.Wheel and self._proxy is not None:  # VTK zooms and renders the proxy
-            self._orbit_proxy(True)
-            self._wheel_rest.start()
-            return False
+        if kind == E.Wheel:
+            if self._proxy is not None:  # the proxy while the wheel turns
+                self._orbit_proxy(True)
+                self._wheel_rest.start()
+            if event.angleDelta().y():
+                self._zoom(event.angleDelta().y() / 120.0)
+            return True
         if self.canvas is None or kind not in (E.MouseButtonPress, E.MouseMove, E.MouseButtonRelease):
             return False
         pos = event.position()
@@ -1149,6 +1168,7 @@ class PaintWindow(QtWidgets.QMainWindow):
         dialog.resize(1600, 520)
         box = QtWidgets.QVBoxLayout(dialog)
         view = QtInteractor(dialog, shape=(1, len(images)), auto_update=False)
+        view.enable_terrain_style(mouse_wheel_zooms=True, shift_pans=True)  # the paint view's turntable
         box.addWidget(view)
         for col, (domain, image) in enumerate(images.items()):
             mesh = self._display
