@@ -39,9 +39,16 @@ def hole_caps(vertices, faces, components) -> np.ndarray | None:
     order = np.sort(a * n + b)
     if (order[1:] == order[:-1]).any():  # two faces run an edge alike: wound apart, or three on it
         return None
-    reverse = b * n + a
-    found = np.searchsorted(order, reverse)
-    boundary = order[np.minimum(found, len(order) - 1)] != reverse  # no face runs it back
+    # then an edge no face runs back is one whose key (either way round) occurs once
+    key = np.minimum(a, b) * n + np.maximum(a, b)
+    keys = np.sort(key)
+    once = np.ones(len(keys), bool)
+    once[1:] &= keys[1:] != keys[:-1]
+    once[:-1] &= keys[:-1] != keys[1:]
+    single = keys[once]
+    boundary = np.zeros(len(key), bool)
+    if len(single):
+        boundary = single[np.minimum(np.searchsorted(single, key), len(single) - 1)] == key
     ba, bb = a[boundary], b[boundary]  # along each boundary edge, its face's way round
     edge_piece = np.asarray(components)[np.repeat(np.arange(len(F)), 3)[boundary]]
     if len(ba) == 0:
@@ -73,30 +80,45 @@ def hole_caps(vertices, faces, components) -> np.ndarray | None:
         caps.append(ring[triangles])
         pieces.append(np.full(len(triangles), edge_piece[start]))
     caps = np.concatenate(caps)
-    if not _caps_clear(V, F, caps, boundary.reshape(-1, 3)):
+    inner = keys[~once][::2]  # the edges two faces share, once each
+    if not _caps_clear(V, F, caps, inner // n, inner % n, single):
         return None
     caps = V[caps]
     return caps if _volumes_positive(V, F, components, caps, np.concatenate(pieces)) else None
 
 
-def _caps_clear(V, F, caps, on_boundary, margin: float = 1e-4) -> bool:
-    """Whether no cap triangle (caps: (k, 3) vertex indices) passes through a face: no edge of the
-    surface crosses a cap and no edge a cap adds crosses a face, away from their ends (two
+def _caps_clear(V, F, caps, a, b, loops, margin: float = 1e-4) -> bool:
+    """Whether no cap triangle (caps: (k, 3) vertex indices) passes through a face: no edge a-b of
+    the surface (those two faces share) crosses a cap, and no edge a cap adds inside its loop
+    (the loops' edges: keys min * n + max in `loops`) crosses a face, away from their ends (two
     triangles that cross meet along a segment that starts on an edge of one of them). Embree
-    rays along the edges, as segments (far distance 1 along the edge's vector)."""
+    rays along the edges, as segments (far distance 1 along the edge's vector); only edges and
+    faces that reach the caps' box can cross them."""
     from embreex import rtcore_scene
     from embreex.mesh_construction import TriangleMesh
 
-    centre = 0.5 * (V.min(axis=0) + V.max(axis=0))
     n = len(V)
+    lo, hi = V[caps].reshape(-1, 3).min(axis=0), V[caps].reshape(-1, 3).max(axis=0)
+    pad = 1e-9 * float(np.abs(V).max() + 1.0)
+    lo, hi = lo - pad, hi + pad
+    centre = 0.5 * (lo + hi)
 
-    def edges(T, skip=None):
-        a, b = T.ravel(), T[:, [1, 2, 0]].ravel()
-        keep = np.ones(len(a), bool) if skip is None else ~skip.ravel()
-        key = np.unique(np.minimum(a, b)[keep] * n + np.maximum(a, b)[keep])
-        return key // n, key % n
+    # each vertex's side of the caps' box, a bit per face of the box (Cohen-Sutherland): an edge or
+    # a face whose vertices all lie beyond one face of the box cannot reach the caps
+    side = np.zeros(n, np.uint8)
+    for axis in range(3):
+        side |= (V[:, axis] < lo[axis]).astype(np.uint8) << (2 * axis)
+        side |= (V[:, axis] > hi[axis]).astype(np.uint8) << (2 * axis + 1)
+
+    def reach(*corners):
+        common = side[corners[0]]
+        for c in corners[1:]:
+            common = common & side[c]
+        return common == 0
 
     def crossed(triangles, a, b) -> bool:
+        if len(triangles) == 0 or len(a) == 0:
+            return False
         scene = rtcore_scene.EmbreeScene()
         TriangleMesh(scene, np.ascontiguousarray(V[triangles] - centre, dtype=np.float32))
         origin = np.ascontiguousarray(V[a] - centre, dtype=np.float32)
@@ -104,11 +126,14 @@ def _caps_clear(V, F, caps, on_boundary, margin: float = 1e-4) -> bool:
         t = scene.run(origin, direction, dists=np.ones(len(a), np.float32), output=1)["tfar"]
         return bool(((t > margin) & (t < 1.0 - margin)).any())
 
-    a, b = edges(F, on_boundary)  # the surface's edges but the loops' (which the caps share)
-    la, lb = edges(F, ~on_boundary)  # the loops'
-    ca, cb = edges(caps)
-    diagonal = ~np.isin(ca * n + cb, la * n + lb)  # a cap's edges inside its loop
-    return not crossed(caps, a, b) and not crossed(F, ca[diagonal], cb[diagonal])
+    near = reach(a, b)
+    if crossed(caps, a[near], b[near]):
+        return False
+    ca = np.r_[caps[:, 0], caps[:, 1], caps[:, 2]]
+    cb = np.r_[caps[:, 1], caps[:, 2], caps[:, 0]]
+    key = np.unique(np.minimum(ca, cb) * n + np.maximum(ca, cb))
+    key = key[~np.isin(key, loops)]  # a cap's edges inside its loop
+    return not crossed(F[reach(F[:, 0], F[:, 1], F[:, 2])], key // n, key % n)
 
 
 _LONGEST_LOOP = 20_000  # ear clipping costs the square of a loop's length
