@@ -34,7 +34,11 @@ def cull_when_hidden(renderer, actor, backs) -> int:
     prop = actor.GetProperty()
 
     def before_render(*_):
-        prop.SetBackfaceCulling(decide(renderer, backs))
+        try:
+            hidden = decide(renderer, backs)
+        except ValueError:  # a camera a ray caster refuses (its view-up along its direction): draw all
+            hidden = False
+        prop.SetBackfaceCulling(hidden)
 
     before_render()
     return renderer.AddObserver("StartEvent", before_render)
