@@ -122,5 +122,13 @@ def test_ear_clipping_covers_a_comb_once():
     areas = 0.5 * cross(b - a, c - a)
     polygon = 0.5 * cross(P, np.roll(P, -1, axis=0)).sum()
     assert (areas >= -1e-12).all() and areas.sum() == pytest.approx(polygon, rel=1e-12)
+    # a long wavy loop, half its corners bent: covered once too
+    t = np.linspace(0.0, 2 * np.pi, 2000, endpoint=False)
+    wavy = np.stack([np.cos(t), np.sin(t)], axis=1) * (1 + 0.3 * np.sin(7 * t))[:, None]
+    T = _ear_clip(wavy)
+    a, b, c = wavy[T[:, 0]], wavy[T[:, 1]], wavy[T[:, 2]]
+    areas = 0.5 * cross(b - a, c - a)
+    assert len(T) == 1998 and (areas >= -1e-15).all()
+    assert areas.sum() == pytest.approx(0.5 * cross(wavy, np.roll(wavy, -1, axis=0)).sum(), rel=1e-12)
     # an outline that crosses itself has no ears to the end
     assert _ear_clip(np.array([(0.0, 0.0), (2.0, 2.0), (2.0, 0.0), (0.0, 2.0)])) is None

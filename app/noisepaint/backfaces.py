@@ -136,7 +136,7 @@ def _caps_clear(V, F, caps, a, b, loops, margin: float = 1e-4) -> bool:
     return not crossed(F[reach(F[:, 0], F[:, 1], F[:, 2])], key // n, key % n)
 
 
-_LONGEST_LOOP = 20_000  # ear clipping costs the square of a loop's length
+_LONGEST_LOOP = 10_000  # a loop this long takes ear clipping about a second
 _MISSED = 1e30  # embree's far distance for a ray that met nothing is 1e37
 
 
@@ -157,36 +157,88 @@ def _ear_clip(P: np.ndarray) -> np.ndarray | None:
     """(m - 2, 3) triangles of the counter-clockwise polygon P (m, 2), by clipping ears (a convex
     corner with no other corner in its triangle), or None when it has none left (its outline
     crosses itself, or its triangles fold over each other). Corners on a straight run are clipped
-    last, as triangles of no area."""
-    left = list(range(len(P)))
-    out = []
+    last, as triangles of no area.
+
+    Only corners that are not convex can lie in an ear (if any corner does, one of those does), and
+    clipping an ear only makes its two neighbours more convex: so the test runs against the
+    shrinking set of such corners, and after a clip only the neighbours are looked at again (a
+    full pass over the convex corners when nothing else is left to look at)."""
+    m = len(P)
     scale = float(np.abs(P).max()) or 1.0
     flat = 1e-12 * scale * scale
-    while len(left) > 3:
-        Q = P[left]
-        prev, after = np.roll(Q, 1, axis=0), np.roll(Q, -1, axis=0)
-        turn = _cross(Q - prev, after - Q)
-        ear = None
-        for i in np.flatnonzero(turn > flat):
-            a, b, c = prev[i], Q[i], after[i]
-            others = np.ones(len(Q), bool)
-            others[[i - 1, i, (i + 1) % len(Q)]] = False
-            others &= turn <= flat  # only corners that are not convex can lie inside an ear
-            R = Q[others]
-            inside = ((_cross(b - a, R - a) >= -flat) & (_cross(c - b, R - b) >= -flat) &
-                      (_cross(a - c, R - c) >= -flat))
-            if not inside.any():
-                ear = i
-                break
-        if ear is None:
-            straight = np.flatnonzero(np.abs(turn) <= flat)
-            if len(straight) == 0:
-                return None
-            ear = int(straight[0])
-        m = len(left)
-        out.append((left[ear - 1], left[ear], left[(ear + 1) % m]))
-        del left[ear]
-    out.append(tuple(left))
+    before = list(range(-1, m - 1))
+    before[0] = m - 1
+    after = list(range(1, m + 1))
+    after[-1] = 0
+    turn = _cross(P - np.roll(P, 1, axis=0), np.roll(P, -1, axis=0) - P)
+    bent = turn <= flat  # not convex: the corners that can lie in an ear
+    gone = np.zeros(m, bool)
+    # the bent corners binned on a grid of about one a cell: an ear's box looks at its cells only
+    lo = P.min(axis=0)
+    cells = max(1, int(np.sqrt(bent.sum())))
+    size = float((P.max(axis=0) - lo).max()) / cells or 1.0
+    where = np.flatnonzero(bent)
+    cell = np.minimum((P[where] - lo) // size, cells - 1).astype(np.int64)
+    order = np.argsort(cell[:, 1] * cells + cell[:, 0], kind="stable")
+    where, key = where[order], (cell[:, 1] * cells + cell[:, 0])[order]
+    starts = np.searchsorted(key, np.arange(cells * cells + 1))
+
+    def bent_near(x0, y0, x1, y1):
+        i0, j0 = (max(0, min(cells - 1, int((v - o) // size))) for v, o in ((x0, lo[0]), (y0, lo[1])))
+        i1, j1 = (max(0, min(cells - 1, int((v - o) // size))) for v, o in ((x1, lo[0]), (y1, lo[1])))
+        rows = [where[starts[j * cells + i0]:starts[j * cells + i1 + 1]] for j in range(j0, j1 + 1)]
+        found = np.concatenate(rows) if len(rows) > 1 else rows[0]
+        return found[bent[found] & ~gone[found]]
+
+    out = []
+    left = m
+    todo = [int(i) for i in np.flatnonzero(~bent)][::-1]
+    full_pass = True  # whether the corners to look at are all the convex ones
+    while left > 3:
+        if not todo:
+            if full_pass:  # a whole pass found no ear: a straight corner, else none at all
+                straight = [i for i in range(m) if not gone[i] and abs(turn[i]) <= flat]
+                if not straight:
+                    return None
+                todo = [straight[0]]
+                ear_forced = True
+            else:
+                todo = [i for i in range(m) if not gone[i] and not bent[i]][::-1]
+                full_pass = True
+                continue
+        else:
+            ear_forced = False
+        i = todo.pop()
+        if gone[i]:
+            continue
+        a, c = before[i], after[i]
+        if not ear_forced:
+            if bent[i]:
+                continue
+            pa, pb, pc = P[a], P[i], P[c]
+            box_lo, box_hi = np.minimum(np.minimum(pa, pb), pc), np.maximum(np.maximum(pa, pb), pc)
+            R = bent_near(box_lo[0], box_lo[1], box_hi[0], box_hi[1])
+            R = R[(R != a) & (R != c)]
+            if len(R):
+                Q = P[R]
+                inside = ((_cross(pb - pa, Q - pa) >= -flat) & (_cross(pc - pb, Q - pb) >= -flat) &
+                          (_cross(pa - pc, Q - pc) >= -flat))
+                if inside.any():
+                    continue
+        out.append((a, i, c))
+        gone[i] = True
+        left -= 1
+        after[a], before[c] = c, a
+        for j in (a, c):  # the neighbours' corners changed
+            turn[j] = _cross(P[j] - P[before[j]], P[after[j]] - P[j])
+            if bent[j] and turn[j] > flat:
+                bent[j] = False
+            todo.append(j)
+        full_pass = False
+    rest = [i for i in range(m) if not gone[i]]
+    if len(rest) == 3:
+        i = rest[0]
+        out.append((before[i], i, after[i]))
     T = np.array(out, np.int64)
     # an outline that crosses itself can still lose all its corners, folding triangles over others
     a, b, c = P[T[:, 0]], P[T[:, 1]], P[T[:, 2]]
