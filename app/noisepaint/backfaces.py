@@ -31,7 +31,8 @@ def hole_caps(vertices, faces, components) -> np.ndarray | None:
     enclose its volume: an edge run twice in one direction or shared by three faces, a boundary
     that touches itself at a vertex, a loop whose outline crosses itself (or of more than
     `_LONGEST_LOOP` edges), a cap that passes through a face (`_caps_clear`), or a piece whose
-    capped volume is not positive (turned inward)."""
+    capped volume is not positive (turned inward). `components`: each face's piece (m,), or a
+    function giving them, called only once the other checks have passed."""
     V = np.asarray(vertices, np.float64)
     F = np.asarray(faces, np.int64)
     n = len(V)
@@ -50,9 +51,10 @@ def hole_caps(vertices, faces, components) -> np.ndarray | None:
     if len(single):
         boundary = single[np.minimum(np.searchsorted(single, key), len(single) - 1)] == key
     ba, bb = a[boundary], b[boundary]  # along each boundary edge, its face's way round
-    edge_piece = np.asarray(components)[np.repeat(np.arange(len(F)), 3)[boundary]]
+    pieces_of = components if callable(components) else (lambda: components)
+    edge_face = np.repeat(np.arange(len(F)), 3)[boundary]
     if len(ba) == 0:
-        return np.zeros((0, 3, 3)) if _volumes_positive(V, F, components, None, None) else None
+        return np.zeros((0, 3, 3)) if _volumes_positive(V, F, np.asarray(pieces_of()), None, None) else None
     by_start = np.argsort(ba)
     if (np.diff(ba[by_start]) == 0).any():  # a vertex where the boundary touches itself: no one loop
         return None
@@ -78,13 +80,14 @@ def hole_caps(vertices, faces, components) -> np.ndarray | None:
         if triangles is None:
             return None
         caps.append(ring[triangles])
-        pieces.append(np.full(len(triangles), edge_piece[start]))
+        pieces.append(np.full(len(triangles), edge_face[start]))  # a face along the loop, for its piece
     caps = np.concatenate(caps)
     inner = keys[~once][::2]  # the edges two faces share, once each
     if not _caps_clear(V, F, caps, inner // n, inner % n, single):
         return None
     caps = V[caps]
-    return caps if _volumes_positive(V, F, components, caps, np.concatenate(pieces)) else None
+    components = np.asarray(pieces_of())
+    return caps if _volumes_positive(V, F, components, caps, components[np.concatenate(pieces)]) else None
 
 
 def _caps_clear(V, F, caps, a, b, loops, margin: float = 1e-4) -> bool:
@@ -283,7 +286,7 @@ class BackFaces:
         self.surface = surface
         self.lo, self.hi = (np.asarray(c, np.float64) for c in surface.bounds)
         self.diagonal = float(surface.diagonal)
-        caps = hole_caps(surface.vertices, surface.faces, surface.face_components)
+        caps = hole_caps(surface.vertices, surface.faces, lambda: surface.face_components)
         self.possible = caps is not None
         self.caps = np.zeros((0, 3, 3)) if caps is None else caps
         self.cap_normals = np.cross(self.caps[:, 1] - self.caps[:, 0], self.caps[:, 2] - self.caps[:, 0])
