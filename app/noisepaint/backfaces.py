@@ -4,18 +4,19 @@ Software OpenGL spends a render setting up triangles; skipping those turned away
 (back-face culling) removes about half of them. It is exact when no ray from the camera meets the
 back of a face before anything else.
 
-The argument, by winding numbers. Close each hole of the surface with a cap (a fan of triangles
-from its boundary loop's centroid). If the capped surface is closed, wound alike and turned outward,
+The argument, by winding numbers. Close each hole of the surface with a cap (its boundary loop
+triangulated within its outline). If the capped surface is closed, wound alike and turned outward,
 its winding number w is 0 outside and never negative, and crossing a face along its normal lowers
 w by one. A ray from a camera outside (w = 0) that meets the back of a face first, crossing it along
-its normal, must have w ≥ 1 just before that face, so it has crossed a cap against the cap's normal
-on the way: the camera lies in front of that cap's plane. Hence culling is exact while the camera
-is outside the surface's box, behind the plane of every cap triangle, and the near plane cuts
-nothing. A closed surface has no caps: only the first and last conditions remain. A scan open at
-its base (the Stanford bunny) is culled from anywhere above its holes.
+its normal, must have w ≥ 1 just before that face: it has crossed a cap against the cap's normal on
+the way, before any face. Hence culling is exact while the whole box lies beyond the near plane
+(the camera outside it, nothing clipped) and, at every pixel, the ray meets a face before any cap:
+a cap whose plane the camera is behind cannot be crossed against its normal, and for those turned
+towards the camera one ray per pixel over them settles it. A closed surface has no caps; a scan
+open at its base (the Stanford bunny) is culled wherever its holes are out of sight.
 
 The assumption is the one any outward-turned surface makes: it does not pass through itself (nor
-through its caps), which would leave regions of negative winding.
+through its caps, which is checked), which would leave regions of negative winding.
 """
 from __future__ import annotations
 
