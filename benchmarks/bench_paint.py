@@ -18,7 +18,7 @@ Xvfb server of its own when DISPLAY is not set), with the granite preset's three
   atlas and the texels are on workers; the first render of the mesh is not);
 * "render": one render of the view alone, the baseline every dab pays, measured in the same run;
 * "orbit": frames per second of a drag beside the mesh (mouse events through the window to VTK's
-  trackball, each move one frame), and the renders each move cost;
+  turntable, each move one frame), and the renders each move cost;
 * "memory": the process's resident memory after --strokes strokes over that after opening.
 """
 from __future__ import annotations
@@ -169,7 +169,7 @@ def bench_mesh(path, args, app):
     rows["frequency"] = (np.median(freq), np.percentile(freq, 95), float(np.median(ui) * 1e3), args.frequency_strokes)
     rss_frequency = _rss() - rss_before_frequency
     # orbiting: a drag beside the mesh, as a user orbits: mouse events through the window's
-    # filter to VTK's trackball, which renders; frames shown per second of dragging
+    # filter to VTK's turntable (terrain style), which renders; frames shown per second of dragging
     from PySide6 import QtCore, QtGui
 
     def mouse(kind, x, y, buttons):
