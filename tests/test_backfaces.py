@@ -58,6 +58,33 @@ def test_an_open_mesh_is_culled_only_where_no_pixel_sees_a_back_face(name):
     assert decided.sum() >= 0.6 * (~seen).sum(), (decided.sum(), (~seen).sum())
 
 
+def test_a_parallel_view_is_culled_only_where_no_ray_sees_a_back_face():
+    # parallel rays along the view's direction from a plane beyond the box, 64 x 64 over the box
+    surface = _open_meshes()["vase"]
+    backs = BackFaces(surface)
+    scene = surface.bvh
+    rng = np.random.default_rng(8)
+    decided, seen = [], []
+    for _ in range(40):
+        f = rng.normal(size=3)
+        f /= np.linalg.norm(f)
+        r = np.cross(f, rng.normal(size=3))
+        r /= np.linalg.norm(r)
+        u = np.cross(r, f)
+        start = surface.centre - f * surface.diagonal  # the near plane, beyond the box
+        grid = np.linspace(-0.5, 0.5, 64) * surface.diagonal
+        origins = start + grid[:, None, None] * r + grid[None, :, None] * u
+        hit = scene.run(np.ascontiguousarray((origins.reshape(-1, 3) - surface.centre).astype(np.float32)),
+                        np.ascontiguousarray(np.broadcast_to(f, (64 * 64, 3)).astype(np.float32)), output=1)
+        face = hit["primID"][hit["primID"] >= 0]
+        seen.append(bool((surface.face_normals[face] @ f > 0).any()))
+        camera = raycast.Camera(tuple(start), tuple(surface.centre), tuple(u), 30.0, 64, 64)
+        decided.append(backs.hidden(camera, 1e-3 * surface.diagonal, parallel=True))
+    decided, seen = np.array(decided), np.array(seen)
+    assert not (decided & seen).any() and seen.sum() >= 5 and decided.sum() >= 0.5 * (~seen).sum(), \
+        (decided.sum(), seen.sum())
+
+
 def test_a_closed_mesh_is_culled_from_outside_its_box_only():
     torus = nzp.load_surface(bundled_mesh("torus"))
     backs = BackFaces(torus)
