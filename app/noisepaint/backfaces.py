@@ -257,21 +257,17 @@ def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def _volumes_positive(V, F, components, caps, piece) -> bool:
-    """Whether each piece, with its caps, bounds a volume (six times it by the divergence theorem,
-    about the box centre to keep the products small) that is positive beyond rounding: a flat
-    sheet and its lid bound none."""
+    """Whether each piece, with its caps, bounds a volume (`surface.six_volumes`, about the box
+    centre) that is positive beyond rounding: a flat sheet and its lid bound none."""
+    from .surface import six_volumes
+
     centre = 0.5 * (V[F].reshape(-1, 3).min(axis=0) + V[F].reshape(-1, 3).max(axis=0))
-
-    def six_volumes(T):
-        P = T - centre
-        return np.einsum("ij,ij->i", P[:, 0], np.cross(P[:, 1], P[:, 2]))
-
     pieces = int(np.max(components)) + 1
-    volume = np.bincount(components, six_volumes(V[F]), minlength=pieces)
+    volume = np.bincount(components, six_volumes(V[F] - centre), minlength=pieces)
     area = np.bincount(components, np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1),
                        minlength=pieces)
     if caps is not None and len(caps):
-        volume += np.bincount(piece, six_volumes(caps), minlength=pieces)
+        volume += np.bincount(piece, six_volumes(caps - centre), minlength=pieces)
     return bool((volume > 1e-9 * area ** 1.5).all())
 
 
@@ -287,6 +283,7 @@ class BackFaces:
         self.surface = surface
         self.lo, self.hi = (np.asarray(c, np.float64) for c in surface.bounds)
         self.diagonal = float(surface.diagonal)
+        self.corners = np.array(np.meshgrid(*zip(self.lo, self.hi), indexing="ij")).reshape(3, -1).T  # the box's 8
         caps = hole_caps(surface.vertices, surface.faces, lambda: surface.face_components)
         self.possible = caps is not None
         self.caps = np.zeros((0, 3, 3)) if caps is None else caps
@@ -303,8 +300,7 @@ class BackFaces:
         p = np.asarray(camera.position, np.float64)
         f, r, u, s = camera.basis()
         # the whole box beyond the near plane: the camera outside it, and the near plane cuts nothing
-        corners = np.array(np.meshgrid(*zip(self.lo, self.hi), indexing="ij")).reshape(3, -1).T
-        if not ((corners - p) @ f > near).all():
+        if not ((self.corners - p) @ f > near).all():
             return False
         if parallel:
             return bool((self.cap_normals @ f >= 0).all())

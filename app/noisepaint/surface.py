@@ -404,8 +404,7 @@ class Surface:
             return False
         # six times each piece's volume (divergence theorem; any origin, the piece being closed),
         # about the box centre to keep the products small
-        P = self.vertices[self.faces] - self.centre
-        signed = np.einsum("ij,ij->i", P[:, 0], np.cross(P[:, 1], P[:, 2]))
+        signed = six_volumes(self.vertices[self.faces] - self.centre)
         return bool((np.bincount(self.face_components, signed) > 0).all())
 
     @cached_property
@@ -597,6 +596,14 @@ class Surface:
         return f"Surface({self.name!r}: {len(self.vertices)} vertices, {len(self.faces)} faces{uv})"
 
 
+def six_volumes(corners: np.ndarray) -> np.ndarray:
+    """(k,) six times the signed volume of the tetrahedron each triangle (k, 3, 3) spans with the
+    origin, p0 · (p1 × p2): summed over a closed piece's faces, six times the volume it bounds
+    (the divergence theorem), positive when its faces turn out of it. Take the corners about a
+    point near the piece (its box centre) to keep the products small."""
+    return np.einsum("ij,ij->i", corners[:, 0], np.cross(corners[:, 1], corners[:, 2]))
+
+
 def _no_edge_twice(F: np.ndarray, n_vertices: int) -> bool:
     """Whether no two faces run an edge in the same direction: then every two neighbours agree
     in their winding (the common case, decided without the face pairs)."""
@@ -641,8 +648,7 @@ def _against_neighbours(V: np.ndarray, F: np.ndarray, pairs: np.ndarray, starts:
     area = np.bincount(piece, double_areas, 2 * m)
     centre = np.stack([np.bincount(piece, double_areas * middle[:, k], 2 * m) for k in range(3)], axis=1)
     centre /= np.maximum(area, 1e-300)[:, None]
-    P = corners - centre[piece][:, None, :]
-    signed = np.einsum("ij,ij->i", P[:, 0], np.cross(P[:, 1], P[:, 2]))
+    signed = six_volumes(corners - centre[piece][:, None, :])
     volume = np.bincount(given, signed, 2 * m) - np.bincount(other, signed, 2 * m)  # per sheet
     encloses = np.abs(volume[given]) > 0.06 * (0.5 * area[piece]) ** 1.5  # a sphere's is 0.56, a disc's 0
     kept = np.bincount(given, double_areas, 2 * m)  # per sheet, the area keeping its winding there
