@@ -32,13 +32,10 @@ from pathlib import Path
 
 import numpy as np
 
+from noisepaint.resources import resident
+
 HERE = Path(__file__).resolve().parent
 SHARED = HERE.parent.parent / "shared" / "meshes"
-
-
-def _rss() -> int:
-    with open("/proc/self/statm") as fh:
-        return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
 
 
 def _own_display():
@@ -94,7 +91,7 @@ class _Stall:
 def bench_mesh(path, args, app):
     from noisepaint.paint.window import PaintWindow
 
-    rss0 = _rss()
+    rss0 = resident()
     rows = {}
     start = time.perf_counter()
     w = PaintWindow(None, size=args.size, threads=args.threads)
@@ -110,7 +107,7 @@ def bench_mesh(path, args, app):
     c = w.canvas
     view = w.view
     app.processEvents()
-    rss_open = _rss()
+    rss_open = resident()
     W, H = view.width(), view.height()
     # stroke positions across the middle of the view, kept where they hit the mesh
     hits = [h for h in (w.pick(x, H * 0.5) for x in np.linspace(0.3 * W, 0.7 * W, 200)) if h is not None]
@@ -155,7 +152,7 @@ def bench_mesh(path, args, app):
     w.set_brush(mode="frequency", radius=radius, strength=0.5, value=2.0)
     w.wait(600)
     rows["prepare"] = time.perf_counter() - t0
-    rss_before_frequency = _rss()
+    rss_before_frequency = resident()
     freq, ui = [], []
     for k in range(args.frequency_strokes):
         t0 = time.perf_counter()
@@ -167,7 +164,7 @@ def bench_mesh(path, args, app):
         freq.append(w._last_render - t0)
     freq = np.array(freq) * 1e3
     rows["frequency"] = (np.median(freq), np.percentile(freq, 95), float(np.median(ui) * 1e3), args.frequency_strokes)
-    rss_frequency = _rss() - rss_before_frequency
+    rss_frequency = resident() - rss_before_frequency
     # orbiting: a drag beside the mesh, as a user orbits: mouse events through the window's
     # filter to VTK's turntable (terrain style), which renders; frames shown per second of dragging
     from PySide6 import QtCore, QtGui
@@ -201,7 +198,7 @@ def bench_mesh(path, args, app):
             w._dab(hits[(s * 5 + k * 3) % len(hits)])
         w.end_stroke()
     w.wait()
-    rss_after = _rss()
+    rss_after = resident()
     name = Path(path).name
     print(f"\n{name}: {len(c.surface.faces)} faces, {len(c.texels)} texels of {args.size}², "
           f"{len(c.layers)} layers, opened in {opened:.1f} s; view {W} x {H}")
