@@ -529,6 +529,38 @@ def test_the_fast_varying_path_equals_the_readable_one(kwargs, domain):
         assert np.array_equal(shuffled, got[order])
 
 
+@pytest.mark.parametrize("kwargs, domain", [(dict(orientation=0.2), "surface"), (dict(isotropy=1.0), "surface"),
+                                            (dict(orientation=(1.0, 2.0, 3.0), isotropy=0.4), "solid")])
+def test_texel_dense_samples_sum_their_sub_cubes_candidates_exactly(kwargs, domain):
+    """Samples a sixteenth of a kernel radius apart with footprints of that size (texels) share
+    their home cell's box, and each sums only the candidates of its sub-cube of that cell (the
+    impulses whose support can reach it, varying_fast.h): the readable path's values, which sum
+    every impulse, to float rounding; the same bits in any order, on two threads."""
+    noise = nzp.GaborNoise(frequency=F0, **kwargs)
+    h = noise.radius / 16.0
+    u = np.arange(48) * h
+    X, Y = np.meshgrid(u + 5.0, u + 3.0)
+    P = np.c_[X.ravel(), Y.ravel(), 0.3 * h * np.sin(X.ravel() / noise.radius)]
+    m = len(P)
+    rng = np.random.default_rng(11)
+    solid = domain == "solid"
+    N = None if solid else np.tile(UP, (m, 1))
+    D = None if solid or kwargs.get("isotropy") == 1.0 else np.tile(ALONG, (m, 1))
+    F = np.zeros((m, 3, 2))
+    F[:, 0, 0], F[:, 1, 1] = h * rng.uniform(0.7, 1.4, m), h * rng.uniform(0.7, 1.4, m)
+    order = rng.permutation(m)
+    for fp in (None, F):
+        want, want_var = _readable(noise, P, N, D, fp, RAMP)
+        got, got_var = noise._model.varying(P, N, D, fp, *_grid_args(RAMP), *_dir_args(None), *_iso_args(None), 1,
+                                            True)
+        assert want.std() > 0.5
+        assert np.abs(got - want).max() < 2e-4 and np.abs(got_var - want_var).max() < 1e-5
+        rows = lambda a: None if a is None else a[order]
+        shuffled = noise._model.varying(P[order], rows(N), rows(D), rows(fp), *_grid_args(RAMP), *_dir_args(None),
+                                        *_iso_args(None), 2, False)[0]
+        assert np.array_equal(shuffled, got[order])
+
+
 def test_varying_samples_are_visited_in_any_order_with_the_same_values():
     """The fast path visits samples cell by cell (sample_order.h): a non-finite sample among
     them gives NaN and changes no other sample's bits; a sample beyond 1e12 periods is refused."""

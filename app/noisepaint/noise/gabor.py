@@ -291,10 +291,10 @@ class GaborNoise:
         Samples where the field is 1 within a kernel's reach (every kernel that reaches them at
         scale 1) are the plain noise and take :meth:`surface` / :meth:`solid`'s fast path; the
         others the varying path (each kernel filtered with its own lobe, summed in float lanes):
-        5 to 11 times the cost of :meth:`surface` at the constant frequency on coherent samples
+        5 to 10 times the cost of :meth:`surface` at the constant frequency on coherent samples
         (texels, pixels) under a frequency or bandwidth ramp, 3 to 6 times that of the same noise
-        evaluated at each sample's own frequency or bandwidth, 21 to 69 times on scattered ones;
-        isotropy and direction fields alone 0.9 to 1.9 times on coherent samples (10 to 17 on
+        evaluated at each sample's own frequency or bandwidth, 26 to 60 times on scattered ones;
+        isotropy and direction fields alone 1.0 to 2.1 times on coherent samples (13 to 19 on
         scattered ones)
         (benchmarks/bench_gabor.py).
         """

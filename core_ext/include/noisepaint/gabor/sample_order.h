@@ -1,10 +1,11 @@
 // noisepaint/gabor/sample_order.h — an order of samples that keeps each octave grid's cells together.
 //
 //   octave_order(model, x, count, lo, hi)
-//                  the samples' indices in Morton (Z) order of the cells of the finest octave grid
-//                  a frequency scale in [lo, hi] uses (varying.h): consecutive samples then share
-//                  their home cells on every grid, so the fast varying path gathers a home cell's
-//                  box once for all its samples instead of once per visit.
+//                  the samples' indices in Morton (Z) order of the sub-cubes of the cells of the
+//                  finest octave grid a frequency scale in [lo, hi] uses (varying.h): consecutive
+//                  samples then share their home cells on every grid, so the fast varying path
+//                  gathers a home cell's box once for all its samples instead of once per visit,
+//                  and their sub-cubes, whose candidates it keeps as long.
 //
 // Grid L has cells of g3.cell 2^-L with corners at their multiples, so a cell of a coarser grid is
 // a block of 2^k cells of the finest one, aligned to multiples of 2^k. Morton order visits every
@@ -23,6 +24,9 @@
 #include "kernel.h"
 
 namespace noisepaint::gabor {
+
+// Sub-cubes a side of a cell, as a power of two: sums.h's kSubCells = 4 (varying_fast.h checks).
+constexpr int kOrderSubBits = 2;
 
 namespace detail {
 
@@ -47,7 +51,9 @@ inline std::vector<uint32_t> octave_order(const Model& model, const double* x, s
     if (count < 2 || count > std::numeric_limits<uint32_t>::max() || !(lo > 0.0) || !(hi >= lo)) return order;
     const int finest = static_cast<int>(std::ceil(std::log2(hi)));
     const int coarsest = static_cast<int>(std::floor(std::log2(lo)));
-    const double cell = model.g3.cell * std::ldexp(1.0, -finest);
+    // the unit: a sub-cube of the finest grid's cells, so that a cell's samples come sub-cube by
+    // sub-cube as well (the candidates of varying_fast.h)
+    const double cell = model.g3.cell * std::ldexp(1.0, -finest - kOrderSubBits);
     const double limit = kMaxPeriods / (model.p.frequency * hi);
     // integer cells of the finest grid, and their lower bound
     std::vector<int64_t> c(3 * count);
@@ -76,7 +82,7 @@ inline std::vector<uint32_t> octave_order(const Model& model, const double* x, s
     }
     // shift by a multiple of the coarsest grid's block (2^(finest - coarsest) cells), then drop
     // low bits until 21 a side hold the span
-    const int64_t block = int64_t{1} << std::min(finest - coarsest, 40);
+    const int64_t block = int64_t{1} << std::min(finest - coarsest + kOrderSubBits, 40);
     int shift = 0;
     for (int a = 0; a < 3; ++a) {
         if (low[a] > high[a]) return order;  // no finite sample

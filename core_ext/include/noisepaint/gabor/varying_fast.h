@@ -18,20 +18,32 @@
 //     cells within the support's radius of the sample alone (takes_shared). Either set, and the
 //     choice, is a function of the sample, so the values do not depend on the samples' order or
 //     threads;
+//   - from a shared box, a sample sums only the candidates of its sub-cube of the home cell (the
+//     impulses whose support can reach it, shared_candidates), as sums.h does for the plain noise;
 //   - the sum runs over those arrays in float with fastmath.h's exp2 and cos, vectorised; an
 //     impulse beyond its kernel's support gets envelope 0 there, as in eval_varying.
 // ------------------------------------------------------------------------------------------
 #pragma once
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <limits>
 #include <vector>
 
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
+
 #include "../fastmath.h"
+#include "filter.h"
 #include "impulses.h"
+#include "sample_order.h"
+#include "sums.h"
 #include "varying.h"
 
 namespace noisepaint::gabor {
+
+static_assert((1 << kOrderSubBits) == kSubCells, "samples are ordered by the sub-cubes whose candidates they share");
 
 struct VaryingScratch {
     // what an impulse keeps between samples: its draw, and its fields turned into the constants
@@ -39,25 +51,32 @@ struct VaryingScratch {
     struct Impulse {
         float jit[3], amp, ph, u0, u1, alpha, inv_alpha, freq, di[3], iso;  // iso < 0: the model's
     };
-    // A cell's slot is its coordinates mod 16 and its grid mod 4: a box of up to 16 cells a side
-    // never evicts its own cells, and neighbouring cells lie side by side in memory.
-    static constexpr int kSlots = 16 * 16 * 16 * 4;
+    // A cell's slot is its coordinates mod 32, offset by its grid: a box of up to 32 cells a side
+    // never evicts its own cells, neighbouring cells lie side by side in memory, and the grids of
+    // a region fall on different slots. A finer grid's boxes reach about 9 cells a side; where the
+    // samples' Morton order crosses from block to block, a smaller period evicts the margins the
+    // next boxes read again.
+    static constexpr int kSlots = 32 * 32 * 32;
     static constexpr int kMax = 4;  // cells with more impulses (Poisson's) bypass the cache
     static size_t slot(const int64_t* c, int L) {
-        return static_cast<size_t>((c[0] & 15) | (c[1] & 15) << 4 | (c[2] & 15) << 8 | (L & 3) << 12);
+        return static_cast<size_t>(((c[0] + 11 * L) & 31) | ((c[1] + 5 * L) & 31) << 5 | ((c[2] + 19 * L) & 31) << 10);
     }
-    struct Entry {
+    // A slot's tag apart from its impulses: a box's visit reads the tags, 40 bytes a cell, and
+    // the impulses only of cells with a nonzero grid weight (a finer grid's cells mostly have none).
+    struct Tag {
         // the cell itself, not its tag: cell_key gives mirrored cells one tag (-iA ^ iA depends
         // only on i's lowest set bit), and their impulses are alike but not their fields
         int64_t cell[3] = {0, 0, 0};
-        int level = 0, count = 0;
-        uint64_t call = 0;  // call 0 is never used: an empty entry never hits
-        Impulse imp[kMax];
+        uint64_t call = 0;  // call 0 is never used: an empty slot never hits
+        int32_t level = 0;
+        int16_t count = 0;
+        int16_t live = 0;  // impulses with a nonzero amp
         bool holds(const int64_t* c, int L, uint64_t k) const {
             return call == k && cell[0] == c[0] && cell[1] == c[1] && cell[2] == c[2] && level == L;
         }
     };
-    std::vector<Entry> entries;  // allocated on first use
+    std::vector<Tag> tags;          // kSlots, allocated on first use
+    std::vector<Impulse> impulses;  // a slot's at its index times the call's stride (gather_octave)
     // the impulses of one grid's cells near the sample with a nonzero grid weight, padded to
     // kLanes with amp 0: positions in cells from the home cell's corner
     struct Set {
@@ -65,8 +84,14 @@ struct VaryingScratch {
         size_t n = 0;
         bool shared = false;  // a home cell's box (shared_box), reused while the next sample's is the same
         int level = 0;
-        uint64_t call = 0;
+        uint64_t call = 0, fill = 0;  // fill: which of the scratch's fills this is (Candidates' key)
         int64_t home[3] = {0, 0, 0}, lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
+        void reserve(size_t count) {
+            if (amp.size() >= count) return;
+            for (auto* v : {&pos[0], &pos[1], &pos[2], &amp, &ph, &u0, &u1, &alpha, &inv_alpha, &freq, &di[0],
+                            &di[1], &di[2], &iso})
+                v->resize(count + count / 2);
+        }
         void push(float p0, float p1, float p2, const Impulse& im) {
             if (n == amp.size()) {
                 const size_t cap = std::max<size_t>(256, 2 * n);
@@ -84,6 +109,15 @@ struct VaryingScratch {
     };
     static constexpr int kSets = 16;  // by grid level mod 16 (fields span at most 12 octaves)
     Set sets[kSets];
+    uint64_t fills = 0;
+    // the impulses of a shared set that can reach one sub-cube of its home cell (shared_candidates)
+    struct Candidates {
+        Set set;
+        uint64_t fill = 0;  // the set's fill they were taken from (0: none)
+        int sub = -1;
+        uint32_t bound = 0;  // the bits of the largest b_k they serve
+    };
+    Candidates candidates[kSets];
 };
 
 namespace detail {
@@ -156,7 +190,13 @@ inline void gather_octave(const Model& model, const VaryingSample& st, const Vox
         set.hi[a] = box.hi[a];
     }
     set.n = 0;
-    if (sc.entries.empty()) sc.entries.resize(VaryingScratch::kSlots);
+    set.fill = ++sc.fills;
+    // a slot holds `stride` impulses: the model's per cell, kMax for Poisson's (a tag names its
+    // call, so another call's stride reads none of what this one stores)
+    const int stride = st.poisson ? VaryingScratch::kMax : std::min(model.g3.per_cell, VaryingScratch::kMax);
+    if (sc.tags.empty()) sc.tags.resize(VaryingScratch::kSlots);
+    if (sc.impulses.size() < static_cast<size_t>(VaryingScratch::kSlots * stride))
+        sc.impulses.resize(static_cast<size_t>(VaryingScratch::kSlots * stride));
     VaryingScratch::Impulse spill;
     const double r2 = shared ? std::numeric_limits<double>::infinity()
                              : kExtent2 / std::min(box.inv_p[0], std::min(box.inv_p[1], box.inv_p[2])) /
@@ -175,32 +215,36 @@ inline void gather_octave(const Model& model, const VaryingSample& st, const Vox
                 const int64_t idx[3] = {c0, c1, c2};
                 const float o[3] = {static_cast<float>(c0 - home[0]), static_cast<float>(c1 - home[1]),
                                     static_cast<float>(c2 - home[2])};
-                VaryingScratch::Entry& e = sc.entries[VaryingScratch::slot(idx, L)];
-                if (!e.holds(idx, L, call)) {
+                const size_t at = VaryingScratch::slot(idx, L);
+                VaryingScratch::Tag& t = sc.tags[at];
+                VaryingScratch::Impulse* held = sc.impulses.data() + at * stride;
+                if (!t.holds(idx, L, call)) {
                     const uint64_t tag = cell_key(c0, c1, c2, L, model.seed_k);
                     const uint32_t key = fold32(tag);
                     const int count = st.poisson ? reference_poisson_count(tag, model.g3.mean_per_cell) : model.g3.per_cell;
                     const bool keep = count <= VaryingScratch::kMax;
-                    if (keep) {
-                        for (int a = 0; a < 3; ++a) e.cell[a] = idx[a];
-                        e.level = L;
-                        e.call = call;
-                        e.count = count;
-                    }
+                    int live = 0;
                     for (int j = 0; j < count; ++j) {
                         const ReferenceImpulse im = reference_impulse(key, static_cast<uint32_t>(j), 3, st.poisson);
                         double p[3];
                         impulse_position(box, idx, im.jit, p);
                         ImpulseFields f;
                         impulse_fields_fast(field, dirs, iso, ratio, p, L, f);
-                        VaryingScratch::Impulse& out = keep ? e.imp[j] : spill;
+                        VaryingScratch::Impulse& out = keep ? held[j] : spill;
                         out = varying_impulse(model, im, f);
+                        live += out.amp != 0.0f;
                         if (!keep && out.amp != 0.0f) set.push(o[0] + out.jit[0], o[1] + out.jit[1], o[2] + out.jit[2], out);
                     }
                     if (!keep) continue;
+                    for (int a = 0; a < 3; ++a) t.cell[a] = idx[a];
+                    t.level = L;
+                    t.call = call;
+                    t.count = static_cast<int16_t>(count);
+                    t.live = static_cast<int16_t>(live);
                 }
-                for (int j = 0; j < e.count; ++j) {
-                    const auto& im = e.imp[j];
+                if (t.live == 0) continue;
+                for (int j = 0; j < t.count; ++j) {
+                    const auto& im = held[j];
                     if (im.amp != 0.0f) set.push(o[0] + im.jit[0], o[1] + im.jit[1], o[2] + im.jit[2], im);
                 }
             }
@@ -209,6 +253,86 @@ inline void gather_octave(const Model& model, const VaryingSample& st, const Vox
     // pad to whole lanes with impulses that add nothing
     const VaryingScratch::Impulse none = {{0, 0, 0}, 0, 0, 0, 0, 1, 1, 0, {0, 0, 0}, -1};
     while (set.n % kLanes) set.push(0.0f, 0.0f, 0.0f, none);
+}
+
+// A shared set holds every impulse that can reach any point of its home cell, about 110 of them;
+// one sample's support holds about a third. As sums.h does for the plain noise, the home cell is
+// cut into kSubCells^3 sub-cubes, and a sample sums the candidates of its own: the impulses of the
+// set whose support can reach the sub-cube for a sample whose footprint's largest b_k is at most
+// `bound` (the sample's, rounded up to a power of two so that neighbours share them: b_k is
+// small beside alpha at texel-sized footprints, so a looser bound keeps few more). The others add an
+// exact 0 there: q = 2 pi^2 sum pd_k^2 / (alpha + b_k) >= 2 pi^2 |d|^2 / (alpha + b_max), which
+// reaches kQMax where the taper ends once |d|^2 >= kExtent2 (alpha + b_max); the test keeps a
+// margin of 1e-3 over float rounding. Which impulses are candidates, and their order, depend on
+// the set, the sub-cube and the bound, all functions of the sample.
+inline const VaryingScratch::Set& shared_candidates(const VaryingScratch::Set& set, const float* f, float cell,
+                                                     float b_max, VaryingScratch::Candidates& out) {
+    int sub = 0;
+    float lo[3];
+    for (int a = 0; a < 3; ++a) {
+        const int c = std::min(kSubCells - 1, static_cast<int>(f[a] * kSubCells));
+        sub = sub * kSubCells + c;
+        lo[a] = static_cast<float>(c) * (1.0f / kSubCells);
+    }
+    // rounded up to a power of two
+    uint32_t bits;
+    std::memcpy(&bits, &b_max, sizeof bits);
+    bits = (bits + 0x7fffffu) & ~0x7fffffu;
+    float bound;
+    std::memcpy(&bound, &bits, sizeof bound);
+    if (out.fill == set.fill && out.sub == sub && out.bound == bits) return out.set;
+    out.fill = set.fill;
+    out.sub = sub;
+    out.bound = bits;
+    VaryingScratch::Set& c = out.set;
+    c.reserve(set.n + kLanes);
+    // the arrays, each with what its padding holds (an impulse that adds nothing)
+    constexpr int kArrays = 14;
+    const float* from[kArrays] = {set.pos[0].data(), set.pos[1].data(), set.pos[2].data(), set.amp.data(),
+                                  set.ph.data(), set.u0.data(), set.u1.data(), set.alpha.data(),
+                                  set.inv_alpha.data(), set.freq.data(), set.di[0].data(), set.di[1].data(),
+                                  set.di[2].data(), set.iso.data()};
+    float* to[kArrays] = {c.pos[0].data(), c.pos[1].data(), c.pos[2].data(), c.amp.data(), c.ph.data(),
+                          c.u0.data(), c.u1.data(), c.alpha.data(), c.inv_alpha.data(), c.freq.data(),
+                          c.di[0].data(), c.di[1].data(), c.di[2].data(), c.iso.data()};
+    constexpr float kPad[kArrays] = {0, 0, 0, 0, 0, 0, 0, 1, 1, 0, 0, 0, 0, -1};
+    const float side = 1.0f / kSubCells, limit = static_cast<float>(kExtent2) * 1.001f / (cell * cell);
+    const int n = static_cast<int>(set.n);  // a multiple of kLanes; padding has alpha 1, amp 0
+    int m = 0;
+#if defined(__AVX512F__)
+    static_assert(kLanes == 16, "one vector of 16 floats per step");
+    const __m512 zero = _mm512_setzero_ps(), vlimit = _mm512_set1_ps(limit), vbound = _mm512_set1_ps(bound);
+    const auto gap = [&](__m512 p, float l) NOISEPAINT_INLINE_LAMBDA {
+        const __m512 below = _mm512_sub_ps(_mm512_set1_ps(l), p), above = _mm512_sub_ps(p, _mm512_set1_ps(l + side));
+        const __m512 out = _mm512_max_ps(below, above);
+        return _mm512_max_ps(out, zero);
+    };
+    for (int base = 0; base < n; base += 16) {
+        const __m512 g0 = gap(_mm512_loadu_ps(from[0] + base), lo[0]), g1 = gap(_mm512_loadu_ps(from[1] + base), lo[1]),
+                     g2 = gap(_mm512_loadu_ps(from[2] + base), lo[2]);
+        const __m512 d2 = _mm512_fmadd_ps(g2, g2, _mm512_fmadd_ps(g1, g1, _mm512_mul_ps(g0, g0)));
+        const __m512 r2 = _mm512_mul_ps(vlimit, _mm512_add_ps(_mm512_loadu_ps(from[7] + base), vbound));
+        const __mmask16 keep = _mm512_cmp_ps_mask(d2, r2, _CMP_LT_OQ) &
+                               _mm512_cmp_ps_mask(_mm512_loadu_ps(from[3] + base), zero, _CMP_NEQ_OQ);
+        // compressed in registers, stored whole (a compressing store to memory is slow on Intel
+        // cores); the arrays have kLanes of slack
+        for (int k = 0; k < kArrays; ++k)
+            _mm512_storeu_ps(to[k] + m, _mm512_maskz_compress_ps(keep, _mm512_loadu_ps(from[k] + base)));
+        m += __builtin_popcount(static_cast<unsigned>(keep));
+    }
+#else
+    const auto gap = [side](float p, float l) { return std::max(std::max(l - p, p - (l + side)), 0.0f); };
+    for (int i = 0; i < n; ++i) {  // branch-free: always store, advance when kept
+        const float g0 = gap(from[0][i], lo[0]), g1 = gap(from[1][i], lo[1]), g2 = gap(from[2][i], lo[2]);
+        for (int k = 0; k < kArrays; ++k) to[k][m] = from[k][i];
+        m += (g0 * g0 + g1 * g1 + g2 * g2 < limit * (from[7][i] + bound) && from[3][i] != 0.0f) ? 1 : 0;
+    }
+#endif
+    const int padded = (m + kLanes - 1) / kLanes * kLanes;
+    for (int k = 0; k < kArrays; ++k)
+        for (int i = m; i < padded; ++i) to[k][i] = kPad[k];
+    c.n = static_cast<size_t>(padded);
+    return c;
 }
 
 // Grid L's box as neighbouring samples can share it: every cell an impulse reaching any point of
@@ -447,10 +571,16 @@ inline double eval_varying_fast(const Model& model, const double* x, const doubl
         detail::gather_octave(model, st, field, impulse_dirs, impulse_iso, ratio, box, share, L, u, home, call, sc,
                               set);
         const float cell = static_cast<float>(box.cell);
+        const float b_max = filtered ? static_cast<float>(std::max(st.fb.b[0], st.fb.b[1])) : 0.0f;
+        const unsigned slot = static_cast<unsigned>(L) % VaryingScratch::kSets;
+        const VaryingScratch::Set& terms =
+            share ? detail::shared_candidates(set, f, cell, b_max, sc.candidates[slot]) : set;
         float part;
         switch (mode) {
 #define NOISEPAINT_VARYING_CASE(M) \
-    case VaryingDirections::M: part = detail::varying_set_sum<VaryingDirections::M>(model, st, set, f, cell, filtered); break;
+    case VaryingDirections::M:                                                                          \
+        part = detail::varying_set_sum<VaryingDirections::M>(model, st, terms, f, cell, filtered);     \
+        break;
             NOISEPAINT_VARYING_CASE(Aligned)
             NOISEPAINT_VARYING_CASE(Field)
             NOISEPAINT_VARYING_CASE(SpreadAngle)
