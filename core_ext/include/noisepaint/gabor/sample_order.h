@@ -25,8 +25,8 @@
 
 namespace noisepaint::gabor {
 
-// Sub-cubes a side of a cell, as a power of two: sums.h's kSubCells = 4 (varying_fast.h checks).
-constexpr int kOrderSubBits = 2;
+// Sub-cubes a side of a cell, as a power of two: varying_fast.h's kVaryingSubCells = 2 (it checks).
+constexpr int kOrderSubBits = 1;
 
 namespace detail {
 

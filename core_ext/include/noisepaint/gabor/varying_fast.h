@@ -43,7 +43,11 @@
 
 namespace noisepaint::gabor {
 
-static_assert((1 << kOrderSubBits) == kSubCells, "samples are ordered by the sub-cubes whose candidates they share");
+// A home cell's sub-cubes a side (shared_candidates). Half of sums.h's kSubCells: a varying
+// sample reads two grids, and the finer one's sub-cubes hold few samples each; with more of them,
+// building candidates costs more than the terms it saves.
+constexpr int kVaryingSubCells = 2;
+static_assert((1 << kOrderSubBits) == kVaryingSubCells, "samples are ordered by the sub-cubes they share");
 
 struct VaryingScratch {
     // what an impulse keeps between samples: its draw, and its fields turned into the constants
@@ -257,7 +261,7 @@ inline void gather_octave(const Model& model, const VaryingSample& st, const Vox
 
 // A shared set holds every impulse that can reach any point of its home cell, about 110 of them;
 // one sample's support holds about a third. As sums.h does for the plain noise, the home cell is
-// cut into kSubCells^3 sub-cubes, and a sample sums the candidates of its own: the impulses of the
+// cut into kVaryingSubCells^3 sub-cubes, and a sample sums the candidates of its own: the impulses of the
 // set whose support can reach the sub-cube for a sample whose footprint's largest b_k is at most
 // `bound` (the sample's, rounded up to a power of two so that neighbours share them: b_k is
 // small beside alpha at texel-sized footprints, so a looser bound keeps few more). The others add an
@@ -270,9 +274,9 @@ inline const VaryingScratch::Set& shared_candidates(const VaryingScratch::Set& s
     int sub = 0;
     float lo[3];
     for (int a = 0; a < 3; ++a) {
-        const int c = std::min(kSubCells - 1, static_cast<int>(f[a] * kSubCells));
-        sub = sub * kSubCells + c;
-        lo[a] = static_cast<float>(c) * (1.0f / kSubCells);
+        const int c = std::min(kVaryingSubCells - 1, static_cast<int>(f[a] * kVaryingSubCells));
+        sub = sub * kVaryingSubCells + c;
+        lo[a] = static_cast<float>(c) * (1.0f / kVaryingSubCells);
     }
     // rounded up to a power of two
     uint32_t bits;
@@ -296,7 +300,7 @@ inline const VaryingScratch::Set& shared_candidates(const VaryingScratch::Set& s
                           c.u0.data(), c.u1.data(), c.alpha.data(), c.inv_alpha.data(), c.freq.data(),
                           c.di[0].data(), c.di[1].data(), c.di[2].data(), c.iso.data()};
     constexpr float kPad[kArrays] = {0, 0, 0, 0, 0, 0, 0, 1, 1, 0, 0, 0, 0, -1};
-    const float side = 1.0f / kSubCells, limit = static_cast<float>(kExtent2) * 1.001f / (cell * cell);
+    const float side = 1.0f / kVaryingSubCells, limit = static_cast<float>(kExtent2) * 1.001f / (cell * cell);
     const int n = static_cast<int>(set.n);  // a multiple of kLanes; padding has alpha 1, amp 0
     int m = 0;
 #if defined(__AVX512F__)
