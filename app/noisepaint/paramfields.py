@@ -42,6 +42,8 @@ import math
 
 import numpy as np
 
+from . import sets
+
 __all__ = ["ScalarField", "TexelField", "VoxelGrid", "DirectionVoxels", "constant", "from_function", "FIELDS"]
 
 _MAX_VOXELS = 1_000_000
@@ -164,7 +166,7 @@ class _Reads:
         first = self.offsets[texels].astype(np.int64)
         count = self.offsets[np.asarray(texels) + 1] - first
         at = np.repeat(first - (np.cumsum(count) - count), count) + np.arange(int(count.sum()))
-        return np.unique(self.order[at]).astype(np.int64)
+        return sets.unique(self.order[at]).astype(np.int64)
 
 
 class TexelField:
@@ -188,7 +190,7 @@ class TexelField:
         if not np.isfinite(uv).all():
             raise ValueError("a texel field's uvs must be finite")
         self.uvs = uv
-        self.image = check_image(name, image)
+        self.image, self._range = _checked_image(name, image)  # the image is read-only: its range holds
         self.uvs.setflags(write=False)
 
     def at(self, face, barycentrics) -> np.ndarray:
@@ -202,7 +204,7 @@ class TexelField:
 
     @property
     def range(self) -> tuple[float, float]:
-        return float(self.image.min()), float(self.image.max())
+        return self._range
 
     def voxels(self, reach: float, spacing: float | None = None) -> "VoxelGrid":
         return _voxels_of(self, reach, spacing)
@@ -279,6 +281,11 @@ class TexelField:
 
 def check_image(name: str, image) -> np.ndarray:
     """A texel field's image as float32 (h, w), or ValueError naming what is wrong."""
+    return _checked_image(name, image)[0]
+
+
+def _checked_image(name: str, image) -> tuple:
+    """check_image's image (a read-only copy) and its (min, max)."""
     check_name(name)
     try:
         v = np.array(image, dtype=np.float32)
@@ -286,13 +293,15 @@ def check_image(name: str, image) -> np.ndarray:
         raise ValueError(f"{name} must be an image of numbers (height, width)") from None
     if v.ndim != 2 or min(v.shape) < 1:
         raise ValueError(f"{name} must be an image (height, width), got shape {v.shape}")
-    if not np.isfinite(v).all():
+    # NaN propagates through min and max, so one pass each finds it
+    low, high = v.min(), v.max()
+    if not (np.isfinite(low) and np.isfinite(high)):
         raise ValueError(f"{name} must be finite: {int((~np.isfinite(v)).sum())} texels are not")
     lo, hi = FIELDS[name]
-    if v.min() < np.float32(lo) or v.max() > np.float32(hi):
-        raise ValueError(f"{name} must lie in [{lo:g}, {hi:g}], its texels span {v.min():g}..{v.max():g}")
+    if low < np.float32(lo) or high > np.float32(hi):
+        raise ValueError(f"{name} must lie in [{lo:g}, {hi:g}], its texels span {low:g}..{high:g}")
     v.setflags(write=False)
-    return v
+    return v, (float(low), float(high))
 
 
 def _bilinear_corner(shape, uv):

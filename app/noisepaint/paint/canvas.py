@@ -297,16 +297,23 @@ class Canvas:
         pl = self._layer(k)
         return self._own_fields[pl.uid][1] if pl.uid in self._own_fields else self.directions
 
-    def _samples(self, rows, pl: PaintLayer | None = None):
-        """The texels at `rows` (all: None) as samples, with layer `pl`'s directions."""
+    def _samples(self, rows, pl: PaintLayer | None = None, domain: str | None = None):
+        """The texels at `rows` (all: None) as samples, with layer `pl`'s directions; for
+        `domain`, only what it reads (Layers.evaluate; None: everything). A dab's rows lie
+        scattered over the texels, so each array gathered costs a wait on memory."""
         s = self.texels.samples
         rows = slice(None) if rows is None else rows
         _, directions, jacobians = self._own_fields.get(getattr(pl, "uid", None),
                                                         (None, self.directions, self.jacobians))
-        return S.Samples(face=s.face[rows], barycentrics=s.barycentrics[rows], positions=s.positions[rows],
-                         normals=s.normals[rows], uvs=s.uvs[rows], footprints=s.footprints[rows],
-                         uv_footprints=s.uv_footprints[rows], directions=directions[rows],
-                         uv_jacobians=F.jacobians_at(jacobians, s.face[rows], s.barycentrics[rows]))
+        face, bary = s.face[rows], s.barycentrics[rows]
+        out = dict(face=face, barycentrics=bary)
+        if domain != "uv":
+            out.update(positions=s.positions[rows], normals=s.normals[rows], footprints=s.footprints[rows],
+                       directions=directions[rows])
+        if domain in ("uv", None):
+            out.update(uvs=s.uvs[rows], uv_footprints=s.uv_footprints[rows], directions=directions[rows],
+                       uv_jacobians=F.jacobians_at(jacobians, face, bary))
+        return S.Samples(**out)
 
     # --- evaluation ----------------------------------------------------------------------------
 
@@ -314,7 +321,7 @@ class Canvas:
         """Layer k's (an index or a PaintLayer) noise and surviving variance at texel `rows`
         (all: None). Reads the canvas, changes nothing: a worker thread may run it."""
         pl = self._layer(k)
-        v, s = self.stack(pl).evaluate(self._samples(rows, pl), pl.domain, filtered=self.filtered,
+        v, s = self.stack(pl).evaluate(self._samples(rows, pl, pl.domain), pl.domain, filtered=self.filtered,
                                        return_variance=True, threads=self.threads)
         return v, s
 
@@ -391,10 +398,12 @@ class Canvas:
         """The flat pixel indices changed since the last call (unique, sorted)."""
         if not self.changed:
             return np.empty(0, np.int64)
+        pieces, self.changed = self.changed, []
+        if sum(len(p) for p in pieces) < self.size * self.size // 32:  # a dab's: a sort of its few
+            return sets.unique(np.concatenate(pieces)).astype(np.int64)
         mark = np.zeros(self.size * self.size, bool)  # cheaper than sorting half a million indices
-        for pix in self.changed:
+        for pix in pieces:
             mark[pix] = True
-        self.changed = []
         return np.flatnonzero(mark)
 
     # --- painting ------------------------------------------------------------------------------
