@@ -213,6 +213,17 @@ def test_points_within_reach_of_changed_voxels_match_brute_force(monkeypatch):
     assert np.array_equal(nearby.within(centres, h, points, hops), want)
     assert not nearby.within(np.empty((0, 3)), h, points, hops).any()
     assert nearby.within(centres, h, np.empty((0, 3)), np.empty(0)).shape == (0,)
+    # ties and degenerate hops: a centre itself at hop 0 is within, a point between two is not;
+    # a NaN hop or a non-finite point never is
+    probe = np.r_[centres[:3], centres[:1] + 0.5 * h, [[np.nan, 0.0, 0.0]], [[np.inf, 0.0, 0.0]]]
+    got = nearby.within(centres, h, probe, np.r_[0.0, 0.0, np.nan, 0.0, 1.0, 1.0])
+    assert got.tolist() == [True, True, False, False, False, False]
+    for trial in range(40):  # small random lattices, one hop for all points or one each
+        g = rng.uniform(0.01, 0.2)
+        lattice = rng.integers(-20, 20, (rng.integers(1, 200), 3)) * g
+        near = rng.uniform(-25 * g, 25 * g, (400, 3))
+        reach = rng.uniform(0, 8 * g, 400) if trial % 2 else np.full(400, rng.uniform(0, 6 * g))
+        assert np.array_equal(nearby.within(lattice, g, near, reach), cdist(near, lattice).min(axis=1) <= reach)
 
 
 def test_frequency_dab_reevaluates_everything_it_changes():

@@ -2,21 +2,20 @@
 reaches.
 
 A dab changes a few thousand voxels of a frequency or isotropy field, and the canvas must find,
-among some 10⁵ texels, those within a hop of any of them. A nearest-neighbour query per texel
+among some 10⁴ texels, those within a hop of any of them. A nearest-neighbour query per texel
 costs about 25 ms on the 2-core machines. The voxels lie on a lattice, so a Euclidean distance
 transform of their marks gives every lattice point's distance to the nearest changed voxel and
 which one it is; a texel then has bounds from the lattice point it rounds to: at most its
 distance to that voxel, at least the transform's distance less its offset from the point. Only
-texels whose bounds straddle their hop (a shell about a voxel thick) are queried exactly, so the
-answer is the query's, in a fraction of its time.
+texels whose bounds straddle their hop (a shell about a voxel thick) are checked exactly, so the
+answer is the query's, in a fraction of its time (noisepaint/within.h, in C++). A few points far
+apart, or a lattice too large, take the query itself (a k-d tree).
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-_MAX_LATTICE = 1 << 22  # lattice points (25 bytes each in the transform: about 100 MB at most)
+_MAX_LATTICE = 1 << 22  # lattice points (24 bytes each in the transform: about 100 MB at most)
 
 
 def within(centres, spacing: float | None, points, hops) -> np.ndarray:
@@ -30,46 +29,20 @@ def within(centres, spacing: float | None, points, hops) -> np.ndarray:
     out = np.zeros(len(points), bool)
     if not len(centres) or not len(points):
         return out
-    top = float(hops.max())
-    if not top >= 0.0:
+    reach = hops >= 0.0  # NaN and negative hops reach nothing
+    if not reach.all():
+        if reach.any():
+            out[reach] = within(centres, spacing, points[reach], hops[reach])
         return out
+    top = float(hops.max())
     g = 0.0 if spacing is None else float(spacing)
     if not g > 0.0 or top / g > 1e4:
         return _queried(centres, points, hops)
-    lo = centres.min(axis=0)
-    pad = int(math.ceil(top / g)) + 1
-    marks = np.rint((centres - lo) / g).astype(np.int64) + pad
-    shape = marks.max(axis=0) + pad + 1
-    if int(np.prod(shape)) > _MAX_LATTICE:
-        return _queried(centres, points, hops)
-    from scipy import ndimage
+    from .. import _core
 
-    # how far a centre lies from its mark: 0 on the lattice, up to rounding
-    slack = float(np.linalg.norm(centres - (lo + g * (marks - pad)), axis=1).max())
-    strides = np.array([shape[1] * shape[2], shape[2], 1], np.int64)
-    flat = marks @ strides
-    marked = np.zeros(int(np.prod(shape)), bool)
-    marked[flat] = True
-    which = np.full(len(marked), -1, np.int32)
-    which[flat] = np.arange(len(centres), dtype=np.int32)
-    dist, nearest = ndimage.distance_transform_edt(~marked.reshape(tuple(shape)), return_indices=True)
-    nearest = nearest.reshape(3, -1).T @ strides  # each lattice point's nearest mark, flat
-    at = np.rint((points - lo) / g).astype(np.int64) + pad
-    # points rounding outside the lattice lie more than (pad - 1/2) g >= top from every centre
-    inside = np.flatnonzero(((at >= 0) & (at < shape)).all(axis=1))
-    at = at[inside]
-    p = points[inside]
-    h = hops[inside]
-    key = at @ strides
-    upper = np.linalg.norm(p - centres[which[nearest[key]]], axis=1)
-    offset = np.linalg.norm(p - (lo + g * (at - pad)), axis=1)
-    lower = dist.reshape(-1)[key] * g - offset - slack
-    yes = upper <= h
-    open_ = ~yes & (lower <= h)
-    if open_.any():
-        yes[open_] = _queried(centres, p[open_], h[open_])
-    out[inside] = yes
-    return out
+    found = _core.lattice_within(np.ascontiguousarray(centres), g, np.ascontiguousarray(points),
+                                 np.ascontiguousarray(hops), _MAX_LATTICE)
+    return _queried(centres, points, hops) if found is None else found
 
 
 def _queried(centres, points, hops) -> np.ndarray:
@@ -81,7 +54,8 @@ def _queried(centres, points, hops) -> np.ndarray:
     lo, hi = centres.min(axis=0), centres.max(axis=0)
     near = np.flatnonzero(np.linalg.norm(np.maximum(np.maximum(lo - points, points - hi), 0.0), axis=1) <= hops)
     if len(near):
-        d, _ = cKDTree(centres).query(points[near], distance_upper_bound=float(np.max(hops[near])) * (1 + 1e-12)
-                                      + 1e-300, workers=2 if len(near) > 4096 else 1)
+        # the tree compares squared distances: a bound of 0 (or 1e-300, squared) finds nothing
+        bound = max(float(np.max(hops[near])) * (1 + 1e-12), 1e-150)
+        d, _ = cKDTree(centres).query(points[near], distance_upper_bound=bound, workers=2 if len(near) > 4096 else 1)
         out[near] = d <= hops[near]
     return out
