@@ -12,13 +12,14 @@
 //   - an impulse's fields (its scale, its grid weight, the direction there) depend on where it
 //     lies, not on the sample: they are read once per cell and call, and kept in a cache;
 //   - the impulses an octave grid's kernels can reach the sample from are gathered into arrays,
-//     positions relative to its home cell: those of the box around the home cell, reused by the
-//     next samples in that cell (texels in a row), where that box is tight (the frequency scale
+//     positions relative to its home (a cell of the sample's coarsest grid, a block of 2 cells a
+//     side of the finer one): those of the box around the home, reused by the next samples in
+//     it (texels in a row), where that box is tight (the frequency scale
 //     one value within reach) or the footprint says enough samples share it; else those of the
 //     cells within the support's radius of the sample alone (takes_shared). Either set, and the
 //     choice, is a function of the sample, so the values do not depend on the samples' order or
 //     threads;
-//   - from a shared box, a sample sums only the candidates of its sub-cube of the home cell (the
+//   - from a shared box, a sample sums only the candidates of its sub-cube of the home (the
 //     impulses whose support can reach it, shared_candidates), as sums.h does for the plain noise;
 //   - the sum runs over those arrays in float with fastmath.h's exp2 and cos, vectorised; an
 //     impulse beyond its kernel's support gets envelope 0 there, as in eval_varying.
@@ -43,7 +44,7 @@
 
 namespace noisepaint::gabor {
 
-// A home cell's sub-cubes a side (shared_candidates). Half of sums.h's kSubCells: a varying
+// A home's sub-cubes a side (shared_candidates). Half of sums.h's kSubCells: a varying
 // sample reads two grids, and the finer one's sub-cubes hold few samples each; with more of them,
 // building candidates costs more than the terms it saves.
 constexpr int kVaryingSubCells = 2;
@@ -82,11 +83,11 @@ struct VaryingScratch {
     std::vector<Tag> tags;          // kSlots, allocated on first use
     std::vector<Impulse> impulses;  // a slot's at its index times the call's stride (gather_octave)
     // the impulses of one grid's cells near the sample with a nonzero grid weight, padded to
-    // kLanes with amp 0: positions in cells from the home cell's corner
+    // kLanes with amp 0: positions in cells from the home's corner
     struct Set {
         std::vector<float> pos[3], amp, ph, u0, u1, alpha, inv_alpha, freq, di[3], iso;
         size_t n = 0;
-        bool shared = false;  // a home cell's box (shared_box), reused while the next sample's is the same
+        bool shared = false;  // a home's box (shared_box), reused while the next sample's is the same
         int level = 0;
         uint64_t call = 0, fill = 0;  // fill: which of the scratch's fills this is (Candidates' key)
         int64_t home[3] = {0, 0, 0}, lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
@@ -114,7 +115,7 @@ struct VaryingScratch {
     static constexpr int kSets = 16;  // by grid level mod 16 (fields span at most 12 octaves)
     Set sets[kSets];
     uint64_t fills = 0;
-    // the impulses of a shared set that can reach one sub-cube of its home cell (shared_candidates)
+    // the impulses of a shared set that can reach one sub-cube of its home (shared_candidates)
     struct Candidates {
         Set set;
         uint64_t fill = 0;  // the set's fill they were taken from (0: none)
@@ -171,7 +172,7 @@ inline void impulse_fields_fast(const VoxelField& field, const DirectionVoxels* 
 }
 
 // Gather into `set` the impulses of grid L's `box` that can reach the sample. A shared box
-// (shared_box) is taken whole, and kept for the next samples of the home cell; a sample's own
+// (shared_box) is taken whole, and kept for the next samples of the home; a sample's own
 // (octave_box) only where a cell's nearest point lies within the support's radius at the
 // smallest scale served, sqrt(kExtent2 (alpha_max + max b_k)): the envelope is 0 beyond it.
 // u: the sample in cells, home its cell.
@@ -259,8 +260,8 @@ inline void gather_octave(const Model& model, const VaryingSample& st, const Vox
     while (set.n % kLanes) set.push(0.0f, 0.0f, 0.0f, none);
 }
 
-// A shared set holds every impulse that can reach any point of its home cell, about 110 of them;
-// one sample's support holds about a third. As sums.h does for the plain noise, the home cell is
+// A shared set holds every impulse that can reach any point of its home, a hundred or more;
+// one sample's support holds a fraction. As sums.h does for the plain noise, the home is
 // cut into kVaryingSubCells^3 sub-cubes, and a sample sums the candidates of its own: the impulses of the
 // set whose support can reach the sub-cube for a sample whose footprint's largest b_k is at most
 // `bound` (the sample's, rounded up to a power of two so that neighbours share them: b_k is
@@ -270,13 +271,14 @@ inline void gather_octave(const Model& model, const VaryingSample& st, const Vox
 // margin of 1e-3 over float rounding. Which impulses are candidates, and their order, depend on
 // the set, the sub-cube and the bound, all functions of the sample.
 inline const VaryingScratch::Set& shared_candidates(const VaryingScratch::Set& set, const float* f, float cell,
-                                                     float b_max, VaryingScratch::Candidates& out) {
+                                                     float b_max, int block, VaryingScratch::Candidates& out) {
     int sub = 0;
     float lo[3];
+    const float side = static_cast<float>(block) / kVaryingSubCells;
     for (int a = 0; a < 3; ++a) {
-        const int c = std::min(kVaryingSubCells - 1, static_cast<int>(f[a] * kVaryingSubCells));
+        const int c = std::min(kVaryingSubCells - 1, static_cast<int>(f[a] / side));
         sub = sub * kVaryingSubCells + c;
-        lo[a] = static_cast<float>(c) * (1.0f / kVaryingSubCells);
+        lo[a] = static_cast<float>(c) * side;
     }
     // rounded up to a power of two
     uint32_t bits;
@@ -300,7 +302,7 @@ inline const VaryingScratch::Set& shared_candidates(const VaryingScratch::Set& s
                           c.u0.data(), c.u1.data(), c.alpha.data(), c.inv_alpha.data(), c.freq.data(),
                           c.di[0].data(), c.di[1].data(), c.di[2].data(), c.iso.data()};
     constexpr float kPad[kArrays] = {0, 0, 0, 0, 0, 0, 0, 1, 1, 0, 0, 0, 0, -1};
-    const float side = 1.0f / kVaryingSubCells, limit = static_cast<float>(kExtent2) * 1.001f / (cell * cell);
+    const float limit = static_cast<float>(kExtent2) * 1.001f / (cell * cell);
     const int n = static_cast<int>(set.n);  // a multiple of kLanes; padding has alpha 1, amp 0
     int m = 0;
 #if defined(__AVX512F__)
@@ -340,11 +342,11 @@ inline const VaryingScratch::Set& shared_candidates(const VaryingScratch::Set& s
 }
 
 // Grid L's box as neighbouring samples can share it: every cell an impulse reaching any point of
-// the sample's home cell can lie in (floor(-e) .. floor(1 + e) cells from it), e the support's
-// half-extent in cells at the smallest scale served rounded down to an eighth of an octave (a
-// larger support). It holds octave_box's cells, and changes only with the home cell and at those
-// steps; the envelope is 0 for the impulses it adds.
-inline OctaveBox shared_box(const Model& model, const VaryingSample& st, int L, const int64_t* home) {
+// the sample's home (`block` cells a side from `home`) can lie in (floor(-e) .. block - 1 +
+// floor(1 + e) cells from it), e the support's half-extent in cells at the smallest scale served
+// rounded down to an eighth of an octave (a larger support). It holds octave_box's cells, and
+// changes only with the home and at those steps; the envelope is 0 for the impulses it adds.
+inline OctaveBox shared_box(const Model& model, const VaryingSample& st, int L, const int64_t* home, int64_t block) {
     OctaveBox box;
     box.base = std::ldexp(1.0, L);
     box.cell = model.g3.cell / box.base;
@@ -355,7 +357,7 @@ inline OctaveBox shared_box(const Model& model, const VaryingSample& st, int L, 
     for (int a = 0; a < 3; ++a) {
         const double e = ext[a] / box.cell;
         box.lo[a] = home[a] + static_cast<int64_t>(std::floor(-e));
-        box.hi[a] = home[a] + static_cast<int64_t>(std::floor(1.0 + e));
+        box.hi[a] = home[a] + (block - 1) + static_cast<int64_t>(std::floor(1.0 + e));
     }
     return box;
 }
@@ -363,13 +365,15 @@ inline OctaveBox shared_box(const Model& model, const VaryingSample& st, int L, 
 // Whether a sample takes grid L's shared box (else its own gather). Where the frequency scale is
 // one value within reach (isotropy and direction fields alone, or inside a region painted
 // evenly), every kernel has the size the box is made for: it is tight, and the next samples of
-// the home cell reuse it. Where the scale varies, the box holds the largest kernels for every
+// the home reuse it. Where the scale varies, the box holds the largest kernels for every
 // point of the cell, several times the sample's own reach (estimated by Steiner's formula: the
 // cells whose nearest point lies within r of a point fill about the unit cube grown by r,
 // 1 + 6 r + 3 pi r^2 + 4/3 pi r^3); it pays only where the footprint says that samples lie
-// closer than a cell, so that about cell / spacing of them share it. The choice depends on the
-// sample alone, so values do not depend on the samples' order or threads.
-inline bool takes_shared(const Model& model, const VaryingSample& st, const OctaveBox& own, const OctaveBox& shared) {
+// closer than a cell, so that about block cell / spacing of them share it (a home of `block`
+// cells a side). The choice depends on the sample alone, so values do not depend on the samples'
+// order or threads.
+inline bool takes_shared(const Model& model, const VaryingSample& st, const OctaveBox& own, const OctaveBox& shared,
+                         int64_t block) {
     if (st.s_low == st.s_high) return true;
     // b_k = c l_k with c = 4 pi^2 sigma^2 and l_k the footprint's squared lengths (footprint_basis)
     const double b = std::sqrt(st.fb.b[0] * std::max(st.fb.b[1], 1e-12 * st.fb.b[0]));
@@ -383,7 +387,7 @@ inline bool takes_shared(const Model& model, const VaryingSample& st, const Octa
         shared_cells *= static_cast<double>(shared.hi[a] - shared.lo[a] + 1);
     }
     const double near = std::min(own_cells, 1.0 + r * (6.0 + r * (3.0 * kPi + r * (4.0 / 3.0) * kPi)));
-    return shared_cells < near * std::max(1.0, own.cell / spacing);
+    return shared_cells < near * std::max(1.0, double(block) * own.cell / spacing);
 }
 
 // How the sample turns an impulse's uniforms (and the direction where it lies) into its
@@ -395,7 +399,7 @@ inline bool takes_shared(const Model& model, const VaryingSample& st, const Octa
 // vectorise.
 enum class VaryingDirections { Aligned, Field, SpreadAngle, SpreadCap, SpreadProjected, FieldSpread };
 
-// The sum over one gathered set, in float. f: the sample in cells from the home cell's corner.
+// The sum over one gathered set, in float. f: the sample in cells from the home's corner.
 template <VaryingDirections Mode, bool Filtered>
 inline float varying_set_sum(const Model& model, const VaryingSample& st, const VaryingScratch::Set& set,
                              const float* f, float cell) {
@@ -560,16 +564,20 @@ inline double eval_varying_fast(const Model& model, const double* x, const doubl
     double sum = 0.0;
     for (int L = st.first; L <= st.last; ++L) {
         const detail::OctaveBox own = detail::octave_box(model, st, x, L);
+        // the home: a cell of the sample's coarsest grid, a block of 2 cells a side of a finer
+        // one (the coarser grid's cell), which holds 8 times as many samples to share its box
+        const int64_t block = L > st.first ? 2 : 1;
         int64_t home[3];
         double u[3];
         float f[3];
         for (int a = 0; a < 3; ++a) {
             u[a] = x[a] / own.cell;
-            home[a] = static_cast<int64_t>(std::floor(u[a]));
+            const int64_t c = static_cast<int64_t>(std::floor(u[a]));
+            home[a] = (c >= 0 ? c / block : -((-c + block - 1) / block)) * block;
             f[a] = static_cast<float>(u[a] - static_cast<double>(home[a]));
         }
-        const detail::OctaveBox shared = detail::shared_box(model, st, L, home);
-        const bool share = detail::takes_shared(model, st, own, shared);
+        const detail::OctaveBox shared = detail::shared_box(model, st, L, home, block);
+        const bool share = detail::takes_shared(model, st, own, shared, block);
         const detail::OctaveBox& box = share ? shared : own;
         auto& set = sc.sets[static_cast<unsigned>(L) % VaryingScratch::kSets];
         detail::gather_octave(model, st, field, impulse_dirs, impulse_iso, ratio, box, share, L, u, home, call, sc,
@@ -578,7 +586,7 @@ inline double eval_varying_fast(const Model& model, const double* x, const doubl
         const float b_max = filtered ? static_cast<float>(std::max(st.fb.b[0], st.fb.b[1])) : 0.0f;
         const unsigned slot = static_cast<unsigned>(L) % VaryingScratch::kSets;
         const VaryingScratch::Set& terms =
-            share ? detail::shared_candidates(set, f, cell, b_max, sc.candidates[slot]) : set;
+            share ? detail::shared_candidates(set, f, cell, b_max, static_cast<int>(block), sc.candidates[slot]) : set;
         float part;
         switch (mode) {
 #define NOISEPAINT_VARYING_CASE(M) \
