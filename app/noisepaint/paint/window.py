@@ -58,6 +58,10 @@ SHORTCUTS = [
 
 
 _GIVE_BACK_AFTER = 96 << 20  # bytes of growth in resident memory before freed memory is given back
+# A job the status bar names once it has run this long (s): a change of the status bar repaints the
+# window, which Qt composites whole through the view's OpenGL (10-20 ms of CPU under software
+# OpenGL), and a frequency dab's evaluation, shorter than this, would share the cores with it.
+_STATUS_AFTER = 0.25
 
 
 class Job:
@@ -73,6 +77,7 @@ class Job:
         self.result = self.error = None
         self.ended = ended
         self.over = False  # set before `ended`: the thread may still be finishing when it is read
+        self.started = None  # time.monotonic() when its thread started
         self.cancelled = threading.Event()
         self.thread = threading.Thread(target=self._run, daemon=True)
 
@@ -237,6 +242,9 @@ class PaintWindow(QtWidgets.QMainWindow):
         self._autosave = QtCore.QTimer(self)
         self._autosave.timeout.connect(self._guard(self.autosave))
         self._autosave.start(int(autosave_seconds * 1000))
+        self._status_timer = QtCore.QTimer(self)
+        self._status_timer.setSingleShot(True)
+        self._status_timer.timeout.connect(self._guard(self._show_status))
         self._rest = QtCore.QTimer(self)
         self._rest.setSingleShot(True)
         self._rest.timeout.connect(self._guard(self._view_rests))
@@ -408,8 +416,9 @@ class PaintWindow(QtWidgets.QMainWindow):
     def start_job(self, label, work, done, failed=None, reads_only=False, writes=False, kind=None):
         job = Job(label, work, done, failed, reads_only, ended=self._wake.emit, writes=writes, kind=kind)
         self.jobs.append(job)
+        job.started = time.monotonic()
         job.thread.start()
-        self._show_status()
+        self._status_timer.start(int(_STATUS_AFTER * 1000) + 5)  # named if it still runs then
         return job
 
     def _poll_jobs(self):
@@ -794,9 +803,12 @@ class PaintWindow(QtWidgets.QMainWindow):
                     "comb": f"combs the direction “{pl.name}” follows (when aligned)"}[b["mode"]]
             text = (f"{b['mode']} brush {what}: radius {b['radius']:g}, strength {b['strength']:g} — "
                     "drag on the mesh to paint, beside it to orbit; F1: shortcuts")
-        if self.jobs:
-            text = f"{self.jobs[0].label}…  |  {text}"
-        self.statusBar().showMessage(text)
+        now = time.monotonic()
+        named = [j for j in self.jobs if j.started is not None and now - j.started >= _STATUS_AFTER]
+        if named:
+            text = f"{named[0].label}…  |  {text}"
+        if self.statusBar().currentMessage() != text:  # an unchanged bar is not repainted
+            self.statusBar().showMessage(text)
 
     def pick(self, x: float, y: float):
         """The surface point under widget position (x, y): (position, face, normal, ray direction,
