@@ -53,7 +53,10 @@ def _own_display():
 
 def _settle(w, timeout=600.0):
     """Until no job runs, in an event loop like the window's own: idle until a job's end wakes it
-    (PaintWindow.wait polls, sleeping 5 ms between polls, which a user's window does not)."""
+    (PaintWindow.wait polls, sleeping 5 ms between polls, which a user's window does not); then
+    the events the last render posted, which present its frame (Qt composites the view into the
+    window), as a user's next stroke would find them done instead of sharing the cores with
+    them."""
     from PySide6 import QtCore
 
     loop = QtCore.QEventLoop()
@@ -68,6 +71,7 @@ def _settle(w, timeout=600.0):
             loop.exec()
     finally:
         w._wake.ended.disconnect(loop.quit)
+    QtCore.QCoreApplication.processEvents()
 
 
 class _Stall:
