@@ -34,13 +34,14 @@ def hole_caps(vertices, faces, components) -> np.ndarray | None:
     `_LONGEST_LOOP` edges), a cap that passes through a face (`_caps_clear`), or a piece whose
     capped volume is not positive (turned inward). `components`: each face's piece (m,), or a
     function giving them, called only once the other checks have passed."""
+    from .surface import _no_edge_twice
+
     V = np.asarray(vertices, np.float64)
     F = np.asarray(faces, np.int64)
     n = len(V)
-    a, b = F.ravel(), F[:, [1, 2, 0]].ravel()
-    order = np.sort(a * n + b)
-    if (order[1:] == order[:-1]).any():  # two faces run an edge alike: wound apart, or three on it
+    if not _no_edge_twice(F, n):  # two faces run an edge alike: wound apart, or three on it
         return None
+    a, b = F.ravel(), F[:, [1, 2, 0]].ravel()
     # then an edge no face runs back is one whose key (either way round) occurs once
     key = np.minimum(a, b) * n + np.maximum(a, b)
     keys = np.sort(key)
