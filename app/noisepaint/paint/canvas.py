@@ -306,12 +306,11 @@ class Canvas:
         _, directions, jacobians = self._own_fields.get(getattr(pl, "uid", None),
                                                         (None, self.directions, self.jacobians))
         face, bary = s.face[rows], s.barycentrics[rows]
-        out = dict(face=face, barycentrics=bary)
+        out = dict(face=face, barycentrics=bary, directions=directions[rows])
         if domain != "uv":
-            out.update(positions=s.positions[rows], normals=s.normals[rows], footprints=s.footprints[rows],
-                       directions=directions[rows])
+            out.update(positions=s.positions[rows], normals=s.normals[rows], footprints=s.footprints[rows])
         if domain in ("uv", None):
-            out.update(uvs=s.uvs[rows], uv_footprints=s.uv_footprints[rows], directions=directions[rows],
+            out.update(uvs=s.uvs[rows], uv_footprints=s.uv_footprints[rows],
                        uv_jacobians=F.jacobians_at(jacobians, face, bary))
         return S.Samples(**out)
 
