@@ -25,6 +25,7 @@
 //     impulse beyond its kernel's support gets envelope 0 there, as in eval_varying.
 // ------------------------------------------------------------------------------------------
 #pragma once
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -91,19 +92,22 @@ struct VaryingScratch {
         int level = 0;
         uint64_t call = 0, fill = 0;  // fill: which of the scratch's fills this is (Candidates' key)
         int64_t home[3] = {0, 0, 0}, lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
+        // the arrays, in one order (shared_candidates copies them so), and what an impulse that
+        // adds nothing holds in each (amp 0; alpha 1 keeps the filter's terms finite)
+        static constexpr size_t kArrays = 14;
+        static constexpr float kPad[kArrays] = {0, 0, 0, 0, 0, 0, 0, 1, 1, 0, 0, 0, 0, -1};
+        template <class S>  // Set or const Set: pointers to its arrays, in that order
+        static auto arrays(S& s) {
+            return std::array{&s.pos[0], &s.pos[1], &s.pos[2], &s.amp, &s.ph, &s.u0, &s.u1, &s.alpha, &s.inv_alpha,
+                              &s.freq, &s.di[0], &s.di[1], &s.di[2], &s.iso};
+        }
+        // room for `count` impulses in every array
         void reserve(size_t count) {
             if (amp.size() >= count) return;
-            for (auto* v : {&pos[0], &pos[1], &pos[2], &amp, &ph, &u0, &u1, &alpha, &inv_alpha, &freq, &di[0],
-                            &di[1], &di[2], &iso})
-                v->resize(count + count / 2);
+            for (auto* v : arrays(*this)) v->resize(count + count / 2);
         }
         void push(float p0, float p1, float p2, const Impulse& im) {
-            if (n == amp.size()) {
-                const size_t cap = std::max<size_t>(256, 2 * n);
-                for (auto* v : {&pos[0], &pos[1], &pos[2], &amp, &ph, &u0, &u1, &alpha, &inv_alpha, &freq, &di[0],
-                                &di[1], &di[2], &iso})
-                    v->resize(cap);
-            }
+            if (n == amp.size()) reserve(std::max<size_t>(256, 2 * n));
             pos[0][n] = p0; pos[1][n] = p1; pos[2][n] = p2;
             amp[n] = im.amp; ph[n] = im.ph; u0[n] = im.u0; u1[n] = im.u1;
             alpha[n] = im.alpha; inv_alpha[n] = im.inv_alpha; freq[n] = im.freq;
@@ -292,16 +296,20 @@ inline const VaryingScratch::Set& shared_candidates(const VaryingScratch::Set& s
     out.bound = bits;
     VaryingScratch::Set& c = out.set;
     c.reserve(set.n + kLanes);
-    // the arrays, each with what its padding holds (an impulse that adds nothing)
-    constexpr int kArrays = 14;
-    const float* from[kArrays] = {set.pos[0].data(), set.pos[1].data(), set.pos[2].data(), set.amp.data(),
-                                  set.ph.data(), set.u0.data(), set.u1.data(), set.alpha.data(),
-                                  set.inv_alpha.data(), set.freq.data(), set.di[0].data(), set.di[1].data(),
-                                  set.di[2].data(), set.iso.data()};
-    float* to[kArrays] = {c.pos[0].data(), c.pos[1].data(), c.pos[2].data(), c.amp.data(), c.ph.data(),
-                          c.u0.data(), c.u1.data(), c.alpha.data(), c.inv_alpha.data(), c.freq.data(),
-                          c.di[0].data(), c.di[1].data(), c.di[2].data(), c.iso.data()};
-    constexpr float kPad[kArrays] = {0, 0, 0, 0, 0, 0, 0, 1, 1, 0, 0, 0, 0, -1};
+    using Set = VaryingScratch::Set;
+    constexpr int kArrays = static_cast<int>(Set::kArrays);
+    const float* from[kArrays];
+    float* to[kArrays];
+    {
+        const auto source = Set::arrays(set);
+        const auto target = Set::arrays(c);
+        static_assert(std::tuple_size<decltype(source)>::value == Set::kArrays, "kPad has one value an array");
+        for (int k = 0; k < kArrays; ++k) {
+            from[k] = source[k]->data();
+            to[k] = target[k]->data();
+        }
+    }
+    constexpr const float* kPad = Set::kPad;
     const float limit = static_cast<float>(kExtent2) * 1.001f / (cell * cell);
     const int n = static_cast<int>(set.n);  // a multiple of kLanes; padding has alpha 1, amp 0
     int m = 0;
